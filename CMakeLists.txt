@@ -1,0 +1,38 @@
+cmake_minimum_required(VERSION 3.25)
+project(facemo VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+
+# Where the real recordings of others live (read in place, never copied; see docs/testing.md).
+set(FACEMO_SHARED_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "shared/data of real recordings")
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(GTest REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(SNDFILE REQUIRED IMPORTED_TARGET sndfile)
+pkg_check_modules(AVUTIL REQUIRED IMPORTED_TARGET libavutil)
+
+include(cmake/FacemoHelpers.cmake)
+enable_testing()
+
+# Layers, bottom to top (docs/ARCHITECTURE.md). Stages depend on core only.
+add_subdirectory(core)
+add_subdirectory(fixtures)
+add_subdirectory(drivers)
+add_subdirectory(capture)
+add_subdirectory(preprocess)
+add_subdirectory(learn)
+add_subdirectory(synth)
+add_subdirectory(tests)
+add_subdirectory(bench)

@@ -1,0 +1,37 @@
+# One helper each to add a module library, an executable and a test (docs/CONVENTIONS.md).
+
+set(FACEMO_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wno-missing-field-initializers)
+
+# facemo_add_library(NAME SOURCES ... [DEPS ...]) -> target facemo_NAME, alias facemo::NAME
+function(facemo_add_library name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  add_library(facemo_${name} STATIC ${ARG_SOURCES})
+  add_library(facemo::${name} ALIAS facemo_${name})
+  target_include_directories(facemo_${name} PUBLIC ${CMAKE_SOURCE_DIR})
+  target_compile_options(facemo_${name} PRIVATE ${FACEMO_WARNINGS})
+  target_link_libraries(facemo_${name} PUBLIC ${ARG_DEPS})
+endfunction()
+
+# facemo_add_executable(VERB SOURCES ... DEPS ...) -> build/bin/facemo-VERB
+function(facemo_add_executable verb)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  add_executable(facemo-${verb} ${ARG_SOURCES})
+  target_compile_options(facemo-${verb} PRIVATE ${FACEMO_WARNINGS})
+  target_link_libraries(facemo-${verb} PRIVATE ${ARG_DEPS})
+endfunction()
+
+# facemo_add_test(NAME SOURCES ... DEPS ...) -> one GoogleTest binary, tests discovered by ctest.
+# Each test gets FACEMO_SHARED_DATA (the real recordings) and FACEMO_BIN_DIR (the executables).
+function(facemo_add_test name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  add_executable(test_${name} ${ARG_SOURCES})
+  target_compile_options(test_${name} PRIVATE ${FACEMO_WARNINGS})
+  target_link_libraries(test_${name} PRIVATE ${ARG_DEPS} facemo::testing GTest::gtest GTest::gtest_main)
+  set_target_properties(test_${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  gtest_discover_tests(test_${name}
+    DISCOVERY_TIMEOUT 60
+    PROPERTIES ENVIRONMENT
+      "FACEMO_SHARED_DATA=${FACEMO_SHARED_DATA_DIR};FACEMO_BIN_DIR=${CMAKE_BINARY_DIR}/bin")
+endfunction()
+
+include(GoogleTest)

@@ -1,0 +1,17 @@
+# core: the shared data model, file formats, math and CLI layer. Depends on no other module.
+execute_process(COMMAND git -C ${CMAKE_SOURCE_DIR} rev-parse --short HEAD
+                OUTPUT_VARIABLE FACEMO_GIT_REVISION OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+if(NOT FACEMO_GIT_REVISION)
+  set(FACEMO_GIT_REVISION "unknown")
+endif()
+configure_file(version.h.in ${CMAKE_BINARY_DIR}/generated/core/version.h @ONLY)
+
+facemo_add_library(core
+  SOURCES
+    atomic_file.cc c3d.cc checksum.cc cli.cc error.cc info.cc json_io.cc manifest.cc markers.cc
+    progress.cc take.cc timecode.cc trc.cc wav.cc
+  DEPS
+    Eigen3::Eigen nlohmann_json::nlohmann_json CLI11::CLI11 PkgConfig::SNDFILE PkgConfig::AVUTIL)
+target_include_directories(facemo_core PUBLIC ${CMAKE_BINARY_DIR}/generated)
+
+facemo_add_executable(info SOURCES tools/info_main.cc DEPS facemo::core)

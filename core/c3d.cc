@@ -1,0 +1,1172 @@
+#include "core/c3d.h"
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <memory>
+
+#include "core/atomic_file.h"
+#include "core/error.h"
+
+namespace facemo {
+namespace {
+
+constexpr size_t kBlock = 512;
+constexpr uint8_t kParameterKey = 0x50;
+constexpr int kHeaderEventCapacity = 18;
+
+// ---- Number encodings of the three processor types ------------------------------------------
+
+uint16_t LoadU16(const uint8_t* p, C3dProcessor proc) {
+  return proc == C3dProcessor::kMips ? static_cast<uint16_t>((p[0] << 8) | p[1])
+                                     : static_cast<uint16_t>(p[0] | (p[1] << 8));
+}
+int16_t LoadI16(const uint8_t* p, C3dProcessor proc) {
+  return static_cast<int16_t>(LoadU16(p, proc));
+}
+uint32_t LoadU32Le(const uint8_t* p) {
+  return static_cast<uint32_t>(p[0]) | (static_cast<uint32_t>(p[1]) << 8) |
+         (static_cast<uint32_t>(p[2]) << 16) | (static_cast<uint32_t>(p[3]) << 24);
+}
+
+float LoadFloat(const uint8_t* p, C3dProcessor proc) {
+  switch (proc) {
+    case C3dProcessor::kIntel:
+      return std::bit_cast<float>(LoadU32Le(p));
+    case C3dProcessor::kMips: {
+      const uint8_t le[4] = {p[3], p[2], p[1], p[0]};
+      return std::bit_cast<float>(LoadU32Le(le));
+    }
+    case C3dProcessor::kDec: {
+      // VAX F_floating: the two 16-bit halves are swapped against IEEE, and the exponent bias
+      // (128, hidden bit before the binary point) makes the same bits worth 4x an IEEE float.
+      // Exponent 0 is zero (or a reserved operand with the sign set, read as zero).
+      const uint8_t le[4] = {p[2], p[3], p[0], p[1]};
+      const uint32_t u = LoadU32Le(le);
+      if (((u >> 23) & 0xffu) == 0) return 0.0f;
+      return std::bit_cast<float>(u) * 0.25f;
+    }
+  }
+  return 0.0f;
+}
+
+void StoreU16(uint8_t* p, uint16_t v, C3dProcessor proc) {
+  if (proc == C3dProcessor::kMips) {
+    p[0] = static_cast<uint8_t>(v >> 8);
+    p[1] = static_cast<uint8_t>(v);
+  } else {
+    p[0] = static_cast<uint8_t>(v);
+    p[1] = static_cast<uint8_t>(v >> 8);
+  }
+}
+void StoreI16(uint8_t* p, int16_t v, C3dProcessor proc) {
+  StoreU16(p, static_cast<uint16_t>(v), proc);
+}
+
+void StoreFloat(uint8_t* p, float v, C3dProcessor proc) {
+  uint32_t u = std::bit_cast<uint32_t>(v);
+  switch (proc) {
+    case C3dProcessor::kIntel:
+      for (int i = 0; i < 4; ++i) p[i] = static_cast<uint8_t>(u >> (8 * i));
+      return;
+    case C3dProcessor::kMips:
+      for (int i = 0; i < 4; ++i) p[3 - i] = static_cast<uint8_t>(u >> (8 * i));
+      return;
+    case C3dProcessor::kDec: {
+      const uint32_t exponent = (u >> 23) & 0xffu;
+      if (exponent == 0) {
+        u = 0;  // IEEE zero and denormals: below VAX's range
+      } else if (exponent >= 0xfe) {
+        u = (u & 0x80000000u) | 0x7fffffffu;  // +-largest VAX value (no inf/NaN in VAX)
+      } else {
+        u += 2u << 23;  // x4
+      }
+      const uint8_t le[4] = {static_cast<uint8_t>(u), static_cast<uint8_t>(u >> 8),
+                             static_cast<uint8_t>(u >> 16), static_cast<uint8_t>(u >> 24)};
+      p[0] = le[2];
+      p[1] = le[3];
+      p[2] = le[0];
+      p[3] = le[1];
+      return;
+    }
+  }
+}
+
+bool IEquals(const std::string& a, const std::string& b) {
+  return a.size() == b.size() &&
+         std::equal(a.begin(), a.end(), b.begin(), [](char x, char y) {
+           return std::toupper(static_cast<unsigned char>(x)) ==
+                  std::toupper(static_cast<unsigned char>(y));
+         });
+}
+
+std::string Upper(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  return s;
+}
+
+std::string TrimRight(std::string s) {
+  while (!s.empty() && (s.back() == ' ' || s.back() == '\0')) s.pop_back();
+  return s;
+}
+
+// ---- File access with every read bounded by the file size -----------------------------------
+
+class InFile {
+ public:
+  explicit InFile(const std::filesystem::path& path) : path_(path.string()) {
+    file_ = std::fopen(path.c_str(), "rb");
+    if (file_ == nullptr) throw Error(path_ + ": cannot open: " + std::strerror(errno));
+    std::fseek(file_, 0, SEEK_END);
+    size_ = static_cast<uint64_t>(std::ftell(file_));
+    std::fseek(file_, 0, SEEK_SET);
+  }
+  ~InFile() { std::fclose(file_); }
+  InFile(const InFile&) = delete;
+  InFile& operator=(const InFile&) = delete;
+
+  uint64_t size() const { return size_; }
+  const std::string& path() const { return path_; }
+
+  void ReadAt(uint64_t offset, void* out, size_t bytes, const char* what) {
+    if (offset > size_ || bytes > size_ - offset) {
+      throw Error(path_ + ": " + what + ": expected " + std::to_string(bytes) + " bytes at offset " +
+                  std::to_string(offset) + ", but the file has " + std::to_string(size_) + " bytes");
+    }
+    if (std::fseek(file_, static_cast<long>(offset), SEEK_SET) != 0 ||
+        std::fread(out, 1, bytes, file_) != bytes) {
+      throw Error(path_ + ": " + what + ": read failed");
+    }
+  }
+  // Sequential read after a ReadAt/Seek.
+  void Seek(uint64_t offset) { std::fseek(file_, static_cast<long>(offset), SEEK_SET); }
+  void ReadNext(void* out, size_t bytes, const char* what) {
+    if (std::fread(out, 1, bytes, file_) != bytes) throw Error(path_ + ": " + what + ": read failed");
+  }
+
+ private:
+  std::string path_;
+  std::FILE* file_ = nullptr;
+  uint64_t size_ = 0;
+};
+
+// ---- Parameter section ----------------------------------------------------------------------
+
+struct RawEntry {
+  int group_id;  // negative: group definition
+  bool locked;
+  std::string name;
+};
+
+// Parses the parameter section bytes [0, section.size()) (the 4-byte section header included).
+C3dParameters ParseParameters(const std::vector<uint8_t>& section, C3dProcessor proc,
+                              const std::string& path, std::vector<std::string>& warnings) {
+  C3dParameters params;
+  struct PendingParameter {
+    int group_id;
+    C3dParameter parameter;
+  };
+  std::vector<PendingParameter> pending;
+  size_t pos = 4;
+  const size_t end = section.size();
+  while (pos + 2 <= end) {
+    const int8_t name_len_signed = static_cast<int8_t>(section[pos]);
+    const int group_id = static_cast<int8_t>(section[pos + 1]);
+    if (name_len_signed == 0 || group_id == 0) break;  // end of the section
+    const size_t name_len = static_cast<size_t>(std::abs(name_len_signed));
+    const size_t name_pos = pos + 2;
+    const size_t offset_pos = name_pos + name_len;
+    if (offset_pos + 2 > end) {
+      warnings.push_back("parameter section ends inside an entry at byte " + std::to_string(pos) +
+                         "; the rest of the section is ignored");
+      break;
+    }
+    std::string name(reinterpret_cast<const char*>(&section[name_pos]), name_len);
+    const int offset = LoadI16(&section[offset_pos], proc);
+    // The entry's own end: where the offset points; 0 marks the last entry.
+    const size_t entry_end =
+        offset <= 0 ? end : std::min(end, offset_pos + static_cast<size_t>(offset));
+    size_t p = offset_pos + 2;
+    auto need = [&](size_t bytes, const char* what) {
+      if (p + bytes > entry_end) {
+        throw Error(path + ": parameter '" + name + "': " + what + " runs past the entry's end (" +
+                    std::to_string(p + bytes) + " > " + std::to_string(entry_end) + ")");
+      }
+    };
+    auto read_description = [&]() {
+      // Quirk (BTK's badParameterOffset.c3d, and some older writers): the description-length
+      // byte is missing and the offset points straight at the next entry. Take what fits.
+      if (p >= entry_end) return std::string();
+      size_t len = section[p++];
+      if (p + len > entry_end) {
+        warnings.push_back("parameter '" + name + "': description runs past its entry; cut short");
+        len = entry_end - p;
+      }
+      std::string d(reinterpret_cast<const char*>(&section[p]), len);
+      p += len;
+      return TrimRight(d);
+    };
+    if (group_id < 0) {
+      C3dGroup g;
+      g.id = -group_id;
+      g.name = TrimRight(name);
+      g.locked = name_len_signed < 0;
+      g.description = read_description();
+      bool merged = false;
+      for (auto& existing : params.groups) {
+        if (existing.id == g.id) {  // parameters seen before their group: keep them
+          existing.name = g.name;
+          existing.description = g.description;
+          existing.locked = g.locked;
+          merged = true;
+        }
+      }
+      if (!merged) params.groups.push_back(g);
+    } else {
+      C3dParameter prm;
+      prm.name = TrimRight(name);
+      prm.locked = name_len_signed < 0;
+      need(2, "type and dimension count");
+      const int8_t type = static_cast<int8_t>(section[p]);
+      if (type != -1 && type != 1 && type != 2 && type != 4) {
+        throw Error(path + ": parameter '" + prm.name + "': type: expected -1, 1, 2 or 4, found " +
+                    std::to_string(type));
+      }
+      prm.type = static_cast<C3dType>(type);
+      const size_t ndims = section[p + 1];
+      p += 2;
+      if (ndims > 7) {
+        throw Error(path + ": parameter '" + prm.name +
+                    "': dimension count: expected at most 7, found " + std::to_string(ndims));
+      }
+      need(ndims, "dimensions");
+      size_t count = 1;
+      for (size_t d = 0; d < ndims; ++d) {
+        prm.dims.push_back(section[p + d]);
+        count *= section[p + d];
+      }
+      p += ndims;
+      const size_t data_bytes = count * prm.element_size();
+      prm.bytes.assign(data_bytes, prm.type == C3dType::kChar ? ' ' : 0);
+      // Quirk (BTK's badParameterOffset.c3d: ANALOG:UNITS declares 4 x 32 characters in a
+      // 10-byte entry): the offsets chain the entries, so trust the offset and keep the bytes
+      // the entry holds; the rest stays blank.
+      size_t present = data_bytes;
+      if (p + data_bytes > entry_end) {
+        present = (entry_end - p) / prm.element_size() * prm.element_size();
+        warnings.push_back("parameter '" + prm.name + "': declares " + std::to_string(data_bytes) +
+                           " data bytes, its entry holds " + std::to_string(present) +
+                           "; the rest is left blank");
+        count = present / prm.element_size();
+      }
+      const uint8_t* src = &section[p];
+      if (prm.type == C3dType::kInt16) {
+        for (size_t i = 0; i < count; ++i) {
+          const int16_t v = LoadI16(src + 2 * i, proc);
+          std::memcpy(&prm.bytes[2 * i], &v, 2);
+        }
+      } else if (prm.type == C3dType::kFloat) {
+        for (size_t i = 0; i < count; ++i) {
+          const float v = LoadFloat(src + 4 * i, proc);
+          std::memcpy(&prm.bytes[4 * i], &v, 4);
+        }
+      } else if (present > 0) {
+        std::memcpy(prm.bytes.data(), src, present);
+      }
+      p += present;
+      prm.description = read_description();
+      pending.push_back({group_id, std::move(prm)});
+    }
+    if (offset <= 0) break;
+    pos = offset_pos + static_cast<size_t>(offset);
+  }
+  for (auto& pp : pending) {
+    auto it = std::find_if(params.groups.begin(), params.groups.end(),
+                           [&](const C3dGroup& g) { return g.id == pp.group_id; });
+    if (it == params.groups.end()) {
+      warnings.push_back("parameter '" + pp.parameter.name + "' names group id " +
+                         std::to_string(pp.group_id) + ", which is not defined; group created");
+      C3dGroup g;
+      g.id = pp.group_id;
+      g.name = "GROUP" + std::to_string(pp.group_id);
+      params.groups.push_back(g);
+      it = params.groups.end() - 1;
+    }
+    it->parameters.push_back(std::move(pp.parameter));
+  }
+  return params;
+}
+
+void AppendParameterBytes(std::vector<uint8_t>& out, const C3dParameters& params,
+                          C3dProcessor proc) {
+  auto put_entry = [&](const std::string& name, bool locked, int id,
+                       const std::vector<uint8_t>& body, bool last) {
+    const std::string n = name.substr(0, 127);  // names keep their case as read
+    out.push_back(static_cast<uint8_t>(static_cast<int8_t>(locked ? -static_cast<int>(n.size())
+                                                                  : static_cast<int>(n.size()))));
+    out.push_back(static_cast<uint8_t>(static_cast<int8_t>(id)));
+    out.insert(out.end(), n.begin(), n.end());
+    const size_t next = last ? 0 : body.size() + 2;
+    if (next > 32767) {
+      throw Error("C3D parameter '" + name + "': expected at most 32765 bytes of data, found " +
+                  std::to_string(body.size()));
+    }
+    uint8_t off[2];
+    StoreI16(off, static_cast<int16_t>(next), proc);
+    out.insert(out.end(), off, off + 2);
+    out.insert(out.end(), body.begin(), body.end());
+  };
+  auto description_bytes = [](const std::string& d, std::vector<uint8_t>& body) {
+    const std::string s = d.substr(0, 255);
+    body.push_back(static_cast<uint8_t>(s.size()));
+    body.insert(body.end(), s.begin(), s.end());
+  };
+  size_t total = 0;
+  for (const auto& g : params.groups) total += 1 + g.parameters.size();
+  size_t written = 0;
+  for (const auto& g : params.groups) {
+    std::vector<uint8_t> body;
+    description_bytes(g.description, body);
+    put_entry(g.name, g.locked, -g.id, body, ++written == total);
+  }
+  for (const auto& g : params.groups) {
+    for (const auto& prm : g.parameters) {
+      std::vector<uint8_t> body;
+      body.push_back(static_cast<uint8_t>(static_cast<int8_t>(prm.type)));
+      body.push_back(static_cast<uint8_t>(prm.dims.size()));
+      for (int d : prm.dims) body.push_back(static_cast<uint8_t>(d));
+      const size_t count = prm.element_count();
+      const size_t start = body.size();
+      body.resize(start + count * prm.element_size());
+      for (size_t i = 0; i < count; ++i) {
+        if (prm.type == C3dType::kInt16) {
+          int16_t v;
+          std::memcpy(&v, &prm.bytes[2 * i], 2);
+          StoreI16(&body[start + 2 * i], v, proc);
+        } else if (prm.type == C3dType::kFloat) {
+          float v;
+          std::memcpy(&v, &prm.bytes[4 * i], 4);
+          StoreFloat(&body[start + 4 * i], v, proc);
+        } else {
+          body[start + i] = prm.bytes[i];
+        }
+      }
+      description_bytes(prm.description, body);
+      put_entry(prm.name, prm.locked, g.id, body, ++written == total);
+    }
+  }
+}
+
+// ---- Helpers over parameters ----------------------------------------------------------------
+
+double NumberOr(const C3dParameters& params, const char* group, const char* name, double fallback,
+                size_t index = 0) {
+  const C3dParameter* p = params.Find(group, name);
+  if (p == nullptr) return fallback;
+  const std::vector<double> v = p->AsNumbers();
+  return index < v.size() ? v[index] : fallback;
+}
+
+// The first value of a count parameter, read as unsigned 16-bit; fallback if absent or empty.
+uint32_t FirstUnsigned(const C3dParameters& params, const char* group, const char* name,
+                       uint32_t fallback) {
+  const C3dParameter* p = params.Find(group, name);
+  if (p == nullptr) return fallback;
+  const std::vector<uint32_t> v = p->AsUnsigned();
+  return v.empty() ? fallback : v[0];
+}
+
+// A 32-bit count stored as two unsigned 16-bit words (Vicon's TRIAL:ACTUAL_*_FIELD).
+std::optional<uint32_t> TwoWordField(const C3dParameters& params, const char* name) {
+  const C3dParameter* p = params.Find("TRIAL", name);
+  if (p == nullptr || p->type != C3dType::kInt16) return std::nullopt;
+  const std::vector<uint32_t> w = p->AsUnsigned();
+  if (w.size() < 2) return std::nullopt;
+  return w[0] + (w[1] << 16);
+}
+
+std::vector<std::string> PointLabels(const C3dParameters& params, size_t count) {
+  std::vector<std::string> labels;
+  // Vicon: LABELS holds the first 255, LABELS2, LABELS3... the rest.
+  for (int k = 1; labels.size() < count; ++k) {
+    const C3dParameter* p =
+        params.Find("POINT", k == 1 ? std::string("LABELS") : "LABELS" + std::to_string(k));
+    if (p == nullptr) break;
+    for (auto& s : p->AsStrings()) labels.push_back(s);
+  }
+  labels.resize(std::min(labels.size(), count));
+  for (size_t i = labels.size(); i < count; ++i) labels.push_back("Point" + std::to_string(i + 1));
+  return labels;
+}
+
+std::vector<Event> EventsFromParameters(const C3dParameters& params, double rate_hz,
+                                        int64_t first_frame) {
+  std::vector<Event> events;
+  const C3dParameter* times = params.Find("EVENT", "TIMES");
+  if (times == nullptr) return events;
+  const std::vector<double> t = times->AsNumbers();
+  size_t n = t.size() / 2;
+  const double used = NumberOr(params, "EVENT", "USED", static_cast<double>(n));
+  n = std::min(n, static_cast<size_t>(std::max(0.0, used)));
+  auto strings = [&](const char* name) {
+    const C3dParameter* p = params.Find("EVENT", name);
+    return p ? p->AsStrings() : std::vector<std::string>{};
+  };
+  const auto labels = strings("LABELS");
+  const auto contexts = strings("CONTEXTS");
+  const auto descriptions = strings("DESCRIPTIONS");
+  const auto subjects = strings("SUBJECTS");
+  // C3D event times count from frame 1 at 0 s; ours from the take's first frame.
+  const double t0 = rate_hz > 0 ? static_cast<double>(first_frame - 1) / rate_hz : 0.0;
+  for (size_t i = 0; i < n; ++i) {
+    Event e;
+    e.kind = EventKind::kMark;
+    e.time_s = t[2 * i] * 60.0 + t[2 * i + 1] - t0;
+    if (i < labels.size()) e.label = labels[i];
+    if (i < contexts.size()) e.context = contexts[i];
+    if (i < descriptions.size()) e.description = descriptions[i];
+    if (i < subjects.size()) e.subject = subjects[i];
+    if (e.context == "Take" && e.label == "Start") e.kind = EventKind::kTakeStart;
+    if (e.context == "Take" && e.label == "Stop") e.kind = EventKind::kTakeStop;
+    events.push_back(e);
+  }
+  return events;
+}
+
+// Take start/stop travel as context "Take", label "Start"/"Stop" (how Vicon names its own).
+std::string C3dEventLabel(const Event& e) {
+  if (e.kind == EventKind::kTakeStart) return "Start";
+  if (e.kind == EventKind::kTakeStop) return "Stop";
+  return e.label;
+}
+
+void SetEventParameters(C3dParameters& params, const std::vector<Event>& events, double rate_hz,
+                        int64_t first_frame) {
+  if (events.empty()) {
+    if (params.FindGroup("EVENT") != nullptr) params.Set("EVENT", C3dParameter::Int16s("USED", {0}));
+    return;
+  }
+  const double t0 = rate_hz > 0 ? static_cast<double>(first_frame - 1) / rate_hz : 0.0;
+  std::vector<float> times;
+  std::vector<std::string> labels, contexts, descriptions, subjects;
+  for (const Event& e : events) {
+    const double t = e.time_s + t0;
+    const double minutes = std::floor(t / 60.0);
+    times.push_back(static_cast<float>(minutes));
+    times.push_back(static_cast<float>(t - 60.0 * minutes));
+    const bool take = e.kind == EventKind::kTakeStart || e.kind == EventKind::kTakeStop;
+    const std::string context = take ? "Take" : e.context;
+    labels.push_back(C3dEventLabel(e));
+    contexts.push_back(context);
+    descriptions.push_back(e.description);
+    subjects.push_back(e.subject);
+  }
+  const int n = static_cast<int>(events.size());
+  auto width_of = [&](const char* name) {
+    const C3dParameter* p = params.Find("EVENT", name);
+    return p && p->type == C3dType::kChar && !p->dims.empty() ? p->dims[0] : 0;
+  };
+  params.Set("EVENT", C3dParameter::Int16s("USED", {n}));
+  params.Set("EVENT", C3dParameter::Floats("TIMES", times, {2, n}));
+  params.Set("EVENT", C3dParameter::Strings("LABELS", labels, width_of("LABELS")));
+  params.Set("EVENT", C3dParameter::Strings("CONTEXTS", contexts, width_of("CONTEXTS")));
+  params.Set("EVENT", C3dParameter::Strings("DESCRIPTIONS", descriptions, width_of("DESCRIPTIONS")));
+  params.Set("EVENT", C3dParameter::Strings("SUBJECTS", subjects, width_of("SUBJECTS")));
+  // Per-event arrays whose count no longer matches would describe other events: drop them.
+  if (const C3dGroup* g = params.FindGroup("EVENT")) {
+    std::vector<std::string> stale;
+    for (const auto& p : g->parameters) {
+      if (!p.dims.empty() && p.type != C3dType::kChar && p.dims.back() != n &&
+          !IEquals(p.name, "TIMES")) {
+        stale.push_back(p.name);
+      }
+    }
+    for (const auto& s : stale) params.Remove("EVENT", s);
+  }
+}
+
+// ---- Data section decoding ------------------------------------------------------------------
+
+// Interprets the fourth word of a point (spec: high byte camera mask, low byte residual in units
+// of |POINT:SCALE|; a negative word marks an invalid point). facemo's own files carry the
+// provenance flags in the mask byte of zero-residual (computed) points: see docs/formats/c3d.md.
+inline void DecodeResidualWord(float word, float residual_unit, bool facemo_flags, float* residual,
+                               uint8_t* mask, uint8_t* flags) {
+  if (!(word > -32769.0f && word < 32768.0f) || word < 0.0f) {
+    *residual = -1.0f;
+    *mask = 0;
+    *flags = kSampleOccluded;
+    return;
+  }
+  const int w = static_cast<int>(word);
+  const int res = w & 0xff;
+  *mask = static_cast<uint8_t>((w >> 8) & 0xff);
+  *residual = static_cast<float>(res) * residual_unit;
+  // The specification reserves a zero residual for computed (interpolated) points, but Vicon
+  // Nexus (vicon-markers_analogs.c3d) and others write 0 for measured points too. So provenance
+  // is read only from facemo's own files, which mark it explicitly (FACEMO:FLAGS_IN_MASK).
+  if (res == 0 && facemo_flags) {
+    *flags = *mask;  // filled | interpolated | spike (| occluded before filling)
+    *mask = 0;
+  } else {
+    *flags = 0;  // measured
+  }
+}
+
+template <C3dProcessor kProc, bool kFloat>
+void DecodeFrames(const uint8_t* src, int64_t frames, int points, int analog_values,
+                  float point_scale, float residual_unit, bool facemo_flags, float* pos,
+                  float* residual, uint8_t* mask, uint8_t* flags, float* analog) {
+  constexpr size_t kWord = kFloat ? 4 : 2;
+  auto load = [](const uint8_t* p) -> float {
+    if constexpr (kFloat) {
+      return LoadFloat(p, kProc);
+    } else {
+      return static_cast<float>(LoadI16(p, kProc));
+    }
+  };
+  for (int64_t f = 0; f < frames; ++f) {
+    for (int m = 0; m < points; ++m) {
+      const float x = load(src), y = load(src + kWord), z = load(src + 2 * kWord);
+      const float w = load(src + 3 * kWord);
+      src += 4 * kWord;
+      DecodeResidualWord(w, residual_unit, facemo_flags, residual, mask, flags);
+      if (!SampleHasPosition(*flags)) {
+        pos[0] = pos[1] = pos[2] = 0.0f;
+      } else if constexpr (kFloat) {
+        pos[0] = x;
+        pos[1] = y;
+        pos[2] = z;
+      } else {
+        pos[0] = x * point_scale;
+        pos[1] = y * point_scale;
+        pos[2] = z * point_scale;
+      }
+      pos += 3;
+      ++residual;
+      ++mask;
+      ++flags;
+    }
+    for (int a = 0; a < analog_values; ++a) {
+      *analog++ = load(src);
+      src += kWord;
+    }
+  }
+}
+
+using DecodeFn = void (*)(const uint8_t*, int64_t, int, int, float, float, bool, float*, float*,
+                          uint8_t*, uint8_t*, float*);
+
+DecodeFn PickDecoder(C3dProcessor proc, bool is_float) {
+  switch (proc) {
+    case C3dProcessor::kIntel:
+      return is_float ? DecodeFrames<C3dProcessor::kIntel, true>
+                      : DecodeFrames<C3dProcessor::kIntel, false>;
+    case C3dProcessor::kDec:
+      return is_float ? DecodeFrames<C3dProcessor::kDec, true>
+                      : DecodeFrames<C3dProcessor::kDec, false>;
+    case C3dProcessor::kMips:
+      return is_float ? DecodeFrames<C3dProcessor::kMips, true>
+                      : DecodeFrames<C3dProcessor::kMips, false>;
+  }
+  return nullptr;
+}
+
+bool ValidProcessorByte(uint8_t b) { return b >= 84 && b <= 86; }
+
+}  // namespace
+
+// ---- Public types ---------------------------------------------------------------------------
+
+const char* C3dProcessorName(C3dProcessor p) {
+  switch (p) {
+    case C3dProcessor::kIntel:
+      return "Intel";
+    case C3dProcessor::kDec:
+      return "DEC";
+    case C3dProcessor::kMips:
+      return "SGI/MIPS";
+  }
+  return "?";
+}
+
+size_t C3dParameter::element_count() const {
+  size_t n = 1;
+  for (int d : dims) n *= static_cast<size_t>(d);
+  return n;
+}
+
+std::vector<double> C3dParameter::AsNumbers() const {
+  std::vector<double> out;
+  const size_t n = std::min(element_count(), bytes.size() / element_size());
+  out.reserve(n);
+  for (size_t i = 0; i < n; ++i) {
+    switch (type) {
+      case C3dType::kChar:
+        return {};
+      case C3dType::kByte:
+        out.push_back(static_cast<int8_t>(bytes[i]));
+        break;
+      case C3dType::kInt16: {
+        int16_t v;
+        std::memcpy(&v, &bytes[2 * i], 2);
+        out.push_back(v);
+        break;
+      }
+      case C3dType::kFloat: {
+        float v;
+        std::memcpy(&v, &bytes[4 * i], 4);
+        out.push_back(v);
+        break;
+      }
+    }
+  }
+  return out;
+}
+
+std::vector<uint32_t> C3dParameter::AsUnsigned() const {
+  std::vector<uint32_t> out;
+  if (type == C3dType::kInt16) {
+    for (size_t i = 0; 2 * i + 1 < bytes.size(); ++i) {
+      uint16_t v;
+      std::memcpy(&v, &bytes[2 * i], 2);
+      out.push_back(v);
+    }
+  } else if (type == C3dType::kByte) {
+    for (uint8_t b : bytes) out.push_back(b);
+  } else {
+    for (double d : AsNumbers()) out.push_back(d > 0 ? static_cast<uint32_t>(d) : 0u);
+  }
+  return out;
+}
+
+std::vector<std::string> C3dParameter::AsStrings() const {
+  if (type != C3dType::kChar) return {};
+  if (dims.empty()) return {TrimRight(std::string(bytes.begin(), bytes.end()))};
+  const size_t width = static_cast<size_t>(dims[0]);
+  std::vector<std::string> out;
+  if (width == 0) return out;
+  for (size_t start = 0; start + width <= bytes.size(); start += width) {
+    out.push_back(TrimRight(std::string(bytes.begin() + static_cast<long>(start),
+                                        bytes.begin() + static_cast<long>(start + width))));
+  }
+  return out;
+}
+
+C3dParameter C3dParameter::Int16s(std::string name, const std::vector<int>& values,
+                                  std::vector<int> dims) {
+  C3dParameter p;
+  p.name = std::move(name);
+  p.type = C3dType::kInt16;
+  p.dims = dims.empty() && values.size() != 1 ? std::vector<int>{static_cast<int>(values.size())}
+                                              : std::move(dims);
+  p.bytes.resize(values.size() * 2);
+  for (size_t i = 0; i < values.size(); ++i) {
+    const int16_t v = static_cast<int16_t>(values[i]);
+    std::memcpy(&p.bytes[2 * i], &v, 2);
+  }
+  return p;
+}
+
+C3dParameter C3dParameter::Floats(std::string name, const std::vector<float>& values,
+                                  std::vector<int> dims) {
+  C3dParameter p;
+  p.name = std::move(name);
+  p.type = C3dType::kFloat;
+  p.dims = dims.empty() && values.size() != 1 ? std::vector<int>{static_cast<int>(values.size())}
+                                              : std::move(dims);
+  p.bytes.resize(values.size() * 4);
+  std::memcpy(p.bytes.data(), values.data(), p.bytes.size());
+  return p;
+}
+
+C3dParameter C3dParameter::Strings(std::string name, const std::vector<std::string>& values,
+                                   int width) {
+  C3dParameter p;
+  p.name = std::move(name);
+  p.type = C3dType::kChar;
+  size_t w = static_cast<size_t>(std::max(width, 1));
+  for (const auto& s : values) w = std::max(w, s.size());
+  w = std::min<size_t>(w, 255);
+  p.dims = {static_cast<int>(w), static_cast<int>(values.size())};
+  p.bytes.assign(w * values.size(), ' ');
+  for (size_t i = 0; i < values.size(); ++i) {
+    std::memcpy(&p.bytes[i * w], values[i].data(), std::min(w, values[i].size()));
+  }
+  return p;
+}
+
+const C3dParameter* C3dGroup::Find(const std::string& parameter) const {
+  for (const auto& p : parameters) {
+    if (IEquals(p.name, parameter)) return &p;
+  }
+  return nullptr;
+}
+
+const C3dGroup* C3dParameters::FindGroup(const std::string& group) const {
+  for (const auto& g : groups) {
+    if (IEquals(g.name, group)) return &g;
+  }
+  return nullptr;
+}
+
+const C3dParameter* C3dParameters::Find(const std::string& group,
+                                        const std::string& parameter) const {
+  const C3dGroup* g = FindGroup(group);
+  return g ? g->Find(parameter) : nullptr;
+}
+
+void C3dParameters::Set(const std::string& group, C3dParameter parameter) {
+  auto it = std::find_if(groups.begin(), groups.end(),
+                         [&](const C3dGroup& g) { return IEquals(g.name, group); });
+  if (it == groups.end()) {
+    C3dGroup g;
+    int id = 1;
+    for (const auto& existing : groups) id = std::max(id, existing.id + 1);
+    g.id = id;
+    g.name = Upper(group);
+    groups.push_back(g);
+    it = groups.end() - 1;
+  }
+  for (auto& p : it->parameters) {
+    if (IEquals(p.name, parameter.name)) {
+      parameter.description = parameter.description.empty() ? p.description : parameter.description;
+      parameter.locked = p.locked;
+      parameter.name = p.name;
+      p = std::move(parameter);
+      return;
+    }
+  }
+  it->parameters.push_back(std::move(parameter));
+}
+
+void C3dParameters::Remove(const std::string& group, const std::string& parameter) {
+  for (auto& g : groups) {
+    if (!IEquals(g.name, group)) continue;
+    std::erase_if(g.parameters, [&](const C3dParameter& p) { return IEquals(p.name, parameter); });
+  }
+}
+
+// ---- Reading --------------------------------------------------------------------------------
+
+C3dFile ReadC3d(const std::filesystem::path& path, const C3dReadOptions& options) {
+  InFile in(path);
+  const std::string& name = in.path();
+  C3dFile out;
+  if (in.size() < kBlock) {
+    throw Error(name + ": header: expected a 512-byte C3D header, found a " +
+                std::to_string(in.size()) + "-byte file");
+  }
+  uint8_t header[kBlock];
+  in.ReadAt(0, header, kBlock, "header");
+  if (header[1] != kParameterKey) {
+    throw Error(name + ": header byte 2: expected the C3D key 0x50, found 0x" +
+                [&] { char b[8]; std::snprintf(b, sizeof b, "%02x", header[1]); return std::string(b); }() +
+                " (not a C3D file)");
+  }
+  const uint64_t block_count = in.size() / kBlock;
+
+  // The parameter section: header word 1 points at it. Quirk: some writers leave a wrong pointer;
+  // then look for the first block that starts with a valid parameter-section header.
+  uint64_t param_block = header[0];
+  uint8_t ph[4] = {0, 0, 0, 0};
+  auto param_header_ok = [&](uint64_t block) {
+    if (block < 2 || block > block_count) return false;
+    in.ReadAt((block - 1) * kBlock, ph, 4, "parameter section header");
+    return ValidProcessorByte(ph[3]) && ph[2] > 0;
+  };
+  if (!param_header_ok(param_block)) {
+    uint64_t found = 0;
+    for (uint64_t b = 2; b <= std::min<uint64_t>(block_count, 64) && found == 0; ++b) {
+      if (param_header_ok(b) && ph[1] == kParameterKey) found = b;
+    }
+    if (found == 0) {
+      throw Error(name + ": header word 1: expected the block of a parameter section (processor "
+                  "type 84, 85 or 86), found block " + std::to_string(param_block) +
+                  " and no parameter section in the first 64 blocks");
+    }
+    out.warnings.push_back("header points at parameter block " + std::to_string(param_block) +
+                           ", found the parameter section at block " + std::to_string(found));
+    param_block = found;
+    param_header_ok(param_block);
+  }
+  out.processor = static_cast<C3dProcessor>(ph[3]);
+  const C3dProcessor proc = out.processor;
+
+  // Header words (1-based numbering of the specification).
+  auto word = [&](int n) { return LoadU16(&header[2 * (n - 1)], proc); };
+  auto header_float = [&](int n) { return LoadFloat(&header[2 * (n - 1)], proc); };
+  const uint32_t header_points = word(2);
+  const uint32_t header_analog_per_frame = word(3);
+  const uint32_t header_first = word(4);
+  const uint32_t header_last = word(5);
+  out.max_interpolation_gap = word(6);
+  const float header_scale = header_float(7);
+  const uint32_t header_data_start = word(9);
+  const uint32_t header_analog_samples = word(10);
+  const float header_rate = header_float(11);
+
+  // The parameter section spans the blocks between its start and the data. Quirks: the block
+  // count in the section header can be too small (BTK's parameterOverflow.c3d: the parameters
+  // run on past it) or too large (dec-first-frame-zero.c3d announces 8 blocks before data at
+  // block 5); the data start decides when it lies after the section start.
+  uint64_t param_blocks = ph[2];
+  if (header_data_start > param_block && header_data_start - param_block != param_blocks) {
+    out.warnings.push_back("parameter section header announces " + std::to_string(param_blocks) +
+                           " blocks, the data starts " + std::to_string(header_data_start - param_block) +
+                           " blocks after it; the latter is used");
+    param_blocks = header_data_start - param_block;
+  }
+  if (param_block - 1 + param_blocks > block_count) {
+    out.warnings.push_back("parameter section announces " + std::to_string(param_blocks) +
+                           " blocks, the file holds " + std::to_string(block_count - param_block + 1));
+    param_blocks = block_count - param_block + 1;
+  }
+  std::vector<uint8_t> section(param_blocks * kBlock);
+  in.ReadAt((param_block - 1) * kBlock, section.data(), section.size(), "parameter section");
+  out.parameters = WithContext(name + ": parameter section", [&] {
+    return ParseParameters(section, proc, name, out.warnings);
+  });
+  const C3dParameters& params = out.parameters;
+
+  // Layout: parameters are authoritative where present; the header is the fallback.
+  const uint32_t point_count = FirstUnsigned(params, "POINT", "USED", header_points);
+  out.point_scale = NumberOr(params, "POINT", "SCALE", header_scale);
+  if (out.point_scale == 0.0) out.point_scale = header_scale != 0.0f ? header_scale : -1.0;
+  const bool is_float = out.point_scale < 0.0;
+  double rate = NumberOr(params, "POINT", "RATE", header_rate);
+  if (!(rate > 0.0)) rate = header_rate;
+
+  int64_t first = header_first;
+  int64_t last = header_last;
+  if (auto start = TwoWordField(params, "ACTUAL_START_FIELD")) first = *start;
+  if (auto end = TwoWordField(params, "ACTUAL_END_FIELD")) last = *end;
+  int64_t frames = last >= first ? last - first + 1 : 0;
+  if (header_first == 0 && header_last == 0) frames = 0;
+
+  // Analog layout. Header word 3 is channels x samples per frame.
+  const C3dParameter* analog_used = params.Find("ANALOG", "USED");
+  uint32_t channels = FirstUnsigned(params, "ANALOG", "USED", 0);
+  uint32_t samples_per_frame = header_analog_samples;
+  const double analog_rate = NumberOr(params, "ANALOG", "RATE", 0.0);
+  if (samples_per_frame == 0 && channels > 0 && rate > 0 && analog_rate > 0) {
+    samples_per_frame = static_cast<uint32_t>(std::lround(analog_rate / rate));
+  }
+  if (analog_used == nullptr && samples_per_frame > 0) {
+    channels = header_analog_per_frame / samples_per_frame;
+  }
+  if (channels * samples_per_frame != header_analog_per_frame && header_analog_per_frame != 0) {
+    out.warnings.push_back("header word 3 says " + std::to_string(header_analog_per_frame) +
+                           " analog values per frame, ANALOG:USED x samples per frame gives " +
+                           std::to_string(channels * samples_per_frame) + "; the header is used");
+    if (samples_per_frame > 0 && header_analog_per_frame % samples_per_frame == 0) {
+      channels = header_analog_per_frame / samples_per_frame;
+    } else {
+      samples_per_frame = header_analog_per_frame;
+      channels = 1;
+    }
+  }
+  if (channels == 0) samples_per_frame = 0;
+  out.analog_channel_count = static_cast<int>(channels);
+  out.analog_samples_per_frame = static_cast<int>(samples_per_frame);
+
+  // Data section start: POINT:DATA_START, else header word 9; they should agree.
+  uint64_t data_start = header_data_start;
+  if (params.Find("POINT", "DATA_START") != nullptr) {
+    const uint32_t v = FirstUnsigned(params, "POINT", "DATA_START", 0);
+    if (v != data_start && v > 0) {
+      out.warnings.push_back("POINT:DATA_START (" + std::to_string(v) + ") differs from header "
+                             "word 9 (" + std::to_string(data_start) + "); the header is used");
+    }
+  }
+  if (data_start < param_block + param_blocks && frames > 0) {
+    throw Error(name + ": header word 9: expected the data to start after the parameter section "
+                "(block " + std::to_string(param_block + param_blocks) + " or later), found block " +
+                std::to_string(data_start));
+  }
+
+  out.points.labels = PointLabels(params, point_count);
+  out.points.rate_hz = rate;
+  out.points.first_frame = first;
+  out.events = EventsFromParameters(params, rate, first);
+  if (out.events.empty() && params.Find("EVENT", "TIMES") == nullptr && LoadU16(&header[2 * 149], proc) == 12345) {
+    // Header event block (words 150-234): up to 18 events with 4-character labels.
+    const int n = std::min<int>(LoadU16(&header[2 * 150], proc), kHeaderEventCapacity);
+    for (int i = 0; i < n; ++i) {
+      Event e;
+      e.time_s = LoadFloat(&header[304 + 4 * i], proc) - (first - 1) / (rate > 0 ? rate : 1.0);
+      e.label = TrimRight(std::string(reinterpret_cast<const char*>(&header[396 + 4 * i]), 4));
+      out.events.push_back(e);
+    }
+  }
+
+  // Bound every allocation by what the file holds.
+  const uint64_t word_bytes = is_float ? 4 : 2;
+  const uint64_t frame_bytes =
+      (static_cast<uint64_t>(point_count) * 4 + static_cast<uint64_t>(channels) * samples_per_frame) *
+      word_bytes;
+  const uint64_t data_offset = data_start > 0 ? (data_start - 1) * kBlock : 0;
+  const uint64_t available = in.size() > data_offset ? in.size() - data_offset : 0;
+  if (frame_bytes > 0 && static_cast<uint64_t>(frames) * frame_bytes > available) {
+    const int64_t complete = static_cast<int64_t>(available / frame_bytes);
+    const std::string msg = "data section: header and parameters describe " +
+                            std::to_string(frames) + " frames of " + std::to_string(frame_bytes) +
+                            " bytes, the file holds " + std::to_string(complete) + " complete frames";
+    if (!options.allow_truncated) throw Error(name + ": " + msg + " (file truncated?)");
+    out.warnings.push_back(msg + "; the complete frames are kept");
+    frames = complete;
+  }
+  if (!options.read_data) {
+    out.points.frame_count = frames;
+    return out;
+  }
+
+  out.points.Resize(frames);
+  out.analog_raw.assign(static_cast<size_t>(frames) * channels * samples_per_frame, 0.0f);
+  const bool facemo_flags = NumberOr(params, "FACEMO", "FLAGS_IN_MASK", 0.0) == 1.0;
+  const float residual_unit = static_cast<float>(std::fabs(out.point_scale));
+  const DecodeFn decode = PickDecoder(proc, is_float);
+  // Stream the data section through a bounded buffer: peak memory stays near the decoded arrays.
+  const int64_t chunk_frames =
+      frame_bytes > 0 ? std::max<int64_t>(1, static_cast<int64_t>((8u << 20) / frame_bytes)) : 0;
+  std::vector<uint8_t> buffer(static_cast<size_t>(std::min<int64_t>(chunk_frames, frames)) * frame_bytes);
+  in.Seek(data_offset);
+  const size_t pts = point_count;
+  const size_t analog_per_frame = static_cast<size_t>(channels) * samples_per_frame;
+  for (int64_t f0 = 0; f0 < frames && frame_bytes > 0; f0 += chunk_frames) {
+    const int64_t n = std::min(chunk_frames, frames - f0);
+    in.ReadNext(buffer.data(), static_cast<size_t>(n) * frame_bytes, "data section");
+    const size_t s = static_cast<size_t>(f0) * pts;
+    decode(buffer.data(), n, static_cast<int>(pts), static_cast<int>(analog_per_frame),
+           static_cast<float>(out.point_scale), residual_unit, facemo_flags,
+           out.points.positions_mm.data() + 3 * s, out.points.residuals_mm.data() + s,
+           out.points.camera_masks.data() + s, out.points.flags.data() + s,
+           out.analog_raw.data() + static_cast<size_t>(f0) * analog_per_frame);
+  }
+  // ANALOG:FORMAT "UNSIGNED": int16 words hold unsigned values.
+  if (const C3dParameter* fmt = params.Find("ANALOG", "FORMAT");
+      fmt && !is_float && !fmt->AsStrings().empty() && IEquals(fmt->AsStrings()[0], "UNSIGNED")) {
+    for (float& v : out.analog_raw) {
+      if (v < 0) v += 65536.0f;
+    }
+  }
+  return out;
+}
+
+AnalogChannels DecodeAnalog(const C3dFile& file) {
+  AnalogChannels a;
+  const size_t channels = static_cast<size_t>(file.analog_channel_count);
+  const C3dParameters& params = file.parameters;
+  a.rate_hz = file.points.rate_hz * file.analog_samples_per_frame;
+  a.sample_count = channels ? static_cast<int64_t>(file.analog_raw.size() / channels) : 0;
+  const C3dParameter* labels = params.Find("ANALOG", "LABELS");
+  const C3dParameter* units = params.Find("ANALOG", "UNITS");
+  std::vector<std::string> l = labels ? labels->AsStrings() : std::vector<std::string>{};
+  std::vector<std::string> u = units ? units->AsStrings() : std::vector<std::string>{};
+  const double gen_scale = NumberOr(params, "ANALOG", "GEN_SCALE", 1.0);
+  std::vector<double> scale(channels), offset(channels);
+  for (size_t c = 0; c < channels; ++c) {
+    a.labels.push_back(c < l.size() ? l[c] : "Analog" + std::to_string(c + 1));
+    a.units.push_back(c < u.size() ? u[c] : "");
+    scale[c] = NumberOr(params, "ANALOG", "SCALE", 1.0, c) * gen_scale;
+    offset[c] = NumberOr(params, "ANALOG", "OFFSET", 0.0, c);
+  }
+  a.values.resize(file.analog_raw.size());
+  for (size_t i = 0; i < a.values.size(); ++i) {
+    const size_t c = i % channels;
+    a.values[i] = static_cast<float>((file.analog_raw[i] - offset[c]) * scale[c]);
+  }
+  return a;
+}
+
+// ---- Writing --------------------------------------------------------------------------------
+
+void WriteC3d(const std::filesystem::path& path, const C3dFile& file,
+              const C3dWriteOptions& options) {
+  const MarkerTrajectories& pts = file.points;
+  pts.Validate(path.string() + ": points");
+  const C3dProcessor proc = options.processor;
+  const size_t points = pts.labels.size();
+  const size_t channels = static_cast<size_t>(file.analog_channel_count);
+  const size_t spf = channels ? static_cast<size_t>(file.analog_samples_per_frame) : 0;
+  const int64_t frames = pts.frame_count;
+  if (file.analog_raw.size() != static_cast<size_t>(frames) * channels * spf) {
+    ThrowFieldError(path.string(), "analog_raw",
+                    std::to_string(static_cast<size_t>(frames) * channels * spf) + " samples",
+                    std::to_string(file.analog_raw.size()));
+  }
+  if (points > 65535) ThrowFieldError(path.string(), "points", "at most 65535", std::to_string(points));
+  if (pts.first_frame < 0 && frames > 0) {
+    ThrowFieldError(path.string(), "first_frame", ">= 0 (C3D counts frames from 1; 0 is seen)",
+                    std::to_string(pts.first_frame));
+  }
+
+  // Residual unit and, for integer data, the coordinate scale.
+  float max_abs = 0.0f, max_res = 0.0f;
+  bool any_flags = false;
+  for (size_t i = 0; i < pts.flags.size(); ++i) {
+    if (!SampleHasPosition(pts.flags[i])) continue;
+    for (int k = 0; k < 3; ++k) max_abs = std::max(max_abs, std::fabs(pts.positions_mm[3 * i + k]));
+    max_res = std::max(max_res, pts.residuals_mm[i]);
+    any_flags = any_flags || (pts.flags[i] & (kSampleFilled | kSampleInterpolated | kSampleSpike));
+  }
+  double scale = std::fabs(file.point_scale);
+  if (!options.float_data) {
+    // Keep the file's scale when every coordinate fits in int16 with it; else fit the data.
+    if (scale == 0.0 || max_abs / scale > 32767.0) scale = std::max(max_abs / 32000.0, 1e-4);
+  } else if (scale == 0.0 || max_res / scale > 255.0) {
+    scale = std::max(max_res / 255.0, 0.01);
+  }
+  const float signed_scale = static_cast<float>(options.float_data ? -scale : scale);
+  const float residual_unit = static_cast<float>(scale);
+
+  C3dParameters params = file.parameters;
+  params.Set("POINT", C3dParameter::Int16s("USED", {static_cast<int>(static_cast<int16_t>(points))}));
+  params.Set("POINT", C3dParameter::Floats("SCALE", {signed_scale}));
+  params.Set("POINT", C3dParameter::Floats("RATE", {static_cast<float>(pts.rate_hz)}));
+  params.Set("POINT", C3dParameter::Int16s(
+                          "FRAMES", {static_cast<int>(static_cast<int16_t>(std::min<int64_t>(frames, 65535)))}));
+  {
+    std::vector<std::string> head(pts.labels.begin(),
+                                  pts.labels.begin() + static_cast<long>(std::min<size_t>(points, 255)));
+    const C3dParameter* old = params.Find("POINT", "LABELS");
+    const int width = old && old->type == C3dType::kChar && !old->dims.empty() ? old->dims[0] : 0;
+    params.Set("POINT", C3dParameter::Strings("LABELS", head, width));
+    for (size_t k = 2, start = 255; start < points || params.Find("POINT", "LABELS" + std::to_string(k));
+         ++k, start += 255) {
+      if (start >= points) {
+        params.Remove("POINT", "LABELS" + std::to_string(k));
+        continue;
+      }
+      std::vector<std::string> part(pts.labels.begin() + static_cast<long>(start),
+                                    pts.labels.begin() + static_cast<long>(std::min(points, start + 255)));
+      params.Set("POINT", C3dParameter::Strings("LABELS" + std::to_string(k), part, width));
+    }
+  }
+  if (channels > 0 || params.FindGroup("ANALOG") != nullptr) {
+    params.Set("ANALOG", C3dParameter::Int16s("USED", {static_cast<int>(static_cast<int16_t>(channels))}));
+    params.Set("ANALOG", C3dParameter::Floats("RATE", {static_cast<float>(pts.rate_hz * static_cast<double>(spf))}));
+  }
+  const int64_t last = pts.first_frame + frames - 1;
+  if (last > 65535 || params.Find("TRIAL", "ACTUAL_START_FIELD") != nullptr) {
+    auto two_words = [](int64_t v) {
+      const uint32_t u = static_cast<uint32_t>(v);
+      return std::vector<int>{static_cast<int16_t>(u & 0xffff), static_cast<int16_t>(u >> 16)};
+    };
+    params.Set("TRIAL", C3dParameter::Int16s("ACTUAL_START_FIELD", two_words(pts.first_frame), {2}));
+    params.Set("TRIAL", C3dParameter::Int16s("ACTUAL_END_FIELD", two_words(std::max<int64_t>(last, 0)), {2}));
+  }
+  SetEventParameters(params, file.events, pts.rate_hz, pts.first_frame);
+  if (any_flags || params.Find("FACEMO", "FLAGS_IN_MASK") != nullptr) {
+    params.Set("FACEMO", C3dParameter::Int16s("FLAGS_IN_MASK", {1}));
+  }
+  const bool write_flags = params.Find("FACEMO", "FLAGS_IN_MASK") != nullptr;
+
+  // Parameter section; DATA_START depends on its size, and its size does not depend on the value.
+  params.Set("POINT", C3dParameter::Int16s("DATA_START", {0}));
+  std::vector<uint8_t> param_bytes(4);
+  AppendParameterBytes(param_bytes, params, proc);
+  const size_t param_blocks = (param_bytes.size() + kBlock - 1) / kBlock;
+  if (param_blocks > 255) {
+    throw Error(path.string() + ": parameter section: expected at most 255 blocks, needs " +
+                std::to_string(param_blocks));
+  }
+  const size_t data_start = 2 + param_blocks;
+  if (data_start > 65535) throw Error(path.string() + ": data start block exceeds 65535");
+  params.Set("POINT", C3dParameter::Int16s("DATA_START", {static_cast<int>(static_cast<int16_t>(data_start))}));
+  param_bytes.assign(4, 0);
+  AppendParameterBytes(param_bytes, params, proc);
+  param_bytes[0] = 1;
+  param_bytes[1] = kParameterKey;
+  param_bytes[2] = static_cast<uint8_t>(param_blocks);
+  param_bytes[3] = static_cast<uint8_t>(proc);
+  param_bytes.resize(param_blocks * kBlock, 0);
+
+  uint8_t header[kBlock] = {};
+  auto put_word = [&](int n, uint16_t v) { StoreU16(&header[2 * (n - 1)], v, proc); };
+  auto put_float = [&](int n, float v) { StoreFloat(&header[2 * (n - 1)], v, proc); };
+  header[0] = 2;
+  header[1] = kParameterKey;
+  put_word(2, static_cast<uint16_t>(points));
+  put_word(3, static_cast<uint16_t>(channels * spf));
+  put_word(4, static_cast<uint16_t>(std::clamp<int64_t>(pts.first_frame, 0, 65535)));
+  put_word(5, static_cast<uint16_t>(std::clamp<int64_t>(last, 0, 65535)));
+  put_word(6, static_cast<uint16_t>(file.max_interpolation_gap));
+  put_float(7, signed_scale);
+  put_word(9, static_cast<uint16_t>(data_start));
+  put_word(10, static_cast<uint16_t>(spf));
+  put_float(11, static_cast<float>(pts.rate_hz));
+  put_word(150, 12345);  // 4-character event labels in the header event block
+  const int header_events = std::min<int>(static_cast<int>(file.events.size()), kHeaderEventCapacity);
+  put_word(151, static_cast<uint16_t>(header_events));
+  for (int i = 0; i < header_events; ++i) {
+    const Event& e = file.events[static_cast<size_t>(i)];
+    StoreFloat(&header[304 + 4 * i],
+               static_cast<float>(e.time_s + (pts.first_frame - 1) / pts.rate_hz), proc);
+    header[376 + i] = 1;  // displayed
+    std::string label = C3dEventLabel(e).substr(0, 4);
+    label.resize(4, ' ');
+    std::memcpy(&header[396 + 4 * i], label.data(), 4);
+  }
+
+  const size_t word_bytes = options.float_data ? 4 : 2;
+  const size_t frame_bytes = (points * 4 + channels * spf) * word_bytes;
+  const bool analog_unsigned = [&] {
+    const C3dParameter* fmt = params.Find("ANALOG", "FORMAT");
+    return fmt && !fmt->AsStrings().empty() && IEquals(fmt->AsStrings()[0], "UNSIGNED");
+  }();
+  AtomicFile out(path);
+  out.Write(header, kBlock);
+  out.Write(param_bytes.data(), param_bytes.size());
+  const int64_t chunk_frames = frame_bytes ? std::max<int64_t>(1, (8 << 20) / static_cast<int64_t>(frame_bytes)) : 0;
+  std::vector<uint8_t> buffer(static_cast<size_t>(std::min(chunk_frames, frames)) * frame_bytes);
+  auto put = [&](uint8_t*& dst, float v) {
+    if (options.float_data) {
+      StoreFloat(dst, v, proc);
+    } else {
+      StoreI16(dst, static_cast<int16_t>(std::clamp(std::lround(v), -32768L, 32767L)), proc);
+    }
+    dst += word_bytes;
+  };
+  const float inv_scale = static_cast<float>(1.0 / scale);
+  for (int64_t f0 = 0; f0 < frames && frame_bytes > 0; f0 += chunk_frames) {
+    const int64_t n = std::min(chunk_frames, frames - f0);
+    uint8_t* dst = buffer.data();
+    for (int64_t f = f0; f < f0 + n; ++f) {
+      for (size_t m = 0; m < points; ++m) {
+        const size_t s = static_cast<size_t>(f) * points + m;
+        const uint8_t fl = pts.flags[s];
+        const float* p = &pts.positions_mm[3 * s];
+        if (!SampleHasPosition(fl)) {
+          for (int k = 0; k < 3; ++k) put(dst, 0.0f);
+          put(dst, -1.0f);
+          continue;
+        }
+        const bool computed = (fl & (kSampleFilled | kSampleInterpolated)) != 0;
+        int res = computed ? 0 : static_cast<int>(std::lround(pts.residuals_mm[s] / residual_unit));
+        // A measured point keeps a residual of at least one unit: zero means "computed" in C3D.
+        if (!computed) res = std::clamp(res, write_flags ? 1 : 0, 255);
+        const int mask = computed && write_flags ? fl : pts.camera_masks[s];
+        const float w = static_cast<float>(((mask & 0x7f) << 8) | res);
+        for (int k = 0; k < 3; ++k) put(dst, options.float_data ? p[k] : p[k] * inv_scale);
+        put(dst, w);
+      }
+      for (size_t a = 0; a < channels * spf; ++a) {
+        float v = file.analog_raw[static_cast<size_t>(f) * channels * spf + a];
+        if (!options.float_data && analog_unsigned && v > 32767.0f) v -= 65536.0f;
+        put(dst, v);
+      }
+    }
+    out.Write(buffer.data(), static_cast<size_t>(n) * frame_bytes);
+  }
+  // Pad the data section to whole blocks, as most readers expect.
+  const size_t data_bytes = static_cast<size_t>(frames) * frame_bytes;
+  const size_t pad = (kBlock - data_bytes % kBlock) % kBlock;
+  const std::vector<uint8_t> zeros(pad, 0);
+  out.Write(zeros.data(), zeros.size());
+  out.Commit();
+}
+
+}  // namespace facemo

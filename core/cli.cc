@@ -1,0 +1,74 @@
+#include "core/cli.h"
+
+#include <cstdio>
+#include <iostream>
+
+#include "core/error.h"
+#include "core/version.h"
+
+namespace facemo {
+namespace {
+LogLevel g_level = LogLevel::kNormal;
+}
+
+void SetLogLevel(LogLevel level) { g_level = level; }
+LogLevel GetLogLevel() { return g_level; }
+
+void LogInfo(const std::string& message) {
+  if (g_level != LogLevel::kQuiet) std::fprintf(stderr, "%s\n", message.c_str());
+}
+void LogVerbose(const std::string& message) {
+  if (g_level == LogLevel::kVerbose) std::fprintf(stderr, "%s\n", message.c_str());
+}
+void LogWarning(const std::string& message) {
+  std::fprintf(stderr, "warning: %s\n", message.c_str());
+}
+
+std::string VersionString() {
+  return std::string("facemo ") + kFacemoVersion + " (git " + kFacemoGitRevision + ")";
+}
+
+Cli::Cli(const std::string& verb, const std::string& description)
+    : verb_(verb), app_(description, "facemo-" + verb) {
+  app_.set_version_flag("--version", VersionString());
+  app_.add_flag("-q,--quiet", quiet_, "print errors and warnings only");
+  app_.add_flag("-v,--verbose", verbose_, "print more detail on stderr");
+  app_.add_option("--progress", progress_mode_,
+                  "progress display: auto (bar on a terminal), bar, json (lines on stderr, "
+                  "docs/progress.md), none")
+      ->check(CLI::IsMember({"auto", "bar", "json", "none"}))
+      ->capture_default_str();
+  app_.get_formatter()->column_width(34);
+}
+
+int Cli::Run(int argc, char** argv, const std::function<void()>& body) {
+  try {
+    app_.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = app_.exit(e);  // prints help/version to stdout, errors to stderr
+    return code == 0 ? kExitOk : kExitUsage;
+  }
+  SetLogLevel(quiet_ ? LogLevel::kQuiet : verbose_ ? LogLevel::kVerbose : LogLevel::kNormal);
+  const ProgressMode mode = progress_mode_ == "bar"    ? ProgressMode::kBar
+                            : progress_mode_ == "json" ? ProgressMode::kJson
+                            : progress_mode_ == "none" || quiet_ ? ProgressMode::kNone
+                                                                 : ProgressMode::kAuto;
+  progress_ = std::make_unique<Progress>(mode);
+  try {
+    body();
+    progress_->End();
+    std::cout.flush();
+    return kExitOk;
+  } catch (const std::exception& e) {
+    progress_->End();
+    std::cout.flush();
+    std::fprintf(stderr, "facemo-%s: error: %s\n", verb_.c_str(), FormatErrorChain(e).c_str());
+    if (IsUsageError(e)) {
+      std::fprintf(stderr, "Run with --help for more information.\n");
+      return kExitUsage;
+    }
+    return kExitFailure;
+  }
+}
+
+}  // namespace facemo

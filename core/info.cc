@@ -1,0 +1,247 @@
+#include "core/info.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+#include "core/c3d.h"
+#include "core/error.h"
+#include "core/take.h"
+#include "core/trc.h"
+#include "core/wav.h"
+
+namespace facemo {
+namespace {
+
+std::string Lower(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+nlohmann::json MarkerSummary(const MarkerTrajectories& m) {
+  nlohmann::json j;
+  j["markers"] = m.marker_count();
+  j["labels"] = m.labels;
+  j["frames"] = m.frame_count;
+  j["first_frame"] = m.first_frame;
+  j["last_frame"] = m.first_frame + m.frame_count - 1;
+  j["rate_hz"] = m.rate_hz;
+  j["duration_s"] = m.rate_hz > 0 ? static_cast<double>(m.frame_count) / m.rate_hz : 0.0;
+  j["gap_fraction"] = m.GapFraction();
+  size_t filled = 0;
+  for (uint8_t f : m.flags) filled += (f & (kSampleFilled | kSampleInterpolated)) ? 1 : 0;
+  j["filled_samples"] = filled;
+  return j;
+}
+
+nlohmann::json EventsJson(const std::vector<Event>& events) {
+  nlohmann::json a = nlohmann::json::array();
+  for (const auto& e : events) {
+    a.push_back({{"kind", EventKindName(e.kind)}, {"time_s", e.time_s}, {"label", e.label}, {"context", e.context}});
+  }
+  return a;
+}
+
+nlohmann::json DescribeC3d(const std::filesystem::path& path) {
+  const C3dFile f = ReadC3d(path);
+  nlohmann::json j = MarkerSummary(f.points);
+  j["kind"] = "c3d";
+  j["processor"] = C3dProcessorName(f.processor);
+  j["data"] = f.point_scale < 0 ? "float" : "int16";
+  j["point_scale"] = f.point_scale;
+  const AnalogChannels a = DecodeAnalog(f);
+  j["analog"] = {{"channels", a.channel_count()}, {"rate_hz", a.rate_hz}, {"samples", a.sample_count}, {"labels", a.labels}};
+  j["events"] = EventsJson(f.events);
+  nlohmann::json groups = nlohmann::json::array();
+  for (const auto& g : f.parameters.groups) {
+    nlohmann::json names = nlohmann::json::array();
+    for (const auto& p : g.parameters) names.push_back(p.name);
+    groups.push_back({{"name", g.name}, {"parameters", names}});
+  }
+  j["parameter_groups"] = groups;
+  j["warnings"] = f.warnings;
+  return j;
+}
+
+nlohmann::json DescribeTrc(const std::filesystem::path& path) {
+  nlohmann::json j = MarkerSummary(ReadTrc(path));
+  j["kind"] = "trc";
+  return j;
+}
+
+nlohmann::json DescribeAudio(const std::filesystem::path& path) {
+  const AudioInfo a = ReadAudioInfo(path);
+  nlohmann::json j;
+  j["kind"] = "audio";
+  j["format"] = a.format;
+  j["sample_rate_hz"] = a.sample_rate_hz;
+  j["channels"] = a.channels;
+  j["frames"] = a.frame_count;
+  j["duration_s"] = a.sample_rate_hz ? static_cast<double>(a.frame_count) / a.sample_rate_hz : 0.0;
+  if (a.bext) {
+    j["bext"] = {{"time_reference", a.bext->time_reference},
+                 {"time_reference_s", a.sample_rate_hz ? static_cast<double>(a.bext->time_reference) / a.sample_rate_hz : 0.0},
+                 {"originator", a.bext->originator},
+                 {"description", a.bext->description},
+                 {"origination", a.bext->origination_date + " " + a.bext->origination_time}};
+  }
+  return j;
+}
+
+nlohmann::json DescribeTake(const std::filesystem::path& folder) {
+  const Take t = ReadTakeFolder(folder, {.verify_checksums = true, .read_audio = false});
+  const TakeManifest& m = t.manifest;
+  nlohmann::json j = MarkerSummary(t.markers);
+  j["kind"] = "take";
+  j["take_id"] = m.take_id;
+  j["subject"] = m.subject;
+  j["sentence"] = m.sentence;
+  j["expression"] = m.expression;
+  j["rig"] = m.rig;
+  j["timecode"] = m.timecode ? m.timecode->ToString() : "";
+  j["dropped_frames"] = m.dropped_frames.size();
+  j["events"] = EventsJson(m.events);
+  j["checksums"] = "verified";
+  nlohmann::json files = nlohmann::json::object();
+  for (const auto& [role, f] : m.files) files[role] = {{"path", f.path}, {"bytes", f.bytes}};
+  j["files"] = files;
+  j["analog"] = {{"channels", t.analog.channel_count()}, {"rate_hz", t.analog.rate_hz}};
+  if (auto it = m.files.find("audio"); it != m.files.end()) j["audio"] = DescribeAudio(folder / it->second.path);
+  return j;
+}
+
+nlohmann::json DescribeSession(const std::filesystem::path& folder) {
+  nlohmann::json j;
+  j["kind"] = "session";
+  nlohmann::json takes = nlohmann::json::array();
+  for (const auto& take : ListTakeFolders(folder)) {
+    const TakeManifest m = ReadManifest(take / "take.json");
+    takes.push_back({{"take", take.filename().string()}, {"expression", m.expression},
+                     {"frames", m.frame_count}, {"rate_hz", m.frame_rate_hz}, {"sentence", m.sentence}});
+  }
+  if (takes.empty()) {
+    throw Error(folder.string() + ": expected a take folder (take.json) or a session folder of take "
+                "folders, found neither");
+  }
+  j["takes"] = takes;
+  return j;
+}
+
+std::string Fixed(double v, int digits) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
+  return buf;
+}
+
+std::string LabelList(const nlohmann::json& labels) {
+  std::string out;
+  const size_t shown = std::min<size_t>(labels.size(), 12);
+  for (size_t i = 0; i < shown; ++i) out += (i ? ", " : "") + labels[i].get<std::string>();
+  if (labels.size() > shown) out += ", ... (" + std::to_string(labels.size() - shown) + " more)";
+  return out;
+}
+
+void FormatMarkers(const nlohmann::json& j, std::ostringstream& o) {
+  o << "  markers      " << j["markers"].get<int>() << ": " << LabelList(j["labels"]) << "\n";
+  o << "  frames       " << j["frames"].get<int64_t>() << " (" << j["first_frame"].get<int64_t>() << ".."
+    << j["last_frame"].get<int64_t>() << ") at " << Fixed(j["rate_hz"].get<double>(), 3) << " Hz, "
+    << Fixed(j["duration_s"].get<double>(), 3) << " s\n";
+  o << "  gaps         " << Fixed(100.0 * j["gap_fraction"].get<double>(), 2) << " % of samples; "
+    << j["filled_samples"].get<size_t>() << " filled\n";
+}
+
+void FormatEvents(const nlohmann::json& events, std::ostringstream& o) {
+  o << "  events       " << events.size() << "\n";
+  for (const auto& e : events) {
+    o << "    " << Fixed(e["time_s"].get<double>(), 3) << " s  " << e["kind"].get<std::string>() << "  "
+      << e["context"].get<std::string>() << " " << e["label"].get<std::string>() << "\n";
+  }
+}
+
+void FormatAudio(const nlohmann::json& j, std::ostringstream& o, const std::string& indent) {
+  o << indent << "format       " << j["format"].get<std::string>() << "\n";
+  o << indent << "audio        " << j["channels"].get<int>() << " ch at " << j["sample_rate_hz"].get<int>() << " Hz, "
+    << j["frames"].get<int64_t>() << " frames, " << Fixed(j["duration_s"].get<double>(), 3) << " s\n";
+  if (j.contains("bext")) {
+    o << indent << "bext         time reference " << j["bext"]["time_reference"].get<uint64_t>() << " samples ("
+      << Fixed(j["bext"]["time_reference_s"].get<double>(), 6) << " s after midnight)\n";
+  }
+}
+
+}  // namespace
+
+nlohmann::json DescribePath(const std::filesystem::path& path) {
+  nlohmann::json j;
+  if (std::filesystem::is_directory(path)) {
+    j = std::filesystem::exists(path / "take.json") ? DescribeTake(path) : DescribeSession(path);
+  } else {
+    if (!std::filesystem::exists(path)) throw Error(path.string() + ": no such file or folder");
+    const std::string ext = Lower(path.extension().string());
+    if (ext == ".c3d") j = DescribeC3d(path);
+    else if (ext == ".trc") j = DescribeTrc(path);
+    else if (ext == ".wav" || ext == ".bwf" || ext == ".flac" || ext == ".aif" || ext == ".aiff") j = DescribeAudio(path);
+    else if (path.filename() == "take.json") j = DescribeTake(path.parent_path());
+    else {
+      throw Error(path.string() + ": file kind: expected .c3d, .trc, .wav/.bwf/.flac/.aiff, a take "
+                  "folder or a session folder, found '" + ext + "'");
+    }
+  }
+  j["path"] = path.string();
+  return j;
+}
+
+std::string FormatInfo(const nlohmann::json& j) {
+  std::ostringstream o;
+  const std::string kind = j["kind"];
+  o << j["path"].get<std::string>() << "  (" << kind << ")\n";
+  if (kind == "c3d") {
+    o << "  encoding     " << j["processor"].get<std::string>() << ", " << j["data"].get<std::string>()
+      << " (POINT:SCALE " << j["point_scale"].get<double>() << ")\n";
+    FormatMarkers(j, o);
+    const auto& a = j["analog"];
+    o << "  analog       " << a["channels"].get<int>() << " channels";
+    if (a["channels"].get<int>() > 0) {
+      o << " at " << Fixed(a["rate_hz"].get<double>(), 2) << " Hz, " << a["samples"].get<int64_t>()
+        << " samples: " << LabelList(a["labels"]);
+    }
+    o << "\n";
+    FormatEvents(j["events"], o);
+    o << "  parameters   ";
+    for (size_t i = 0; i < j["parameter_groups"].size(); ++i) {
+      const auto& g = j["parameter_groups"][i];
+      o << (i ? ", " : "") << g["name"].get<std::string>() << "(" << g["parameters"].size() << ")";
+    }
+    o << "\n";
+    for (const auto& w : j["warnings"]) o << "  warning      " << w.get<std::string>() << "\n";
+  } else if (kind == "trc") {
+    FormatMarkers(j, o);
+  } else if (kind == "audio") {
+    FormatAudio(j, o, "  ");
+  } else if (kind == "take") {
+    o << "  take         " << j["take_id"].get<std::string>() << "  subject " << j["subject"].get<std::string>()
+      << "  expression " << j["expression"].get<std::string>() << "\n";
+    o << "  sentence     " << j["sentence"].get<std::string>() << "\n";
+    o << "  rig          " << j["rig"].get<std::string>() << "  timecode " << j["timecode"].get<std::string>()
+      << "  dropped frames " << j["dropped_frames"].get<size_t>() << "\n";
+    FormatMarkers(j, o);
+    FormatEvents(j["events"], o);
+    if (j.contains("audio")) FormatAudio(j["audio"], o, "  ");
+    o << "  files        ";
+    bool first = true;
+    for (const auto& [role, f] : j["files"].items()) {
+      o << (first ? "" : ", ") << role << "=" << f["path"].get<std::string>();
+      first = false;
+    }
+    o << "  (checksums " << j["checksums"].get<std::string>() << ")\n";
+  } else if (kind == "session") {
+    o << "  takes        " << j["takes"].size() << "\n";
+    for (const auto& t : j["takes"]) {
+      o << "    " << t["take"].get<std::string>() << "  " << t["expression"].get<std::string>() << "  "
+        << t["frames"].get<int64_t>() << " frames  " << t["sentence"].get<std::string>() << "\n";
+    }
+  }
+  return o.str();
+}
+
+}  // namespace facemo

@@ -1,0 +1,19 @@
+// facemo-info: the technician's first look at a file. Describes C3D, TRC, WAV (any audio
+// libsndfile reads), take folders and session folders as JSON; PrintInfo renders it for people.
+#pragma once
+
+#include <filesystem>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+namespace facemo {
+
+// {"path":..., "kind":"c3d"|"trc"|"audio"|"take"|"session", ...}; throws facemo::Error naming
+// the file for unreadable input or an unknown kind.
+nlohmann::json DescribePath(const std::filesystem::path& path);
+
+// Human-readable summary of DescribePath's result.
+std::string FormatInfo(const nlohmann::json& info);
+
+}  // namespace facemo

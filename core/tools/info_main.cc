@@ -1,0 +1,23 @@
+// facemo-info PATH...: summary of C3D, TRC, WAV files, take folders and session folders.
+#include <cstdio>
+#include <iostream>
+
+#include "core/cli.h"
+#include "core/info.h"
+
+int main(int argc, char** argv) {
+  facemo::Cli cli("info", "Summarise C3D, TRC and audio files, take folders and session folders.");
+  std::vector<std::string> paths;
+  bool json = false;
+  cli.app().add_option("path", paths, "files or folders to describe")->required();
+  cli.app().add_flag("--json", json, "print JSON (one object per path, as a JSON array)");
+  return cli.Run(argc, argv, [&] {
+    nlohmann::json all = nlohmann::json::array();
+    for (const auto& p : paths) {
+      const nlohmann::json info = facemo::DescribePath(p);
+      if (json) all.push_back(info);
+      else std::cout << facemo::FormatInfo(info);
+    }
+    if (json) std::cout << (all.size() == 1 ? all[0] : all).dump(2) << "\n";
+  });
+}

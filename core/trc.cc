@@ -1,0 +1,219 @@
+#include "core/trc.h"
+
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include "core/atomic_file.h"
+#include "core/error.h"
+
+namespace facemo {
+namespace {
+
+std::vector<std::string> SplitTabs(const std::string& line) {
+  std::vector<std::string> out;
+  size_t start = 0;
+  while (true) {
+    const size_t tab = line.find('\t', start);
+    out.push_back(line.substr(start, tab == std::string::npos ? std::string::npos : tab - start));
+    if (tab == std::string::npos) break;
+    start = tab + 1;
+  }
+  return out;
+}
+
+std::string Trim(const std::string& s) {
+  const size_t b = s.find_first_not_of(" \r\n");
+  if (b == std::string::npos) return "";
+  const size_t e = s.find_last_not_of(" \r\n");
+  return s.substr(b, e - b + 1);
+}
+
+// Locale-proof number parsing: from_chars never consults the C locale.
+bool ParseDouble(const std::string& text, double& value) {
+  const std::string t = Trim(text);
+  if (t.empty()) return false;
+  const char* begin = t.data();
+  if (*begin == '+') ++begin;
+  auto [ptr, ec] = std::from_chars(begin, t.data() + t.size(), value);
+  return ec == std::errc() && ptr == t.data() + t.size();
+}
+
+bool ParseInt(const std::string& text, int64_t& value) {
+  const std::string t = Trim(text);
+  auto [ptr, ec] = std::from_chars(t.data(), t.data() + t.size(), value);
+  return !t.empty() && ec == std::errc() && ptr == t.data() + t.size();
+}
+
+}  // namespace
+
+MarkerTrajectories ReadTrc(const std::filesystem::path& path, const TrcReadOptions& options) {
+  const std::string name = path.string();
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error(name + ": cannot open");
+  std::error_code ec;
+  const uintmax_t file_bytes = std::filesystem::file_size(path, ec);
+  std::string line;
+  int line_no = 0;
+  auto next_line = [&](const char* what) {
+    if (!std::getline(in, line)) {
+      throw Error(name + ": line " + std::to_string(line_no + 1) + ": expected " + what +
+                  ", found the end of the file");
+    }
+    ++line_no;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+  };
+  next_line("the 'PathFileType' line");
+  if (line.rfind("PathFileType", 0) != 0) {
+    throw Error(name + ": line 1: expected 'PathFileType ...' (a TRC file), found '" +
+                line.substr(0, 40) + "'");
+  }
+  next_line("the header keys (DataRate, NumFrames, NumMarkers, Units ...)");
+  const std::vector<std::string> keys = SplitTabs(line);
+  next_line("the header values");
+  const std::vector<std::string> values = SplitTabs(line);
+  std::map<std::string, std::string> header;
+  for (size_t i = 0; i < keys.size(); ++i) {
+    header[Trim(keys[i])] = i < values.size() ? Trim(values[i]) : "";
+  }
+  auto field = [&](const char* key) -> const std::string& {
+    auto it = header.find(key);
+    if (it == header.end()) {
+      throw Error(name + ": line 2: expected the header key '" + key + "'");
+    }
+    return it->second;
+  };
+  MarkerTrajectories m;
+  if (!ParseDouble(field("DataRate"), m.rate_hz) || !(m.rate_hz > 0)) {
+    ThrowFieldError(name, "line 3: DataRate", "a positive rate in Hz", "'" + field("DataRate") + "'");
+  }
+  int64_t frames = 0, markers = 0;
+  if (!ParseInt(field("NumFrames"), frames) || frames < 0) {
+    ThrowFieldError(name, "line 3: NumFrames", "a frame count", "'" + field("NumFrames") + "'");
+  }
+  if (!ParseInt(field("NumMarkers"), markers) || markers < 0 || markers > 100000) {
+    ThrowFieldError(name, "line 3: NumMarkers", "a marker count", "'" + field("NumMarkers") + "'");
+  }
+  const std::string units = field("Units");
+  double to_mm = 1.0;
+  if (units == "mm") to_mm = 1.0;
+  else if (units == "cm") to_mm = 10.0;
+  else if (units == "m") to_mm = 1000.0;
+  else ThrowFieldError(name, "line 3: Units", "mm, cm or m", "'" + units + "'");
+
+  next_line("the 'Frame# Time <labels>' line");
+  const std::vector<std::string> label_fields = SplitTabs(line);
+  if (label_fields.empty() || Trim(label_fields[0]) != "Frame#") {
+    throw Error(name + ": line 4: expected 'Frame#', found '" + line.substr(0, 20) + "'");
+  }
+  for (int64_t k = 0; k < markers; ++k) {
+    const size_t col = 2 + 3 * static_cast<size_t>(k);
+    std::string label = col < label_fields.size() ? Trim(label_fields[col]) : "";
+    if (label.empty()) label = "Marker" + std::to_string(k + 1);
+    m.labels.push_back(label);
+  }
+  next_line("the 'X1 Y1 Z1 ...' line");
+
+  // Every row holds at least "f\tt\n": bound the allocation by what the file can hold.
+  const int64_t max_rows = static_cast<int64_t>(file_bytes / 4) + 1;
+  if (frames > max_rows) {
+    ThrowFieldError(name, "line 3: NumFrames", "at most " + std::to_string(max_rows) +
+                    " rows for a file of " + std::to_string(file_bytes) + " bytes",
+                    std::to_string(frames));
+  }
+  m.Resize(frames);
+  int64_t row = 0;
+  while (row < frames && std::getline(in, line)) {
+    ++line_no;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (Trim(line).empty()) continue;
+    const std::vector<std::string> f = SplitTabs(line);
+    int64_t frame_number = 0;
+    if (!ParseInt(f[0], frame_number)) {
+      ThrowFieldError(name, "line " + std::to_string(line_no) + ": Frame#", "an integer frame number",
+                      "'" + f[0].substr(0, 20) + "'");
+    }
+    if (row == 0) m.first_frame = frame_number;
+    for (int64_t k = 0; k < markers; ++k) {
+      double xyz[3];
+      bool present = true;
+      for (int c = 0; c < 3; ++c) {
+        const size_t col = 2 + 3 * static_cast<size_t>(k) + static_cast<size_t>(c);
+        if (col >= f.size() || !ParseDouble(f[col], xyz[c])) {
+          if (col < f.size() && !Trim(f[col]).empty()) {
+            ThrowFieldError(name, "line " + std::to_string(line_no) + ": column " +
+                            std::to_string(col + 1) + " (" + m.labels[static_cast<size_t>(k)] + ")",
+                            "a number or an empty field", "'" + f[col].substr(0, 20) + "'");
+          }
+          present = false;
+        }
+      }
+      if (!present) continue;
+      const size_t s = m.sample_index(row, static_cast<int>(k));
+      for (int c = 0; c < 3; ++c) m.positions_mm[3 * s + static_cast<size_t>(c)] = static_cast<float>(xyz[c] * to_mm);
+      m.flags[s] = 0;
+      m.residuals_mm[s] = 0.0f;
+    }
+    ++row;
+  }
+  if (row < frames) {
+    const std::string msg = "NumFrames is " + std::to_string(frames) + " but the file holds " +
+                            std::to_string(row) + " data rows";
+    if (!options.allow_truncated) throw Error(name + ": " + msg + " (file truncated?)");
+    MarkerTrajectories cut = m;
+    cut.Resize(row);
+    std::copy_n(m.positions_mm.begin(), cut.positions_mm.size(), cut.positions_mm.begin());
+    std::copy_n(m.residuals_mm.begin(), cut.residuals_mm.size(), cut.residuals_mm.begin());
+    std::copy_n(m.flags.begin(), cut.flags.size(), cut.flags.begin());
+    return cut;
+  }
+  return m;
+}
+
+void WriteTrc(const std::filesystem::path& path, const MarkerTrajectories& m) {
+  m.Validate(path.string());
+  std::ostringstream head;
+  head << "PathFileType\t4\t(X/Y/Z)\t" << path.filename().string() << "\n"
+       << "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\t"
+          "OrigNumFrames\n";
+  char rate[32];
+  const std::string buf(rate, std::to_chars(rate, rate + sizeof rate, m.rate_hz).ptr);
+  head << buf << '\t' << buf << '\t' << m.frame_count << '\t' << m.marker_count() << "\tmm\t" << buf
+       << '\t' << m.first_frame << '\t' << m.frame_count << "\n";
+  head << "Frame#\tTime";
+  for (const auto& l : m.labels) head << '\t' << l << "\t\t";
+  head << "\n\t";
+  for (int k = 1; k <= m.marker_count(); ++k) head << "\tX" << k << "\tY" << k << "\tZ" << k;
+  head << "\n\n";
+  AtomicFile out(path);
+  out.Write(head.str());
+  std::string row;
+  for (int64_t f = 0; f < m.frame_count; ++f) {
+    row.clear();
+    // to_chars: locale-proof, unlike printf's %f under a non-C LC_NUMERIC.
+    char num[32];
+    auto r = std::to_chars(num, num + sizeof num, f + m.first_frame);
+    row.append(num, r.ptr);
+    row += '\t';
+    r = std::to_chars(num, num + sizeof num, static_cast<double>(f) / m.rate_hz, std::chars_format::fixed, 5);
+    row.append(num, r.ptr);
+    for (int k = 0; k < m.marker_count(); ++k) {
+      const size_t s = m.sample_index(f, k);
+      for (int c = 0; c < 3; ++c) {
+        row += '\t';
+        if (!SampleHasPosition(m.flags[s])) continue;
+        r = std::to_chars(num, num + sizeof num, static_cast<double>(m.positions_mm[3 * s + static_cast<size_t>(c)]),
+                          std::chars_format::fixed, 5);
+        row.append(num, r.ptr);
+      }
+    }
+    row += '\n';
+    out.Write(row);
+  }
+  out.Commit();
+}
+
+}  // namespace facemo

@@ -1,0 +1,1 @@
+# drivers: see README.md. The facemo_drivers library target is added with its first source file.

@@ -1,0 +1,1 @@
+# synth: see README.md. The facemo_synth library target is added with its first source file.

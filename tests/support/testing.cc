@@ -1,0 +1,78 @@
+#include "tests/support/testing.h"
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+
+namespace facemo::testing {
+
+namespace {
+std::atomic<int> g_scratch_count{0};
+}
+
+ScratchDir::ScratchDir() {
+  const ::testing::TestInfo* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  std::string name = info ? std::string(info->test_suite_name()) + "." + info->name() : "facemo";
+  for (char& c : name) {
+    if (c == '/') c = '_';
+  }
+  path_ = std::filesystem::temp_directory_path() /
+          ("facemo-test-" + name + "-" + std::to_string(::getpid()) + "-" +
+           std::to_string(g_scratch_count++));
+  std::filesystem::remove_all(path_);
+  std::filesystem::create_directories(path_);
+}
+
+ScratchDir::~ScratchDir() {
+  std::error_code ec;
+  if (std::getenv("FACEMO_KEEP_SCRATCH") == nullptr) std::filesystem::remove_all(path_, ec);
+}
+
+std::filesystem::path SharedDataDir() {
+  const char* env = std::getenv("FACEMO_SHARED_DATA");
+  std::filesystem::path dir = env ? env : "../shared/data";
+  return std::filesystem::is_directory(dir) ? dir : std::filesystem::path();
+}
+
+std::filesystem::path SharedData(const std::string& relative) {
+  const std::filesystem::path dir = SharedDataDir();
+  if (dir.empty()) return {};
+  const std::filesystem::path p = dir / relative;
+  return std::filesystem::exists(p) ? p : std::filesystem::path();
+}
+
+namespace {
+std::string Quote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+std::string Slurp(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+}  // namespace
+
+CommandResult RunFacemo(const std::string& verb, const std::vector<std::string>& args) {
+  const char* bin = std::getenv("FACEMO_BIN_DIR");
+  std::string cmd = Quote(std::string(bin ? bin : "bin") + "/facemo-" + verb);
+  for (const auto& a : args) cmd += " " + Quote(a);
+  ScratchDir io;
+  const auto out = io / "stdout", err = io / "stderr";
+  cmd += " >" + Quote(out.string()) + " 2>" + Quote(err.string()) + " </dev/null";
+  const int status = std::system(cmd.c_str());
+  CommandResult r;
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  r.out = Slurp(out);
+  r.err = Slurp(err);
+  return r;
+}
+
+}  // namespace facemo::testing

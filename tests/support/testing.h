@@ -1,0 +1,47 @@
+// Helpers every test uses: a scratch folder per test, the real recordings in ../shared/data (with
+// a clear skip when absent), and running facemo executables as a user would.
+#pragma once
+
+#include <filesystem>
+#include <string>
+
+#include <gtest/gtest.h>
+
+namespace facemo::testing {
+
+// A fresh, empty folder for the running test, removed when the object goes out of scope.
+class ScratchDir {
+ public:
+  ScratchDir();
+  ~ScratchDir();
+  const std::filesystem::path& path() const { return path_; }
+  std::filesystem::path operator/(const std::string& name) const { return path_ / name; }
+
+ private:
+  std::filesystem::path path_;
+};
+
+// ../shared/data (FACEMO_SHARED_DATA), or empty when it is absent.
+std::filesystem::path SharedDataDir();
+
+// Path of one file in shared data, or empty when absent (the caller skips).
+std::filesystem::path SharedData(const std::string& relative);
+
+struct CommandResult {
+  int exit_code = -1;
+  std::string out;  // stdout
+  std::string err;  // stderr
+};
+
+// Runs build/bin/facemo-<verb> with the arguments (each shell-quoted), capturing both streams.
+CommandResult RunFacemo(const std::string& verb, const std::vector<std::string>& args);
+
+}  // namespace facemo::testing
+
+// Skips the test when a shared-data file is missing, saying which and why.
+#define FACEMO_REQUIRE_SHARED(var, relative)                                              \
+  const std::filesystem::path var = ::facemo::testing::SharedData(relative);               \
+  if (var.empty()) {                                                                       \
+    GTEST_SKIP() << "../shared/data/" << (relative)                                        \
+                 << " is absent: this test reads real recordings in place and skips without them"; \
+  }
