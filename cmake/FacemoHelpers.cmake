@@ -21,17 +21,15 @@ function(facemo_add_executable verb)
 endfunction()
 
 # facemo_add_test(NAME SOURCES ... DEPS ...) -> one GoogleTest binary, tests discovered by ctest.
-# Each test gets FACEMO_SHARED_DATA (the real recordings) and FACEMO_BIN_DIR (the executables).
+# facemo::testing knows where the real recordings and the executables are (compiled in; the
+# environment variables FACEMO_SHARED_DATA and FACEMO_BIN_DIR override them).
 function(facemo_add_test name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
   add_executable(test_${name} ${ARG_SOURCES})
   target_compile_options(test_${name} PRIVATE ${FACEMO_WARNINGS})
   target_link_libraries(test_${name} PRIVATE ${ARG_DEPS} facemo::testing GTest::gtest GTest::gtest_main)
   set_target_properties(test_${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
-  gtest_discover_tests(test_${name}
-    DISCOVERY_TIMEOUT 60
-    PROPERTIES ENVIRONMENT
-      "FACEMO_SHARED_DATA=${FACEMO_SHARED_DATA_DIR};FACEMO_BIN_DIR=${CMAKE_BINARY_DIR}/bin")
+  gtest_discover_tests(test_${name} DISCOVERY_TIMEOUT 60)
 endfunction()
 
 include(GoogleTest)

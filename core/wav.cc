@@ -39,7 +39,7 @@ std::string FixedString(const char* s, size_t n) {
 }
 
 std::optional<BroadcastInfo> ReadBext(SNDFILE* f) {
-  SF_BROADCAST_INFO_VAR(16384) bi;
+  SF_BROADCAST_INFO_VAR(4096) bi;
   std::memset(&bi, 0, sizeof bi);
   if (sf_command(f, SFC_GET_BROADCAST_INFO, &bi, sizeof bi) != SF_TRUE) return std::nullopt;
   BroadcastInfo b;
@@ -168,7 +168,7 @@ void WriteWav(const std::filesystem::path& path, const Audio& audio) {
     if (f.handle == nullptr) throw Error(path.string() + ": cannot write WAV: " + sf_strerror(nullptr));
     if (audio.bext) {
       const BroadcastInfo& b = *audio.bext;
-      SF_BROADCAST_INFO_VAR(16384) bi;
+      SF_BROADCAST_INFO_VAR(4096) bi;
       std::memset(&bi, 0, sizeof bi);
       auto put = [](char* dst, size_t n, const std::string& s) { std::memcpy(dst, s.data(), std::min(n, s.size())); };
       put(bi.description, sizeof bi.description, b.description);

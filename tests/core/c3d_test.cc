@@ -245,11 +245,11 @@ INSTANTIATE_TEST_SUITE_P(AllEncodings, C3dRoundTrip,
                          ::testing::Values(Encoding{C3dProcessor::kIntel, true}, Encoding{C3dProcessor::kIntel, false},
                                            Encoding{C3dProcessor::kDec, true}, Encoding{C3dProcessor::kDec, false},
                                            Encoding{C3dProcessor::kMips, true}, Encoding{C3dProcessor::kMips, false}),
-                         [](const auto& info) {
-                           return std::string(info.param.processor == C3dProcessor::kIntel ? "Intel"
-                                              : info.param.processor == C3dProcessor::kDec ? "Dec"
-                                                                                           : "Mips") +
-                                  (info.param.float_data ? "Float" : "Int");
+                         [](const auto& p) {
+                           return std::string(p.param.processor == C3dProcessor::kIntel ? "Intel"
+                                              : p.param.processor == C3dProcessor::kDec ? "Dec"
+                                                                                        : "Mips") +
+                                  (p.param.float_data ? "Float" : "Int");
                          });
 
 // POINT:FRAMES and the header hold 16 bits: longer takes use TRIAL:ACTUAL_START/END_FIELD.

@@ -13,7 +13,9 @@ namespace facemo::testing {
 
 namespace {
 std::atomic<int> g_scratch_count{0};
-}
+constexpr const char* kDefaultSharedData = FACEMO_DEFAULT_SHARED_DATA;
+constexpr const char* kDefaultBinDir = FACEMO_DEFAULT_BIN_DIR;
+}  // namespace
 
 ScratchDir::ScratchDir() {
   const ::testing::TestInfo* info = ::testing::UnitTest::GetInstance()->current_test_info();
@@ -35,7 +37,7 @@ ScratchDir::~ScratchDir() {
 
 std::filesystem::path SharedDataDir() {
   const char* env = std::getenv("FACEMO_SHARED_DATA");
-  std::filesystem::path dir = env ? env : "../shared/data";
+  std::filesystem::path dir = env ? env : kDefaultSharedData;
   return std::filesystem::is_directory(dir) ? dir : std::filesystem::path();
 }
 
@@ -62,7 +64,7 @@ std::string Slurp(const std::filesystem::path& p) {
 
 CommandResult RunFacemo(const std::string& verb, const std::vector<std::string>& args) {
   const char* bin = std::getenv("FACEMO_BIN_DIR");
-  std::string cmd = Quote(std::string(bin ? bin : "bin") + "/facemo-" + verb);
+  std::string cmd = Quote(std::string(bin ? bin : kDefaultBinDir) + "/facemo-" + verb);
   for (const auto& a : args) cmd += " " + Quote(a);
   ScratchDir io;
   const auto out = io / "stdout", err = io / "stderr";

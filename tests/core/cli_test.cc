@@ -1,0 +1,75 @@
+// The executables as a user runs them: exit codes, messages, --help/--version, --json.
+#include <fstream>
+
+#include <nlohmann/json.hpp>
+
+#include "core/c3d.h"
+#include "tests/support/testing.h"
+
+namespace facemo {
+namespace {
+
+using facemo::testing::RunFacemo;
+using facemo::testing::ScratchDir;
+
+TEST(Cli, HelpVersionAndUsageErrors) {
+  const auto help = RunFacemo("info", {"--help"});
+  EXPECT_EQ(help.exit_code, 0);
+  EXPECT_NE(help.out.find("--progress"), std::string::npos);
+  EXPECT_NE(help.out.find("--json"), std::string::npos);
+  const auto version = RunFacemo("info", {"--version"});
+  EXPECT_EQ(version.exit_code, 0);
+  EXPECT_NE(version.out.find("facemo 0."), std::string::npos);
+  EXPECT_EQ(RunFacemo("info", {}).exit_code, 2);
+  EXPECT_EQ(RunFacemo("info", {"--no-such-flag", "x"}).exit_code, 2);
+  EXPECT_EQ(RunFacemo("info", {"--progress=sideways", "x"}).exit_code, 2);
+}
+
+TEST(Cli, InfoOnEveryRealFile) {
+  FACEMO_REQUIRE_SHARED(c3d_dir, "c3d");
+  FACEMO_REQUIRE_SHARED(trc_dir, "trc");
+  for (const auto& dir : {c3d_dir, trc_dir}) {
+    for (const auto& e : std::filesystem::directory_iterator(dir)) {
+      if (e.path().filename() == "Truncated.trc") continue;
+      const auto r = RunFacemo("info", {"--json", e.path().string()});
+      ASSERT_EQ(r.exit_code, 0) << e.path() << "\n" << r.err;
+      const nlohmann::json j = nlohmann::json::parse(r.out);
+      EXPECT_GT(j["markers"].get<int>(), 0) << e.path();
+      EXPECT_GT(j["frames"].get<int>(), 0) << e.path();
+      EXPECT_GT(j["rate_hz"].get<double>(), 0) << e.path();
+      if (j["kind"] == "c3d") {
+        EXPECT_TRUE(j.contains("analog"));
+        EXPECT_TRUE(j.contains("events"));
+      }
+      const auto text = RunFacemo("info", {e.path().string()});
+      EXPECT_EQ(text.exit_code, 0);
+      EXPECT_NE(text.out.find("frames"), std::string::npos);
+    }
+  }
+  const auto eb = RunFacemo("info", {"--json", (c3d_dir / "Eb015pi.c3d").string()});
+  const nlohmann::json j = nlohmann::json::parse(eb.out);
+  EXPECT_EQ(j["markers"], 26);
+  EXPECT_EQ(j["analog"]["channels"], 16);
+  EXPECT_EQ(j["events"].size(), 3u);
+}
+
+TEST(Cli, TruncatedTrcExitsOneWithAClearMessage) {
+  FACEMO_REQUIRE_SHARED(path, "trc/Truncated.trc");
+  const auto r = RunFacemo("info", {path.string()});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("Truncated.trc"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("expected"), std::string::npos) << r.err;
+  EXPECT_TRUE(r.out.empty());
+}
+
+TEST(Cli, MissingAndUnknownFilesExitOne) {
+  ScratchDir scratch;
+  EXPECT_EQ(RunFacemo("info", {(scratch / "nothing.c3d").string()}).exit_code, 1);
+  std::ofstream(scratch / "notes.txt") << "hello";
+  const auto r = RunFacemo("info", {(scratch / "notes.txt").string()});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("expected .c3d"), std::string::npos) << r.err;
+}
+
+}  // namespace
+}  // namespace facemo
