@@ -1,1 +1,5 @@
-# benchmarks
+# Benchmarks: each reports throughput and memory beside a simple baseline in the same run.
+# Run them all with ./facemo bench (bench/run); results land in out/bench/.
+add_executable(facemo-bench-c3d c3d_read_bench.cc)
+target_compile_options(facemo-bench-c3d PRIVATE ${FACEMO_WARNINGS})
+target_link_libraries(facemo-bench-c3d PRIVATE facemo::core)

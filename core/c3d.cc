@@ -95,8 +95,7 @@ void StoreFloat(uint8_t* p, float v, C3dProcessor proc) {
 }
 
 bool IEquals(const std::string& a, const std::string& b) {
-  return a.size() == b.size() &&
-         std::equal(a.begin(), a.end(), b.begin(), [](char x, char y) {
+  return a.size() == b.size() && std::equal(a.begin(), a.end(), b.begin(), [](char x, char y) {
            return std::toupper(static_cast<unsigned char>(x)) ==
                   std::toupper(static_cast<unsigned char>(y));
          });
@@ -132,8 +131,9 @@ class InFile {
 
   void ReadAt(uint64_t offset, void* out, size_t bytes, const char* what) {
     if (offset > size_ || bytes > size_ - offset) {
-      throw Error(path_ + ": " + what + ": expected " + std::to_string(bytes) + " bytes at offset " +
-                  std::to_string(offset) + ", but the file has " + std::to_string(size_) + " bytes");
+      throw Error(path_ + ": " + what + ": expected " + std::to_string(bytes) +
+                  " bytes at offset " + std::to_string(offset) + ", but the file has " +
+                  std::to_string(size_) + " bytes");
     }
     if (std::fseek(file_, static_cast<long>(offset), SEEK_SET) != 0 ||
         std::fread(out, 1, bytes, file_) != bytes) {
@@ -143,7 +143,8 @@ class InFile {
   // Sequential read after a ReadAt/Seek.
   void Seek(uint64_t offset) { std::fseek(file_, static_cast<long>(offset), SEEK_SET); }
   void ReadNext(void* out, size_t bytes, const char* what) {
-    if (std::fread(out, 1, bytes, file_) != bytes) throw Error(path_ + ": " + what + ": read failed");
+    if (std::fread(out, 1, bytes, file_) != bytes)
+      throw Error(path_ + ": " + what + ": read failed");
   }
 
  private:
@@ -304,8 +305,8 @@ void AppendParameterBytes(std::vector<uint8_t>& out, const C3dParameters& params
   auto put_entry = [&](const std::string& name, bool locked, int id,
                        const std::vector<uint8_t>& body, bool last) {
     const std::string n = name.substr(0, 127);  // names keep their case as read
-    out.push_back(static_cast<uint8_t>(static_cast<int8_t>(locked ? -static_cast<int>(n.size())
-                                                                  : static_cast<int>(n.size()))));
+    out.push_back(static_cast<uint8_t>(
+        static_cast<int8_t>(locked ? -static_cast<int>(n.size()) : static_cast<int>(n.size()))));
     out.push_back(static_cast<uint8_t>(static_cast<int8_t>(id)));
     out.insert(out.end(), n.begin(), n.end());
     const size_t next = last ? 0 : body.size() + 2;
@@ -445,7 +446,8 @@ std::string C3dEventLabel(const Event& e) {
 void SetEventParameters(C3dParameters& params, const std::vector<Event>& events, double rate_hz,
                         int64_t first_frame) {
   if (events.empty()) {
-    if (params.FindGroup("EVENT") != nullptr) params.Set("EVENT", C3dParameter::Int16s("USED", {0}));
+    if (params.FindGroup("EVENT") != nullptr)
+      params.Set("EVENT", C3dParameter::Int16s("USED", {0}));
     return;
   }
   const double t0 = rate_hz > 0 ? static_cast<double>(first_frame - 1) / rate_hz : 0.0;
@@ -472,7 +474,8 @@ void SetEventParameters(C3dParameters& params, const std::vector<Event>& events,
   params.Set("EVENT", C3dParameter::Floats("TIMES", times, {2, n}));
   params.Set("EVENT", C3dParameter::Strings("LABELS", labels, width_of("LABELS")));
   params.Set("EVENT", C3dParameter::Strings("CONTEXTS", contexts, width_of("CONTEXTS")));
-  params.Set("EVENT", C3dParameter::Strings("DESCRIPTIONS", descriptions, width_of("DESCRIPTIONS")));
+  params.Set("EVENT",
+             C3dParameter::Strings("DESCRIPTIONS", descriptions, width_of("DESCRIPTIONS")));
   params.Set("EVENT", C3dParameter::Strings("SUBJECTS", subjects, width_of("SUBJECTS")));
   // Per-event arrays whose count no longer matches would describe other events: drop them.
   if (const C3dGroup* g = params.FindGroup("EVENT")) {
@@ -762,9 +765,11 @@ C3dFile ReadC3d(const std::filesystem::path& path, const C3dReadOptions& options
   uint8_t header[kBlock];
   in.ReadAt(0, header, kBlock, "header");
   if (header[1] != kParameterKey) {
-    throw Error(name + ": header byte 2: expected the C3D key 0x50, found 0x" +
-                [&] { char b[8]; std::snprintf(b, sizeof b, "%02x", header[1]); return std::string(b); }() +
-                " (not a C3D file)");
+    throw Error(name + ": header byte 2: expected the C3D key 0x50, found 0x" + [&] {
+      char b[8];
+      std::snprintf(b, sizeof b, "%02x", header[1]);
+      return std::string(b);
+    }() + " (not a C3D file)");
   }
   const uint64_t block_count = in.size() / kBlock;
 
@@ -783,9 +788,10 @@ C3dFile ReadC3d(const std::filesystem::path& path, const C3dReadOptions& options
       if (param_header_ok(b) && ph[1] == kParameterKey) found = b;
     }
     if (found == 0) {
-      throw Error(name + ": header word 1: expected the block of a parameter section (processor "
-                  "type 84, 85 or 86), found block " + std::to_string(param_block) +
-                  " and no parameter section in the first 64 blocks");
+      throw Error(name +
+                  ": header word 1: expected the block of a parameter section (processor "
+                  "type 84, 85 or 86), found block " +
+                  std::to_string(param_block) + " and no parameter section in the first 64 blocks");
     }
     out.warnings.push_back("header points at parameter block " + std::to_string(param_block) +
                            ", found the parameter section at block " + std::to_string(found));
@@ -815,20 +821,21 @@ C3dFile ReadC3d(const std::filesystem::path& path, const C3dReadOptions& options
   uint64_t param_blocks = ph[2];
   if (header_data_start > param_block && header_data_start - param_block != param_blocks) {
     out.warnings.push_back("parameter section header announces " + std::to_string(param_blocks) +
-                           " blocks, the data starts " + std::to_string(header_data_start - param_block) +
+                           " blocks, the data starts " +
+                           std::to_string(header_data_start - param_block) +
                            " blocks after it; the latter is used");
     param_blocks = header_data_start - param_block;
   }
   if (param_block - 1 + param_blocks > block_count) {
     out.warnings.push_back("parameter section announces " + std::to_string(param_blocks) +
-                           " blocks, the file holds " + std::to_string(block_count - param_block + 1));
+                           " blocks, the file holds " +
+                           std::to_string(block_count - param_block + 1));
     param_blocks = block_count - param_block + 1;
   }
   std::vector<uint8_t> section(param_blocks * kBlock);
   in.ReadAt((param_block - 1) * kBlock, section.data(), section.size(), "parameter section");
-  out.parameters = WithContext(name + ": parameter section", [&] {
-    return ParseParameters(section, proc, name, out.warnings);
-  });
+  out.parameters = WithContext(name + ": parameter section",
+                               [&] { return ParseParameters(section, proc, name, out.warnings); });
   const C3dParameters& params = out.parameters;
 
   // Layout: parameters are authoritative where present; the header is the fallback.
@@ -877,13 +884,17 @@ C3dFile ReadC3d(const std::filesystem::path& path, const C3dReadOptions& options
   if (params.Find("POINT", "DATA_START") != nullptr) {
     const uint32_t v = FirstUnsigned(params, "POINT", "DATA_START", 0);
     if (v != data_start && v > 0) {
-      out.warnings.push_back("POINT:DATA_START (" + std::to_string(v) + ") differs from header "
-                             "word 9 (" + std::to_string(data_start) + "); the header is used");
+      out.warnings.push_back("POINT:DATA_START (" + std::to_string(v) +
+                             ") differs from header "
+                             "word 9 (" +
+                             std::to_string(data_start) + "); the header is used");
     }
   }
   if (data_start < param_block + param_blocks && frames > 0) {
-    throw Error(name + ": header word 9: expected the data to start after the parameter section "
-                "(block " + std::to_string(param_block + param_blocks) + " or later), found block " +
+    throw Error(name +
+                ": header word 9: expected the data to start after the parameter section "
+                "(block " +
+                std::to_string(param_block + param_blocks) + " or later), found block " +
                 std::to_string(data_start));
   }
 
@@ -891,7 +902,8 @@ C3dFile ReadC3d(const std::filesystem::path& path, const C3dReadOptions& options
   out.points.rate_hz = rate;
   out.points.first_frame = first;
   out.events = EventsFromParameters(params, rate, first);
-  if (out.events.empty() && params.Find("EVENT", "TIMES") == nullptr && LoadU16(&header[2 * 149], proc) == 12345) {
+  if (out.events.empty() && params.Find("EVENT", "TIMES") == nullptr &&
+      LoadU16(&header[2 * 149], proc) == 12345) {
     // Header event block (words 150-234): up to 18 events with 4-character labels.
     const int n = std::min<int>(LoadU16(&header[2 * 150], proc), kHeaderEventCapacity);
     for (int i = 0; i < n; ++i) {
@@ -904,16 +916,17 @@ C3dFile ReadC3d(const std::filesystem::path& path, const C3dReadOptions& options
 
   // Bound every allocation by what the file holds.
   const uint64_t word_bytes = is_float ? 4 : 2;
-  const uint64_t frame_bytes =
-      (static_cast<uint64_t>(point_count) * 4 + static_cast<uint64_t>(channels) * samples_per_frame) *
-      word_bytes;
+  const uint64_t frame_bytes = (static_cast<uint64_t>(point_count) * 4 +
+                                static_cast<uint64_t>(channels) * samples_per_frame) *
+                               word_bytes;
   const uint64_t data_offset = data_start > 0 ? (data_start - 1) * kBlock : 0;
   const uint64_t available = in.size() > data_offset ? in.size() - data_offset : 0;
   if (frame_bytes > 0 && static_cast<uint64_t>(frames) * frame_bytes > available) {
     const int64_t complete = static_cast<int64_t>(available / frame_bytes);
     const std::string msg = "data section: header and parameters describe " +
                             std::to_string(frames) + " frames of " + std::to_string(frame_bytes) +
-                            " bytes, the file holds " + std::to_string(complete) + " complete frames";
+                            " bytes, the file holds " + std::to_string(complete) +
+                            " complete frames";
     if (!options.allow_truncated) throw Error(name + ": " + msg + " (file truncated?)");
     out.warnings.push_back(msg + "; the complete frames are kept");
     frames = complete;
@@ -931,7 +944,8 @@ C3dFile ReadC3d(const std::filesystem::path& path, const C3dReadOptions& options
   // Stream the data section through a bounded buffer: peak memory stays near the decoded arrays.
   const int64_t chunk_frames =
       frame_bytes > 0 ? std::max<int64_t>(1, static_cast<int64_t>((8u << 20) / frame_bytes)) : 0;
-  std::vector<uint8_t> buffer(static_cast<size_t>(std::min<int64_t>(chunk_frames, frames)) * frame_bytes);
+  std::vector<uint8_t> buffer(static_cast<size_t>(std::min<int64_t>(chunk_frames, frames)) *
+                              frame_bytes);
   in.Seek(data_offset);
   const size_t pts = point_count;
   const size_t analog_per_frame = static_cast<size_t>(channels) * samples_per_frame;
@@ -997,7 +1011,8 @@ void WriteC3d(const std::filesystem::path& path, const C3dFile& file,
                     std::to_string(static_cast<size_t>(frames) * channels * spf) + " samples",
                     std::to_string(file.analog_raw.size()));
   }
-  if (points > 65535) ThrowFieldError(path.string(), "points", "at most 65535", std::to_string(points));
+  if (points > 65535)
+    ThrowFieldError(path.string(), "points", "at most 65535", std::to_string(points));
   if (pts.first_frame < 0 && frames > 0) {
     ThrowFieldError(path.string(), "first_frame", ">= 0 (C3D counts frames from 1; 0 is seen)",
                     std::to_string(pts.first_frame));
@@ -1023,31 +1038,35 @@ void WriteC3d(const std::filesystem::path& path, const C3dFile& file,
   const float residual_unit = static_cast<float>(scale);
 
   C3dParameters params = file.parameters;
-  params.Set("POINT", C3dParameter::Int16s("USED", {static_cast<int>(static_cast<int16_t>(points))}));
+  params.Set("POINT",
+             C3dParameter::Int16s("USED", {static_cast<int>(static_cast<int16_t>(points))}));
   params.Set("POINT", C3dParameter::Floats("SCALE", {signed_scale}));
   params.Set("POINT", C3dParameter::Floats("RATE", {static_cast<float>(pts.rate_hz)}));
-  params.Set("POINT", C3dParameter::Int16s(
-                          "FRAMES", {static_cast<int>(static_cast<int16_t>(std::min<int64_t>(frames, 65535)))}));
+  params.Set("POINT", C3dParameter::Int16s("FRAMES", {static_cast<int>(static_cast<int16_t>(
+                                                         std::min<int64_t>(frames, 65535)))}));
   {
-    std::vector<std::string> head(pts.labels.begin(),
-                                  pts.labels.begin() + static_cast<long>(std::min<size_t>(points, 255)));
+    std::vector<std::string> head(
+        pts.labels.begin(), pts.labels.begin() + static_cast<long>(std::min<size_t>(points, 255)));
     const C3dParameter* old = params.Find("POINT", "LABELS");
     const int width = old && old->type == C3dType::kChar && !old->dims.empty() ? old->dims[0] : 0;
     params.Set("POINT", C3dParameter::Strings("LABELS", head, width));
-    for (size_t k = 2, start = 255; start < points || params.Find("POINT", "LABELS" + std::to_string(k));
-         ++k, start += 255) {
+    for (size_t k = 2, start = 255;
+         start < points || params.Find("POINT", "LABELS" + std::to_string(k)); ++k, start += 255) {
       if (start >= points) {
         params.Remove("POINT", "LABELS" + std::to_string(k));
         continue;
       }
-      std::vector<std::string> part(pts.labels.begin() + static_cast<long>(start),
-                                    pts.labels.begin() + static_cast<long>(std::min(points, start + 255)));
+      std::vector<std::string> part(
+          pts.labels.begin() + static_cast<long>(start),
+          pts.labels.begin() + static_cast<long>(std::min(points, start + 255)));
       params.Set("POINT", C3dParameter::Strings("LABELS" + std::to_string(k), part, width));
     }
   }
   if (channels > 0 || params.FindGroup("ANALOG") != nullptr) {
-    params.Set("ANALOG", C3dParameter::Int16s("USED", {static_cast<int>(static_cast<int16_t>(channels))}));
-    params.Set("ANALOG", C3dParameter::Floats("RATE", {static_cast<float>(pts.rate_hz * static_cast<double>(spf))}));
+    params.Set("ANALOG",
+               C3dParameter::Int16s("USED", {static_cast<int>(static_cast<int16_t>(channels))}));
+    params.Set("ANALOG", C3dParameter::Floats(
+                             "RATE", {static_cast<float>(pts.rate_hz * static_cast<double>(spf))}));
   }
   const int64_t last = pts.first_frame + frames - 1;
   if (last > 65535 || params.Find("TRIAL", "ACTUAL_START_FIELD") != nullptr) {
@@ -1055,8 +1074,10 @@ void WriteC3d(const std::filesystem::path& path, const C3dFile& file,
       const uint32_t u = static_cast<uint32_t>(v);
       return std::vector<int>{static_cast<int16_t>(u & 0xffff), static_cast<int16_t>(u >> 16)};
     };
-    params.Set("TRIAL", C3dParameter::Int16s("ACTUAL_START_FIELD", two_words(pts.first_frame), {2}));
-    params.Set("TRIAL", C3dParameter::Int16s("ACTUAL_END_FIELD", two_words(std::max<int64_t>(last, 0)), {2}));
+    params.Set("TRIAL",
+               C3dParameter::Int16s("ACTUAL_START_FIELD", two_words(pts.first_frame), {2}));
+    params.Set("TRIAL", C3dParameter::Int16s("ACTUAL_END_FIELD",
+                                             two_words(std::max<int64_t>(last, 0)), {2}));
   }
   SetEventParameters(params, file.events, pts.rate_hz, pts.first_frame);
   if (any_flags || params.Find("FACEMO", "FLAGS_IN_MASK") != nullptr) {
@@ -1075,7 +1096,8 @@ void WriteC3d(const std::filesystem::path& path, const C3dFile& file,
   }
   const size_t data_start = 2 + param_blocks;
   if (data_start > 65535) throw Error(path.string() + ": data start block exceeds 65535");
-  params.Set("POINT", C3dParameter::Int16s("DATA_START", {static_cast<int>(static_cast<int16_t>(data_start))}));
+  params.Set("POINT", C3dParameter::Int16s("DATA_START",
+                                           {static_cast<int>(static_cast<int16_t>(data_start))}));
   param_bytes.assign(4, 0);
   AppendParameterBytes(param_bytes, params, proc);
   param_bytes[0] = 1;
@@ -1099,7 +1121,8 @@ void WriteC3d(const std::filesystem::path& path, const C3dFile& file,
   put_word(10, static_cast<uint16_t>(spf));
   put_float(11, static_cast<float>(pts.rate_hz));
   put_word(150, 12345);  // 4-character event labels in the header event block
-  const int header_events = std::min<int>(static_cast<int>(file.events.size()), kHeaderEventCapacity);
+  const int header_events =
+      std::min<int>(static_cast<int>(file.events.size()), kHeaderEventCapacity);
   put_word(151, static_cast<uint16_t>(header_events));
   for (int i = 0; i < header_events; ++i) {
     const Event& e = file.events[static_cast<size_t>(i)];
@@ -1120,7 +1143,8 @@ void WriteC3d(const std::filesystem::path& path, const C3dFile& file,
   AtomicFile out(path);
   out.Write(header, kBlock);
   out.Write(param_bytes.data(), param_bytes.size());
-  const int64_t chunk_frames = frame_bytes ? std::max<int64_t>(1, (8 << 20) / static_cast<int64_t>(frame_bytes)) : 0;
+  const int64_t chunk_frames =
+      frame_bytes ? std::max<int64_t>(1, (8 << 20) / static_cast<int64_t>(frame_bytes)) : 0;
   std::vector<uint8_t> buffer(static_cast<size_t>(std::min(chunk_frames, frames)) * frame_bytes);
   auto put = [&](uint8_t*& dst, float v) {
     if (options.float_data) {

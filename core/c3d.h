@@ -33,7 +33,9 @@ struct C3dParameter {
   std::vector<int> dims;       // dims[0] varies fastest; empty = scalar
   std::vector<uint8_t> bytes;  // element_count() * element_size(), host byte order
 
-  size_t element_size() const { return static_cast<size_t>(type == C3dType::kChar ? 1 : static_cast<int>(type)); }
+  size_t element_size() const {
+    return static_cast<size_t>(type == C3dType::kChar ? 1 : static_cast<int>(type));
+  }
   size_t element_count() const;
 
   // Values as numbers: int16 and byte parameters widen, floats convert. Char: empty.
@@ -83,8 +85,8 @@ struct C3dFile {
   // 3D points, labels from POINT:LABELS (+ LABELS2.. past 255). Occluded samples are those whose
   // residual word was negative.
   MarkerTrajectories points;
-  double point_scale = -0.1;       // POINT:SCALE: negative = float data; |scale| = residual unit
-  int max_interpolation_gap = 0;   // header word 6
+  double point_scale = -0.1;      // POINT:SCALE: negative = float data; |scale| = residual unit
+  int max_interpolation_gap = 0;  // header word 6
 
   // Analog samples exactly as stored (int16 values widened to float, or floats), sample-major:
   // analog_raw[s * analog_channel_count + c]. Use DecodeAnalog() for values in units.

@@ -16,7 +16,8 @@ namespace facemo {
 std::string Sha256OfFile(const std::filesystem::path& path) {
   AVHashContext* raw = nullptr;
   if (av_hash_alloc(&raw, "SHA256") < 0) throw Error("libavutil: SHA256 is not available");
-  std::unique_ptr<AVHashContext, void (*)(AVHashContext*)> ctx(raw, [](AVHashContext* c) { av_hash_freep(&c); });
+  std::unique_ptr<AVHashContext, void (*)(AVHashContext*)> ctx(
+      raw, [](AVHashContext* c) { av_hash_freep(&c); });
   av_hash_init(ctx.get());
   std::unique_ptr<std::FILE, int (*)(std::FILE*)> f(std::fopen(path.c_str(), "rb"), &std::fclose);
   if (!f) throw Error(path.string() + ": cannot open for checksum: " + std::strerror(errno));

@@ -49,8 +49,8 @@ int Cli::Run(int argc, char** argv, const std::function<void()>& body) {
     return code == 0 ? kExitOk : kExitUsage;
   }
   SetLogLevel(quiet_ ? LogLevel::kQuiet : verbose_ ? LogLevel::kVerbose : LogLevel::kNormal);
-  const ProgressMode mode = progress_mode_ == "bar"    ? ProgressMode::kBar
-                            : progress_mode_ == "json" ? ProgressMode::kJson
+  const ProgressMode mode = progress_mode_ == "bar"              ? ProgressMode::kBar
+                            : progress_mode_ == "json"           ? ProgressMode::kJson
                             : progress_mode_ == "none" || quiet_ ? ProgressMode::kNone
                                                                  : ProgressMode::kAuto;
   progress_ = std::make_unique<Progress>(mode);

@@ -50,7 +50,7 @@ bool IsUsageError(const std::exception& e);
 
 }  // namespace facemo
 
-#define FACEMO_CHECK(expr, msg)                                 \
-  do {                                                          \
+#define FACEMO_CHECK(expr, msg)                                           \
+  do {                                                                    \
     if (!(expr)) ::facemo::CheckFailed(#expr, __FILE__, __LINE__, (msg)); \
   } while (0)

@@ -38,7 +38,10 @@ nlohmann::json MarkerSummary(const MarkerTrajectories& m) {
 nlohmann::json EventsJson(const std::vector<Event>& events) {
   nlohmann::json a = nlohmann::json::array();
   for (const auto& e : events) {
-    a.push_back({{"kind", EventKindName(e.kind)}, {"time_s", e.time_s}, {"label", e.label}, {"context", e.context}});
+    a.push_back({{"kind", EventKindName(e.kind)},
+                 {"time_s", e.time_s},
+                 {"label", e.label},
+                 {"context", e.context}});
   }
   return a;
 }
@@ -51,7 +54,10 @@ nlohmann::json DescribeC3d(const std::filesystem::path& path) {
   j["data"] = f.point_scale < 0 ? "float" : "int16";
   j["point_scale"] = f.point_scale;
   const AnalogChannels a = DecodeAnalog(f);
-  j["analog"] = {{"channels", a.channel_count()}, {"rate_hz", a.rate_hz}, {"samples", a.sample_count}, {"labels", a.labels}};
+  j["analog"] = {{"channels", a.channel_count()},
+                 {"rate_hz", a.rate_hz},
+                 {"samples", a.sample_count},
+                 {"labels", a.labels}};
   j["events"] = EventsJson(f.events);
   nlohmann::json groups = nlohmann::json::array();
   for (const auto& g : f.parameters.groups) {
@@ -80,11 +86,13 @@ nlohmann::json DescribeAudio(const std::filesystem::path& path) {
   j["frames"] = a.frame_count;
   j["duration_s"] = a.sample_rate_hz ? static_cast<double>(a.frame_count) / a.sample_rate_hz : 0.0;
   if (a.bext) {
-    j["bext"] = {{"time_reference", a.bext->time_reference},
-                 {"time_reference_s", a.sample_rate_hz ? static_cast<double>(a.bext->time_reference) / a.sample_rate_hz : 0.0},
-                 {"originator", a.bext->originator},
-                 {"description", a.bext->description},
-                 {"origination", a.bext->origination_date + " " + a.bext->origination_time}};
+    j["bext"] = {
+        {"time_reference", a.bext->time_reference},
+        {"time_reference_s",
+         a.sample_rate_hz ? static_cast<double>(a.bext->time_reference) / a.sample_rate_hz : 0.0},
+        {"originator", a.bext->originator},
+        {"description", a.bext->description},
+        {"origination", a.bext->origination_date + " " + a.bext->origination_time}};
   }
   return j;
 }
@@ -107,7 +115,8 @@ nlohmann::json DescribeTake(const std::filesystem::path& folder) {
   for (const auto& [role, f] : m.files) files[role] = {{"path", f.path}, {"bytes", f.bytes}};
   j["files"] = files;
   j["analog"] = {{"channels", t.analog.channel_count()}, {"rate_hz", t.analog.rate_hz}};
-  if (auto it = m.files.find("audio"); it != m.files.end()) j["audio"] = DescribeAudio(folder / it->second.path);
+  if (auto it = m.files.find("audio"); it != m.files.end())
+    j["audio"] = DescribeAudio(folder / it->second.path);
   return j;
 }
 
@@ -117,11 +126,15 @@ nlohmann::json DescribeSession(const std::filesystem::path& folder) {
   nlohmann::json takes = nlohmann::json::array();
   for (const auto& take : ListTakeFolders(folder)) {
     const TakeManifest m = ReadManifest(take / "take.json");
-    takes.push_back({{"take", take.filename().string()}, {"expression", m.expression},
-                     {"frames", m.frame_count}, {"rate_hz", m.frame_rate_hz}, {"sentence", m.sentence}});
+    takes.push_back({{"take", take.filename().string()},
+                     {"expression", m.expression},
+                     {"frames", m.frame_count},
+                     {"rate_hz", m.frame_rate_hz},
+                     {"sentence", m.sentence}});
   }
   if (takes.empty()) {
-    throw Error(folder.string() + ": expected a take folder (take.json) or a session folder of take "
+    throw Error(folder.string() +
+                ": expected a take folder (take.json) or a session folder of take "
                 "folders, found neither");
   }
   j["takes"] = takes;
@@ -144,9 +157,9 @@ std::string LabelList(const nlohmann::json& labels) {
 
 void FormatMarkers(const nlohmann::json& j, std::ostringstream& o) {
   o << "  markers      " << j["markers"].get<int>() << ": " << LabelList(j["labels"]) << "\n";
-  o << "  frames       " << j["frames"].get<int64_t>() << " (" << j["first_frame"].get<int64_t>() << ".."
-    << j["last_frame"].get<int64_t>() << ") at " << Fixed(j["rate_hz"].get<double>(), 3) << " Hz, "
-    << Fixed(j["duration_s"].get<double>(), 3) << " s\n";
+  o << "  frames       " << j["frames"].get<int64_t>() << " (" << j["first_frame"].get<int64_t>()
+    << ".." << j["last_frame"].get<int64_t>() << ") at " << Fixed(j["rate_hz"].get<double>(), 3)
+    << " Hz, " << Fixed(j["duration_s"].get<double>(), 3) << " s\n";
   o << "  gaps         " << Fixed(100.0 * j["gap_fraction"].get<double>(), 2) << " % of samples; "
     << j["filled_samples"].get<size_t>() << " filled\n";
 }
@@ -154,18 +167,20 @@ void FormatMarkers(const nlohmann::json& j, std::ostringstream& o) {
 void FormatEvents(const nlohmann::json& events, std::ostringstream& o) {
   o << "  events       " << events.size() << "\n";
   for (const auto& e : events) {
-    o << "    " << Fixed(e["time_s"].get<double>(), 3) << " s  " << e["kind"].get<std::string>() << "  "
-      << e["context"].get<std::string>() << " " << e["label"].get<std::string>() << "\n";
+    o << "    " << Fixed(e["time_s"].get<double>(), 3) << " s  " << e["kind"].get<std::string>()
+      << "  " << e["context"].get<std::string>() << " " << e["label"].get<std::string>() << "\n";
   }
 }
 
 void FormatAudio(const nlohmann::json& j, std::ostringstream& o, const std::string& indent) {
   o << indent << "format       " << j["format"].get<std::string>() << "\n";
-  o << indent << "audio        " << j["channels"].get<int>() << " ch at " << j["sample_rate_hz"].get<int>() << " Hz, "
-    << j["frames"].get<int64_t>() << " frames, " << Fixed(j["duration_s"].get<double>(), 3) << " s\n";
+  o << indent << "audio        " << j["channels"].get<int>() << " ch at "
+    << j["sample_rate_hz"].get<int>() << " Hz, " << j["frames"].get<int64_t>() << " frames, "
+    << Fixed(j["duration_s"].get<double>(), 3) << " s\n";
   if (j.contains("bext")) {
-    o << indent << "bext         time reference " << j["bext"]["time_reference"].get<uint64_t>() << " samples ("
-      << Fixed(j["bext"]["time_reference_s"].get<double>(), 6) << " s after midnight)\n";
+    o << indent << "bext         time reference " << j["bext"]["time_reference"].get<uint64_t>()
+      << " samples (" << Fixed(j["bext"]["time_reference_s"].get<double>(), 6)
+      << " s after midnight)\n";
   }
 }
 
@@ -178,13 +193,19 @@ nlohmann::json DescribePath(const std::filesystem::path& path) {
   } else {
     if (!std::filesystem::exists(path)) throw Error(path.string() + ": no such file or folder");
     const std::string ext = Lower(path.extension().string());
-    if (ext == ".c3d") j = DescribeC3d(path);
-    else if (ext == ".trc") j = DescribeTrc(path);
-    else if (ext == ".wav" || ext == ".bwf" || ext == ".flac" || ext == ".aif" || ext == ".aiff") j = DescribeAudio(path);
-    else if (path.filename() == "take.json") j = DescribeTake(path.parent_path());
+    if (ext == ".c3d")
+      j = DescribeC3d(path);
+    else if (ext == ".trc")
+      j = DescribeTrc(path);
+    else if (ext == ".wav" || ext == ".bwf" || ext == ".flac" || ext == ".aif" || ext == ".aiff")
+      j = DescribeAudio(path);
+    else if (path.filename() == "take.json")
+      j = DescribeTake(path.parent_path());
     else {
-      throw Error(path.string() + ": file kind: expected .c3d, .trc, .wav/.bwf/.flac/.aiff, a take "
-                  "folder or a session folder, found '" + ext + "'");
+      throw Error(path.string() +
+                  ": file kind: expected .c3d, .trc, .wav/.bwf/.flac/.aiff, a take "
+                  "folder or a session folder, found '" +
+                  ext + "'");
     }
   }
   j["path"] = path.string();
@@ -196,8 +217,9 @@ std::string FormatInfo(const nlohmann::json& j) {
   const std::string kind = j["kind"];
   o << j["path"].get<std::string>() << "  (" << kind << ")\n";
   if (kind == "c3d") {
-    o << "  encoding     " << j["processor"].get<std::string>() << ", " << j["data"].get<std::string>()
-      << " (POINT:SCALE " << j["point_scale"].get<double>() << ")\n";
+    o << "  encoding     " << j["processor"].get<std::string>() << ", "
+      << j["data"].get<std::string>() << " (POINT:SCALE " << j["point_scale"].get<double>()
+      << ")\n";
     FormatMarkers(j, o);
     const auto& a = j["analog"];
     o << "  analog       " << a["channels"].get<int>() << " channels";
@@ -219,11 +241,13 @@ std::string FormatInfo(const nlohmann::json& j) {
   } else if (kind == "audio") {
     FormatAudio(j, o, "  ");
   } else if (kind == "take") {
-    o << "  take         " << j["take_id"].get<std::string>() << "  subject " << j["subject"].get<std::string>()
-      << "  expression " << j["expression"].get<std::string>() << "\n";
+    o << "  take         " << j["take_id"].get<std::string>() << "  subject "
+      << j["subject"].get<std::string>() << "  expression " << j["expression"].get<std::string>()
+      << "\n";
     o << "  sentence     " << j["sentence"].get<std::string>() << "\n";
-    o << "  rig          " << j["rig"].get<std::string>() << "  timecode " << j["timecode"].get<std::string>()
-      << "  dropped frames " << j["dropped_frames"].get<size_t>() << "\n";
+    o << "  rig          " << j["rig"].get<std::string>() << "  timecode "
+      << j["timecode"].get<std::string>() << "  dropped frames "
+      << j["dropped_frames"].get<size_t>() << "\n";
     FormatMarkers(j, o);
     FormatEvents(j["events"], o);
     if (j.contains("audio")) FormatAudio(j["audio"], o, "  ");
@@ -237,8 +261,9 @@ std::string FormatInfo(const nlohmann::json& j) {
   } else if (kind == "session") {
     o << "  takes        " << j["takes"].size() << "\n";
     for (const auto& t : j["takes"]) {
-      o << "    " << t["take"].get<std::string>() << "  " << t["expression"].get<std::string>() << "  "
-        << t["frames"].get<int64_t>() << " frames  " << t["sentence"].get<std::string>() << "\n";
+      o << "    " << t["take"].get<std::string>() << "  " << t["expression"].get<std::string>()
+        << "  " << t["frames"].get<int64_t>() << " frames  " << t["sentence"].get<std::string>()
+        << "\n";
     }
   }
   return o.str();

@@ -47,7 +47,9 @@ const nlohmann::json& JsonFields::Required(const std::string& key, const char* e
   return j_.at(key);
 }
 
-bool JsonFields::Has(const std::string& key) const { return j_.contains(key) && !j_.at(key).is_null(); }
+bool JsonFields::Has(const std::string& key) const {
+  return j_.contains(key) && !j_.at(key).is_null();
+}
 
 std::string JsonFields::String(const std::string& key) const {
   const nlohmann::json& v = Required(key, "a string");

@@ -6,10 +6,10 @@
 namespace facemo {
 namespace {
 constexpr const char* kFormat = "facemo-take";
-const char* const kKnownKeys[] = {"format", "version", "take_id", "subject", "sentence",
-                                  "expression", "created_utc", "rig", "devices", "frame_rate_hz",
-                                  "first_frame", "frame_count", "timecode", "dropped_frames",
-                                  "events", "files"};
+const char* const kKnownKeys[] = {"format",   "version",        "take_id",     "subject",
+                                  "sentence", "expression",     "created_utc", "rig",
+                                  "devices",  "frame_rate_hz",  "first_frame", "frame_count",
+                                  "timecode", "dropped_frames", "events",      "files"};
 }  // namespace
 
 nlohmann::json ManifestToJson(const TakeManifest& m) {
@@ -24,7 +24,8 @@ nlohmann::json ManifestToJson(const TakeManifest& m) {
   j["rig"] = m.rig;
   j["devices"] = nlohmann::json::array();
   for (const auto& d : m.devices) {
-    j["devices"].push_back({{"kind", d.kind}, {"name", d.name}, {"serial", d.serial}, {"details", d.details}});
+    j["devices"].push_back(
+        {{"kind", d.kind}, {"name", d.name}, {"serial", d.serial}, {"details", d.details}});
   }
   j["frame_rate_hz"] = m.frame_rate_hz;
   j["first_frame"] = m.first_frame;
@@ -39,8 +40,12 @@ nlohmann::json ManifestToJson(const TakeManifest& m) {
   j["dropped_frames"] = m.dropped_frames;
   j["events"] = nlohmann::json::array();
   for (const auto& e : m.events) {
-    j["events"].push_back({{"kind", EventKindName(e.kind)}, {"time_s", e.time_s}, {"label", e.label},
-                           {"context", e.context}, {"subject", e.subject}, {"description", e.description}});
+    j["events"].push_back({{"kind", EventKindName(e.kind)},
+                           {"time_s", e.time_s},
+                           {"label", e.label},
+                           {"context", e.context},
+                           {"subject", e.subject},
+                           {"description", e.description}});
   }
   j["files"] = nlohmann::json::object();
   for (const auto& [role, f] : m.files) {
@@ -113,7 +118,8 @@ TakeManifest ManifestFromJson(const nlohmann::json& j, const std::string& source
       const JsonFields f = files.Object(role);
       FileEntry entry;
       entry.path = f.String("path");
-      if (entry.path.empty() || entry.path.find("..") != std::string::npos || entry.path[0] == '/') {
+      if (entry.path.empty() || entry.path.find("..") != std::string::npos ||
+          entry.path[0] == '/') {
         f.Fail("path", "a file name inside the take folder");
       }
       const int64_t bytes = f.Integer("bytes", 0);

@@ -17,15 +17,15 @@
 namespace facemo {
 
 struct FileEntry {
-  std::string path;    // relative to the take folder
+  std::string path;  // relative to the take folder
   uint64_t bytes = 0;
   std::string sha256;  // lower-case hex
   bool operator==(const FileEntry&) const = default;
 };
 
 struct DeviceInfo {
-  std::string kind;    // "marker-stream", "audio", "timecode", "pedal", "video", "simulator"
-  std::string name;    // e.g. "Qualisys QTM 2023.1", "Tentacle Sync E"
+  std::string kind;  // "marker-stream", "audio", "timecode", "pedal", "video", "simulator"
+  std::string name;  // e.g. "Qualisys QTM 2023.1", "Tentacle Sync E"
   std::string serial;
   std::string details;
   bool operator==(const DeviceInfo&) const = default;
@@ -34,18 +34,18 @@ struct DeviceInfo {
 struct TakeManifest {
   static constexpr int kFormatVersion = 1;
 
-  std::string take_id;     // unique within a session, e.g. "s012_happy"
+  std::string take_id;  // unique within a session, e.g. "s012_happy"
   std::string subject;
-  std::string sentence;    // transcript of what is spoken
-  std::string expression;  // "neutral", "happy", "angry", "sad", ...
-  std::string created_utc; // ISO 8601
-  std::string rig;         // the rig or simulator that produced the take
+  std::string sentence;     // transcript of what is spoken
+  std::string expression;   // "neutral", "happy", "angry", "sad", ...
+  std::string created_utc;  // ISO 8601
+  std::string rig;          // the rig or simulator that produced the take
   std::vector<DeviceInfo> devices;
 
   double frame_rate_hz = 0.0;
   int64_t first_frame = 1;
   int64_t frame_count = 0;
-  std::optional<Timecode> timecode;  // of the take's first frame
+  std::optional<Timecode> timecode;     // of the take's first frame
   std::vector<int64_t> dropped_frames;  // rig frame numbers that never arrived
   std::vector<Event> events;
 

@@ -38,10 +38,10 @@ struct MarkerTrajectories {
   int64_t first_frame = 1;          // the rig's frame number of frame index 0 (C3D counts from 1)
   int64_t frame_count = 0;
 
-  std::vector<float> positions_mm;  // frame_count * marker_count * 3: x, y, z in mm
-  std::vector<float> residuals_mm;  // frame_count * marker_count: fit residual, mm; -1 = none
+  std::vector<float> positions_mm;    // frame_count * marker_count * 3: x, y, z in mm
+  std::vector<float> residuals_mm;    // frame_count * marker_count: fit residual, mm; -1 = none
   std::vector<uint8_t> camera_masks;  // frame_count * marker_count: bit i = camera i+1 saw it
-  std::vector<uint8_t> flags;       // frame_count * marker_count: SampleFlag bits
+  std::vector<uint8_t> flags;         // frame_count * marker_count: SampleFlag bits
 
   int marker_count() const { return static_cast<int>(labels.size()); }
   size_t sample_index(int64_t frame, int marker) const {
@@ -72,7 +72,7 @@ struct AnalogChannels {
   std::vector<std::string> units;   // channel_count units (e.g. "V", "N")
   double rate_hz = 0.0;
   int64_t sample_count = 0;
-  std::vector<float> values;        // sample_count * channel_count, sample-major, in units
+  std::vector<float> values;  // sample_count * channel_count, sample-major, in units
 
   int channel_count() const { return static_cast<int>(labels.size()); }
 };
@@ -83,9 +83,9 @@ EventKind EventKindFromName(const std::string& name);  // unknown names give kOt
 
 struct Event {
   EventKind kind = EventKind::kMark;
-  double time_s = 0.0;      // seconds from frame index 0 of the take
-  std::string label;        // e.g. "Foot Strike", "take start", "pedal"
-  std::string context;      // e.g. "Left", "General"
+  double time_s = 0.0;  // seconds from frame index 0 of the take
+  std::string label;    // e.g. "Foot Strike", "take start", "pedal"
+  std::string context;  // e.g. "Left", "General"
   std::string subject;
   std::string description;
 };

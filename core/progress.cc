@@ -47,7 +47,8 @@ void Progress::End() {
   const double elapsed =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
   if (mode_ == ProgressMode::kJson) {
-    nlohmann::json j = {{"event", "end"}, {"stage", stage_}, {"done", done_}, {"elapsed_s", elapsed}};
+    nlohmann::json j = {
+        {"event", "end"}, {"stage", stage_}, {"done", done_}, {"elapsed_s", elapsed}};
     std::fprintf(out_, "%s\n", j.dump().c_str());
     std::fflush(out_);
   } else if (mode_ == ProgressMode::kBar) {
@@ -63,9 +64,11 @@ void Progress::Emit(bool force) {
   const auto now = std::chrono::steady_clock::now();
   if (!force && now - last_emit_ < std::chrono::milliseconds(100)) return;
   last_emit_ = now;
-  const double fraction = total_ > 0 ? static_cast<double>(done_) / static_cast<double>(total_) : 0.0;
+  const double fraction =
+      total_ > 0 ? static_cast<double>(done_) / static_cast<double>(total_) : 0.0;
   if (mode_ == ProgressMode::kJson) {
-    nlohmann::json j = {{"event", "progress"}, {"stage", stage_}, {"done", done_}, {"total", total_}};
+    nlohmann::json j = {
+        {"event", "progress"}, {"stage", stage_}, {"done", done_}, {"total", total_}};
     if (total_ > 0) j["fraction"] = fraction;
     std::fprintf(out_, "%s\n", j.dump().c_str());
   } else {

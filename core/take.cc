@@ -25,13 +25,15 @@ void Verify(const std::filesystem::path& folder, const std::string& role, const 
   const uintmax_t bytes = std::filesystem::file_size(p, ec);
   if (ec) throw Error(p.string() + ": listed in take.json as files." + role + " but missing");
   if (bytes != entry.bytes) {
-    ThrowFieldError(p.string(), "size", std::to_string(entry.bytes) + " bytes (take.json files." + role + ".bytes)",
+    ThrowFieldError(p.string(), "size",
+                    std::to_string(entry.bytes) + " bytes (take.json files." + role + ".bytes)",
                     std::to_string(bytes) + " bytes");
   }
   if (!entry.sha256.empty()) {
     const std::string sum = Sha256OfFile(p);
     if (sum != entry.sha256) {
-      ThrowFieldError(p.string(), "sha256", entry.sha256 + " (take.json files." + role + ".sha256)", sum);
+      ThrowFieldError(p.string(), "sha256", entry.sha256 + " (take.json files." + role + ".sha256)",
+                      sum);
     }
   }
 }
@@ -46,21 +48,25 @@ Take ReadTakeFolder(const std::filesystem::path& folder, const TakeReadOptions& 
       for (const auto& [role, entry] : take.manifest.files) Verify(folder, role, entry);
     }
     const auto markers_it = take.manifest.files.find("markers");
-    const std::string markers_name = markers_it != take.manifest.files.end() ? markers_it->second.path : kMarkersName;
+    const std::string markers_name =
+        markers_it != take.manifest.files.end() ? markers_it->second.path : kMarkersName;
     C3dFile c3d = ReadC3d(folder / markers_name);
     take.markers = std::move(c3d.points);
     take.analog = DecodeAnalog(c3d);
     if (take.markers.frame_count != take.manifest.frame_count) {
-      ThrowFieldError((folder / kManifestName).string(), "frame_count",
-                      std::to_string(take.markers.frame_count) + " (the frames in " + markers_name + ")",
-                      std::to_string(take.manifest.frame_count));
+      ThrowFieldError(
+          (folder / kManifestName).string(), "frame_count",
+          std::to_string(take.markers.frame_count) + " (the frames in " + markers_name + ")",
+          std::to_string(take.manifest.frame_count));
     }
     if (options.read_audio) {
       const auto audio_it = take.manifest.files.find("audio");
-      if (audio_it != take.manifest.files.end()) take.audio = ReadAudio(folder / audio_it->second.path);
+      if (audio_it != take.manifest.files.end())
+        take.audio = ReadAudio(folder / audio_it->second.path);
     }
     const auto video_it = take.manifest.files.find("video");
-    if (video_it != take.manifest.files.end()) take.video = std::filesystem::absolute(folder / video_it->second.path);
+    if (video_it != take.manifest.files.end())
+      take.video = std::filesystem::absolute(folder / video_it->second.path);
     return take;
   });
 }
@@ -82,7 +88,8 @@ void WriteTakeFolder(const std::filesystem::path& folder, Take& take) {
       if (spf < 1 || std::fabs(ratio - spf) > 1e-6 ||
           take.analog.sample_count != take.markers.frame_count * spf) {
         ThrowFieldError(folder.string(), "analog", "a whole number of samples per marker frame",
-                        std::to_string(take.analog.rate_hz) + " Hz against " + std::to_string(take.markers.rate_hz));
+                        std::to_string(take.analog.rate_hz) + " Hz against " +
+                            std::to_string(take.markers.rate_hz));
       }
       c3d.analog_channel_count = take.analog.channel_count();
       c3d.analog_samples_per_frame = spf;
@@ -90,8 +97,11 @@ void WriteTakeFolder(const std::filesystem::path& folder, Take& take) {
       c3d.parameters.Set("ANALOG", C3dParameter::Strings("LABELS", take.analog.labels));
       c3d.parameters.Set("ANALOG", C3dParameter::Strings("UNITS", take.analog.units));
       c3d.parameters.Set("ANALOG", C3dParameter::Floats("GEN_SCALE", {1.0f}));
-      c3d.parameters.Set("ANALOG", C3dParameter::Floats("SCALE", std::vector<float>(take.analog.labels.size(), 1.0f)));
-      c3d.parameters.Set("ANALOG", C3dParameter::Int16s("OFFSET", std::vector<int>(take.analog.labels.size(), 0)));
+      c3d.parameters.Set(
+          "ANALOG",
+          C3dParameter::Floats("SCALE", std::vector<float>(take.analog.labels.size(), 1.0f)));
+      c3d.parameters.Set(
+          "ANALOG", C3dParameter::Int16s("OFFSET", std::vector<int>(take.analog.labels.size(), 0)));
     }
     if (!m.subject.empty()) {
       c3d.parameters.Set("SUBJECTS", C3dParameter::Int16s("USED", {1}));
@@ -117,7 +127,8 @@ void WriteTakeFolder(const std::filesystem::path& folder, Take& take) {
 std::vector<std::filesystem::path> ListTakeFolders(const std::filesystem::path& session) {
   std::vector<std::filesystem::path> out;
   for (const auto& entry : std::filesystem::directory_iterator(session)) {
-    if (entry.is_directory() && std::filesystem::exists(entry.path() / kManifestName)) out.push_back(entry.path());
+    if (entry.is_directory() && std::filesystem::exists(entry.path() / kManifestName))
+      out.push_back(entry.path());
   }
   std::sort(out.begin(), out.end());
   return out;

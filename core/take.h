@@ -16,8 +16,8 @@ namespace facemo {
 struct Take {
   TakeManifest manifest;
   MarkerTrajectories markers;
-  AnalogChannels analog;      // empty when the rig sent none
-  std::optional<Audio> audio; // take.wav
+  AnalogChannels analog;                       // empty when the rig sent none
+  std::optional<Audio> audio;                  // take.wav
   std::optional<std::filesystem::path> video;  // absolute path of the reference video, if any
 };
 

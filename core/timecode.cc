@@ -23,9 +23,9 @@ const char* TimecodeStandardName(TimecodeStandard s) {
 }
 
 std::optional<TimecodeStandard> TimecodeStandardFromName(const std::string& name) {
-  for (TimecodeStandard s : {TimecodeStandard::k24, TimecodeStandard::k25,
-                             TimecodeStandard::k2997Drop, TimecodeStandard::k2997NonDrop,
-                             TimecodeStandard::k30}) {
+  for (TimecodeStandard s :
+       {TimecodeStandard::k24, TimecodeStandard::k25, TimecodeStandard::k2997Drop,
+        TimecodeStandard::k2997NonDrop, TimecodeStandard::k30}) {
     if (name == TimecodeStandardName(s)) return s;
   }
   return std::nullopt;
@@ -50,7 +50,7 @@ double FramesPerSecond(TimecodeStandard s) {
 }
 
 namespace {
-constexpr int64_t kDropFramesPerMinute = 30 * 60 - 2;           // 1798
+constexpr int64_t kDropFramesPerMinute = 30 * 60 - 2;                       // 1798
 constexpr int64_t kDropFramesPer10Minutes = 10 * kDropFramesPerMinute + 2;  // 17982
 }  // namespace
 
@@ -65,7 +65,8 @@ int64_t Timecode::ToFrameNumber() const {
   int64_t n = (total_minutes * 60 + seconds) * fps + frames;
   if (standard == TimecodeStandard::k2997Drop) {
     if (seconds == 0 && frames < 2 && minutes % 10 != 0) {
-      throw Error("timecode " + ToString() + ": frame labels 00 and 01 do not exist in drop-frame "
+      throw Error("timecode " + ToString() +
+                  ": frame labels 00 and 01 do not exist in drop-frame "
                   "minutes not divisible by ten");
     }
     n -= 2 * (total_minutes - total_minutes / 10);
@@ -81,8 +82,10 @@ Timecode Timecode::FromFrameNumber(int64_t n, TimecodeStandard standard) {
     const int64_t tens = n / kDropFramesPer10Minutes;
     int64_t rem = n % kDropFramesPer10Minutes;
     // The first minute of each ten keeps all its labels; the other nine skip two each.
-    if (rem >= 2) n += 18 * tens + 2 * ((rem - 2) / kDropFramesPerMinute);
-    else n += 18 * tens;
+    if (rem >= 2)
+      n += 18 * tens + 2 * ((rem - 2) / kDropFramesPerMinute);
+    else
+      n += 18 * tens;
   }
   const int64_t per_day = 24LL * 3600 * fps;
   n %= per_day;
@@ -95,8 +98,9 @@ Timecode Timecode::FromFrameNumber(int64_t n, TimecodeStandard standard) {
 }
 
 double Timecode::ToSeconds() const {
-  const double frame = static_cast<double>(ToFrameNumber()) +
-                       (subframes_per_frame > 1 ? static_cast<double>(subframe) / subframes_per_frame : 0.0);
+  const double frame =
+      static_cast<double>(ToFrameNumber()) +
+      (subframes_per_frame > 1 ? static_cast<double>(subframe) / subframes_per_frame : 0.0);
   return frame / FramesPerSecond(standard);
 }
 
@@ -127,8 +131,8 @@ Timecode Timecode::Parse(const std::string& text, TimecodeStandard standard,
   const std::string rest = text.substr(static_cast<size_t>(consumed));
   if (!rest.empty()) {
     int sub = 0, used = 0;
-    if (std::sscanf(rest.c_str(), ".%d%n", &sub, &used) != 1 || used != static_cast<int>(rest.size()) ||
-        sub < 0 || sub >= tc.subframes_per_frame) {
+    if (std::sscanf(rest.c_str(), ".%d%n", &sub, &used) != 1 ||
+        used != static_cast<int>(rest.size()) || sub < 0 || sub >= tc.subframes_per_frame) {
       throw Error("timecode '" + text + "': expected an optional '.subframe' below " +
                   std::to_string(tc.subframes_per_frame) + " after the frames");
     }

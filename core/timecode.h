@@ -14,7 +14,7 @@ enum class TimecodeStandard { k24, k25, k2997Drop, k2997NonDrop, k30 };
 const char* TimecodeStandardName(TimecodeStandard s);
 std::optional<TimecodeStandard> TimecodeStandardFromName(const std::string& name);
 int NominalFramesPerSecond(TimecodeStandard s);  // 24, 25, 30, 30, 30
-double FramesPerSecond(TimecodeStandard s);       // 29.97... = 30000/1001 for both 29.97 variants
+double FramesPerSecond(TimecodeStandard s);      // 29.97... = 30000/1001 for both 29.97 variants
 
 struct Timecode {
   TimecodeStandard standard = TimecodeStandard::k30;

@@ -88,7 +88,8 @@ MarkerTrajectories ReadTrc(const std::filesystem::path& path, const TrcReadOptio
   };
   MarkerTrajectories m;
   if (!ParseDouble(field("DataRate"), m.rate_hz) || !(m.rate_hz > 0)) {
-    ThrowFieldError(name, "line 3: DataRate", "a positive rate in Hz", "'" + field("DataRate") + "'");
+    ThrowFieldError(name, "line 3: DataRate", "a positive rate in Hz",
+                    "'" + field("DataRate") + "'");
   }
   int64_t frames = 0, markers = 0;
   if (!ParseInt(field("NumFrames"), frames) || frames < 0) {
@@ -99,10 +100,14 @@ MarkerTrajectories ReadTrc(const std::filesystem::path& path, const TrcReadOptio
   }
   const std::string units = field("Units");
   double to_mm = 1.0;
-  if (units == "mm") to_mm = 1.0;
-  else if (units == "cm") to_mm = 10.0;
-  else if (units == "m") to_mm = 1000.0;
-  else ThrowFieldError(name, "line 3: Units", "mm, cm or m", "'" + units + "'");
+  if (units == "mm")
+    to_mm = 1.0;
+  else if (units == "cm")
+    to_mm = 10.0;
+  else if (units == "m")
+    to_mm = 1000.0;
+  else
+    ThrowFieldError(name, "line 3: Units", "mm, cm or m", "'" + units + "'");
 
   next_line("the 'Frame# Time <labels>' line");
   const std::vector<std::string> label_fields = SplitTabs(line);
@@ -120,8 +125,9 @@ MarkerTrajectories ReadTrc(const std::filesystem::path& path, const TrcReadOptio
   // Every row holds at least "f\tt\n": bound the allocation by what the file can hold.
   const int64_t max_rows = static_cast<int64_t>(file_bytes / 4) + 1;
   if (frames > max_rows) {
-    ThrowFieldError(name, "line 3: NumFrames", "at most " + std::to_string(max_rows) +
-                    " rows for a file of " + std::to_string(file_bytes) + " bytes",
+    ThrowFieldError(name, "line 3: NumFrames",
+                    "at most " + std::to_string(max_rows) + " rows for a file of " +
+                        std::to_string(file_bytes) + " bytes",
                     std::to_string(frames));
   }
   m.Resize(frames);
@@ -133,8 +139,8 @@ MarkerTrajectories ReadTrc(const std::filesystem::path& path, const TrcReadOptio
     const std::vector<std::string> f = SplitTabs(line);
     int64_t frame_number = 0;
     if (!ParseInt(f[0], frame_number)) {
-      ThrowFieldError(name, "line " + std::to_string(line_no) + ": Frame#", "an integer frame number",
-                      "'" + f[0].substr(0, 20) + "'");
+      ThrowFieldError(name, "line " + std::to_string(line_no) + ": Frame#",
+                      "an integer frame number", "'" + f[0].substr(0, 20) + "'");
     }
     if (row == 0) m.first_frame = frame_number;
     for (int64_t k = 0; k < markers; ++k) {
@@ -144,8 +150,10 @@ MarkerTrajectories ReadTrc(const std::filesystem::path& path, const TrcReadOptio
         const size_t col = 2 + 3 * static_cast<size_t>(k) + static_cast<size_t>(c);
         if (col >= f.size() || !ParseDouble(f[col], xyz[c])) {
           if (col < f.size() && !Trim(f[col]).empty()) {
-            ThrowFieldError(name, "line " + std::to_string(line_no) + ": column " +
-                            std::to_string(col + 1) + " (" + m.labels[static_cast<size_t>(k)] + ")",
+            ThrowFieldError(name,
+                            "line " + std::to_string(line_no) + ": column " +
+                                std::to_string(col + 1) + " (" + m.labels[static_cast<size_t>(k)] +
+                                ")",
                             "a number or an empty field", "'" + f[col].substr(0, 20) + "'");
           }
           present = false;
@@ -153,7 +161,8 @@ MarkerTrajectories ReadTrc(const std::filesystem::path& path, const TrcReadOptio
       }
       if (!present) continue;
       const size_t s = m.sample_index(row, static_cast<int>(k));
-      for (int c = 0; c < 3; ++c) m.positions_mm[3 * s + static_cast<size_t>(c)] = static_cast<float>(xyz[c] * to_mm);
+      for (int c = 0; c < 3; ++c)
+        m.positions_mm[3 * s + static_cast<size_t>(c)] = static_cast<float>(xyz[c] * to_mm);
       m.flags[s] = 0;
       m.residuals_mm[s] = 0.0f;
     }
@@ -198,14 +207,16 @@ void WriteTrc(const std::filesystem::path& path, const MarkerTrajectories& m) {
     auto r = std::to_chars(num, num + sizeof num, f + m.first_frame);
     row.append(num, r.ptr);
     row += '\t';
-    r = std::to_chars(num, num + sizeof num, static_cast<double>(f) / m.rate_hz, std::chars_format::fixed, 5);
+    r = std::to_chars(num, num + sizeof num, static_cast<double>(f) / m.rate_hz,
+                      std::chars_format::fixed, 5);
     row.append(num, r.ptr);
     for (int k = 0; k < m.marker_count(); ++k) {
       const size_t s = m.sample_index(f, k);
       for (int c = 0; c < 3; ++c) {
         row += '\t';
         if (!SampleHasPosition(m.flags[s])) continue;
-        r = std::to_chars(num, num + sizeof num, static_cast<double>(m.positions_mm[3 * s + static_cast<size_t>(c)]),
+        r = std::to_chars(num, num + sizeof num,
+                          static_cast<double>(m.positions_mm[3 * s + static_cast<size_t>(c)]),
                           std::chars_format::fixed, 5);
         row.append(num, r.ptr);
       }

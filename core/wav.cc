@@ -34,9 +34,7 @@ std::optional<SampleEncoding> EncodingOf(int format) {
   }
 }
 
-std::string FixedString(const char* s, size_t n) {
-  return std::string(s, strnlen(s, n));
-}
+std::string FixedString(const char* s, size_t n) { return std::string(s, strnlen(s, n)); }
 
 std::optional<BroadcastInfo> ReadBext(SNDFILE* f) {
   SF_BROADCAST_INFO_VAR(4096) bi;
@@ -49,7 +47,8 @@ std::optional<BroadcastInfo> ReadBext(SNDFILE* f) {
   b.origination_date = FixedString(bi.origination_date, sizeof bi.origination_date);
   b.origination_time = FixedString(bi.origination_time, sizeof bi.origination_time);
   b.time_reference = (static_cast<uint64_t>(bi.time_reference_high) << 32) | bi.time_reference_low;
-  b.coding_history = FixedString(bi.coding_history, std::min<size_t>(bi.coding_history_size, sizeof bi.coding_history));
+  b.coding_history = FixedString(
+      bi.coding_history, std::min<size_t>(bi.coding_history_size, sizeof bi.coding_history));
   return b;
 }
 
@@ -68,7 +67,8 @@ std::string FormatName(int format) {
   sub.format = format & SF_FORMAT_SUBMASK;
   std::string out;
   if (sf_command(nullptr, SFC_GET_FORMAT_INFO, &major, sizeof major) == 0) out = major.name;
-  if (sf_command(nullptr, SFC_GET_FORMAT_INFO, &sub, sizeof sub) == 0) out += std::string(", ") + sub.name;
+  if (sf_command(nullptr, SFC_GET_FORMAT_INFO, &sub, sizeof sub) == 0)
+    out += std::string(", ") + sub.name;
   return out;
 }
 
@@ -146,8 +146,9 @@ Audio ReadAudio(const std::filesystem::path& path) {
 
 void WriteWav(const std::filesystem::path& path, const Audio& audio) {
   if (audio.channels <= 0 || audio.samples.size() % static_cast<size_t>(audio.channels) != 0) {
-    ThrowFieldError(path.string(), "samples", "a whole number of frames of " +
-                    std::to_string(audio.channels) + " channels", std::to_string(audio.samples.size()) + " samples");
+    ThrowFieldError(path.string(), "samples",
+                    "a whole number of frames of " + std::to_string(audio.channels) + " channels",
+                    std::to_string(audio.samples.size()) + " samples");
   }
   if (audio.sample_rate_hz <= 0) {
     ThrowFieldError(path.string(), "sample_rate_hz", "> 0", std::to_string(audio.sample_rate_hz));
@@ -158,19 +159,30 @@ void WriteWav(const std::filesystem::path& path, const Audio& audio) {
     info.channels = audio.channels;
     int sub = SF_FORMAT_PCM_16;
     switch (audio.encoding) {
-      case SampleEncoding::kPcm16: sub = SF_FORMAT_PCM_16; break;
-      case SampleEncoding::kPcm24: sub = SF_FORMAT_PCM_24; break;
-      case SampleEncoding::kPcm32: sub = SF_FORMAT_PCM_32; break;
-      case SampleEncoding::kFloat32: sub = SF_FORMAT_FLOAT; break;
+      case SampleEncoding::kPcm16:
+        sub = SF_FORMAT_PCM_16;
+        break;
+      case SampleEncoding::kPcm24:
+        sub = SF_FORMAT_PCM_24;
+        break;
+      case SampleEncoding::kPcm32:
+        sub = SF_FORMAT_PCM_32;
+        break;
+      case SampleEncoding::kFloat32:
+        sub = SF_FORMAT_FLOAT;
+        break;
     }
     info.format = SF_FORMAT_WAV | sub;
     SndFile f{sf_open(temp.c_str(), SFM_WRITE, &info)};
-    if (f.handle == nullptr) throw Error(path.string() + ": cannot write WAV: " + sf_strerror(nullptr));
+    if (f.handle == nullptr)
+      throw Error(path.string() + ": cannot write WAV: " + sf_strerror(nullptr));
     if (audio.bext) {
       const BroadcastInfo& b = *audio.bext;
       SF_BROADCAST_INFO_VAR(4096) bi;
       std::memset(&bi, 0, sizeof bi);
-      auto put = [](char* dst, size_t n, const std::string& s) { std::memcpy(dst, s.data(), std::min(n, s.size())); };
+      auto put = [](char* dst, size_t n, const std::string& s) {
+        std::memcpy(dst, s.data(), std::min(n, s.size()));
+      };
       put(bi.description, sizeof bi.description, b.description);
       put(bi.originator, sizeof bi.originator, b.originator);
       put(bi.originator_reference, sizeof bi.originator_reference, b.originator_reference);
@@ -196,8 +208,10 @@ void WriteWav(const std::filesystem::path& path, const Audio& audio) {
         const sf_count_t n = std::min<sf_count_t>(65536, frames - f0);
         buf.resize(static_cast<size_t>(n * audio.channels));
         for (size_t i = 0; i < buf.size(); ++i) {
-          const double v = std::clamp<double>(audio.samples[static_cast<size_t>(f0 * audio.channels) + i], -1.0, 1.0);
-          buf[i] = static_cast<int>(std::clamp(std::llround(v * 2147483648.0), -2147483648LL, 2147483647LL));
+          const double v = std::clamp<double>(
+              audio.samples[static_cast<size_t>(f0 * audio.channels) + i], -1.0, 1.0);
+          buf[i] = static_cast<int>(
+              std::clamp(std::llround(v * 2147483648.0), -2147483648LL, 2147483647LL));
         }
         written += sf_writef_int(f.handle, buf.data(), n);
       }

@@ -15,12 +15,12 @@ enum class SampleEncoding { kPcm16, kPcm24, kPcm32, kFloat32 };
 const char* SampleEncodingName(SampleEncoding e);  // "pcm16", "pcm24", "pcm32", "float32"
 
 struct BroadcastInfo {
-  std::string description;        // up to 256 characters
-  std::string originator;         // up to 32
+  std::string description;           // up to 256 characters
+  std::string originator;            // up to 32
   std::string originator_reference;  // up to 32
-  std::string origination_date;   // "yyyy-mm-dd"
-  std::string origination_time;   // "hh:mm:ss"
-  uint64_t time_reference = 0;    // samples since midnight of sample 0
+  std::string origination_date;      // "yyyy-mm-dd"
+  std::string origination_time;      // "hh:mm:ss"
+  uint64_t time_reference = 0;       // samples since midnight of sample 0
   std::string coding_history;
   bool operator==(const BroadcastInfo&) const = default;
 };
@@ -34,8 +34,12 @@ struct Audio {
   std::vector<float> samples;
   std::optional<BroadcastInfo> bext;
 
-  int64_t frame_count() const { return channels ? static_cast<int64_t>(samples.size()) / channels : 0; }
-  double duration_s() const { return sample_rate_hz ? static_cast<double>(frame_count()) / sample_rate_hz : 0; }
+  int64_t frame_count() const {
+    return channels ? static_cast<int64_t>(samples.size()) / channels : 0;
+  }
+  double duration_s() const {
+    return sample_rate_hz ? static_cast<double>(frame_count()) / sample_rate_hz : 0;
+  }
 };
 
 struct AudioInfo {

@@ -15,8 +15,10 @@ int main(int argc, char** argv) {
     nlohmann::json all = nlohmann::json::array();
     for (const auto& p : paths) {
       const nlohmann::json info = facemo::DescribePath(p);
-      if (json) all.push_back(info);
-      else std::cout << facemo::FormatInfo(info);
+      if (json)
+        all.push_back(info);
+      else
+        std::cout << facemo::FormatInfo(info);
     }
     if (json) std::cout << (all.size() == 1 ? all[0] : all).dump(2) << "\n";
   });

@@ -23,10 +23,11 @@ TEST(AtomicFile, ReplacesOnlyOnCommit) {
     AtomicFile f(target);
     f.Write("new but unfinished");
     EXPECT_EQ(Read(target), "old");  // not visible before commit
-  }  // destroyed without Commit: as if the writer crashed mid-way
+  }                                  // destroyed without Commit: as if the writer crashed mid-way
   EXPECT_EQ(Read(target), "old");
   size_t entries = 0;
-  for ([[maybe_unused]] const auto& e : std::filesystem::directory_iterator(scratch.path())) ++entries;
+  for ([[maybe_unused]] const auto& e : std::filesystem::directory_iterator(scratch.path()))
+    ++entries;
   EXPECT_EQ(entries, 1u);  // the temporary is gone
   AtomicFile g(target);
   g.Write("new");
@@ -38,10 +39,11 @@ TEST(AtomicFile, FailedWriterLeavesTheOldFile) {
   ScratchDir scratch;
   const auto target = scratch / "out.bin";
   WriteTextFileAtomically(target, "kept");
-  EXPECT_THROW(WriteAtomically(target, [](const std::filesystem::path& temp) {
-                 std::ofstream(temp) << "partial";
-                 throw Error("encoder failed");
-               }),
+  EXPECT_THROW(WriteAtomically(target,
+                               [](const std::filesystem::path& temp) {
+                                 std::ofstream(temp) << "partial";
+                                 throw Error("encoder failed");
+                               }),
                Error);
   EXPECT_EQ(Read(target), "kept");
   EXPECT_THROW(AtomicFile(scratch / "no" / "such" / "dir" / "f"), Error);

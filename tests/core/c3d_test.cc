@@ -24,8 +24,9 @@ C3dFile MakeSynthetic(int markers, int64_t frames, int analog_channels = 2, int 
     for (int m = 0; m < markers; ++m) {
       const size_t s = f.points.sample_index(t, m);
       if ((t + 3 * m) % 97 == 5) continue;  // gap: stays occluded
-      f.points.set_position(t, m, Eigen::Vector3f(100.0f * std::sin(0.01f * t + m), 50.0f + m,
-                                                  1500.0f - 0.25f * static_cast<float>(t % 400)));
+      f.points.set_position(t, m,
+                            Eigen::Vector3f(100.0f * std::sin(0.01f * t + m), 50.0f + m,
+                                            1500.0f - 0.25f * static_cast<float>(t % 400)));
       f.points.flags[s] = 0;
       f.points.residuals_mm[s] = 0.01f * static_cast<float>(1 + (t + m) % 200);
       f.points.camera_masks[s] = static_cast<uint8_t>(1 + (t + m) % 100);
@@ -37,13 +38,16 @@ C3dFile MakeSynthetic(int markers, int64_t frames, int analog_channels = 2, int 
   f.analog_channel_count = analog_channels;
   f.analog_samples_per_frame = analog_channels ? spf : 0;
   f.analog_raw.resize(static_cast<size_t>(frames) * analog_channels * (analog_channels ? spf : 0));
-  for (size_t i = 0; i < f.analog_raw.size(); ++i) f.analog_raw[i] = static_cast<float>(static_cast<int>(i % 2001) - 1000);
+  for (size_t i = 0; i < f.analog_raw.size(); ++i)
+    f.analog_raw[i] = static_cast<float>(static_cast<int>(i % 2001) - 1000);
   if (analog_channels) {
     std::vector<std::string> labels;
     for (int c = 0; c < analog_channels; ++c) labels.push_back("A" + std::to_string(c));
     f.parameters.Set("ANALOG", C3dParameter::Strings("LABELS", labels));
-    f.parameters.Set("ANALOG", C3dParameter::Floats("SCALE", std::vector<float>(analog_channels, 0.5f)));
-    f.parameters.Set("ANALOG", C3dParameter::Int16s("OFFSET", std::vector<int>(analog_channels, 10)));
+    f.parameters.Set("ANALOG",
+                     C3dParameter::Floats("SCALE", std::vector<float>(analog_channels, 0.5f)));
+    f.parameters.Set("ANALOG",
+                     C3dParameter::Int16s("OFFSET", std::vector<int>(analog_channels, 10)));
     f.parameters.Set("ANALOG", C3dParameter::Floats("GEN_SCALE", {2.0f}));
   }
   f.parameters.Set("VENDOR", C3dParameter::Strings("NOTE", {"kept as written"}));
@@ -64,7 +68,8 @@ void ExpectSameMarkers(const MarkerTrajectories& a, const MarkerTrajectories& b,
   for (size_t s = 0; s < a.flags.size(); ++s) {
     mismatched_flags += a.flags[s] != b.flags[s];
     if (!SampleHasPosition(a.flags[s]) || !SampleHasPosition(b.flags[s])) continue;
-    for (int k = 0; k < 3; ++k) worst = std::max(worst, std::fabs(a.positions_mm[3 * s + k] - b.positions_mm[3 * s + k]));
+    for (int k = 0; k < 3; ++k)
+      worst = std::max(worst, std::fabs(a.positions_mm[3 * s + k] - b.positions_mm[3 * s + k]));
   }
   EXPECT_EQ(mismatched_flags, 0);
   EXPECT_LE(worst, tol);
@@ -111,7 +116,7 @@ TEST(C3dReal, Eb015SixEncodingsAgree) {
   for (const char* name : names) {
     SCOPED_TRACE(name);
     const C3dFile f = ReadC3d(dir / (std::string(name) + ".c3d"));
-    EXPECT_EQ(f.processor, name[5] == 'p' ? C3dProcessor::kIntel
+    EXPECT_EQ(f.processor, name[5] == 'p'   ? C3dProcessor::kIntel
                            : name[5] == 's' ? C3dProcessor::kMips
                                             : C3dProcessor::kDec);
     // Integer files hold round(value / scale): within half the scale quantum of the float ones.
@@ -119,7 +124,8 @@ TEST(C3dReal, Eb015SixEncodingsAgree) {
     ExpectSameMarkers(reference.points, f.points, 0.5f * quantum + 1e-3f);
     const AnalogChannels a = DecodeAnalog(f);
     ASSERT_EQ(a.values.size(), ref_analog.values.size());
-    for (size_t i = 0; i < a.values.size(); i += 97) EXPECT_NEAR(a.values[i], ref_analog.values[i], 1e-3) << i;
+    for (size_t i = 0; i < a.values.size(); i += 97)
+      EXPECT_NEAR(a.values[i], ref_analog.values[i], 1e-3) << i;
     EXPECT_EQ(f.events.size(), 3u);
   }
 }
@@ -165,8 +171,8 @@ TEST(C3dReal, ParameterOverflowAndDecFirstFrameZero) {
 TEST(C3dReal, RewriteKeepsEveryGroup) {
   FACEMO_REQUIRE_SHARED(dir, "c3d");
   ScratchDir scratch;
-  for (const char* name : {"Eb015vi", "Eb015sr", "Gait", "vicon-markers_analogs", "parameterOverflow",
-                           "dec-first-frame-zero", "Res16bits"}) {
+  for (const char* name : {"Eb015vi", "Eb015sr", "Gait", "vicon-markers_analogs",
+                           "parameterOverflow", "dec-first-frame-zero", "Res16bits"}) {
     SCOPED_TRACE(name);
     const C3dFile in = ReadC3d(dir / (std::string(name) + ".c3d"));
     const auto out_path = scratch / (std::string(name) + ".c3d");
@@ -238,19 +244,21 @@ TEST_P(C3dRoundTrip, ValuesParametersAndBytes) {
   const std::string first = Bytes(scratch / "a.c3d"), second = Bytes(scratch / "b.c3d");
   ASSERT_EQ(first.size(), second.size());
   const auto diff = std::mismatch(first.begin(), first.end(), second.begin());
-  EXPECT_TRUE(diff.first == first.end()) << "first difference at byte " << (diff.first - first.begin());
+  EXPECT_TRUE(diff.first == first.end())
+      << "first difference at byte " << (diff.first - first.begin());
 }
 
-INSTANTIATE_TEST_SUITE_P(AllEncodings, C3dRoundTrip,
-                         ::testing::Values(Encoding{C3dProcessor::kIntel, true}, Encoding{C3dProcessor::kIntel, false},
-                                           Encoding{C3dProcessor::kDec, true}, Encoding{C3dProcessor::kDec, false},
-                                           Encoding{C3dProcessor::kMips, true}, Encoding{C3dProcessor::kMips, false}),
-                         [](const auto& p) {
-                           return std::string(p.param.processor == C3dProcessor::kIntel ? "Intel"
-                                              : p.param.processor == C3dProcessor::kDec ? "Dec"
-                                                                                        : "Mips") +
-                                  (p.param.float_data ? "Float" : "Int");
-                         });
+INSTANTIATE_TEST_SUITE_P(
+    AllEncodings, C3dRoundTrip,
+    ::testing::Values(Encoding{C3dProcessor::kIntel, true}, Encoding{C3dProcessor::kIntel, false},
+                      Encoding{C3dProcessor::kDec, true}, Encoding{C3dProcessor::kDec, false},
+                      Encoding{C3dProcessor::kMips, true}, Encoding{C3dProcessor::kMips, false}),
+    [](const auto& p) {
+      return std::string(p.param.processor == C3dProcessor::kIntel ? "Intel"
+                         : p.param.processor == C3dProcessor::kDec ? "Dec"
+                                                                   : "Mips") +
+             (p.param.float_data ? "Float" : "Int");
+    });
 
 // POINT:FRAMES and the header hold 16 bits: longer takes use TRIAL:ACTUAL_START/END_FIELD.
 TEST(C3d, TakesLongerThan65535Frames) {

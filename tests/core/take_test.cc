@@ -43,7 +43,8 @@ Take MakeTake() {
   a.sample_rate_hz = 48000;
   a.encoding = SampleEncoding::kPcm24;
   a.samples.assign(96000, 0.0f);
-  for (size_t i = 0; i < a.samples.size(); ++i) a.samples[i] = static_cast<float>((static_cast<int>(i % 200) - 100) / 8388608.0);
+  for (size_t i = 0; i < a.samples.size(); ++i)
+    a.samples[i] = static_cast<float>((static_cast<int>(i % 200) - 100) / 8388608.0);
   a.bext = BroadcastInfo{};
   a.bext->time_reference = 10ull * 3600 * 48000;
   t.audio = a;
@@ -109,7 +110,8 @@ TEST(Manifest, UnknownFieldsKeptAndVersionsChecked) {
     ManifestFromJson(j, "x/take.json");
     FAIL();
   } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("x/take.json: version: expected"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("x/take.json: version: expected"), std::string::npos)
+        << e.what();
   }
   j["version"] = 1;
   j["frame_rate_hz"] = "fast";
@@ -117,7 +119,8 @@ TEST(Manifest, UnknownFieldsKeptAndVersionsChecked) {
     ManifestFromJson(j, "x/take.json");
     FAIL();
   } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("frame_rate_hz: expected a number"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("frame_rate_hz: expected a number"), std::string::npos)
+        << e.what();
   }
   j["frame_rate_hz"] = 120;
   j["files"]["markers"]["path"] = "../../etc/passwd";

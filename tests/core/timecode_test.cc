@@ -7,11 +7,13 @@ namespace facemo {
 namespace {
 
 TEST(Timecode, FrameNumbersRoundTripForEveryStandard) {
-  for (TimecodeStandard s : {TimecodeStandard::k24, TimecodeStandard::k25, TimecodeStandard::k2997Drop,
-                             TimecodeStandard::k2997NonDrop, TimecodeStandard::k30}) {
+  for (TimecodeStandard s :
+       {TimecodeStandard::k24, TimecodeStandard::k25, TimecodeStandard::k2997Drop,
+        TimecodeStandard::k2997NonDrop, TimecodeStandard::k30}) {
     for (int64_t n = 0; n < 24LL * 3600 * 30; n += 997) {
       const Timecode tc = Timecode::FromFrameNumber(n, s);
-      if (s != TimecodeStandard::k2997Drop && n >= 24LL * 3600 * NominalFramesPerSecond(s)) continue;
+      if (s != TimecodeStandard::k2997Drop && n >= 24LL * 3600 * NominalFramesPerSecond(s))
+        continue;
       if (s == TimecodeStandard::k2997Drop && n >= 24LL * 6 * 17982) continue;
       ASSERT_EQ(tc.ToFrameNumber(), n) << TimecodeStandardName(s) << " " << tc.ToString();
       ASSERT_EQ(Timecode::Parse(tc.ToString(), s), tc);

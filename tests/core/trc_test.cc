@@ -42,7 +42,9 @@ TEST(TrcReal, AgreesWithTheC3dOfTheSameTrial) {
   int compared = 0;
   for (size_t s = 0; s < t.flags.size(); ++s) {
     if (!SampleHasPosition(t.flags[s]) || !SampleHasPosition(c.points.flags[s])) continue;
-    for (int k = 0; k < 3; ++k) worst = std::max(worst, std::fabs(t.positions_mm[3 * s + k] - c.points.positions_mm[3 * s + k]));
+    for (int k = 0; k < 3; ++k)
+      worst =
+          std::max(worst, std::fabs(t.positions_mm[3 * s + k] - c.points.positions_mm[3 * s + k]));
     ++compared;
   }
   EXPECT_GT(compared, 4000);
@@ -84,7 +86,8 @@ TEST(Trc, RoundTripKeepsValuesAndGaps) {
   for (size_t s = 0; s < m.flags.size(); ++s) {
     EXPECT_EQ(SampleHasPosition(back.flags[s]), SampleHasPosition(m.flags[s])) << s;
     if (SampleHasPosition(m.flags[s])) {
-      for (int c = 0; c < 3; ++c) EXPECT_NEAR(back.positions_mm[3 * s + c], m.positions_mm[3 * s + c], 1e-4);
+      for (int c = 0; c < 3; ++c)
+        EXPECT_NEAR(back.positions_mm[3 * s + c], m.positions_mm[3 * s + c], 1e-4);
     }
   }
 }

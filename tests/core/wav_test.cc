@@ -16,7 +16,9 @@ Audio Tone(int rate, int channels, SampleEncoding enc, int frames) {
   a.sample_rate_hz = rate;
   a.channels = channels;
   a.encoding = enc;
-  const double quantum = enc == SampleEncoding::kPcm16 ? 32768.0 : enc == SampleEncoding::kPcm24 ? 8388608.0 : 0.0;
+  const double quantum = enc == SampleEncoding::kPcm16   ? 32768.0
+                         : enc == SampleEncoding::kPcm24 ? 8388608.0
+                                                         : 0.0;
   for (int i = 0; i < frames; ++i) {
     for (int c = 0; c < channels; ++c) {
       double v = 0.8 * std::sin(2 * M_PI * 440.0 * (c + 1) * i / rate);
@@ -45,7 +47,8 @@ TEST_P(WavRoundTrip, SamplesAreBitExact) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Encodings, WavRoundTrip,
-                         ::testing::Values(SampleEncoding::kPcm16, SampleEncoding::kPcm24, SampleEncoding::kFloat32),
+                         ::testing::Values(SampleEncoding::kPcm16, SampleEncoding::kPcm24,
+                                           SampleEncoding::kFloat32),
                          [](const auto& p) { return std::string(SampleEncodingName(p.param)); });
 
 TEST(Wav, BroadcastTimeReferenceRoundTrips) {

@@ -39,9 +39,9 @@ CommandResult RunFacemo(const std::string& verb, const std::vector<std::string>&
 }  // namespace facemo::testing
 
 // Skips the test when a shared-data file is missing, saying which and why.
-#define FACEMO_REQUIRE_SHARED(var, relative)                                              \
-  const std::filesystem::path var = ::facemo::testing::SharedData(relative);               \
-  if (var.empty()) {                                                                       \
-    GTEST_SKIP() << "../shared/data/" << (relative)                                        \
+#define FACEMO_REQUIRE_SHARED(var, relative)                                                       \
+  const std::filesystem::path var = ::facemo::testing::SharedData(relative);                       \
+  if (var.empty()) {                                                                               \
+    GTEST_SKIP() << "../shared/data/" << (relative)                                                \
                  << " is absent: this test reads real recordings in place and skips without them"; \
   }
