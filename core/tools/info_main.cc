@@ -13,6 +13,7 @@ int main(int argc, char** argv) {
   cli.app().add_flag("--json", json, "print JSON (one object per path, as a JSON array)");
   return cli.Run(argc, argv, [&] {
     nlohmann::json all = nlohmann::json::array();
+    cli.progress().Begin("describe", static_cast<int64_t>(paths.size()));
     for (const auto& p : paths) {
       const nlohmann::json info = facemo::DescribePath(p);
       if (json)

@@ -1,9 +1,11 @@
 // The executables as a user runs them: exit codes, messages, --help/--version, --json.
 #include <fstream>
+#include <sstream>
 
 #include <nlohmann/json.hpp>
 
 #include "core/c3d.h"
+#include "core/take.h"
 #include "tests/support/testing.h"
 
 namespace facemo {
@@ -60,6 +62,39 @@ TEST(Cli, TruncatedTrcExitsOneWithAClearMessage) {
   EXPECT_NE(r.err.find("Truncated.trc"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("expected"), std::string::npos) << r.err;
   EXPECT_TRUE(r.out.empty());
+}
+
+TEST(Cli, InfoOnATakeFolderAndJsonProgress) {
+  ScratchDir scratch;
+  Take t;
+  t.manifest.take_id = "t1";
+  t.manifest.expression = "sad";
+  t.markers.labels = {"UL", "LL"};
+  t.markers.rate_hz = 120.0;
+  t.markers.Resize(12);
+  WriteTakeFolder(scratch / "session" / "t1", t);
+  const auto r =
+      RunFacemo("info", {"--json", "--progress=json", (scratch / "session" / "t1").string(),
+                         (scratch / "session").string()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  ASSERT_EQ(j.size(), 2u);
+  EXPECT_EQ(j[0]["kind"], "take");
+  EXPECT_EQ(j[0]["checksums"], "verified");
+  EXPECT_EQ(j[0]["expression"], "sad");
+  EXPECT_EQ(j[1]["kind"], "session");
+  EXPECT_EQ(j[1]["takes"].size(), 1u);
+  // stderr holds only JSON progress lines: begin ... end.
+  std::istringstream lines(r.err);
+  std::string line, first, last;
+  while (std::getline(lines, line)) {
+    const nlohmann::json p = nlohmann::json::parse(line);  // throws if not JSON
+    EXPECT_EQ(p["stage"], "describe");
+    if (first.empty()) first = p["event"];
+    last = p["event"];
+  }
+  EXPECT_EQ(first, "begin");
+  EXPECT_EQ(last, "end");
 }
 
 TEST(Cli, MissingAndUnknownFilesExitOne) {

@@ -39,6 +39,12 @@ Take MakeTake() {
       t.markers.residuals_mm[s] = 0.2f;
     }
   }
+  t.analog.labels = {"pedal", "sync"};
+  t.analog.units = {"V", "V"};
+  t.analog.rate_hz = 480.0;
+  t.analog.sample_count = 240 * 4;
+  for (int64_t i = 0; i < t.analog.sample_count * 2; ++i)
+    t.analog.values.push_back(0.001f * static_cast<float>(i % 977));
   Audio a;
   a.sample_rate_hz = 48000;
   a.encoding = SampleEncoding::kPcm24;
@@ -69,6 +75,10 @@ TEST(Take, FolderRoundTrip) {
   EXPECT_EQ(back.markers.labels, t.markers.labels);
   EXPECT_EQ(back.markers.positions_mm, t.markers.positions_mm);
   EXPECT_EQ(back.markers.flags, t.markers.flags);  // provenance survives the file
+  EXPECT_EQ(back.analog.labels, t.analog.labels);
+  EXPECT_EQ(back.analog.units, t.analog.units);
+  EXPECT_DOUBLE_EQ(back.analog.rate_hz, 480.0);
+  EXPECT_EQ(back.analog.values, t.analog.values);
   ASSERT_TRUE(back.audio.has_value());
   EXPECT_EQ(back.audio->samples, t.audio->samples);
   EXPECT_EQ(back.audio->bext->time_reference, t.audio->bext->time_reference);
