@@ -1,6 +1,7 @@
 # One helper each to add a module library, an executable and a test (docs/CONVENTIONS.md).
 
-set(FACEMO_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wno-missing-field-initializers)
+set(FACEMO_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wno-missing-field-initializers
+    -Wno-restrict)  # GCC 12 false positives inside std::string (GCC bug 105329)
 
 # facemo_add_library(NAME SOURCES ... [DEPS ...]) -> target facemo_NAME, alias facemo::NAME
 function(facemo_add_library name)
