@@ -24,13 +24,14 @@ endfunction()
 # facemo_add_test(NAME SOURCES ... DEPS ...) -> one GoogleTest binary, tests discovered by ctest.
 # facemo::testing knows where the real recordings and the executables are (compiled in; the
 # environment variables FACEMO_SHARED_DATA and FACEMO_BIN_DIR override them).
+# PROPERTIES are ctest properties for every discovered test (e.g. FIXTURES_REQUIRED).
 function(facemo_add_test name)
-  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;PROPERTIES" ${ARGN})
   add_executable(test_${name} ${ARG_SOURCES})
   target_compile_options(test_${name} PRIVATE ${FACEMO_WARNINGS})
   target_link_libraries(test_${name} PRIVATE ${ARG_DEPS} facemo::testing GTest::gtest GTest::gtest_main)
   set_target_properties(test_${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
-  gtest_discover_tests(test_${name} DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(test_${name} DISCOVERY_TIMEOUT 60 PROPERTIES ${ARG_PROPERTIES})
 endfunction()
 
 include(GoogleTest)

@@ -41,10 +41,14 @@ int Spawn(const std::vector<std::string>& argv, Pipe* in, Pipe* out, Pipe& err) 
   ::signal(SIGPIPE, SIG_IGN);  // a child that closes its stdin shows as EPIPE, not as our death
   posix_spawn_file_actions_t actions;
   posix_spawn_file_actions_init(&actions);
-  if (in) posix_spawn_file_actions_adddup2(&actions, in->fd[0], STDIN_FILENO);
-  else posix_spawn_file_actions_addopen(&actions, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
-  if (out) posix_spawn_file_actions_adddup2(&actions, out->fd[1], STDOUT_FILENO);
-  else posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, "/dev/null", O_WRONLY, 0);
+  if (in)
+    posix_spawn_file_actions_adddup2(&actions, in->fd[0], STDIN_FILENO);
+  else
+    posix_spawn_file_actions_addopen(&actions, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
+  if (out)
+    posix_spawn_file_actions_adddup2(&actions, out->fd[1], STDOUT_FILENO);
+  else
+    posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, "/dev/null", O_WRONLY, 0);
   posix_spawn_file_actions_adddup2(&actions, err.fd[1], STDERR_FILENO);
   std::vector<char*> args;
   for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
@@ -64,7 +68,9 @@ int Wait(int pid) {
   return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
 }
 
-std::string Tail(const std::string& s, size_t n) { return s.size() <= n ? s : "..." + s.substr(s.size() - n); }
+std::string Tail(const std::string& s, size_t n) {
+  return s.size() <= n ? s : "..." + s.substr(s.size() - n);
+}
 
 }  // namespace
 
@@ -124,7 +130,8 @@ ProcessResult RunProcess(const std::vector<std::string>& argv, std::string_view 
 std::string RunProcessChecked(const std::vector<std::string>& argv, std::string_view stdin_data) {
   ProcessResult r = RunProcess(argv, stdin_data);
   if (r.exit_code != 0) {
-    throw Error("'" + argv[0] + "' exited with code " + std::to_string(r.exit_code) + ": " + Tail(r.err, 600));
+    throw Error("'" + argv[0] + "' exited with code " + std::to_string(r.exit_code) + ": " +
+                Tail(r.err, 600));
   }
   return std::move(r.out);
 }
@@ -162,13 +169,15 @@ void StreamingProcess::Write(const void* data, size_t bytes) {
       throw Error("'" + program_ + "': poll failed: " + std::strerror(errno));
     }
     if (fds[1].revents != 0) {
-      for (ssize_t n; (n = ::read(stderr_fd_, buf, sizeof buf)) > 0;) err_.append(buf, static_cast<size_t>(n));
+      for (ssize_t n; (n = ::read(stderr_fd_, buf, sizeof buf)) > 0;)
+        err_.append(buf, static_cast<size_t>(n));
     }
     if (fds[0].revents == 0) continue;
     const ssize_t w = ::write(stdin_fd_, p, bytes);
     if (w < 0) {
       if (errno == EINTR || errno == EAGAIN) continue;
-      throw Error("'" + program_ + "' stopped reading its input: " + std::strerror(errno) + ": " + Tail(err_, 600));
+      throw Error("'" + program_ + "' stopped reading its input: " + std::strerror(errno) + ": " +
+                  Tail(err_, 600));
     }
     p += w;
     bytes -= static_cast<size_t>(w);
@@ -180,10 +189,13 @@ void StreamingProcess::Finish() {
   stdin_fd_ = -1;
   ::fcntl(stderr_fd_, F_SETFL, 0);
   char buf[4096];
-  for (ssize_t n; (n = ::read(stderr_fd_, buf, sizeof buf)) > 0;) err_.append(buf, static_cast<size_t>(n));
+  for (ssize_t n; (n = ::read(stderr_fd_, buf, sizeof buf)) > 0;)
+    err_.append(buf, static_cast<size_t>(n));
   const int code = Wait(pid_);
   finished_ = true;
-  if (code != 0) throw Error("'" + program_ + "' exited with code " + std::to_string(code) + ": " + Tail(err_, 600));
+  if (code != 0)
+    throw Error("'" + program_ + "' exited with code " + std::to_string(code) + ": " +
+                Tail(err_, 600));
 }
 
 bool ProgramAvailable(const std::string& program) {
@@ -192,8 +204,10 @@ bool ProgramAvailable(const std::string& program) {
   size_t start = 0;
   while (start <= p.size()) {
     const size_t colon = p.find(':', start);
-    const std::string dir = p.substr(start, colon == std::string::npos ? std::string::npos : colon - start);
-    if (!dir.empty() && ::access((std::filesystem::path(dir) / program).c_str(), X_OK) == 0) return true;
+    const std::string dir =
+        p.substr(start, colon == std::string::npos ? std::string::npos : colon - start);
+    if (!dir.empty() && ::access((std::filesystem::path(dir) / program).c_str(), X_OK) == 0)
+      return true;
     if (colon == std::string::npos) break;
     start = colon + 1;
   }

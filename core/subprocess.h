@@ -19,7 +19,8 @@ ProcessResult RunProcess(const std::vector<std::string>& argv, std::string_view 
 
 // Like RunProcess, but throws facemo::Error naming the program, its exit code and the end of its
 // stderr when it does not exit 0.
-std::string RunProcessChecked(const std::vector<std::string>& argv, std::string_view stdin_data = {});
+std::string RunProcessChecked(const std::vector<std::string>& argv,
+                              std::string_view stdin_data = {});
 
 // A child whose stdin is streamed to (e.g. raw video frames into ffmpeg).
 class StreamingProcess {
