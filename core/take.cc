@@ -64,6 +64,10 @@ Take ReadTakeFolder(const std::filesystem::path& folder, const TakeReadOptions& 
       if (audio_it != take.manifest.files.end())
         take.audio = ReadAudio(folder / audio_it->second.path);
     }
+    for (const auto& [role, entry] : take.manifest.files) {
+      if (role != "markers" && role != "audio" && role != "video")
+        take.attachments[role] = entry.path;
+    }
     const auto video_it = take.manifest.files.find("video");
     if (video_it != take.manifest.files.end())
       take.video = std::filesystem::absolute(folder / video_it->second.path);
@@ -119,6 +123,13 @@ void WriteTakeFolder(const std::filesystem::path& folder, Take& take) {
         throw Error((folder / name).string() + ": the reference video must be in the take folder");
       }
       m.files["video"] = Describe(folder, name);
+    }
+    for (const auto& [role, name] : take.attachments) {
+      if (!std::filesystem::exists(folder / name)) {
+        throw Error((folder / name).string() + ": attachment '" + role +
+                    "' must be in the take folder");
+      }
+      m.files[role] = Describe(folder, name);
     }
     WriteManifest(folder / kManifestName, m);
   });

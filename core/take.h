@@ -4,7 +4,9 @@
 #pragma once
 
 #include <filesystem>
+#include <map>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "core/manifest.h"
@@ -19,6 +21,9 @@ struct Take {
   AnalogChannels analog;                       // empty when the rig sent none
   std::optional<Audio> audio;                  // take.wav
   std::optional<std::filesystem::path> video;  // absolute path of the reference video, if any
+  // Further files of the take, already written into its folder: role -> file name (for example
+  // "phones" -> "phones.lab"). Listed and checksummed in take.json like the others.
+  std::map<std::string, std::string> attachments;
 };
 
 struct TakeReadOptions {

@@ -21,8 +21,8 @@ add_test(NAME performer_session_setup
          COMMAND sh -c "rm -rf '${FACEMO_TEST_SESSION}' && '$<TARGET_FILE:facemo-fixture>' --quiet --out '${FACEMO_TEST_SESSION}' --sentences 2 --seed 11")
 set_tests_properties(performer_session_setup PROPERTIES FIXTURES_SETUP performer_session)
 facemo_add_test(fixtures
-  SOURCES fixtures/performer_test.cc
+  SOURCES fixtures/performer_test.cc fixtures/import_test.cc
   DEPS facemo::fixtures
   PROPERTIES FIXTURES_REQUIRED performer_session)
 target_compile_definitions(test_fixtures PRIVATE FACEMO_TEST_SESSION="${FACEMO_TEST_SESSION}")
-add_dependencies(test_fixtures facemo-info facemo-fixture)
+add_dependencies(test_fixtures facemo-info facemo-fixture facemo-import)
