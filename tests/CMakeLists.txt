@@ -24,5 +24,6 @@ facemo_add_test(fixtures
   SOURCES fixtures/performer_test.cc fixtures/import_test.cc
   DEPS facemo::fixtures
   PROPERTIES FIXTURES_REQUIRED performer_session)
-target_compile_definitions(test_fixtures PRIVATE FACEMO_TEST_SESSION="${FACEMO_TEST_SESSION}")
+target_compile_definitions(test_fixtures PRIVATE FACEMO_TEST_SESSION="${FACEMO_TEST_SESSION}"
+  FACEMO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_dependencies(test_fixtures facemo-info facemo-fixture facemo-import)
