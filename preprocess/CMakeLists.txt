@@ -1,1 +1,7 @@
-# preprocess: see README.md. The facemo_preprocess library target is added with its first source file.
+# preprocess: from recorded takes to clean, aligned data (facemo-sync, facemo-normalize, ...).
+find_package(OpenCV 4.6 REQUIRED COMPONENTS core)
+pkg_check_modules(AVFORMAT REQUIRED IMPORTED_TARGET libavformat libavcodec)
+facemo_add_library(preprocess
+  SOURCES decode.cc sync.cc
+  DEPS facemo::core opencv_core PkgConfig::AVFORMAT PkgConfig::SWRESAMPLE PkgConfig::AVUTIL)
+facemo_add_executable(sync SOURCES tools/sync_main.cc DEPS facemo::preprocess)

@@ -27,3 +27,10 @@ facemo_add_test(fixtures
 target_compile_definitions(test_fixtures PRIVATE FACEMO_TEST_SESSION="${FACEMO_TEST_SESSION}"
   FACEMO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_dependencies(test_fixtures facemo-info facemo-fixture facemo-import)
+
+facemo_add_test(preprocess
+  SOURCES preprocess/sync_test.cc
+  DEPS facemo::preprocess
+  PROPERTIES FIXTURES_REQUIRED performer_session)
+target_compile_definitions(test_preprocess PRIVATE FACEMO_TEST_SESSION="${FACEMO_TEST_SESSION}")
+add_dependencies(test_preprocess facemo-sync)

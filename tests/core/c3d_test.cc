@@ -190,7 +190,9 @@ TEST(C3dReal, RewriteKeepsEveryGroup) {
         const bool regenerated = g.name == "POINT" || g.name == "EVENT" ||
                                  (g.name == "ANALOG" && (p.name == "USED" || p.name == "RATE")) ||
                                  (g.name == "TRIAL" && p.name.rfind("ACTUAL_", 0) == 0);
-        if (!regenerated) EXPECT_EQ(*bp, p) << g.name << ":" << p.name;
+        if (!regenerated) {
+          EXPECT_EQ(*bp, p) << g.name << ":" << p.name;
+        }
       }
     }
     // Written as float: values of int files are kept exactly (int * scale is a float already).

@@ -1,0 +1,108 @@
+#include "preprocess/decode.h"
+
+extern "C" {
+#include <libavcodec/avcodec.h>
+#include <libavformat/avformat.h>
+#include <libavutil/channel_layout.h>
+#include <libavutil/opt.h>
+#include <libswresample/swresample.h>
+}
+
+#include <memory>
+
+#include "core/error.h"
+
+namespace facemo::preprocess {
+namespace {
+
+std::string AvError(int code) {
+  char buf[AV_ERROR_MAX_STRING_SIZE] = {};
+  av_strerror(code, buf, sizeof buf);
+  return buf;
+}
+
+// FFmpeg's AVERROR codes become facemo::Error here, once.
+void Check(int rc, const std::filesystem::path& path, const char* what) {
+  if (rc < 0) throw Error(path.string() + ": " + what + ": " + AvError(rc));
+}
+
+}  // namespace
+
+DecodedAudio DecodeAudio(const std::filesystem::path& path, int rate_hz, bool keep_codec_delay) {
+  av_log_set_level(AV_LOG_ERROR);  // FFmpeg's notices would mix with our stderr
+  AVFormatContext* fmt_raw = nullptr;
+  Check(avformat_open_input(&fmt_raw, path.c_str(), nullptr, nullptr), path, "cannot open");
+  std::unique_ptr<AVFormatContext, void (*)(AVFormatContext*)> fmt(
+      fmt_raw, [](AVFormatContext* f) { avformat_close_input(&f); });
+  Check(avformat_find_stream_info(fmt.get(), nullptr), path, "cannot read stream info");
+  const AVCodec* codec = nullptr;
+  const int stream_idx = av_find_best_stream(fmt.get(), AVMEDIA_TYPE_AUDIO, -1, -1, &codec, 0);
+  if (stream_idx < 0) throw Error(path.string() + ": audio stream: expected one, found none");
+  AVStream* stream = fmt->streams[stream_idx];
+  std::unique_ptr<AVCodecContext, void (*)(AVCodecContext*)> dec(
+      avcodec_alloc_context3(codec), [](AVCodecContext* c) { avcodec_free_context(&c); });
+  Check(avcodec_parameters_to_context(dec.get(), stream->codecpar), path, "codec parameters");
+  if (keep_codec_delay) dec->flags2 |= AV_CODEC_FLAG2_SKIP_MANUAL;
+  Check(avcodec_open2(dec.get(), codec, nullptr), path, "cannot open the audio decoder");
+
+  DecodedAudio out;
+  out.rate_hz = rate_hz;
+  out.source_rate_hz = dec->sample_rate;
+  out.source_channels = dec->ch_layout.nb_channels;
+  out.codec = codec->name;
+  if (stream->start_time != AV_NOPTS_VALUE)
+    out.start_time_s = static_cast<double>(stream->start_time) * av_q2d(stream->time_base);
+
+  SwrContext* swr_raw = nullptr;
+  AVChannelLayout mono = AV_CHANNEL_LAYOUT_MONO;
+  Check(swr_alloc_set_opts2(&swr_raw, &mono, AV_SAMPLE_FMT_FLT, rate_hz, &dec->ch_layout,
+                            dec->sample_fmt, dec->sample_rate, 0, nullptr),
+        path, "resampler");
+  std::unique_ptr<SwrContext, void (*)(SwrContext*)> swr(swr_raw,
+                                                         [](SwrContext* s) { swr_free(&s); });
+  av_opt_set_int(swr.get(), "filter_size", 32, 0);
+  Check(swr_init(swr.get()), path, "resampler");
+
+  std::unique_ptr<AVPacket, void (*)(AVPacket*)> pkt(av_packet_alloc(),
+                                                     [](AVPacket* p) { av_packet_free(&p); });
+  std::unique_ptr<AVFrame, void (*)(AVFrame*)> frame(av_frame_alloc(),
+                                                     [](AVFrame* f) { av_frame_free(&f); });
+  std::vector<float> chunk;
+  auto drain = [&](bool flush) {
+    while (true) {
+      const int rc = avcodec_receive_frame(dec.get(), frame.get());
+      if (rc == AVERROR(EAGAIN) || rc == AVERROR_EOF) break;
+      Check(rc, path, "decoding audio");
+      const int max_out = swr_get_out_samples(swr.get(), frame->nb_samples);
+      chunk.resize(static_cast<size_t>(std::max(max_out, 0)));
+      uint8_t* dst = reinterpret_cast<uint8_t*>(chunk.data());
+      const int got =
+          swr_convert(swr.get(), &dst, max_out, const_cast<const uint8_t**>(frame->extended_data),
+                      frame->nb_samples);
+      Check(got, path, "resampling");
+      out.samples.insert(out.samples.end(), chunk.begin(), chunk.begin() + got);
+      av_frame_unref(frame.get());
+    }
+    if (flush) {
+      const int max_out = swr_get_out_samples(swr.get(), 0);
+      chunk.resize(static_cast<size_t>(std::max(max_out, 0)));
+      uint8_t* dst = reinterpret_cast<uint8_t*>(chunk.data());
+      const int got = swr_convert(swr.get(), &dst, max_out, nullptr, 0);
+      if (got > 0) out.samples.insert(out.samples.end(), chunk.begin(), chunk.begin() + got);
+    }
+  };
+  while (av_read_frame(fmt.get(), pkt.get()) >= 0) {
+    if (pkt->stream_index == stream_idx) {
+      const int rc = avcodec_send_packet(dec.get(), pkt.get());
+      if (rc < 0 && rc != AVERROR(EAGAIN)) Check(rc, path, "decoding audio");
+      drain(false);
+    }
+    av_packet_unref(pkt.get());
+  }
+  avcodec_send_packet(dec.get(), nullptr);
+  drain(true);
+  if (out.samples.empty()) throw Error(path.string() + ": audio stream: decoded no samples");
+  return out;
+}
+
+}  // namespace facemo::preprocess

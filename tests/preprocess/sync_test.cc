@@ -1,0 +1,188 @@
+// facemo-sync against known offsets and drifts: synthetic signals made by an exact resampler, the
+// performer's reference videos, real media with codec delay, a clip cut from a real recording.
+#include "preprocess/sync.h"
+
+#include <cmath>
+#include <fstream>
+#include <random>
+
+#include "core/error.h"
+#include "core/json_io.h"
+#include "core/subprocess.h"
+#include "core/take.h"
+#include "core/wav.h"
+#include "preprocess/decode.h"
+#include "tests/support/testing.h"
+
+namespace facemo::preprocess {
+namespace {
+
+using facemo::testing::ScratchDir;
+
+// Reference implementation for the tests: other[n] = ref(offset + n / (fs (1 + d))), evaluated by
+// a 64-lobe Lanczos-windowed sinc (band-limited signals: exact to ~1e-4).
+std::vector<float> Place(const std::vector<float>& x, double fs, double offset_s, double drift,
+                         size_t n_out) {
+  std::vector<float> y(n_out);
+  for (size_t n = 0; n < n_out; ++n) {
+    const double t = (offset_s + static_cast<double>(n) / (fs * (1 + drift))) * fs;
+    const int64_t c = static_cast<int64_t>(std::floor(t));
+    double s = 0;
+    for (int64_t k = c - 31; k <= c + 32; ++k) {
+      if (k < 0 || k >= static_cast<int64_t>(x.size())) continue;
+      const double u = t - static_cast<double>(k);
+      const double w = std::fabs(u) < 1e-12 ? 1
+                                            : 32 * std::sin(M_PI * u) * std::sin(M_PI * u / 32) /
+                                                  (M_PI * M_PI * u * u);
+      s += x[static_cast<size_t>(k)] * w;
+    }
+    y[n] = static_cast<float>(s);
+  }
+  return y;
+}
+
+// Coloured noise with silent stretches, like speech with pauses.
+std::vector<float> SpeechLike(size_t n, uint32_t seed) {
+  std::mt19937 g(seed);
+  std::normal_distribution<float> nd(0.0f, 0.1f);
+  std::vector<float> x(n);
+  float p = 0.0f;
+  for (size_t i = 0; i < n; ++i) {
+    p = 0.8f * p + nd(g);
+    const bool pause = (i / 24000) % 5 == 3;  // 0.5 s of every 2.5 s is near silence
+    x[i] = pause ? 0.01f * p : p;
+  }
+  return x;
+}
+
+TEST(Sync, RecoversOffsetAndDriftOfSyntheticSignals) {
+  const int fs = 48000;
+  const std::vector<float> ref = SpeechLike(fs * 12, 1);
+  for (const auto& [offset, drift_ppm] :
+       std::vector<std::pair<double, double>>{{0.7321, 40.0}, {2.25, -55.5}, {0.0, 0.0}}) {
+    SCOPED_TRACE(offset);
+    std::vector<float> other = Place(ref, fs, offset, drift_ppm * 1e-6, fs * 8);
+    std::mt19937 g(7);
+    std::normal_distribution<float> noise(0.0f, 0.005f);
+    for (float& v : other) v = 0.5f * v + noise(g);  // other gain, room noise
+    const SyncResult r = SyncSignals(ref, other, fs);
+    EXPECT_NEAR(r.offset_samples, offset * fs, 0.1);  // a tenth of a sample
+    ASSERT_TRUE(r.drift_measured);
+    EXPECT_NEAR(r.drift_ppm, drift_ppm, 1.0);
+    EXPECT_GT(r.confidence, 2.0);
+  }
+}
+
+TEST(Sync, FindsAShortClipInALongRecordingAndOneThatStartsEarlier) {
+  const int fs = 48000;
+  const std::vector<float> ref = SpeechLike(fs * 60, 2);
+  // A 1.5 s clip from 41.3 s: OTHER much shorter than REF.
+  std::vector<float> clip(ref.begin() + std::lround(41.3 * fs),
+                          ref.begin() + std::lround(42.8 * fs));
+  SyncResult r = SyncSignals(ref, clip, fs);
+  EXPECT_NEAR(r.offset_s, 41.3, 0.5 / fs);
+  EXPECT_FALSE(r.candidates.empty());
+  // OTHER starting 0.4 s before REF: a negative offset.
+  std::vector<float> early(static_cast<size_t>(std::lround(0.4 * fs)), 0.0f);
+  early.insert(early.end(), ref.begin(), ref.begin() + 5 * fs);
+  r = SyncSignals(ref, early, fs);
+  EXPECT_NEAR(r.offset_s, -0.4, 0.5 / fs);
+}
+
+TEST(Sync, SilenceIsAnErrorNotAGuess) {
+  const std::vector<float> silent(48000, 0.0f), ref = SpeechLike(48000 * 2, 3);
+  EXPECT_THROW(SyncSignals(ref, silent, 48000), Error);
+}
+
+// The performer's takes: take.wav against its video's own sound (AAC, another gain, room noise,
+// 60 Hz hum, its own clock): within one audio sample and 5 ppm of the truth.
+TEST(SyncPerformer, RecoversEveryVideoOffsetAndDrift) {
+  const std::filesystem::path session = FACEMO_TEST_SESSION;
+  if (!std::filesystem::exists(session / "performer.json"))
+    GTEST_SKIP() << "the performer session was not made (festival missing?)";
+  int takes = 0;
+  for (const auto& take : ListTakeFolders(session)) {
+    SCOPED_TRACE(take.filename().string());
+    const nlohmann::json truth = ReadJsonFile(take / "truth" / "video_sync.json");
+    const SyncResult r = SyncFiles(take / "take.wav", take / "video.mp4");
+    EXPECT_NEAR(r.offset_s, truth["offset_s"].get<double>(), 1.0 / 48000);
+    ASSERT_TRUE(r.drift_measured);
+    EXPECT_NEAR(r.drift_ppm, truth["drift_ppm"].get<double>(), 5.0);
+    ++takes;
+  }
+  EXPECT_EQ(takes, 8);
+}
+
+// test1.mp3 is test1.wav through an MP3 encoder, which adds 1105 samples of delay (declared in
+// its header). FFmpeg drops the delay it knows of: the contents align. Decoded without dropping
+// it, sync finds exactly the declared delay.
+TEST(SyncReal, Mp3CodecDelay) {
+  FACEMO_REQUIRE_SHARED(wav, "av/test1.wav");
+  FACEMO_REQUIRE_SHARED(mp3, "av/test1.mp3");
+  SyncResult r = SyncFiles(wav, mp3);
+  EXPECT_NEAR(r.offset_s, 0.0, 1.0 / 32000);
+  SyncOptions raw;
+  raw.keep_codec_delay = true;
+  r = SyncFiles(wav, mp3, raw);
+  EXPECT_NEAR(r.other_start_time_s, 1105.0 / 32000, 1e-6);
+  EXPECT_NEAR(r.offset_s, -r.other_start_time_s, 1.0 / 32000);  // the priming samples come first
+  EXPECT_GT(r.confidence, 2.0);
+}
+
+// A clip cut from creative_common.mp4's sound at a known sample is found exactly.
+TEST(SyncReal, ClipOfARealVideoIsLocatedExactly) {
+  FACEMO_REQUIRE_SHARED(mp4, "av/creative_common.mp4");
+  ScratchDir scratch;
+  const DecodedAudio full = DecodeAudio(mp4, 48000);
+  Audio clip;
+  clip.sample_rate_hz = 48000;
+  clip.encoding = SampleEncoding::kFloat32;
+  const size_t start = 40000;  // 0.8333 s
+  clip.samples.assign(full.samples.begin() + static_cast<long>(start),
+                      full.samples.begin() + static_cast<long>(start + 48000));
+  WriteWav(scratch / "clip.wav", clip);
+  const SyncResult r = SyncFiles(mp4, scratch / "clip.wav");
+  EXPECT_NEAR(r.offset_samples, static_cast<double>(start), 0.05);
+  EXPECT_GT(r.confidence, 2.0);
+}
+
+TEST(SyncCli, WritesSyncJsonAndFailsClearly) {
+  FACEMO_REQUIRE_SHARED(wav, "av/test1.wav");
+  FACEMO_REQUIRE_SHARED(mp3, "av/test1.mp3");
+  ScratchDir scratch;
+  const auto r = facemo::testing::RunFacemo(
+      "sync", {wav.string(), mp3.string(), "-o", (scratch / "sync.json").string(), "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json j = ReadJsonFile(scratch / "sync.json");
+  EXPECT_EQ(j["format"], "facemo-sync");
+  EXPECT_EQ(j["version"], 1);
+  EXPECT_EQ(nlohmann::json::parse(r.out)["offset_s"], j["offset_s"]);
+  const SyncResult back = SyncFromJson(j, "sync.json");
+  EXPECT_DOUBLE_EQ(back.offset_s, j["offset_s"].get<double>());
+  const auto bad =
+      facemo::testing::RunFacemo("sync", {wav.string(), (scratch / "none.mp4").string()});
+  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_NE(bad.err.find("none.mp4"), std::string::npos) << bad.err;
+  EXPECT_EQ(
+      facemo::testing::RunFacemo("sync", {wav.string(), mp3.string(), "--window", "0"}).exit_code,
+      2);
+}
+
+// Two Broadcast WAVs with time references: the rig clock decides, no correlation needed.
+TEST(Sync, UsesBroadcastWavTimeReferences) {
+  ScratchDir scratch;
+  Audio a;
+  a.sample_rate_hz = 48000;
+  a.samples = SpeechLike(48000, 4);
+  a.bext = BroadcastInfo{};
+  a.bext->time_reference = 48000ull * 36000;
+  WriteWav(scratch / "a.wav", a);
+  a.bext->time_reference += 12345;
+  WriteWav(scratch / "b.wav", a);
+  const SyncResult r = SyncFiles(scratch / "a.wav", scratch / "b.wav");
+  EXPECT_EQ(r.method, "timecode");
+  EXPECT_NEAR(r.offset_samples, 12345.0, 1e-6);
+}
+
+}  // namespace
+}  // namespace facemo::preprocess
