@@ -3,3 +3,6 @@
 add_executable(facemo-bench-c3d c3d_read_bench.cc)
 target_compile_options(facemo-bench-c3d PRIVATE ${FACEMO_WARNINGS})
 target_link_libraries(facemo-bench-c3d PRIVATE facemo::core)
+add_executable(facemo-bench-sync sync_bench.cc)
+target_compile_options(facemo-bench-sync PRIVATE ${FACEMO_WARNINGS})
+target_link_libraries(facemo-bench-sync PRIVATE facemo::preprocess facemo::fixtures)
