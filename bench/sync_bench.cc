@@ -31,7 +31,10 @@ int main(int argc, char** argv) {
   facemo::Cli cli("bench-sync", "facemo-sync benchmark (see bench/run).");
   std::string mode;
   double minutes = 60.0;
-  cli.app().add_option("mode", mode, "sync or baseline")->required()->check(CLI::IsMember({"sync", "baseline"}));
+  cli.app()
+      .add_option("mode", mode, "sync or baseline")
+      ->required()
+      ->check(CLI::IsMember({"sync", "baseline"}));
   cli.app().add_option("--minutes", minutes, "length of the recordings")->capture_default_str();
   return cli.Run(argc, argv, [&] {
     const int fs = 48000;
@@ -74,7 +77,8 @@ int main(int argc, char** argv) {
       cv::minMaxLoc(corr, nullptr, nullptr, nullptr, &best);
       offset = static_cast<double>(best.x < len / 2 ? best.x : best.x - len) / fs;
     }
-    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     nlohmann::json j = {{"mode", mode},
                         {"minutes", minutes},
                         {"seconds", seconds},
