@@ -135,6 +135,27 @@ void WriteTakeFolder(const std::filesystem::path& folder, Take& take) {
   });
 }
 
+void WriteDerivedTakeFolder(const std::filesystem::path& source,
+                            const std::filesystem::path& folder, Take& take) {
+  if (std::filesystem::exists(folder / kManifestName)) {
+    throw UsageError(folder.string() + ": already holds a take; nothing is overwritten");
+  }
+  std::filesystem::create_directories(folder);
+  if (take.video) {
+    const std::filesystem::path copy = folder / take.video->filename();
+    std::filesystem::copy_file(*take.video, copy,
+                               std::filesystem::copy_options::overwrite_existing);
+    take.video = copy;
+  }
+  for (const auto& [role, name] : take.attachments) {
+    if (std::filesystem::exists(source / name) && !std::filesystem::exists(folder / name)) {
+      std::filesystem::copy_file(source / name, folder / name);
+    }
+  }
+  take.manifest.files.clear();
+  WriteTakeFolder(folder, take);
+}
+
 std::vector<std::filesystem::path> ListTakeFolders(const std::filesystem::path& session) {
   std::vector<std::filesystem::path> out;
   for (const auto& entry : std::filesystem::directory_iterator(session)) {

@@ -39,6 +39,12 @@ Take ReadTakeFolder(const std::filesystem::path& folder, const TakeReadOptions& 
 // file name and must already sit in the folder. Manifest frame fields are set from the markers.
 void WriteTakeFolder(const std::filesystem::path& folder, Take& take);
 
+// A stage's output take: the video and attachments of the take read from `source` are copied
+// into `folder` (whose take.json must not exist yet: nothing is overwritten), then the take is
+// written there as WriteTakeFolder does. `take` is the (modified) take read from `source`.
+void WriteDerivedTakeFolder(const std::filesystem::path& source,
+                            const std::filesystem::path& folder, Take& take);
+
 // The take folders of a session folder (those holding take.json), sorted by name.
 std::vector<std::filesystem::path> ListTakeFolders(const std::filesystem::path& session);
 

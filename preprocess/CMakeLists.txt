@@ -2,7 +2,8 @@
 find_package(OpenCV 4.6 REQUIRED COMPONENTS core)
 pkg_check_modules(AVFORMAT REQUIRED IMPORTED_TARGET libavformat libavcodec)
 facemo_add_library(preprocess
-  SOURCES decode.cc normalize.cc sync.cc
+  SOURCES clean.cc decode.cc normalize.cc sync.cc
   DEPS facemo::core opencv_core PkgConfig::AVFORMAT PkgConfig::SWRESAMPLE PkgConfig::AVUTIL)
 facemo_add_executable(sync SOURCES tools/sync_main.cc DEPS facemo::preprocess)
 facemo_add_executable(normalize SOURCES tools/normalize_main.cc DEPS facemo::preprocess)
+facemo_add_executable(clean SOURCES tools/clean_main.cc DEPS facemo::preprocess)

@@ -301,16 +301,6 @@ NormalizeSummary NormalizeTakeFolder(const std::filesystem::path& input,
 
   Take out = take;
   out.markers = normalised;
-  // The other files travel along unchanged.
-  if (take.video) {
-    std::filesystem::copy_file(*take.video, output / take.video->filename(),
-                               std::filesystem::copy_options::overwrite_existing);
-    out.video = output / take.video->filename();
-  }
-  for (const auto& [role, name] : take.attachments) {
-    std::filesystem::copy_file(input / name, output / name,
-                               std::filesystem::copy_options::overwrite_existing);
-  }
   out.attachments["head_pose"] = "head_pose.csv";
   nlohmann::json templ = nlohmann::json::object();
   for (size_t i = 0; i < tmpl.labels.size(); ++i)
@@ -326,8 +316,7 @@ NormalizeSummary NormalizeTakeFolder(const std::filesystem::path& input,
       {"median_rms_mm", summary.median_rms_mm},
       {"flagged_frames", flagged},
       {"frame", "head frame: origin at the nose marker, axes of the reference frame, mm"}};
-  out.manifest.files.clear();
-  WriteTakeFolder(output, out);
+  WriteDerivedTakeFolder(input, output, out);
   return summary;
 }
 

@@ -29,8 +29,8 @@ target_compile_definitions(test_fixtures PRIVATE FACEMO_TEST_SESSION="${FACEMO_T
 add_dependencies(test_fixtures facemo-info facemo-fixture facemo-import)
 
 facemo_add_test(preprocess
-  SOURCES preprocess/sync_test.cc preprocess/normalize_test.cc
+  SOURCES preprocess/sync_test.cc preprocess/normalize_test.cc preprocess/clean_test.cc
   DEPS facemo::preprocess
   PROPERTIES FIXTURES_REQUIRED performer_session)
 target_compile_definitions(test_preprocess PRIVATE FACEMO_TEST_SESSION="${FACEMO_TEST_SESSION}")
-add_dependencies(test_preprocess facemo-sync facemo-normalize)
+add_dependencies(test_preprocess facemo-sync facemo-normalize facemo-clean)
