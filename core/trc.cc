@@ -9,6 +9,7 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/numbers.h"
 
 namespace facemo {
 namespace {
@@ -30,16 +31,6 @@ std::string Trim(const std::string& s) {
   if (b == std::string::npos) return "";
   const size_t e = s.find_last_not_of(" \r\n");
   return s.substr(b, e - b + 1);
-}
-
-// Locale-proof number parsing: from_chars never consults the C locale.
-bool ParseDouble(const std::string& text, double& value) {
-  const std::string t = Trim(text);
-  if (t.empty()) return false;
-  const char* begin = t.data();
-  if (*begin == '+') ++begin;
-  auto [ptr, ec] = std::from_chars(begin, t.data() + t.size(), value);
-  return ec == std::errc() && ptr == t.data() + t.size();
 }
 
 bool ParseInt(const std::string& text, int64_t& value) {
@@ -87,7 +78,7 @@ MarkerTrajectories ReadTrc(const std::filesystem::path& path, const TrcReadOptio
     return it->second;
   };
   MarkerTrajectories m;
-  if (!ParseDouble(field("DataRate"), m.rate_hz) || !(m.rate_hz > 0)) {
+  if (!ParseNumber(field("DataRate"), m.rate_hz) || !(m.rate_hz > 0)) {
     ThrowFieldError(name, "line 3: DataRate", "a positive rate in Hz",
                     "'" + field("DataRate") + "'");
   }
@@ -148,7 +139,7 @@ MarkerTrajectories ReadTrc(const std::filesystem::path& path, const TrcReadOptio
       bool present = true;
       for (int c = 0; c < 3; ++c) {
         const size_t col = 2 + 3 * static_cast<size_t>(k) + static_cast<size_t>(c);
-        if (col >= f.size() || !ParseDouble(f[col], xyz[c])) {
+        if (col >= f.size() || !ParseNumber(f[col], xyz[c])) {
           if (col < f.size() && !Trim(f[col]).empty()) {
             ThrowFieldError(name,
                             "line " + std::to_string(line_no) + ": column " +

@@ -1,23 +1,17 @@
 #include "preprocess/normalize.h"
 
 #include <algorithm>
-#include <charconv>
 #include <cmath>
 
 #include <Eigen/SVD>
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/numbers.h"
 #include "core/take.h"
 
 namespace facemo::preprocess {
 namespace {
-
-std::string Num(double v, int decimals) {
-  char buf[48];
-  const auto r = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::fixed, decimals);
-  return std::string(buf, r.ptr);
-}
 
 bool Usable(const MarkerTrajectories& m, int64_t f, int k) {
   return k >= 0 && SampleHasPosition(m.flags[m.sample_index(f, k)]);
@@ -283,10 +277,10 @@ NormalizeSummary NormalizeTakeFolder(const std::filesystem::path& input,
     const HeadPose& p = poses[f];
     const Eigen::Quaterniond q(p.world_from_head.linear());
     const Eigen::Vector3d t = p.world_from_head.translation();
-    csv += std::to_string(f) + "," + Num(q.w(), 9) + "," + Num(q.x(), 9) + "," + Num(q.y(), 9) +
-           "," + Num(q.z(), 9) + "," + Num(t.x(), 4) + "," + Num(t.y(), 4) + "," + Num(t.z(), 4) +
-           "," + Num(p.rms_mm, 4) + "," + std::to_string(p.rigid_used) + "," +
-           PoseStatusName(p.status) + "\n";
+    csv += std::to_string(f) + "," + FormatFixed(q.w(), 9) + "," + FormatFixed(q.x(), 9) + "," +
+           FormatFixed(q.y(), 9) + "," + FormatFixed(q.z(), 9) + "," + FormatFixed(t.x(), 4) + "," +
+           FormatFixed(t.y(), 4) + "," + FormatFixed(t.z(), 4) + "," + FormatFixed(p.rms_mm, 4) +
+           "," + std::to_string(p.rigid_used) + "," + PoseStatusName(p.status) + "\n";
     if (p.status == PoseStatus::kOk)
       rms.push_back(p.rms_mm);
     else

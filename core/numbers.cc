@@ -1,0 +1,23 @@
+#include "core/numbers.h"
+
+#include <charconv>
+
+namespace facemo {
+
+std::string FormatFixed(double value, int decimals) {
+  char buf[64];
+  const auto r = std::to_chars(buf, buf + sizeof buf, value, std::chars_format::fixed, decimals);
+  return std::string(buf, r.ptr);
+}
+
+bool ParseNumber(std::string_view text, double& value) {
+  const size_t b = text.find_first_not_of(" \t\r\n");
+  if (b == std::string_view::npos) return false;
+  const size_t e = text.find_last_not_of(" \t\r\n");
+  text = text.substr(b, e - b + 1);
+  if (!text.empty() && text[0] == '+') text.remove_prefix(1);
+  const auto r = std::from_chars(text.data(), text.data() + text.size(), value);
+  return r.ec == std::errc() && r.ptr == text.data() + text.size();
+}
+
+}  // namespace facemo

@@ -1,0 +1,16 @@
+// Locale-proof number text for our text files (CSV, TRC, labels, Scheme): std::to_chars and
+// std::from_chars never consult LC_NUMERIC, unlike printf and strtod.
+#pragma once
+
+#include <string>
+#include <string_view>
+
+namespace facemo {
+
+// Fixed-point text with `decimals` digits after the point ("1.250000").
+std::string FormatFixed(double value, int decimals);
+
+// The whole of `text` (surrounding blanks and a leading '+' allowed) as a number; false if not.
+bool ParseNumber(std::string_view text, double& value);
+
+}  // namespace facemo
