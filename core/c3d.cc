@@ -879,7 +879,7 @@ C3dFile ReadC3d(const std::filesystem::path& path, const C3dReadOptions& options
   out.analog_channel_count = static_cast<int>(channels);
   out.analog_samples_per_frame = static_cast<int>(samples_per_frame);
 
-  // Data section start: POINT:DATA_START, else header word 9; they should agree.
+  // Data section start: header word 9 (POINT:DATA_START should agree; a mismatch is reported).
   uint64_t data_start = header_data_start;
   if (params.Find("POINT", "DATA_START") != nullptr) {
     const uint32_t v = FirstUnsigned(params, "POINT", "DATA_START", 0);

@@ -7,6 +7,7 @@
 
 #include "core/c3d.h"
 #include "core/error.h"
+#include "core/json_io.h"
 #include "core/take.h"
 #include "core/trc.h"
 #include "core/wav.h"
@@ -120,6 +121,30 @@ nlohmann::json DescribeTake(const std::filesystem::path& folder) {
   return j;
 }
 
+// Our JSON files describe themselves by "format": summarise the ones a user looks at.
+nlohmann::json DescribeJson(const std::filesystem::path& path) {
+  const nlohmann::json j = ReadJsonFile(path);
+  const std::string format = j.is_object() && j.contains("format") && j["format"].is_string()
+                                 ? j["format"].get<std::string>()
+                                 : "";
+  if (format == "facemo-take") return DescribeTake(path.parent_path());
+  nlohmann::json out;
+  out["kind"] = "json";
+  out["format"] = format.empty() ? "unknown" : format;
+  out["version"] = j.is_object() && j.contains("version") ? j["version"] : nlohmann::json(nullptr);
+  nlohmann::json fields = nlohmann::json::object();
+  if (j.is_object()) {
+    for (const auto& [key, value] : j.items()) {
+      if (value.is_primitive())
+        fields[key] = value;
+      else if (value.is_array())
+        fields[key] = std::to_string(value.size()) + " entries";
+    }
+  }
+  out["fields"] = fields;
+  return out;
+}
+
 nlohmann::json DescribeSession(const std::filesystem::path& folder) {
   nlohmann::json j;
   j["kind"] = "session";
@@ -193,19 +218,21 @@ nlohmann::json DescribePath(const std::filesystem::path& path) {
   } else {
     if (!std::filesystem::exists(path)) throw Error(path.string() + ": no such file or folder");
     const std::string ext = Lower(path.extension().string());
-    if (ext == ".c3d")
+    if (ext == ".c3d") {
       j = DescribeC3d(path);
-    else if (ext == ".trc")
+    } else if (ext == ".trc") {
       j = DescribeTrc(path);
-    else if (ext == ".wav" || ext == ".bwf" || ext == ".flac" || ext == ".aif" || ext == ".aiff")
+    } else if (ext == ".wav" || ext == ".bwf" || ext == ".flac" || ext == ".aif" ||
+               ext == ".aiff") {
       j = DescribeAudio(path);
-    else if (path.filename() == "take.json")
-      j = DescribeTake(path.parent_path());
-    else {
-      throw Error(path.string() +
-                  ": file kind: expected .c3d, .trc, .wav/.bwf/.flac/.aiff, a take "
-                  "folder or a session folder, found '" +
-                  ext + "'");
+    } else if (ext == ".json") {
+      j = DescribeJson(path);
+    } else {
+      throw Error(
+          path.string() +
+          ": file kind: expected .c3d, .trc, .wav/.bwf/.flac/.aiff, .json, a take folder or a "
+          "session folder, found '" +
+          ext + "'");
     }
   }
   j["path"] = path.string();
@@ -258,6 +285,15 @@ std::string FormatInfo(const nlohmann::json& j) {
       first = false;
     }
     o << "  (checksums " << j["checksums"].get<std::string>() << ")\n";
+  } else if (kind == "json") {
+    o << "  format       " << j["format"].get<std::string>() << " version " << j["version"].dump()
+      << "\n";
+    for (const auto& [key, value] : j["fields"].items()) {
+      if (key == "format" || key == "version") continue;
+      char label[32];
+      std::snprintf(label, sizeof label, "  %-18s ", key.c_str());
+      o << label << (value.is_string() ? value.get<std::string>() : value.dump()) << "\n";
+    }
   } else if (kind == "session") {
     o << "  takes        " << j["takes"].size() << "\n";
     for (const auto& t : j["takes"]) {

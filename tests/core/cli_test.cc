@@ -97,6 +97,22 @@ TEST(Cli, InfoOnATakeFolderAndJsonProgress) {
   EXPECT_EQ(last, "end");
 }
 
+TEST(Cli, InfoSummarisesOurJsonFiles) {
+  ScratchDir scratch;
+  std::ofstream(scratch / "sync.json")
+      << R"({"format": "facemo-sync", "version": 1, "offset_s": 0.25, "windows": [1, 2]})";
+  const auto r = RunFacemo("info", {"--json", (scratch / "sync.json").string()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["format"], "facemo-sync");
+  EXPECT_EQ(j["fields"]["offset_s"], 0.25);
+  EXPECT_EQ(j["fields"]["windows"], "2 entries");
+  std::ofstream(scratch / "bad.json") << "{not json";
+  const auto bad = RunFacemo("info", {(scratch / "bad.json").string()});
+  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_NE(bad.err.find("bad.json: not valid JSON"), std::string::npos) << bad.err;
+}
+
 TEST(Cli, MissingAndUnknownFilesExitOne) {
   ScratchDir scratch;
   EXPECT_EQ(RunFacemo("info", {(scratch / "nothing.c3d").string()}).exit_code, 1);
