@@ -30,7 +30,8 @@ add_dependencies(test_fixtures facemo-info facemo-fixture facemo-import)
 
 facemo_add_test(preprocess
   SOURCES preprocess/sync_test.cc preprocess/normalize_test.cc preprocess/clean_test.cc
-  DEPS facemo::preprocess
+    preprocess/pairs_test.cc
+  DEPS facemo::preprocess facemo::fixtures opencv_imgcodecs
   PROPERTIES FIXTURES_REQUIRED performer_session)
 target_compile_definitions(test_preprocess PRIVATE FACEMO_TEST_SESSION="${FACEMO_TEST_SESSION}")
-add_dependencies(test_preprocess facemo-sync facemo-normalize facemo-clean)
+add_dependencies(test_preprocess facemo-sync facemo-normalize facemo-clean facemo-pairs)

@@ -1,0 +1,339 @@
+#include "preprocess/pairs.h"
+
+#include <tiny_gltf.h>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <set>
+
+#include <Eigen/SVD>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "core/atomic_file.h"
+#include "core/error.h"
+#include "core/json_io.h"
+#include "core/numbers.h"
+#include "core/take.h"
+#include "preprocess/sync.h"
+
+namespace facemo::preprocess {
+namespace {
+
+struct Phone {
+  double start_s, end_s;
+  std::string label;
+};
+
+std::vector<Phone> ReadPhones(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  if (!in) throw Error(path.string() + ": cannot open");
+  std::vector<Phone> out;
+  std::string line;
+  int line_no = 0;
+  while (std::getline(in, line)) {
+    ++line_no;
+    std::istringstream w(line);
+    std::string a, b, label;
+    if (!(w >> a >> b >> label)) continue;
+    Phone p{0, 0, label};
+    if (!ParseNumber(a, p.start_s) || !ParseNumber(b, p.end_s)) {
+      ThrowFieldError(path.string(), "line " + std::to_string(line_no),
+                      "'start end label' in seconds", line.substr(0, 40));
+    }
+    out.push_back(p);
+  }
+  return out;
+}
+
+std::filesystem::path PhonesOf(const std::filesystem::path& folder, const Take& take) {
+  if (auto it = take.attachments.find("phones"); it != take.attachments.end())
+    return folder / it->second;
+  // The synthetic performer's truth, until facemo-align lands.
+  if (std::filesystem::exists(folder / "truth" / "phones.lab"))
+    return folder / "truth" / "phones.lab";
+  throw Error(folder.string() +
+              ": phone labels: expected a 'phones' file in take.json or truth/phones.lab");
+}
+
+struct Candidate {
+  size_t take_idx;
+  int64_t frame;
+  std::string phone, viseme, expression;
+  Eigen::VectorXd x;  // marker coordinates used for the PCA
+};
+
+}  // namespace
+
+void PairsOptions::Check() const {
+  if (count < 1 || count > 10000)
+    throw UsageError("option count = " + std::to_string(count) + ": expected 1..10000");
+  if (pca_dims < 1 || pca_dims > 64)
+    throw UsageError("option pca_dims = " + std::to_string(pca_dims) + ": expected 1..64");
+}
+
+std::vector<std::string> ReadBlendshapeNames(const std::filesystem::path& path) {
+  tinygltf::Model model;
+  tinygltf::TinyGLTF loader;
+  std::string err, warn;
+  const bool binary = path.extension() == ".glb" || path.extension() == ".GLB";
+  const bool ok = binary ? loader.LoadBinaryFromFile(&model, &err, &warn, path.string())
+                         : loader.LoadASCIIFromFile(&model, &err, &warn, path.string());
+  if (!ok)
+    throw Error(path.string() + ": cannot read glTF: " + err);  // tinygltf's strings, wrapped once
+  std::vector<std::string> names;
+  for (const auto& mesh : model.meshes) {
+    bool has_targets = false;
+    for (const auto& prim : mesh.primitives) has_targets = has_targets || !prim.targets.empty();
+    if (!has_targets || !mesh.extras.Has("targetNames")) continue;
+    const tinygltf::Value& v = mesh.extras.Get("targetNames");
+    std::vector<std::string> these;
+    for (size_t i = 0; i < v.ArrayLen(); ++i)
+      these.push_back(v.Get(static_cast<int>(i)).Get<std::string>());
+    if (names.empty())
+      names = these;
+    else if (these != names)
+      throw Error(path.string() + ": mesh '" + mesh.name +
+                  "': targetNames differ from the other meshes'");
+  }
+  if (names.empty())
+    throw Error(path.string() + ": expected meshes with morph targets and mesh.extras.targetNames");
+  return names;
+}
+
+PairsSummary MakePairs(const std::vector<std::filesystem::path>& takes,
+                       const std::filesystem::path& out, const PairsOptions& o,
+                       Progress& progress) {
+  o.Check();
+  if (std::filesystem::exists(out))
+    throw UsageError(out.string() + ": already exists; nothing is overwritten");
+  if (takes.empty()) throw UsageError("pairs: expected at least one take folder");
+  const VisemeTable visemes = o.visemes ? ReadVisemeTable(*o.visemes) : DefaultVisemeTable();
+  std::vector<std::string> blendshapes = o.blendshapes;
+  if (o.face) blendshapes = ReadBlendshapeNames(*o.face);
+
+  // 1. Candidates: the middle frame of every phone of every take, with all used markers seen.
+  struct TakeData {
+    std::filesystem::path folder;
+    Take take;
+    SyncResult sync;
+    double fps = 0;
+    int64_t video_frames = 0;
+  };
+  std::vector<TakeData> data;
+  std::vector<Candidate> candidates;
+  std::vector<int>
+      used;  // marker indices in the PCA (the first take's labels; all takes must have them)
+  progress.Begin("pairs: sync and read takes", static_cast<int64_t>(takes.size()));
+  for (const auto& folder : takes) {
+    WithContext("take " + folder.string(), [&] {
+      TakeData d{
+          folder, ReadTakeFolder(folder, {.verify_checksums = true, .read_audio = false}), {}};
+      if (!d.take.video) throw Error("expected a reference video in take.json");
+      d.sync = SyncFiles(folder / "take.wav", *d.take.video);
+      {
+        cv::VideoCapture cap(d.take.video->string(), cv::CAP_FFMPEG);
+        d.fps = cap.get(cv::CAP_PROP_FPS);
+        d.video_frames = static_cast<int64_t>(cap.get(cv::CAP_PROP_FRAME_COUNT));
+        if (!cap.isOpened() || !(d.fps > 0) || d.video_frames <= 0) {
+          throw Error(d.take.video->string() + ": cannot decode the video (OpenCV/FFmpeg)");
+        }
+      }
+      if (used.empty()) {
+        for (int k = 0; k < d.take.markers.marker_count(); ++k) {
+          const std::string& l = d.take.markers.labels[static_cast<size_t>(k)];
+          if (std::find(o.exclude_markers.begin(), o.exclude_markers.end(), l) ==
+              o.exclude_markers.end())
+            used.push_back(k);
+        }
+      } else if (d.take.markers.labels != data.front().take.markers.labels) {
+        throw Error("expected the same marker labels as " + data.front().folder.string());
+      }
+      const MarkerTrajectories& m = d.take.markers;
+      for (const Phone& p : ReadPhones(PhonesOf(folder, d.take))) {
+        const int64_t f = std::llround(0.5 * (p.start_s + p.end_s) * m.rate_hz);
+        if (f < 0 || f >= m.frame_count) continue;
+        // Only instants the video shows (it may start after or end before the mocap).
+        const double video_s = (static_cast<double>(f) / m.rate_hz - d.sync.offset_s) *
+                               (1.0 + d.sync.drift_ppm * 1e-6);
+        const int64_t video_frame = std::llround(video_s * d.fps);
+        if (video_frame < 0 || video_frame >= d.video_frames - 1) continue;
+        bool all = true;
+        Eigen::VectorXd x(3 * static_cast<Eigen::Index>(used.size()));
+        for (size_t i = 0; i < used.size() && all; ++i) {
+          all = SampleHasPosition(m.flags[m.sample_index(f, used[i])]);
+          x.segment<3>(3 * static_cast<Eigen::Index>(i)) = m.position(f, used[i]).cast<double>();
+        }
+        if (!all) continue;
+        const std::string viseme = visemes.ClassOf(p.label);
+        candidates.push_back({data.size(), f, p.label, viseme.empty() ? "unknown" : viseme,
+                              d.take.manifest.expression, x});
+      }
+      data.push_back(std::move(d));
+    });
+    progress.Advance();
+  }
+  progress.End();
+  if (candidates.empty()) throw Error("pairs: no phone-middle frame with every marker seen");
+
+  // 2. PCA of the candidates (rows: frames).
+  Eigen::MatrixXd x(static_cast<Eigen::Index>(candidates.size()), candidates[0].x.size());
+  for (size_t i = 0; i < candidates.size(); ++i)
+    x.row(static_cast<Eigen::Index>(i)) = candidates[i].x.transpose();
+  const Eigen::RowVectorXd mean = x.colwise().mean();
+  const Eigen::MatrixXd centred = x.rowwise() - mean;
+  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(centred, Eigen::ComputeThinV);
+  const int dims = std::min<int>(o.pca_dims, static_cast<int>(svd.matrixV().cols()));
+  const Eigen::MatrixXd basis = svd.matrixV().leftCols(dims);
+  const Eigen::MatrixXd coeff = centred * basis;  // candidates x dims
+
+  // 3. Selection: one per (viseme, expression) stratum first (the candidate nearest its stratum's
+  //    mean), then farthest-point sampling in the PCA space up to `count`.
+  std::map<std::pair<std::string, std::string>, std::vector<size_t>> strata;
+  for (size_t i = 0; i < candidates.size(); ++i)
+    strata[{candidates[i].viseme, candidates[i].expression}].push_back(i);
+  std::vector<size_t> chosen;
+  for (const auto& [key, members] : strata) {
+    Eigen::VectorXd centre = Eigen::VectorXd::Zero(dims);
+    for (size_t i : members) centre += coeff.row(static_cast<Eigen::Index>(i)).transpose();
+    centre /= static_cast<double>(members.size());
+    size_t best = members[0];
+    for (size_t i : members) {
+      if ((coeff.row(static_cast<Eigen::Index>(i)).transpose() - centre).norm() <
+          (coeff.row(static_cast<Eigen::Index>(best)).transpose() - centre).norm())
+        best = i;
+    }
+    chosen.push_back(best);
+  }
+  std::vector<double> dist(candidates.size(), INFINITY);
+  auto update = [&](size_t c) {
+    for (size_t i = 0; i < candidates.size(); ++i) {
+      dist[i] = std::min(dist[i], (coeff.row(static_cast<Eigen::Index>(i)) -
+                                   coeff.row(static_cast<Eigen::Index>(c)))
+                                      .norm());
+    }
+  };
+  for (size_t c : chosen) update(c);
+  while (static_cast<int>(chosen.size()) <
+         std::min<int>(o.count, static_cast<int>(candidates.size()))) {
+    const size_t far =
+        static_cast<size_t>(std::max_element(dist.begin(), dist.end()) - dist.begin());
+    if (dist[far] <= 0) break;
+    chosen.push_back(far);
+    update(far);
+  }
+  std::sort(chosen.begin(), chosen.end(), [&](size_t a, size_t b) {
+    return std::tie(candidates[a].take_idx, candidates[a].frame) <
+           std::tie(candidates[b].take_idx, candidates[b].frame);
+  });
+
+  // 4. The video frame of each pair: mocap time t sits at video-clock time (t - offset)(1 + drift).
+  const std::filesystem::path temp = TemporaryNameFor(out);
+  std::filesystem::create_directories(temp / "images");
+  struct RemoveOnFailure {
+    std::filesystem::path p;
+    bool done = false;
+    ~RemoveOnFailure() {
+      std::error_code ec;
+      if (!done) std::filesystem::remove_all(p, ec);
+    }
+  } guard{temp};
+  nlohmann::json pairs = nlohmann::json::array();
+  std::string weights = "pair_id,image";
+  for (const auto& b : blendshapes) weights += "," + b;
+  weights += "\n";
+  progress.Begin("pairs: video frames", static_cast<int64_t>(chosen.size()));
+  size_t next = 0;
+  for (size_t t = 0; t < data.size(); ++t) {
+    std::vector<std::pair<int64_t, size_t>> wanted;  // video frame, candidate
+    const TakeData& d = data[t];
+    cv::VideoCapture cap(d.take.video->string(), cv::CAP_FFMPEG);
+    const double fps = d.fps;
+    for (size_t c : chosen) {
+      if (candidates[c].take_idx != t) continue;
+      const double time_s = static_cast<double>(candidates[c].frame) / d.take.markers.rate_hz;
+      const double video_s = (time_s - d.sync.offset_s) * (1.0 + d.sync.drift_ppm * 1e-6);
+      wanted.emplace_back(std::llround(video_s * fps), c);
+    }
+    if (wanted.empty()) continue;
+    if (!cap.isOpened() || !(fps > 0))
+      throw Error(d.take.video->string() + ": cannot decode the video (OpenCV/FFmpeg)");
+    std::sort(wanted.begin(), wanted.end());
+    cv::Mat frame;
+    int64_t index = -1;
+    for (const auto& [video_frame, c] : wanted) {
+      // Decode in order (exact, unlike seeking in long-GOP H.264).
+      while (index < video_frame && cap.read(frame)) ++index;
+      if (index != video_frame || video_frame < 0) {
+        throw Error(d.take.video->string() + ": video frame " + std::to_string(video_frame) +
+                    ": expected inside the video (" + std::to_string(index + 1) + " frames)");
+      }
+      char id[32];
+      std::snprintf(id, sizeof id, "p%03zu", next++);
+      const std::string image = std::string("images/") + id + ".png";
+      if (!cv::imwrite((temp / image).string(), frame))
+        throw Error((temp / image).string() + ": cannot write the image");
+      const Candidate& cd = candidates[c];
+      nlohmann::json markers = nlohmann::json::array();
+      for (size_t i = 0; i < used.size(); ++i)
+        markers.push_back({cd.x(3 * static_cast<Eigen::Index>(i)),
+                           cd.x(3 * static_cast<Eigen::Index>(i) + 1),
+                           cd.x(3 * static_cast<Eigen::Index>(i) + 2)});
+      std::vector<double> pca(static_cast<size_t>(dims));
+      for (int k = 0; k < dims; ++k)
+        pca[static_cast<size_t>(k)] = coeff(static_cast<Eigen::Index>(c), k);
+      pairs.push_back({{"id", id},
+                       {"take", d.folder.string()},
+                       {"mocap_frame_index", cd.frame},
+                       {"time_s", static_cast<double>(cd.frame) / d.take.markers.rate_hz},
+                       {"video_frame_index", video_frame},
+                       {"image", image},
+                       {"phone", cd.phone},
+                       {"viseme", cd.viseme},
+                       {"expression", cd.expression},
+                       {"pca", pca},
+                       {"markers_mm", markers}});
+      weights += std::string(id) + "," + image + std::string(blendshapes.size(), ',') + "\n";
+      progress.Advance();
+    }
+  }
+  progress.End();
+  std::vector<std::string> marker_labels;
+  for (int k : used)
+    marker_labels.push_back(data.front().take.markers.labels[static_cast<size_t>(k)]);
+  std::set<std::string> classes, expressions;
+  for (const auto& p : pairs)
+    classes.insert(p["viseme"].get<std::string>()),
+        expressions.insert(p["expression"].get<std::string>());
+  std::vector<double> mean_v(mean.data(), mean.data() + mean.size());
+  nlohmann::json components = nlohmann::json::array();
+  for (int k = 0; k < dims; ++k) {
+    std::vector<double> col(basis.col(k).data(), basis.col(k).data() + basis.rows());
+    components.push_back(col);
+  }
+  const double total_var = svd.singularValues().squaredNorm();
+  const double kept = svd.singularValues().head(dims).squaredNorm();
+  WriteJsonFile(temp / "pairs.json",
+                {{"format", "facemo-pairs"},
+                 {"version", 1},
+                 {"face", o.face ? o.face->string() : ""},
+                 {"blendshapes", blendshapes},
+                 {"markers", marker_labels},
+                 {"pca",
+                  {{"mean_mm", mean_v},
+                   {"components", components},
+                   {"variance_kept", total_var > 0 ? kept / total_var : 0.0}}},
+                 {"viseme_classes", std::vector<std::string>(classes.begin(), classes.end())},
+                 {"expressions", std::vector<std::string>(expressions.begin(), expressions.end())},
+                 {"pairs", pairs}});
+  WriteTextFileAtomically(temp / "weights.csv", weights);
+  WriteTextFileAtomically(temp / "visemes.txt", FormatVisemeTable(visemes));
+  std::filesystem::rename(temp, out);  // the folder appears whole or not at all
+  guard.done = true;
+  return {static_cast<int>(pairs.size()), static_cast<int>(classes.size()),
+          static_cast<int>(expressions.size()), static_cast<int>(blendshapes.size())};
+}
+
+}  // namespace facemo::preprocess
