@@ -15,38 +15,13 @@
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/json_io.h"
+#include "core/labels.h"
 #include "core/numbers.h"
 #include "core/take.h"
 #include "preprocess/sync.h"
 
 namespace facemo::preprocess {
 namespace {
-
-struct Phone {
-  double start_s, end_s;
-  std::string label;
-};
-
-std::vector<Phone> ReadPhones(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  if (!in) throw Error(path.string() + ": cannot open");
-  std::vector<Phone> out;
-  std::string line;
-  int line_no = 0;
-  while (std::getline(in, line)) {
-    ++line_no;
-    std::istringstream w(line);
-    std::string a, b, label;
-    if (!(w >> a >> b >> label)) continue;
-    Phone p{0, 0, label};
-    if (!ParseNumber(a, p.start_s) || !ParseNumber(b, p.end_s)) {
-      ThrowFieldError(path.string(), "line " + std::to_string(line_no),
-                      "'start end label' in seconds", line.substr(0, 40));
-    }
-    out.push_back(p);
-  }
-  return out;
-}
 
 std::filesystem::path PhonesOf(const std::filesystem::path& folder, const Take& take) {
   if (auto it = take.attachments.find("phones"); it != take.attachments.end())
@@ -152,7 +127,7 @@ PairsSummary MakePairs(const std::vector<std::filesystem::path>& takes,
         throw Error("expected the same marker labels as " + data.front().folder.string());
       }
       const MarkerTrajectories& m = d.take.markers;
-      for (const Phone& p : ReadPhones(PhonesOf(folder, d.take))) {
+      for (const TimedLabel& p : ReadLabelFile(PhonesOf(folder, d.take))) {
         const int64_t f = std::llround(0.5 * (p.start_s + p.end_s) * m.rate_hz);
         if (f < 0 || f >= m.frame_count) continue;
         // Only instants the video shows (it may start after or end before the mocap).

@@ -1,0 +1,45 @@
+#include "core/labels.h"
+
+#include <fstream>
+#include <sstream>
+
+#include "core/error.h"
+#include "core/numbers.h"
+
+namespace facemo {
+
+std::vector<TimedLabel> ReadLabelFile(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  if (!in) throw Error(path.string() + ": cannot open");
+  std::vector<TimedLabel> out;
+  std::string line;
+  int line_no = 0;
+  while (std::getline(in, line)) {
+    ++line_no;
+    std::istringstream words(line);
+    std::vector<std::string> w;
+    for (std::string s; words >> s;) w.push_back(s);
+    if (w.empty()) continue;
+    TimedLabel l;
+    const std::string where = "line " + std::to_string(line_no);
+    if (w.size() < 3 || !ParseNumber(w[0], l.start_s) || !ParseNumber(w[1], l.end_s)) {
+      ThrowFieldError(path.string(), where, "'start end label' in seconds",
+                      "'" + line.substr(0, 40) + "'");
+    }
+    if (l.end_s < l.start_s)
+      ThrowFieldError(path.string(), where, "end >= start", line.substr(0, 40));
+    l.label = w[2];
+    for (size_t i = 3; i < w.size(); ++i) l.label += " " + w[i];
+    out.push_back(l);
+  }
+  return out;
+}
+
+std::string FormatLabelFile(const std::vector<TimedLabel>& labels) {
+  std::string s;
+  for (const auto& l : labels)
+    s += FormatFixed(l.start_s, 6) + ' ' + FormatFixed(l.end_s, 6) + ' ' + l.label + '\n';
+  return s;
+}
+
+}  // namespace facemo
