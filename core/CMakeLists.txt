@@ -10,7 +10,7 @@ facemo_add_library(core
   SOURCES
     atomic_file.cc c3d.cc checksum.cc cli.cc error.cc info.cc json_io.cc labels.cc manifest.cc markers.cc
     numbers.cc
-    progress.cc subprocess.cc take.cc timecode.cc trc.cc visemes.cc wav.cc
+    progress.cc subprocess.cc take.cc textgrid.cc timecode.cc trc.cc visemes.cc wav.cc
   DEPS
     Eigen3::Eigen nlohmann_json::nlohmann_json CLI11::CLI11 PkgConfig::SNDFILE PkgConfig::AVUTIL)
 target_include_directories(facemo_core PUBLIC ${CMAKE_BINARY_DIR}/generated)

@@ -9,6 +9,7 @@
 #include "core/error.h"
 #include "core/json_io.h"
 #include "core/take.h"
+#include "core/textgrid.h"
 #include "core/trc.h"
 #include "core/wav.h"
 
@@ -121,6 +122,17 @@ nlohmann::json DescribeTake(const std::filesystem::path& folder) {
   return j;
 }
 
+nlohmann::json DescribeTextGrid(const std::filesystem::path& path) {
+  const TextGrid g = ReadTextGrid(path);
+  nlohmann::json tiers = nlohmann::json::array();
+  for (const auto& t : g.tiers) {
+    tiers.push_back({{"name", t.name},
+                     {"class", t.interval ? "IntervalTier" : "TextTier"},
+                     {"items", t.items.size()}});
+  }
+  return {{"kind", "textgrid"}, {"xmin_s", g.xmin_s}, {"xmax_s", g.xmax_s}, {"tiers", tiers}};
+}
+
 // Our JSON files describe themselves by "format": summarise the ones a user looks at.
 nlohmann::json DescribeJson(const std::filesystem::path& path) {
   const nlohmann::json j = ReadJsonFile(path);
@@ -227,12 +239,14 @@ nlohmann::json DescribePath(const std::filesystem::path& path) {
       j = DescribeAudio(path);
     } else if (ext == ".json") {
       j = DescribeJson(path);
+    } else if (ext == ".textgrid") {
+      j = DescribeTextGrid(path);
     } else {
-      throw Error(
-          path.string() +
-          ": file kind: expected .c3d, .trc, .wav/.bwf/.flac/.aiff, .json, a take folder or a "
-          "session folder, found '" +
-          ext + "'");
+      throw Error(path.string() +
+                  ": file kind: expected .c3d, .trc, .wav/.bwf/.flac/.aiff, .json, .TextGrid, a "
+                  "take folder or a "
+                  "session folder, found '" +
+                  ext + "'");
     }
   }
   j["path"] = path.string();
@@ -285,6 +299,13 @@ std::string FormatInfo(const nlohmann::json& j) {
       first = false;
     }
     o << "  (checksums " << j["checksums"].get<std::string>() << ")\n";
+  } else if (kind == "textgrid") {
+    o << "  span         " << Fixed(j["xmin_s"].get<double>(), 3) << " .. "
+      << Fixed(j["xmax_s"].get<double>(), 3) << " s\n";
+    for (const auto& t : j["tiers"]) {
+      o << "  tier         " << t["name"].get<std::string>() << " ("
+        << t["class"].get<std::string>() << "): " << t["items"].get<size_t>() << " items\n";
+    }
   } else if (kind == "json") {
     o << "  format       " << j["format"].get<std::string>() << " version " << j["version"].dump()
       << "\n";
