@@ -1,5 +1,6 @@
 #include "core/labels.h"
 
+#include <cmath>
 #include <fstream>
 #include <sstream>
 
@@ -40,6 +41,58 @@ std::string FormatLabelFile(const std::vector<TimedLabel>& labels) {
   for (const auto& l : labels)
     s += FormatFixed(l.start_s, 6) + ' ' + FormatFixed(l.end_s, 6) + ' ' + l.label + '\n';
   return s;
+}
+
+std::vector<TimedLabel> ReadHtkLabels(const std::filesystem::path& path) {
+  std::vector<TimedLabel> labels = ReadLabelFile(path);
+  for (auto& l : labels) {
+    l.start_s *= 1e-7;
+    l.end_s *= 1e-7;
+  }
+  return labels;
+}
+
+std::string FormatHtkLabels(const std::vector<TimedLabel>& labels) {
+  std::string s;
+  for (const auto& l : labels) {
+    s += std::to_string(std::llround(l.start_s * 1e7)) + ' ' +
+         std::to_string(std::llround(l.end_s * 1e7)) + ' ' + l.label + '\n';
+  }
+  return s;
+}
+
+std::vector<TimedLabel> ReadFestivalSegs(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  if (!in) throw Error(path.string() + ": cannot open");
+  std::vector<TimedLabel> out;
+  std::string line;
+  int line_no = 0;
+  bool body = false;
+  double previous_end = 0.0;
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (!body) {
+      body = line.rfind('#', 0) == 0;  // the header ends at the "#" line
+      continue;
+    }
+    std::istringstream w(line);
+    std::string end, colour, label;
+    if (!(w >> end)) continue;
+    TimedLabel l;
+    if (!(w >> colour >> label) || !ParseNumber(end, l.end_s)) {
+      ThrowFieldError(path.string(), "line " + std::to_string(line_no), "'end_time colour label'",
+                      "'" + line.substr(0, 40) + "'");
+    }
+    if (l.end_s < previous_end)
+      ThrowFieldError(path.string(), "line " + std::to_string(line_no), "increasing end times",
+                      end);
+    l.start_s = previous_end;
+    l.label = label;
+    previous_end = l.end_s;
+    out.push_back(l);
+  }
+  if (!body) throw Error(path.string() + ": expected Festival's '#' line before the segments");
+  return out;
 }
 
 }  // namespace facemo

@@ -18,4 +18,12 @@ struct TimedLabel {
 std::vector<TimedLabel> ReadLabelFile(const std::filesystem::path& path);
 std::string FormatLabelFile(const std::vector<TimedLabel>& labels);  // 6 decimals
 
+// HTK/ESPS label files: "start end label" with times in units of 100 ns (HTK's convention).
+std::vector<TimedLabel> ReadHtkLabels(const std::filesystem::path& path);
+std::string FormatHtkLabels(const std::vector<TimedLabel>& labels);
+
+// Festival's .segs (utt.save.segs): a "#" line, then "end_time colour label" per segment; each
+// segment starts where the previous one ended (the first at 0).
+std::vector<TimedLabel> ReadFestivalSegs(const std::filesystem::path& path);
+
 }  // namespace facemo
