@@ -63,8 +63,9 @@ TEST(CleanPerformer, FillsWithinStatedErrorCloseToTheBestSingleMethod) {
           spikes_false += (m.flags[i] & kSampleSpike) != 0;
         // Only gaps longer than max_gap_frames stay (two of the performer's gaps can merge).
         for (const GapReport& g : report.gaps) {
-          if (g.method == "none")
+          if (g.method == "none") {
             EXPECT_GT(g.frames, o.max_gap_frames) << g.marker << " at " << g.first_frame_index;
+          }
         }
       }
     }
