@@ -1,0 +1,18 @@
+// Phone sets mapped to ARPAbet (upper case, no stress digits; pauses as "sil"):
+// docs/formats/phonesets.md has the tables. Learning and alignment work in ARPAbet.
+#pragma once
+
+#include <optional>
+#include <string>
+
+namespace facemo {
+
+enum class PhoneSet { kArpabet, kFestivalRadio, kTimit, kSampa, kMocha };
+const char* PhoneSetName(PhoneSet s);  // "arpabet", "festival", "timit", "sampa", "mocha"
+std::optional<PhoneSet> PhoneSetFromName(const std::string& name);
+
+// The ARPAbet phone of `phone` in set `s`; nullopt if the table has no entry. ARPAbet input is
+// normalised (stress digits dropped, upper case; "sp", "pau", "SIL" -> "sil").
+std::optional<std::string> ToArpabet(PhoneSet s, const std::string& phone);
+
+}  // namespace facemo
