@@ -10,11 +10,6 @@ namespace {
 
 using facemo::testing::ScratchDir;
 
-std::string Read(const std::filesystem::path& p) {
-  std::ifstream in(p);
-  return std::string(std::istreambuf_iterator<char>(in), {});
-}
-
 TEST(AtomicFile, ReplacesOnlyOnCommit) {
   ScratchDir scratch;
   const auto target = scratch / "out.txt";
@@ -22,9 +17,9 @@ TEST(AtomicFile, ReplacesOnlyOnCommit) {
   {
     AtomicFile f(target);
     f.Write("new but unfinished");
-    EXPECT_EQ(Read(target), "old");  // not visible before commit
-  }                                  // destroyed without Commit: as if the writer crashed mid-way
-  EXPECT_EQ(Read(target), "old");
+    EXPECT_EQ(facemo::testing::ReadFileBytes(target), "old");  // not visible before commit
+  }  // destroyed without Commit: as if the writer crashed mid-way
+  EXPECT_EQ(facemo::testing::ReadFileBytes(target), "old");
   size_t entries = 0;
   for ([[maybe_unused]] const auto& e : std::filesystem::directory_iterator(scratch.path()))
     ++entries;
@@ -32,7 +27,7 @@ TEST(AtomicFile, ReplacesOnlyOnCommit) {
   AtomicFile g(target);
   g.Write("new");
   g.Commit();
-  EXPECT_EQ(Read(target), "new");
+  EXPECT_EQ(facemo::testing::ReadFileBytes(target), "new");
 }
 
 TEST(AtomicFile, FailedWriterLeavesTheOldFile) {
@@ -45,7 +40,7 @@ TEST(AtomicFile, FailedWriterLeavesTheOldFile) {
                                  throw Error("encoder failed");
                                }),
                Error);
-  EXPECT_EQ(Read(target), "kept");
+  EXPECT_EQ(facemo::testing::ReadFileBytes(target), "kept");
   EXPECT_THROW(AtomicFile(scratch / "no" / "such" / "dir" / "f"), Error);
 }
 

@@ -75,11 +75,6 @@ void ExpectSameMarkers(const MarkerTrajectories& a, const MarkerTrajectories& b,
   EXPECT_LE(worst, tol);
 }
 
-std::string Bytes(const std::filesystem::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), {});
-}
-
 // ---- Real files ----------------------------------------------------------------------------
 
 TEST(C3dReal, EveryFileReads) {
@@ -243,7 +238,8 @@ TEST_P(C3dRoundTrip, ValuesParametersAndBytes) {
   EXPECT_NEAR(a.events[1].time_s, 1.25, 1e-5);
   // Written, read, written again: the same bytes.
   WriteC3d(scratch / "b.c3d", a, options);
-  const std::string first = Bytes(scratch / "a.c3d"), second = Bytes(scratch / "b.c3d");
+  const std::string first = facemo::testing::ReadFileBytes(scratch / "a.c3d"),
+                    second = facemo::testing::ReadFileBytes(scratch / "b.c3d");
   ASSERT_EQ(first.size(), second.size());
   const auto diff = std::mismatch(first.begin(), first.end(), second.begin());
   EXPECT_TRUE(diff.first == first.end())
@@ -278,7 +274,7 @@ TEST(C3d, TruncatedFileFailsClearlyOrKeepsCompleteFrames) {
   ScratchDir scratch;
   const C3dFile f = MakeSynthetic(3, 200, 0);
   WriteC3d(scratch / "full.c3d", f);
-  std::string bytes = Bytes(scratch / "full.c3d");
+  std::string bytes = facemo::testing::ReadFileBytes(scratch / "full.c3d");
   const size_t header_and_params = bytes.size() - ((200 * 3 * 16 + 511) / 512) * 512;
   bytes.resize(header_and_params + 100 * 48 + 20);  // 100 whole frames and a part
   std::ofstream(scratch / "cut.c3d", std::ios::binary) << bytes;
@@ -300,7 +296,7 @@ TEST(C3d, GarbageNeverCrashes) {
   // A real header whose counts claim far more than the file holds: refused before allocating.
   C3dFile f = MakeSynthetic(2, 10, 0);
   WriteC3d(scratch / "ok.c3d", f);
-  std::string bytes = Bytes(scratch / "ok.c3d");
+  std::string bytes = facemo::testing::ReadFileBytes(scratch / "ok.c3d");
   bytes[2] = static_cast<char>(0xff);  // header word 2: 65535 points... POINT:USED still says 2
   bytes[8] = static_cast<char>(0xff);  // header word 5: last frame 65535+
   bytes[9] = static_cast<char>(0xff);

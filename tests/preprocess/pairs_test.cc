@@ -10,6 +10,7 @@
 
 #include "core/error.h"
 #include "core/json_io.h"
+#include "core/labels.h"
 #include "core/take.h"
 #include "core/visemes.h"
 #include "fixtures/performer/media.h"
@@ -38,11 +39,8 @@ TEST(PairsPerformer, CoverVisemesAndExpressionsWithTheSyncedVideoFrame) {
   const VisemeTable table = DefaultVisemeTable();
   std::set<std::string> spoken, paired;
   for (const auto& take : takes) {
-    std::ifstream in(take / "truth" / "phones.lab");
-    double a, b;
-    std::string label;
-    while (in >> a >> b >> label) {
-      if (label != "sil") spoken.insert(table.ClassOf(label));
+    for (const TimedLabel& l : ReadLabelFile(take / "truth" / "phones.lab")) {
+      if (l.label != "sil") spoken.insert(table.ClassOf(l.label));
     }
   }
   for (const auto& p : j["pairs"]) paired.insert(p["viseme"].get<std::string>());

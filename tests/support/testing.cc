@@ -7,7 +7,6 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
-#include <sstream>
 
 namespace facemo::testing {
 
@@ -54,13 +53,12 @@ std::string Quote(const std::string& s) {
   for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
   return q + "'";
 }
-std::string Slurp(const std::filesystem::path& p) {
-  std::ifstream in(p);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 }  // namespace
+
+std::string ReadFileBytes(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
 
 CommandResult RunFacemo(const std::string& verb, const std::vector<std::string>& args) {
   const char* bin = std::getenv("FACEMO_BIN_DIR");
@@ -72,8 +70,8 @@ CommandResult RunFacemo(const std::string& verb, const std::vector<std::string>&
   const int status = std::system(cmd.c_str());
   CommandResult r;
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-  r.out = Slurp(out);
-  r.err = Slurp(err);
+  r.out = ReadFileBytes(out);
+  r.err = ReadFileBytes(err);
   return r;
 }
 

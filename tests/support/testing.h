@@ -33,6 +33,9 @@ struct CommandResult {
   std::string err;  // stderr
 };
 
+// The whole file as bytes ("" if it cannot be opened).
+std::string ReadFileBytes(const std::filesystem::path& path);
+
 // Runs build/bin/facemo-<verb> with the arguments (each shell-quoted), capturing both streams.
 CommandResult RunFacemo(const std::string& verb, const std::vector<std::string>& args);
 
