@@ -9,7 +9,7 @@ configure_file(version.h.in ${CMAKE_BINARY_DIR}/generated/core/version.h @ONLY)
 facemo_add_library(core
   SOURCES
     atomic_file.cc c3d.cc checksum.cc cli.cc error.cc info.cc json_io.cc labels.cc manifest.cc markers.cc
-    numbers.cc phonesets.cc
+    numbers.cc phonesets.cc plot.cc
     progress.cc subprocess.cc take.cc textgrid.cc timecode.cc trc.cc visemes.cc wav.cc
   DEPS
     Eigen3::Eigen nlohmann_json::nlohmann_json CLI11::CLI11 PkgConfig::SNDFILE PkgConfig::AVUTIL)

@@ -101,4 +101,23 @@ std::optional<std::string> ToArpabet(PhoneSet s, const std::string& phone) {
   return NormaliseArpabet(phone);  // ARPAbet, and the sets that extend it (Festival, TIMIT)
 }
 
+const char* ArpabetClass(const std::string& phone) {
+  static const std::map<std::string, const char*> classes = [] {
+    std::map<std::string, const char*> m;
+    for (const char* v : {"AA", "AE", "AH", "AO", "AW", "AY", "EH", "ER", "EY", "IH", "IY", "OW",
+                          "OY", "UH", "UW"}) {
+      m[v] = "vowel";
+    }
+    for (const char* c : {"P", "B", "T", "D", "K", "G"}) m[c] = "stop";
+    for (const char* c : {"F", "V", "TH", "DH", "S", "Z", "SH", "ZH", "HH"}) m[c] = "fricative";
+    for (const char* c : {"CH", "JH"}) m[c] = "affricate";
+    for (const char* c : {"M", "N", "NG"}) m[c] = "nasal";
+    for (const char* c : {"L", "R", "W", "Y"}) m[c] = "approximant";
+    m["sil"] = "pause";
+    return m;
+  }();
+  auto it = classes.find(phone);
+  return it == classes.end() ? "other" : it->second;
+}
+
 }  // namespace facemo

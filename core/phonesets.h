@@ -15,4 +15,8 @@ std::optional<PhoneSet> PhoneSetFromName(const std::string& name);
 // normalised (stress digits dropped, upper case; "sp", "pau", "SIL" -> "sil").
 std::optional<std::string> ToArpabet(PhoneSet s, const std::string& phone);
 
+// Broad class of an ARPAbet phone: "vowel", "stop", "fricative", "affricate", "nasal",
+// "approximant", "pause" ("sil"), or "other".
+const char* ArpabetClass(const std::string& phone);
+
 }  // namespace facemo

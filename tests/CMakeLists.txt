@@ -29,10 +29,18 @@ target_compile_definitions(test_fixtures PRIVATE FACEMO_TEST_SESSION="${FACEMO_T
   FACEMO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_dependencies(test_fixtures facemo-info facemo-fixture facemo-import)
 
+# Held-out sentences for the aligner (51-58: the shipped Festival corrections learned on 1-20).
+set(FACEMO_ALIGN_HELDOUT ${CMAKE_BINARY_DIR}/test-data/align-heldout)
+add_test(NAME align_heldout_setup
+         COMMAND sh -c "rm -rf '${FACEMO_ALIGN_HELDOUT}' && '$<TARGET_FILE:facemo-fixture>' --quiet --out '${FACEMO_ALIGN_HELDOUT}' --sentences 8 --first-sentence 50 --seed 13 --no-video")
+set_tests_properties(align_heldout_setup PROPERTIES FIXTURES_SETUP align_heldout)
+
 facemo_add_test(preprocess
   SOURCES preprocess/sync_test.cc preprocess/normalize_test.cc preprocess/clean_test.cc
-    preprocess/pairs_test.cc
+    preprocess/pairs_test.cc preprocess/align_test.cc
   DEPS facemo::preprocess facemo::fixtures opencv_imgcodecs
-  PROPERTIES FIXTURES_REQUIRED performer_session)
-target_compile_definitions(test_preprocess PRIVATE FACEMO_TEST_SESSION="${FACEMO_TEST_SESSION}")
-add_dependencies(test_preprocess facemo-sync facemo-normalize facemo-clean facemo-pairs)
+  PROPERTIES FIXTURES_REQUIRED "performer_session;align_heldout")
+target_compile_definitions(test_preprocess PRIVATE FACEMO_TEST_SESSION="${FACEMO_TEST_SESSION}"
+  FACEMO_ALIGN_HELDOUT="${FACEMO_ALIGN_HELDOUT}")
+add_dependencies(test_preprocess facemo-sync facemo-normalize facemo-clean facemo-pairs
+  facemo-align)
