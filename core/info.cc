@@ -147,10 +147,22 @@ nlohmann::json DescribeJson(const std::filesystem::path& path) {
   nlohmann::json fields = nlohmann::json::object();
   if (j.is_object()) {
     for (const auto& [key, value] : j.items()) {
-      if (value.is_primitive())
+      if (value.is_primitive()) {
         fields[key] = value;
-      else if (value.is_array())
+      } else if (value.is_array()) {
         fields[key] = std::to_string(value.size()) + " entries";
+      } else if (value.is_object()) {
+        // One level down: a model's "pca": {"explained": ..}; large maps are counted.
+        int primitives = 0;
+        for (const auto& [k, v] : value.items()) primitives += v.is_primitive();
+        if (primitives == 0 || value.size() > 12) {
+          fields[key] = std::to_string(value.size()) + " entries";
+        } else {
+          for (const auto& [k, v] : value.items()) {
+            if (v.is_primitive()) fields[key + "." + k] = v;
+          }
+        }
+      }
     }
   }
   out["fields"] = fields;

@@ -44,3 +44,15 @@ target_compile_definitions(test_preprocess PRIVATE FACEMO_TEST_SESSION="${FACEMO
   FACEMO_ALIGN_HELDOUT="${FACEMO_ALIGN_HELDOUT}")
 add_dependencies(test_preprocess facemo-sync facemo-normalize facemo-clean facemo-pairs
   facemo-align)
+
+# 30 neutral performer sentences through clean, normalize and align, for the learn tests.
+set(FACEMO_LEARN_SESSION ${CMAKE_BINARY_DIR}/test-data/learn-session)
+add_test(NAME learn_session_setup
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/learn/make_session.sh ${CMAKE_BINARY_DIR}/bin ${FACEMO_LEARN_SESSION})
+set_tests_properties(learn_session_setup PROPERTIES FIXTURES_SETUP learn_session)
+facemo_add_test(learn
+  SOURCES learn/learn_test.cc
+  DEPS facemo::learn
+  PROPERTIES FIXTURES_REQUIRED learn_session)
+target_compile_definitions(test_learn PRIVATE FACEMO_LEARN_SESSION="${FACEMO_LEARN_SESSION}")
+add_dependencies(test_learn facemo-learn facemo-fixture facemo-clean facemo-normalize facemo-align)

@@ -1,0 +1,135 @@
+// Speech co-articulation (paper Sec. IV; ../shared/ALGORITHM.md): the ten lip markers of neutral
+// takes (30-D frames), reduced by EM-PCA to 5 dimensions; phoneme samples at the middle of each
+// phone; for every diphone and triphone of the corpus, each frame of its span written as a
+// non-negative mix of its phonemes' samples (Eq. 1-2, 5-6) and the mixing weights fitted by
+// polynomials of the normalised time (Eq. 3-4), the degree chosen by cost (Eq. 7-9) and by
+// cross-validation. The model synthesises by Algorithm 1 (greedy triphone/diphone concatenation,
+// the rational G^n blend of Eq. 10 on triphone overlaps, cosine where no model exists).
+// File format: docs/formats/coart-model.md.
+#pragma once
+
+#include <Eigen/Core>
+#include <filesystem>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "core/labels.h"
+#include "learn/em_pca.h"
+
+namespace facemo::learn {
+
+// The lip markers of one take, with its phones.
+struct LipTake {
+  std::string name;
+  std::string sentence;
+  std::string expression;
+  double rate_hz = 0.0;
+  Eigen::MatrixXd frames;          // (3 x markers) x frames, mm, head frame
+  std::vector<bool> valid;         // every lip marker has a position in that frame
+  std::vector<TimedLabel> phones;  // ARPAbet and "sil", in take time (frame k at k / rate_hz)
+};
+
+// The paper's ten lip-area markers in the performer's layout (docs/performer.md).
+std::vector<std::string> DefaultLipMarkers();
+
+// Reads a preprocessed take folder: take.c3d and its "phones" attachment (facemo-align's
+// phones.lab). Throws facemo::Error naming the take and what is missing.
+LipTake ReadLipTake(const std::filesystem::path& take, const std::vector<std::string>& markers);
+
+struct CoartOptions {
+  int dimensions = 5;
+  std::vector<int> degrees = {1, 2, 3, 4, 5, 6, 7, 8};
+  std::vector<double> lambdas = {0.0, 1e-5, 5e-5, 1e-4};  // the paper's Fig. 9
+  int folds = 5;       // cross-validation over each model's instances
+  int degree = 0;      // > 0: use this degree instead of choosing
+  double lambda = -1;  // >= 0: use this lambda instead of choosing
+};
+
+// A fitted diphone (2 phones) or triphone (3) model.
+struct CurveModel {
+  std::vector<std::string> phones;
+  int instances = 0;                          // recorded segments
+  int points = 0;                             // frames over all segments
+  std::vector<Eigen::VectorXd> coefficients;  // per phone position: polynomial, constant first
+  double weight_rmse = 0.0;                   // polynomial against the NNLS weights
+  double frame_rmse = 0.0;                    // NNLS mix against the frames (5-D), model-free
+  // The (t, weights) scatter the curves were fitted to (kept for plots, not saved).
+  std::vector<double> t;
+  std::vector<Eigen::VectorXd> weights;
+
+  double Weight(int position, double time) const;
+};
+
+struct DegreeSelection {
+  std::vector<int> degrees;
+  std::vector<double> lambdas;
+  std::vector<std::vector<double>> cost;      // [lambda][degree]: Eq. 7-9 on the training data
+  std::vector<std::vector<double>> cv_error;  // [lambda][degree]: held-out squared weight error
+  int chosen_degree = 3;
+  double chosen_lambda = 0.0;
+  std::string rule;  // how the choice was made
+};
+
+struct PhoneSample {
+  Eigen::VectorXd mean;  // PCA coefficients: the phone's mean sample (its key shape)
+  int count = 0;
+};
+
+struct SynthesisStats {
+  int triphones = 0, diphones = 0, cosine = 0;
+};
+
+class CoarticulationModel {
+ public:
+  std::vector<std::string> lip_markers;
+  Pca pca;
+  DegreeSelection selection;
+  std::map<std::string, PhoneSample> samples;   // by phone
+  std::map<std::string, CurveModel> diphones;   // key "A B"
+  std::map<std::string, CurveModel> triphones;  // key "A B C"
+  double blend_lambda = 0.5;                    // Eq. 10's lambda and n for triphone overlaps
+  int blend_n = 2;
+  int neutral_takes = 0;
+  int frames = 0;
+
+  // Coefficient trajectories (dimensions x times.size()) for phones with times, where key(i) is
+  // the key shape of phones[i] in PCA coefficients. Times outside the first and last phone
+  // middles hold the end key shapes.
+  Eigen::MatrixXd Synthesize(const std::vector<TimedLabel>& phones,
+                             const std::vector<Eigen::VectorXd>& keys,
+                             const std::vector<double>& times,
+                             SynthesisStats* stats = nullptr) const;
+
+  void Write(const std::filesystem::path& path) const;  // JSON, atomic
+  static CoarticulationModel Read(const std::filesystem::path& path);
+};
+
+CoarticulationModel LearnCoarticulation(const std::vector<LipTake>& neutral_takes,
+                                        const CoartOptions& options);
+
+// Eq. 10: b(t) = l (1-t)^(n+1) / (l (1-t)^(n+1) + (1-l) t^(n+1)).
+double RationalBlend(double t, double lambda, int n);
+
+// Middle-of-phone samples of a take in the model's coefficients (one per phone; NaN where the
+// frames around the middle are missing), and the coefficient trajectory of every frame.
+struct ProjectedTake {
+  Eigen::MatrixXd coefficients;  // dimensions x frames (NaN columns for invalid frames)
+  std::vector<Eigen::VectorXd> phone_samples;
+  std::vector<double> phone_middles_s;
+};
+ProjectedTake Project(const Pca& pca, const LipTake& take);
+
+// Held-out evaluation: the take's own phoneme samples joined by the learned curves, by linear
+// and by cosine interpolation, against its recorded frames from the first to the last phone
+// middle. RMSE over the coefficient vectors and over the 30-D marker positions (mm).
+struct ReconstructionError {
+  double learned_coeff = 0, linear_coeff = 0, cosine_coeff = 0;
+  double learned_mm = 0, linear_mm = 0, cosine_mm = 0;
+  int frames = 0;
+  SynthesisStats stats;
+};
+ReconstructionError EvaluateReconstruction(const CoarticulationModel& model,
+                                           const std::vector<LipTake>& takes);
+
+}  // namespace facemo::learn

@@ -1,0 +1,266 @@
+// facemo-learn: the models of the paper from preprocessed, aligned takes. Subcommands:
+//   coart SESSION -o DIR   co-articulation curves (Sec. IV): coart.json, a model card, plots.
+#include <algorithm>
+#include <cstdio>
+#include <sstream>
+
+#include "core/atomic_file.h"
+#include "core/cli.h"
+#include "core/error.h"
+#include "core/numbers.h"
+#include "core/plot.h"
+#include "core/take.h"
+#include "learn/coarticulation.h"
+
+namespace fs = std::filesystem;
+using namespace facemo;
+using namespace facemo::learn;
+
+namespace {
+
+// The output folder is built under DIR.partial and renamed when complete.
+struct OutputFolder {
+  fs::path final_path, partial;
+  explicit OutputFolder(const fs::path& p) : final_path(p), partial(p.string() + ".partial") {
+    if (fs::exists(final_path) && !fs::is_empty(final_path)) {
+      throw UsageError(final_path.string() + ": exists and is not empty (nothing is overwritten)");
+    }
+    fs::remove_all(partial);
+    fs::create_directories(partial / "plots");
+  }
+  void Commit() {
+    if (fs::exists(final_path)) fs::remove(final_path);  // empty
+    fs::rename(partial, final_path);
+  }
+};
+
+void PlotCurves(const CurveModel& m, const fs::path& path) {
+  Plot plot;
+  PlotPanel panel;
+  std::string name;
+  for (const auto& p : m.phones) name += (name.empty() ? "" : "-") + p;
+  panel.title = (m.phones.size() == 2 ? "diphone " : "triphone ") + name + ": " +
+                std::to_string(m.instances) + " segments, weight curves with NNLS weights";
+  panel.xlabel = "normalised time t";
+  panel.ylabel = "weight";
+  const char* colors[] = {"#1f77b4", "#d62728", "#2ca02c"};
+  for (size_t p = 0; p < m.phones.size(); ++p) {
+    PlotSeries pts;
+    pts.title = "W(" + m.phones[p] + ")";
+    pts.style = PlotSeries::Style::kPoints;
+    pts.color = colors[p];
+    for (size_t i = 0; i < m.t.size(); ++i) {
+      pts.x.push_back(m.t[i]);
+      pts.y.push_back(m.weights[i](static_cast<Eigen::Index>(p)));
+    }
+    PlotSeries curve;
+    curve.title = "F(" + m.phones[p] + ")";
+    curve.color = colors[p];
+    curve.width = 2.5;
+    for (int k = 0; k <= 100; ++k) {
+      curve.x.push_back(k / 100.0);
+      curve.y.push_back(m.Weight(static_cast<int>(p), k / 100.0));
+    }
+    panel.series.push_back(std::move(pts));
+    panel.series.push_back(std::move(curve));
+  }
+  plot.panels.push_back(std::move(panel));
+  WritePlot(path, plot);
+}
+
+void PlotDegreeCost(const DegreeSelection& s, const fs::path& path) {
+  Plot plot;
+  PlotPanel cost{"Eq. 7-9 cost C(n) on the training data", "degree n", "C(n)", {}, true, {}};
+  PlotPanel cv{"cross-validated weight error (chosen: n = " + std::to_string(s.chosen_degree) +
+                   ", lambda = " + FormatFixed(s.chosen_lambda, 5) + ")",
+               "degree n",
+               "squared error",
+               {},
+               true,
+               {}};
+  for (size_t l = 0; l < s.lambdas.size(); ++l) {
+    PlotSeries a, b;
+    a.title = b.title = "lambda = " + FormatFixed(s.lambdas[l], 5);
+    a.style = b.style = PlotSeries::Style::kLinesPoints;
+    for (size_t d = 0; d < s.degrees.size(); ++d) {
+      a.x.push_back(s.degrees[d]);
+      a.y.push_back(s.cost[l][d]);
+      b.x.push_back(s.degrees[d]);
+      b.y.push_back(s.cv_error[l][d]);
+    }
+    cost.series.push_back(a);
+    cv.series.push_back(b);
+  }
+  plot.panels = {cost, cv};
+  WritePlot(path, plot);
+}
+
+std::string ModelCard(const CoarticulationModel& m, const std::vector<std::string>& train,
+                      const std::vector<std::string>& held_out, const ReconstructionError* e) {
+  std::ostringstream o;
+  o << "# Co-articulation model card\n\n";
+  o << "Learned from " << m.neutral_takes << " neutral takes (" << m.frames << " frames) of the "
+    << m.lip_markers.size() << " lip markers";
+  for (const auto& l : m.lip_markers) o << " " << l;
+  o << ".\n\n## PCA (EM-PCA, " << m.pca.iterations << " iterations)\n";
+  o << "Kept " << m.pca.components.cols() << " of " << m.pca.mean.size()
+    << " dimensions: " << FormatFixed(100 * m.pca.explained(), 2)
+    << " % of the variance (the paper: 97.5 %).\n";
+  o << "Per component:";
+  for (Eigen::Index i = 0; i < m.pca.variances.size(); ++i) {
+    o << " " << FormatFixed(100 * m.pca.variances(i) / m.pca.total_variance, 2) << " %";
+  }
+  o << "\n\n## Coverage\n";
+  o << m.samples.size() << " phones with samples, " << m.diphones.size() << " diphones, "
+    << m.triphones.size() << " triphones.\n\n";
+  auto histogram = [&](const std::map<std::string, CurveModel>& models, const char* what) {
+    int once = 0, few = 0, many = 0;
+    for (const auto& [k, c] : models) (c.instances == 1 ? once : c.instances < 5 ? few : many)++;
+    o << "- " << what << ": " << once << " seen once, " << few << " seen 2-4 times, " << many
+      << " seen 5 or more times\n";
+  };
+  histogram(m.diphones, "diphones");
+  histogram(m.triphones, "triphones");
+  std::vector<const CurveModel*> top;
+  for (const auto& [k, c] : m.diphones) top.push_back(&c);
+  std::sort(top.begin(), top.end(), [](auto* a, auto* b) { return a->instances > b->instances; });
+  o << "\nMost frequent diphones (segments, weight RMSE, NNLS frame RMSE):\n\n";
+  o << "| diphone | segments | weight RMSE | frame RMSE |\n|---|---|---|---|\n";
+  for (size_t i = 0; i < std::min<size_t>(15, top.size()); ++i) {
+    o << "| " << top[i]->phones[0] << " " << top[i]->phones[1] << " | " << top[i]->instances
+      << " | " << FormatFixed(top[i]->weight_rmse, 3) << " | " << FormatFixed(top[i]->frame_rmse, 3)
+      << " |\n";
+  }
+  o << "\nAny diphone not listed in coart.json falls back to cosine interpolation; any triphone "
+       "not listed falls back to its diphones.\n";
+  o << "\n## Degree selection (Eq. 7-9)\n\n";
+  const auto& s = m.selection;
+  o << "| lambda |";
+  for (int d : s.degrees) o << " n=" << d << " |";
+  o << "\n|---|";
+  for (size_t d = 0; d < s.degrees.size(); ++d) o << "---|";
+  o << "\n";
+  for (size_t l = 0; l < s.lambdas.size(); ++l) {
+    o << "| C(n), " << FormatFixed(s.lambdas[l], 5) << " |";
+    for (size_t d = 0; d < s.degrees.size(); ++d) o << " " << FormatFixed(s.cost[l][d], 3) << " |";
+    o << "\n";
+  }
+  for (size_t l = 0; l < s.lambdas.size(); ++l) {
+    o << "| CV, " << FormatFixed(s.lambdas[l], 5) << " |";
+    for (size_t d = 0; d < s.degrees.size(); ++d) {
+      o << " " << FormatFixed(s.cv_error[l][d], 3) << " |";
+    }
+    o << "\n";
+  }
+  o << "\nChosen: degree " << s.chosen_degree << ", lambda " << FormatFixed(s.chosen_lambda, 5)
+    << " (" << s.rule << "; the paper chose n = 3).\n";
+  if (e != nullptr) {
+    o << "\n## Held-out sentences\n\n";
+    o << "Takes:";
+    for (const auto& h : held_out) o << " " << h;
+    o << " (" << e->frames
+      << " frames, from the first to the last phone middle). Their own "
+         "phoneme samples joined by:\n\n";
+    o << "| method | RMSE, 5-D coefficients | RMSE, lip marker positions (mm) |\n|---|---|---|\n";
+    o << "| learned curves (Algorithm 1) | " << FormatFixed(e->learned_coeff, 3) << " | "
+      << FormatFixed(e->learned_mm, 3) << " |\n";
+    o << "| linear interpolation | " << FormatFixed(e->linear_coeff, 3) << " | "
+      << FormatFixed(e->linear_mm, 3) << " |\n";
+    o << "| cosine interpolation | " << FormatFixed(e->cosine_coeff, 3) << " | "
+      << FormatFixed(e->cosine_mm, 3) << " |\n";
+    o << "\nSegments synthesised: " << e->stats.triphones << " triphones, " << e->stats.diphones
+      << " diphones, " << e->stats.cosine << " cosine fallbacks.\n";
+  }
+  o << "\nTraining takes:";
+  for (const auto& t : train) o << " " << t;
+  o << "\n\nPlots: plots/coart_degree_cost.png (Fig. 9), plots/coart_*.png weight curves "
+       "(Figs. 5-8).\n";
+  return o.str();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Cli cli("learn", "Learn the models of the paper from preprocessed, aligned takes.");
+  auto& app = cli.app();
+  app.require_subcommand(1);
+  app.fallthrough();  // --quiet, --progress, ... after the subcommand too
+  auto* coart = app.add_subcommand("coart", "co-articulation curves (paper Sec. IV)");
+  std::string session, out;
+  std::vector<std::string> lips = DefaultLipMarkers();
+  int holdout = 0;
+  CoartOptions o;
+  coart->add_option("session", session, "folder of aligned takes (facemo-align --session)")
+      ->required();
+  coart->add_option("-o,--out", out, "model folder to create")->required();
+  coart->add_option("--lip-markers", lips, "the lip markers")->capture_default_str();
+  coart->add_option("--holdout", holdout,
+                    "hold out the last N neutral takes and evaluate the model on them");
+  coart->add_option("--degree", o.degree, "polynomial degree (default: chosen)");
+  coart->add_option("--lambda", o.lambda, "ridge penalty of Eq. 7-9 (default: chosen)");
+  coart->add_option("--dimensions", o.dimensions, "PCA dimensions")->capture_default_str();
+
+  return cli.Run(argc, argv, [&] {
+    if (coart->parsed()) {
+      OutputFolder folder(out);
+      const auto folders = ListTakeFolders(session);
+      std::vector<LipTake> neutral;
+      cli.progress().Begin("read takes", static_cast<int64_t>(folders.size()));
+      for (const auto& f : folders) {
+        const Take t = ReadTakeFolder(f, {.verify_checksums = false, .read_audio = false});
+        if (t.manifest.expression == "neutral" || t.manifest.expression.empty()) {
+          neutral.push_back(ReadLipTake(f, lips));
+        }
+        cli.progress().Advance();
+      }
+      cli.progress().End();
+      if (neutral.empty()) throw Error(session + ": no neutral takes");
+      if (holdout < 0 || holdout >= static_cast<int>(neutral.size())) {
+        throw UsageError("--holdout: expected 0.." + std::to_string(neutral.size() - 1));
+      }
+      std::vector<LipTake> test(neutral.end() - holdout, neutral.end());
+      neutral.resize(neutral.size() - static_cast<size_t>(holdout));
+      cli.progress().Begin("learn", 0);
+      CoarticulationModel m = LearnCoarticulation(neutral, o);
+      m.lip_markers = lips;
+      cli.progress().End();
+      m.Write(folder.partial / "coart.json");
+      std::vector<std::string> train_names, test_names;
+      for (const auto& t : neutral) train_names.push_back(t.name);
+      for (const auto& t : test) test_names.push_back(t.name);
+      std::optional<ReconstructionError> e;
+      if (!test.empty()) e = EvaluateReconstruction(m, test);
+      WriteTextFileAtomically(folder.partial / "coart-card.md",
+                              ModelCard(m, train_names, test_names, e ? &*e : nullptr));
+      PlotDegreeCost(m.selection, folder.partial / "plots/coart_degree_cost.png");
+      std::vector<const CurveModel*> top;
+      for (const auto& [k, c] : m.diphones) top.push_back(&c);
+      std::sort(top.begin(), top.end(),
+                [](auto* a, auto* b) { return a->instances > b->instances; });
+      for (size_t i = 0; i < std::min<size_t>(4, top.size()); ++i) {
+        PlotCurves(*top[i], folder.partial / ("plots/coart_diphone_" + top[i]->phones[0] + "_" +
+                                              top[i]->phones[1] + ".png"));
+      }
+      top.clear();
+      for (const auto& [k, c] : m.triphones) top.push_back(&c);
+      std::sort(top.begin(), top.end(),
+                [](auto* a, auto* b) { return a->instances > b->instances; });
+      for (size_t i = 0; i < std::min<size_t>(2, top.size()); ++i) {
+        PlotCurves(*top[i],
+                   folder.partial / ("plots/coart_triphone_" + top[i]->phones[0] + "_" +
+                                     top[i]->phones[1] + "_" + top[i]->phones[2] + ".png"));
+      }
+      folder.Commit();
+      std::printf("%s\n", out.c_str());
+      LogInfo("PCA keeps " + FormatFixed(100 * m.pca.explained(), 2) + " % of the variance; " +
+              std::to_string(m.diphones.size()) + " diphones, " +
+              std::to_string(m.triphones.size()) + " triphones; degree " +
+              std::to_string(m.selection.chosen_degree));
+      if (e) {
+        LogInfo("held out: learned " + FormatFixed(e->learned_mm, 3) + " mm, linear " +
+                FormatFixed(e->linear_mm, 3) + " mm, cosine " + FormatFixed(e->cosine_mm, 3) +
+                " mm RMSE");
+      }
+    }
+  });
+}

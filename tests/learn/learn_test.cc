@@ -1,0 +1,271 @@
+// learn: EM-PCA against Eigen's SVD, NNLS against exhaustive active sets, recovery of known
+// co-articulation curves from constructed data, and the learned model on the performer's held-out
+// sentences against linear and cosine interpolation.
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <fstream>
+#include <random>
+
+#include "core/error.h"
+#include "core/subprocess.h"
+#include "core/take.h"
+#include "learn/coarticulation.h"
+#include "learn/em_pca.h"
+#include "learn/nnls.h"
+#include "tests/support/testing.h"
+
+namespace facemo::learn {
+namespace {
+
+using facemo::testing::ScratchDir;
+
+Eigen::MatrixXd LowRankData(int d, int n, int rank, double noise, uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> g;
+  Eigen::MatrixXd basis(d, rank), z(rank, n), e(d, n);
+  for (Eigen::Index i = 0; i < basis.size(); ++i) basis.data()[i] = g(rng);
+  for (int r = 0; r < rank; ++r) {
+    for (int j = 0; j < n; ++j) z(r, j) = g(rng) * (rank - r) * 3.0;  // distinct variances
+  }
+  for (Eigen::Index i = 0; i < e.size(); ++i) e.data()[i] = g(rng) * noise;
+  Eigen::VectorXd mean = Eigen::VectorXd::LinSpaced(d, -5, 5);
+  return (basis * z + e).colwise() + mean;
+}
+
+TEST(EmPca, SameSubspaceAndVarianceAsTheSvd) {
+  const Eigen::MatrixXd data = LowRankData(30, 3000, 8, 0.3, 7);
+  const Pca em = EmPca(data, 5);
+  const Pca svd = SvdPca(data, 5);
+  // Principal angles: the singular values of Q_em^T Q_svd are the cosines.
+  const Eigen::VectorXd cosines =
+      (em.components.transpose() * svd.components).jacobiSvd().singularValues();
+  EXPECT_GT(cosines.minCoeff(), 1 - 1e-9);
+  for (int i = 0; i < 5; ++i) {
+    EXPECT_NEAR(em.variances(i), svd.variances(i), 1e-8 * svd.variances(i)) << i;
+    EXPECT_GT(em.components.col(i).dot(svd.components.col(i)), 1 - 1e-6) << i;  // same order, sign
+  }
+  EXPECT_NEAR(em.explained(), svd.explained(), 1e-10);
+  EXPECT_NEAR(em.total_variance, svd.total_variance, 1e-9 * svd.total_variance);
+  EXPECT_TRUE(
+      (em.components.transpose() * em.components).isApprox(Eigen::MatrixXd::Identity(5, 5), 1e-12));
+  // Projection and reconstruction are inverse on the subspace.
+  const Eigen::VectorXd c = em.Project(data.col(3));
+  EXPECT_TRUE(em.Project(em.Reconstruct(c)).isApprox(c, 1e-10));
+}
+
+TEST(EmPca, RefusesImpossibleInput) {
+  EXPECT_THROW(EmPca(Eigen::MatrixXd::Random(5, 1), 1), Error);
+  EXPECT_THROW(EmPca(Eigen::MatrixXd::Random(5, 10), 6), Error);
+  Eigen::MatrixXd bad = Eigen::MatrixXd::Random(5, 10);
+  bad(2, 3) = std::nan("");
+  EXPECT_THROW(EmPca(bad, 2), Error);
+}
+
+TEST(Nnls, MatchesTheBestOfEveryActiveSet) {
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> g;
+  for (int trial = 0; trial < 200; ++trial) {
+    const int n = 2 + trial % 2;
+    Eigen::MatrixXd a(5, n);
+    Eigen::VectorXd b(5);
+    for (Eigen::Index i = 0; i < a.size(); ++i) a.data()[i] = g(rng);
+    for (int i = 0; i < 5; ++i) b(i) = g(rng);
+    const Eigen::VectorXd x = Nnls(a, b);
+    EXPECT_GE(x.minCoeff(), 0.0);
+    // Exhaustive: least squares on every subset, keep the feasible ones.
+    double best = b.squaredNorm();
+    for (int mask = 1; mask < (1 << n); ++mask) {
+      std::vector<int> idx;
+      for (int j = 0; j < n; ++j) {
+        if (mask & (1 << j)) idx.push_back(j);
+      }
+      Eigen::MatrixXd s(5, static_cast<Eigen::Index>(idx.size()));
+      for (size_t k = 0; k < idx.size(); ++k) s.col(static_cast<Eigen::Index>(k)) = a.col(idx[k]);
+      const Eigen::VectorXd z = s.colPivHouseholderQr().solve(b);
+      if (z.minCoeff() < 0) continue;
+      best = std::min(best, (s * z - b).squaredNorm());
+    }
+    EXPECT_NEAR((a * x - b).squaredNorm(), best, 1e-9 * (1 + best)) << trial;
+  }
+}
+
+TEST(RationalBlend, EndsAndMiddle) {
+  for (double l : {0.2, 0.5, 0.8}) {
+    for (int n : {0, 1, 3}) {
+      EXPECT_DOUBLE_EQ(RationalBlend(0, l, n), 1.0);
+      EXPECT_DOUBLE_EQ(RationalBlend(1, l, n), 0.0);
+      EXPECT_NEAR(RationalBlend(0.5, l, n), l, 1e-12);
+      for (double t = 0.05; t < 1; t += 0.05) {
+        EXPECT_LT(RationalBlend(t, l, n), RationalBlend(t - 0.05, l, n));
+      }
+    }
+  }
+}
+
+// Constructed takes: each phone a key shape in a 5-D subspace of the 30-D lip space; between two
+// phone middles every frame is Fs(t) Ks + Fe(t) Ke with the known curves Fs = 1 - s(t),
+// Fe = s(t), s the smoothstep 3t^2 - 2t^3.
+std::vector<LipTake> ConstructedTakes(int count, uint64_t seed,
+                                      std::map<std::string, Eigen::VectorXd>* keys_out) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> g;
+  const std::vector<std::string> phones = {"AA", "B", "IY", "M", "S", "UW"};
+  Eigen::MatrixXd basis(30, 5);
+  for (Eigen::Index i = 0; i < basis.size(); ++i) basis.data()[i] = g(rng);
+  std::map<std::string, Eigen::VectorXd> keys;
+  for (const auto& p : phones) {
+    Eigen::VectorXd z(5);
+    for (int i = 0; i < 5; ++i) z(i) = g(rng) * 4;
+    keys[p] = basis * z + Eigen::VectorXd::Constant(30, 50.0);
+  }
+  if (keys_out) *keys_out = keys;
+  std::vector<LipTake> takes;
+  std::uniform_int_distribution<size_t> pick(0, phones.size() - 1);
+  // Durations of an even number of frames: every phone middle falls on a frame, so the phoneme
+  // samples are exactly the key shapes.
+  std::uniform_int_distribution<int> dur_frames(4, 12);
+  for (int k = 0; k < count; ++k) {
+    LipTake t;
+    t.name = "t" + std::to_string(k);
+    t.rate_hz = 120;
+    double time = 0;
+    for (int i = 0; i < 12; ++i) {
+      std::string p = phones[pick(rng)];
+      while (!t.phones.empty() && t.phones.back().label == p) p = phones[pick(rng)];
+      const double d = 2 * dur_frames(rng) / 120.0;
+      t.phones.push_back({time, time + d, p});
+      time += d;
+    }
+    const int frames = static_cast<int>(time * 120) + 1;
+    t.frames.resize(30, frames);
+    t.valid.assign(static_cast<size_t>(frames), true);
+    for (int f = 0; f < frames; ++f) {
+      const double tf = f / 120.0;
+      size_t i = 0;
+      while (i + 2 < t.phones.size() &&
+             tf > (t.phones[i + 1].start_s + t.phones[i + 1].end_s) / 2) {
+        ++i;
+      }
+      const double m0 = (t.phones[i].start_s + t.phones[i].end_s) / 2;
+      const double m1 = (t.phones[i + 1].start_s + t.phones[i + 1].end_s) / 2;
+      const double u = std::clamp((tf - m0) / (m1 - m0), 0.0, 1.0);
+      const double s = 3 * u * u - 2 * u * u * u;
+      t.frames.col(f) = (1 - s) * keys[t.phones[i].label] + s * keys[t.phones[i + 1].label];
+    }
+    takes.push_back(std::move(t));
+  }
+  return takes;
+}
+
+TEST(Coarticulation, RecoversKnownWeightCurves) {
+  auto takes = ConstructedTakes(40, 5, nullptr);
+  CoartOptions o;
+  o.degree = 3;
+  o.lambda = 0;
+  const CoarticulationModel m = LearnCoarticulation(takes, o);
+  EXPECT_GT(m.pca.explained(), 1 - 1e-9);  // the data lie in 5 dimensions
+  int checked = 0;
+  for (const auto& [key, c] : m.diphones) {
+    if (c.instances < 3) continue;
+    for (double t = 0; t <= 1.0001; t += 0.05) {
+      const double s = 3 * t * t - 2 * t * t * t;
+      EXPECT_NEAR(c.Weight(0, t), 1 - s, 2e-3) << key << " t=" << t;
+      EXPECT_NEAR(c.Weight(1, t), s, 2e-3) << key << " t=" << t;
+    }
+    EXPECT_LT(c.frame_rmse, 1e-6) << key;
+    ++checked;
+  }
+  EXPECT_GT(checked, 10);
+  // The degree chosen by cross-validation on this data is the true one (or higher, equally good).
+  const CoarticulationModel chosen = LearnCoarticulation(takes, CoartOptions{});
+  EXPECT_GE(chosen.selection.chosen_degree, 3);
+  // Held-out constructed takes: the learned curves reproduce them; linear cannot.
+  // Held-out takes with the same key shapes: the same seed, more takes, the last five unseen.
+  auto more = ConstructedTakes(45, 5, nullptr);
+  std::vector<LipTake> held(more.end() - 5, more.end());
+  // These takes were made by diphone curves alone, which a cubic triphone curve cannot follow
+  // across its middle phone: the diphone path of Algorithm 1 is what must be exact here.
+  CoarticulationModel diphones_only = m;
+  diphones_only.triphones.clear();
+  const auto e = EvaluateReconstruction(diphones_only, held);
+  EXPECT_GT(e.frames, 200);
+  EXPECT_EQ(e.stats.cosine, 0);
+  EXPECT_LT(e.learned_mm, 0.05 * e.linear_mm + 1e-6) << e.learned_mm << " vs " << e.linear_mm;
+}
+
+TEST(Coarticulation, ModelFileRoundTripsAndBadFilesNameTheField) {
+  auto takes = ConstructedTakes(20, 8, nullptr);
+  CoarticulationModel m = LearnCoarticulation(takes, CoartOptions{});
+  m.lip_markers = DefaultLipMarkers();
+  ScratchDir dir;
+  m.Write(dir.path() / "coart.json");
+  const CoarticulationModel r = CoarticulationModel::Read(dir.path() / "coart.json");
+  EXPECT_EQ(r.diphones.size(), m.diphones.size());
+  EXPECT_EQ(r.triphones.size(), m.triphones.size());
+  const auto& t = takes[0];
+  std::vector<Eigen::VectorXd> keys;
+  for (const auto& p : t.phones) keys.push_back(m.samples.at(p.label).mean);
+  std::vector<double> times;
+  for (int f = 0; f < t.frames.cols(); ++f) times.push_back(f / t.rate_hz);
+  EXPECT_TRUE(
+      m.Synthesize(t.phones, keys, times).isApprox(r.Synthesize(t.phones, keys, times), 1e-9));
+  std::string text = facemo::testing::ReadFileBytes(dir.path() / "coart.json");
+  text.replace(text.find("\"degree\": "), 11, "\"degree\": \"x\"");
+  std::ofstream(dir.path() / "bad.json") << text;
+  try {
+    CoarticulationModel::Read(dir.path() / "bad.json");
+    FAIL();
+  } catch (const Error& e) {
+    const std::string msg = FormatErrorChain(e);
+    EXPECT_NE(msg.find("bad.json"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("degree"), std::string::npos) << msg;
+  }
+}
+
+// The performer: 30 neutral sentences through clean, normalize and align (make_session.sh); the
+// last five held out.
+TEST(Coarticulation, PerformerHeldOutSentencesBeatInterpolation) {
+  const std::filesystem::path session = FACEMO_LEARN_SESSION;
+  ASSERT_TRUE(std::filesystem::exists(session)) << "made by the learn_session_setup test";
+  std::vector<LipTake> takes;
+  for (const auto& f : ListTakeFolders(session))
+    takes.push_back(ReadLipTake(f, DefaultLipMarkers()));
+  ASSERT_EQ(takes.size(), 30u);
+  std::vector<LipTake> held(takes.end() - 5, takes.end());
+  takes.resize(25);
+  const CoarticulationModel m = LearnCoarticulation(takes, CoartOptions{});
+  // Measured: 94.2 % kept by 5 components, degree 3 chosen, held out 1.785 (learned) vs 1.999
+  // (linear) and 2.026 (cosine) in coefficients, 0.940 / 0.982 / 0.988 mm in positions.
+  EXPECT_GT(m.pca.explained(), 0.90);
+  EXPECT_GT(m.diphones.size(), 250u);
+  const auto e = EvaluateReconstruction(m, held);
+  EXPECT_GT(e.frames, 1000);
+  EXPECT_LT(e.learned_coeff, 0.95 * e.linear_coeff);
+  EXPECT_LT(e.learned_coeff, 0.95 * e.cosine_coeff);
+  EXPECT_LT(e.learned_mm, e.linear_mm);
+  EXPECT_LT(e.learned_mm, 1.2);
+}
+
+TEST(LearnTool, WritesModelCardAndPlots) {
+  const std::filesystem::path session = FACEMO_LEARN_SESSION;
+  ScratchDir dir;
+  const auto out = dir.path() / "model";
+  auto r = facemo::testing::RunFacemo(
+      "learn", {"coart", session.string(), "-o", out.string(), "--holdout", "5", "-q"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(std::filesystem::exists(out / "coart.json"));
+  const std::string card = facemo::testing::ReadFileBytes(out / "coart-card.md");
+  EXPECT_NE(card.find("Degree selection"), std::string::npos);
+  EXPECT_NE(card.find("learned curves (Algorithm 1)"), std::string::npos);
+  if (ProgramAvailable("gnuplot")) {
+    EXPECT_TRUE(std::filesystem::exists(out / "plots/coart_degree_cost.png"));
+  }
+  EXPECT_FALSE(std::filesystem::exists(out.string() + ".partial"));
+  r = facemo::testing::RunFacemo("learn", {"coart", session.string(), "-o", out.string()});
+  EXPECT_EQ(r.exit_code, 2) << "an existing model is never overwritten";
+}
+
+}  // namespace
+}  // namespace facemo::learn
