@@ -114,7 +114,11 @@ bool WritePlot(const std::filesystem::path& path, const Plot& plot) {
   for (const auto& panel : plot.panels) {
     g << "set title " << Quote(panel.title) << "\n";
     g << "set xlabel " << Quote(panel.xlabel) << "\nset ylabel " << Quote(panel.ylabel) << "\n";
-    g << (panel.log_y ? "set logscale y\n" : "unset logscale y\n");
+    bool log_y = panel.log_y;  // only when every value can be drawn on a log axis
+    for (const auto& ser : panel.series) {
+      for (double y : ser.y) log_y &= !std::isfinite(y) || y > 0;
+    }
+    g << (log_y ? "set logscale y\n" : "unset logscale y\n");
     g << "unset arrow\n";
     for (double x : panel.vertical_lines) {
       g << "set arrow from " << FormatFixed(x, 6) << ", graph 0 to " << FormatFixed(x, 6)

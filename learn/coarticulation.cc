@@ -311,9 +311,27 @@ CoarticulationModel LearnCoarticulation(const std::vector<LipTake>& takes, const
       if (sel.cv_error[li][di_] < sel.cv_error[best_l][best_d]) best_l = li, best_d = di_;
     }
   }
-  sel.chosen_degree = o.degree > 0 ? o.degree : o.degrees[best_d];
-  sel.chosen_lambda = o.lambda >= 0 ? o.lambda : o.lambdas[best_l];
-  sel.rule = o.degree > 0 ? "given" : "least cross-validated weight error";
+  // Cross-validation decides only when enough models were seen more than once.
+  constexpr int kMinCrossValidated = 10;
+  int repeated = 0;
+  for (const Collected* c : all) repeated += c->instances.size() >= 2;
+  const bool any_cv = repeated >= kMinCrossValidated;
+  if (o.degree > 0) {
+    sel.chosen_degree = o.degree;
+    sel.rule = "given";
+  } else if (any_cv) {
+    sel.chosen_degree = o.degrees[best_d];
+    sel.rule = "least cross-validated weight error";
+  } else {
+    sel.chosen_degree = 3;
+    sel.rule = "only " + std::to_string(repeated) +
+               " diphones or triphones seen twice, too few to cross-validate: the paper's n = 3";
+  }
+  if (o.lambda >= 0) {
+    sel.chosen_lambda = o.lambda;
+  } else {
+    sel.chosen_lambda = any_cv ? o.lambdas[best_l] : o.lambdas.back();
+  }
 
   // 4. The final curves.
   auto finish = [&](const std::map<std::string, Collected>& in,

@@ -52,7 +52,7 @@ add_test(NAME learn_session_setup
 set_tests_properties(learn_session_setup PROPERTIES FIXTURES_SETUP learn_session)
 facemo_add_test(learn
   SOURCES learn/learn_test.cc
-  DEPS facemo::learn
+  DEPS facemo::learn facemo::fixtures
   PROPERTIES FIXTURES_REQUIRED learn_session)
 target_compile_definitions(test_learn PRIVATE FACEMO_LEARN_SESSION="${FACEMO_LEARN_SESSION}")
 add_dependencies(test_learn facemo-learn facemo-fixture facemo-clean facemo-normalize facemo-align)

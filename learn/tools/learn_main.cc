@@ -1,6 +1,7 @@
 // facemo-learn: the models of the paper from preprocessed, aligned takes. Subcommands:
 //   coart SESSION -o DIR   co-articulation curves (Sec. IV): coart.json, a model card, plots.
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <sstream>
 
@@ -11,6 +12,7 @@
 #include "core/plot.h"
 #include "core/take.h"
 #include "learn/coarticulation.h"
+#include "learn/expression_space.h"
 
 namespace fs = std::filesystem;
 using namespace facemo;
@@ -33,6 +35,15 @@ struct OutputFolder {
     fs::rename(partial, final_path);
   }
 };
+
+// A plot that cannot be drawn is reported; the model is still written.
+void DrawOrWarn(const fs::path& path, const Plot& plot) {
+  try {
+    WritePlot(path, plot);
+  } catch (const std::exception& e) {
+    LogWarning(FormatErrorChain(e));
+  }
+}
 
 void PlotCurves(const CurveModel& m, const fs::path& path) {
   Plot plot;
@@ -65,7 +76,7 @@ void PlotCurves(const CurveModel& m, const fs::path& path) {
     panel.series.push_back(std::move(curve));
   }
   plot.panels.push_back(std::move(panel));
-  WritePlot(path, plot);
+  DrawOrWarn(path, plot);
 }
 
 void PlotDegreeCost(const DegreeSelection& s, const fs::path& path) {
@@ -92,7 +103,7 @@ void PlotDegreeCost(const DegreeSelection& s, const fs::path& path) {
     cv.series.push_back(b);
   }
   plot.panels = {cost, cv};
-  WritePlot(path, plot);
+  DrawOrWarn(path, plot);
 }
 
 std::string ModelCard(const CoarticulationModel& m, const std::vector<std::string>& train,
@@ -178,6 +189,78 @@ std::string ModelCard(const CoarticulationModel& m, const std::vector<std::strin
   return o.str();
 }
 
+void PlotExpressionCurves(const ExpressionSpace& s, const fs::path& path) {
+  const std::map<std::string, std::string> colors = {
+      {"happy", "#2ca02c"}, {"angry", "#d62728"}, {"sad", "#1f77b4"}};
+  Plot plot;
+  plot.panel_height_px = 420;
+  for (auto [a, b] : {std::pair{0, 1}, std::pair{0, 2}}) {
+    PlotPanel panel;
+    panel.title = "expression curves in the PIEES (every expressive take), PC" +
+                  std::to_string(a + 1) + " against PC" + std::to_string(b + 1);
+    panel.xlabel = "PC" + std::to_string(a + 1);
+    panel.ylabel = "PC" + std::to_string(b + 1);
+    for (const auto& [name, curves] : s.expressions) {
+      PlotSeries ser;
+      ser.title = name;
+      auto c = colors.find(name);
+      if (c != colors.end()) ser.color = c->second;
+      ser.width = 1.0;
+      for (const auto& curve : curves) {
+        for (Eigen::Index f = 0; f < curve.coefficients.cols(); ++f) {
+          ser.x.push_back(curve.coefficients(a, f));
+          ser.y.push_back(curve.coefficients(b, f));
+        }
+        ser.x.push_back(std::nan(""));  // a break between takes
+        ser.y.push_back(std::nan(""));
+      }
+      panel.series.push_back(std::move(ser));
+    }
+    plot.panels.push_back(std::move(panel));
+  }
+  DrawOrWarn(path, plot);
+}
+
+std::string ExpressionCard(const ExpressionSpace& s) {
+  std::ostringstream o;
+  o << "# Expression space (PIEES) model card\n\n";
+  int takes = 0;
+  for (const auto& [n, c] : s.expressions) takes += static_cast<int>(c.size());
+  o << takes << " expressive takes warped phone by phone onto the neutral take of their sentence, "
+    << s.markers.size() << " markers (eyelids and other excluded markers left out).\n\n";
+  o << "## PCA of the PIEMS (EM-PCA, " << s.pca.iterations << " iterations)\n";
+  o << "Kept " << s.pca.components.cols()
+    << " dimensions: " << FormatFixed(100 * s.pca.explained(), 2)
+    << " % of the variance (the paper: 86.5 %). Per component:";
+  for (Eigen::Index i = 0; i < s.pca.variances.size(); ++i) {
+    o << " " << FormatFixed(100 * s.pca.variances(i) / s.pca.total_variance, 2) << " %";
+  }
+  o << "\n\n## Separation of the expressions\n";
+  o << "Frames of each sentence classified by the nearest expression mean (Mahalanobis, pooled "
+       "covariance) learned from the other sentences ("
+    << s.separation.sentences << " sentences): **"
+    << FormatFixed(100 * s.separation.frame_accuracy, 1) << " %** correct (chance "
+    << FormatFixed(100.0 / std::max<size_t>(1, s.expressions.size()), 1)
+    << " %). Fisher ratio (between / within): " << FormatFixed(s.separation.fisher_ratio, 2)
+    << ".\n\n";
+  o << "| expression | takes | mean in the PIEES |\n|---|---|---|\n";
+  for (const auto& [name, curves] : s.expressions) {
+    o << "| " << name << " | " << curves.size() << " |";
+    auto m = s.separation.means.find(name);
+    if (m != s.separation.means.end()) {
+      o << " " << FormatFixed(m->second(0), 2) << ", " << FormatFixed(m->second(1), 2) << ", "
+        << FormatFixed(m->second(2), 2);
+    }
+    o << " |\n";
+  }
+  if (!s.skipped.empty()) {
+    o << "\n## Takes left out\n";
+    for (const auto& k : s.skipped) o << "- " << k << "\n";
+  }
+  o << "\nPlot: plots/expression_curves.png (Figs. 12-13).\n";
+  return o.str();
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -200,7 +283,41 @@ int main(int argc, char** argv) {
   coart->add_option("--lambda", o.lambda, "ridge penalty of Eq. 7-9 (default: chosen)");
   coart->add_option("--dimensions", o.dimensions, "PCA dimensions")->capture_default_str();
 
+  auto* expr = app.add_subcommand("expr", "the expression eigen-space PIEES (paper Sec. V)");
+  std::string expr_session, expr_out;
+  std::vector<std::string> exclude = DefaultExcludedMarkers();
+  ExpressionOptions eo;
+  expr->add_option("session", expr_session, "folder of aligned takes, all expressions")->required();
+  expr->add_option("-o,--out", expr_out, "model folder to create")->required();
+  expr->add_option("--exclude-markers", exclude, "markers left out (the eyelids)")
+      ->capture_default_str();
+  expr->add_option("--dimensions", eo.dimensions, "PIEES dimensions")->capture_default_str();
+
   return cli.Run(argc, argv, [&] {
+    if (expr->parsed()) {
+      OutputFolder folder(expr_out);
+      const auto folders = ListTakeFolders(expr_session);
+      std::vector<FaceTake> takes;
+      cli.progress().Begin("read takes", static_cast<int64_t>(folders.size()));
+      for (const auto& f : folders) {
+        takes.push_back(ReadFaceTake(f, exclude));
+        cli.progress().Advance();
+      }
+      cli.progress().End();
+      const ExpressionSpace s = LearnExpressionSpace(takes, eo);
+      s.Write(folder.partial / "expression-space.json");
+      WriteTextFileAtomically(folder.partial / "expr-card.md", ExpressionCard(s));
+      if (s.pca.components.cols() >= 3) {
+        PlotExpressionCurves(s, folder.partial / "plots/expression_curves.png");
+      }
+      folder.Commit();
+      for (const auto& k : s.skipped) LogWarning("left out: " + k);
+      std::printf("%s\n", expr_out.c_str());
+      LogInfo("PIEES keeps " + FormatFixed(100 * s.pca.explained(), 2) +
+              " % of the variance; expressions separated on " +
+              FormatFixed(100 * s.separation.frame_accuracy, 1) + " % of held-out frames");
+      return;
+    }
     if (coart->parsed()) {
       OutputFolder folder(out);
       const auto folders = ListTakeFolders(session);

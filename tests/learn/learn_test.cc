@@ -11,8 +11,10 @@
 #include "core/error.h"
 #include "core/subprocess.h"
 #include "core/take.h"
+#include "fixtures/import/importers.h"
 #include "learn/coarticulation.h"
 #include "learn/em_pca.h"
+#include "learn/expression_space.h"
 #include "learn/nnls.h"
 #include "tests/support/testing.h"
 
@@ -248,6 +250,97 @@ TEST(Coarticulation, PerformerHeldOutSentencesBeatInterpolation) {
   EXPECT_LT(e.learned_mm, 1.2);
 }
 
+// Real motion: lip sensors of EMA recordings as the lip markers (one take each).
+TEST(Coarticulation, RealEmaRecordingsGiveModels) {
+  FACEMO_REQUIRE_SHARED(haskins, "ema/haskins-f01/F01_B01_S01_R01_N.ema.csv");
+  FACEMO_REQUIRE_SHARED(mocha, "ema/mocha-fsew0/fsew0_001.ema");
+  FACEMO_REQUIRE_SHARED(xrmb, "ema/xrmb-jw11/jw11_tp005.txy");
+  struct Case {
+    std::filesystem::path source;
+    std::vector<std::string> lips;
+    size_t min_diphones;
+  };
+  // Measured: Haskins 27 diphones / 96.2 % kept, MOCHA 16 / 99.3 %, XRMB "sa" x 9: 3 / 99.99 %.
+  for (const Case& c : {Case{haskins, {"UL", "LL", "LCL", "JAW"}, 20},
+                        Case{mocha, {"UL", "LL", "JAW"}, 12}, Case{xrmb, {"UL", "LL", "JAW"}, 3}}) {
+    ScratchDir dir;
+    fixtures::ImportOptions io;
+    io.source = c.source;
+    auto imported = fixtures::Import(io);
+    fixtures::WriteImportedTake(dir.path() / "take", imported);
+    const LipTake take = ReadLipTake(dir.path() / "take", c.lips);
+    const CoarticulationModel m = LearnCoarticulation({take}, CoartOptions{});
+    EXPECT_GE(m.diphones.size(), c.min_diphones) << c.source;
+    EXPECT_GT(m.pca.explained(), 0.9) << c.source;
+    for (const auto& [k, d] : m.diphones) {
+      for (const auto& coef : d.coefficients) EXPECT_TRUE(coef.allFinite()) << k;
+    }
+    // The model reproduces its own take better than linear interpolation does.
+    const auto e = EvaluateReconstruction(m, {take});
+    EXPECT_LT(e.learned_coeff, e.linear_coeff) << c.source;
+  }
+}
+
+TEST(ExpressionSpace, WarpFollowsThePhonesAndSkipsAVariant) {
+  // Neutral: sil A B C sil; expressive: the same phones twice as long, B read as "B X".
+  const std::vector<TimedLabel> n = {
+      {0, 0.1, "sil"}, {0.1, 0.2, "AA"}, {0.2, 0.3, "B"}, {0.3, 0.4, "IY"}, {0.4, 0.5, "sil"}};
+  const std::vector<TimedLabel> e = {{0, 0.2, "sil"}, {0.2, 0.4, "AA"}, {0.4, 0.5, "B"},
+                                     {0.5, 0.6, "M"}, {0.6, 0.8, "IY"}, {0.8, 1.0, "sil"}};
+  const auto t = WarpTimes(n, e, 100, 51, 0.5, 1.0);
+  EXPECT_NEAR(t[10], 0.2, 1e-9);  // start of AA
+  EXPECT_NEAR(t[15], 0.3, 1e-9);  // middle of AA
+  EXPECT_NEAR(t[20], 0.4, 1e-9);  // start of B
+  // M has no partner: the neutral boundary B|IY maps to B's end, and IY stretches over M and IY.
+  EXPECT_NEAR(t[30], 0.5, 1e-9);
+  EXPECT_NEAR(t[35], 0.65, 1e-9);
+  EXPECT_NEAR(t[50], 1.0, 1e-9);
+  for (size_t i = 1; i < t.size(); ++i) EXPECT_GT(t[i], t[i - 1]);
+  EXPECT_THROW(WarpTimes(n, {{0, 0.5, "S"}, {0.5, 1.0, "T"}}, 100, 51, 0.5, 1.0), Error);
+}
+
+// The performer's 12 sentences x 4 expressions (make_session.sh).
+TEST(ExpressionSpace, PerformerExpressionsOccupyDistinctRegions) {
+  const std::filesystem::path session = std::string(FACEMO_LEARN_SESSION) + "-expressions";
+  ASSERT_TRUE(std::filesystem::exists(session)) << "made by the learn_session_setup test";
+  std::vector<FaceTake> takes;
+  for (const auto& f : ListTakeFolders(session)) {
+    takes.push_back(ReadFaceTake(f, DefaultExcludedMarkers()));
+  }
+  ASSERT_EQ(takes.size(), 48u);
+  for (const auto& m : takes[0].markers) EXPECT_EQ(m.rfind("LID_", 0), std::string::npos) << m;
+  const ExpressionSpace s = LearnExpressionSpace(takes);
+  // Measured: 84.5 % kept (the paper: 86.5 %), 95.7 % of held-out frames classified right,
+  // Fisher ratio 5.5; every take matched.
+  EXPECT_GT(s.pca.explained(), 0.75);
+  EXPECT_GT(s.separation.frame_accuracy, 0.9);
+  EXPECT_GT(s.separation.fisher_ratio, 3.0);
+  EXPECT_TRUE(s.skipped.empty()) << s.skipped.front();
+  ASSERT_EQ(s.expressions.size(), 3u);
+  for (const auto& [name, curves] : s.expressions) EXPECT_EQ(curves.size(), 12u) << name;
+  // The three means are far apart compared to the spread of the frames.
+  const auto& m = s.separation.means;
+  EXPECT_GT((m.at("happy") - m.at("sad")).norm(), 5.0);
+  EXPECT_GT((m.at("happy") - m.at("angry")).norm(), 5.0);
+  EXPECT_GT((m.at("angry") - m.at("sad")).norm(), 5.0);
+  // Round trip through the file.
+  ScratchDir dir;
+  s.Write(dir.path() / "e.json");
+  const ExpressionSpace r = ExpressionSpace::Read(dir.path() / "e.json");
+  EXPECT_EQ(r.markers, s.markers);
+  ASSERT_EQ(r.expressions.at("sad").size(), 12u);
+  const auto& a = s.expressions.at("sad")[3].coefficients;
+  const auto& b = r.expressions.at("sad")[3].coefficients;
+  ASSERT_EQ(a.cols(), b.cols());
+  for (Eigen::Index f = 0; f < a.cols(); ++f) {
+    if (a.col(f).allFinite()) {
+      EXPECT_TRUE(a.col(f).isApprox(b.col(f), 1e-12)) << f;
+    }
+  }
+  EXPECT_TRUE(
+      r.Displacement(Eigen::Vector3d(1, 2, 3)).isApprox(s.Displacement(Eigen::Vector3d(1, 2, 3))));
+}
+
 TEST(LearnTool, WritesModelCardAndPlots) {
   const std::filesystem::path session = FACEMO_LEARN_SESSION;
   ScratchDir dir;
@@ -265,6 +358,15 @@ TEST(LearnTool, WritesModelCardAndPlots) {
   EXPECT_FALSE(std::filesystem::exists(out.string() + ".partial"));
   r = facemo::testing::RunFacemo("learn", {"coart", session.string(), "-o", out.string()});
   EXPECT_EQ(r.exit_code, 2) << "an existing model is never overwritten";
+  const auto expr = dir.path() / "expr";
+  r = facemo::testing::RunFacemo(
+      "learn", {"expr", session.string() + "-expressions", "-o", expr.string(), "-q"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(facemo::testing::ReadFileBytes(expr / "expr-card.md").find("Separation"),
+            std::string::npos);
+  r = facemo::testing::RunFacemo("info", {(expr / "expression-space.json").string()});
+  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_NE(r.out.find("facemo-expression-space"), std::string::npos);
 }
 
 }  // namespace
