@@ -325,7 +325,11 @@ std::string FormatInfo(const nlohmann::json& j) {
       if (key == "format" || key == "version") continue;
       char label[32];
       std::snprintf(label, sizeof label, "  %-18s ", key.c_str());
-      o << label << (value.is_string() ? value.get<std::string>() : value.dump()) << "\n";
+      std::string text = value.is_string() ? value.get<std::string>() : value.dump();
+      if (const size_t nl = text.find('\n'); nl != std::string::npos) {
+        text = text.substr(0, nl) + " ...";  // a text block (a table): its first line
+      }
+      o << label << text << "\n";
     }
   } else if (kind == "session") {
     o << "  takes        " << j["takes"].size() << "\n";

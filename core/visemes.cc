@@ -94,4 +94,9 @@ VisemeTable ReadVisemeTable(const std::filesystem::path& path) {
   return Parse(in, path.string());
 }
 
+VisemeTable ParseVisemeTable(const std::string& text, const std::string& source) {
+  std::istringstream in(text);
+  return Parse(in, source);
+}
+
 }  // namespace facemo

@@ -22,5 +22,7 @@ VisemeTable DefaultVisemeTable();
 std::string FormatVisemeTable(const VisemeTable& table);
 // Throws facemo::Error naming the file, the line and what was expected.
 VisemeTable ReadVisemeTable(const std::filesystem::path& path);
+// The same from text held elsewhere (a model file); `source` names it in errors.
+VisemeTable ParseVisemeTable(const std::string& text, const std::string& source);
 
 }  // namespace facemo

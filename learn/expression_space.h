@@ -36,8 +36,8 @@ FaceTake ReadFaceTake(const std::filesystem::path& take, const std::vector<std::
 
 // Frame times of `neutral` mapped into `expressive` by the piecewise-linear warp through the
 // starts and ends of their non-pause phones, paired by the longest common subsequence (readings
-// may differ by a pronunciation variant). Throws facemo::Error when more than 10 % of them (at least 2) are
-// not shared.
+// may differ by a pronunciation variant). Throws facemo::Error when more than 10 % of them (at
+// least 2) are not shared.
 std::vector<double> WarpTimes(const std::vector<TimedLabel>& neutral,
                               const std::vector<TimedLabel>& expressive, double neutral_rate_hz,
                               int64_t neutral_frames, double neutral_duration_s,

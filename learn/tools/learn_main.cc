@@ -13,6 +13,8 @@
 #include "core/take.h"
 #include "learn/coarticulation.h"
 #include "learn/expression_space.h"
+#include "learn/key_visemes.h"
+#include "learn/rbf.h"
 
 namespace fs = std::filesystem;
 using namespace facemo;
@@ -261,6 +263,61 @@ std::string ExpressionCard(const ExpressionSpace& s) {
   return o.str();
 }
 
+std::string VisemeCard(const KeyVisemes& kv) {
+  std::ostringstream o;
+  o << "# Key visemes card\n\n";
+  o << "Key shapes of " << kv.visemes.size()
+    << " viseme classes from the neutral takes: the mean "
+       "marker configuration at the middle of the class's phones ("
+    << kv.markers.size()
+    << " markers; table: visemes.txt, editable, then rerun with --visemes).\n\n";
+  o << "| class | phones seen | samples | spread (RMS mm per marker) | medoid frame |\n"
+       "|---|---|---|---|---|\n";
+  for (const auto& cls : kv.table.classes) {
+    auto it = kv.visemes.find(cls);
+    if (it == kv.visemes.end()) continue;
+    const auto& v = it->second;
+    std::string phones;
+    for (const auto& p : v.phones) phones += (phones.empty() ? "" : " ") + p;
+    o << "| " << cls << " | " << phones << " | " << v.samples << " | "
+      << FormatFixed(v.spread_mm, 2) << " | " << v.medoid_take << " #" << v.medoid_frame << " |\n";
+  }
+  if (!kv.unseen.empty()) {
+    o << "\nClasses never seen (synthesis cannot use them):";
+    for (const auto& u : kv.unseen) o << " " << u;
+    o << "\n";
+  }
+  return o.str();
+}
+
+std::string RbfCard(const RbfModel& m, const PairsData& p, double mean_baseline,
+                    double nearest_baseline) {
+  std::ostringstream o;
+  o << "# RBF mapping card\n\n";
+  o << p.ids.size() << " mocap-weight pairs, " << p.inputs.rows() << " PCA coefficients in, "
+    << m.blendshapes.size() << " blendshape weights out.\n\n";
+  o << "Chosen by exact leave-one-out error: kernel " << RbfKernelName(m.kernel) << ", scale "
+    << FormatFixed(m.scale, 3) << ", lambda " << m.lambda << ".\n\n";
+  o << "| predictor | leave-one-out RMSE of the weights |\n|---|---|\n";
+  o << "| RBF (chosen) | " << FormatFixed(m.loo_rmse, 4) << " |\n";
+  o << "| nearest training pair | " << FormatFixed(nearest_baseline, 4) << " |\n";
+  o << "| mean of the other pairs | " << FormatFixed(mean_baseline, 4) << " |\n\n";
+  o << "Best settings per kernel:\n\n| kernel | scale (x median distance) | lambda | LOO RMSE |\n"
+       "|---|---|---|---|\n";
+  for (RbfKernel k :
+       {RbfKernel::kGaussian, RbfKernel::kMultiquadric, RbfKernel::kInverseMultiquadric}) {
+    const RbfCandidate* best = nullptr;
+    for (const auto& c : m.candidates) {
+      if (c.kernel == k && (!best || c.loo_rmse < best->loo_rmse)) best = &c;
+    }
+    if (best) {
+      o << "| " << RbfKernelName(k) << " | " << best->scale << " | " << best->lambda << " | "
+        << FormatFixed(best->loo_rmse, 4) << " |\n";
+    }
+  }
+  return o.str();
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -293,7 +350,76 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   expr->add_option("--dimensions", eo.dimensions, "PIEES dimensions")->capture_default_str();
 
+  auto* vis = app.add_subcommand("visemes", "key viseme shapes from the mocap (paper Sec. VI-A)");
+  std::string vis_session, vis_out, vis_table;
+  vis->add_option("session", vis_session, "folder of aligned takes (neutral ones are used)")
+      ->required();
+  vis->add_option("-o,--out", vis_out, "model folder to create")->required();
+  vis->add_option("--visemes", vis_table,
+                  "phoneme-to-viseme table (default: docs/formats/visemes.md)");
+  auto* rbf = app.add_subcommand("rbf", "RBF mapping from mocap to blendshape weights (Sec. VI-C)");
+  std::string rbf_pairs, rbf_out;
+  rbf->add_option("pairs", rbf_pairs, "pairs folder with the artist's weights.csv filled")
+      ->required();
+  rbf->add_option("-o,--out", rbf_out, "model folder to create")->required();
+
   return cli.Run(argc, argv, [&] {
+    if (vis->parsed()) {
+      OutputFolder folder(vis_out);
+      const VisemeTable table =
+          vis_table.empty() ? DefaultVisemeTable() : ReadVisemeTable(vis_table);
+      std::vector<FaceTake> takes;
+      for (const auto& f : ListTakeFolders(vis_session)) {
+        const Take t = ReadTakeFolder(f, {.verify_checksums = false, .read_audio = false});
+        if (t.manifest.expression == "neutral" || t.manifest.expression.empty()) {
+          takes.push_back(ReadFaceTake(f, {}));
+        }
+      }
+      const KeyVisemes kv = ExtractKeyVisemes(takes, table);
+      kv.Write(folder.partial / "key-visemes.json");
+      WriteTextFileAtomically(folder.partial / "visemes.txt", FormatVisemeTable(table));
+      WriteTextFileAtomically(folder.partial / "visemes-card.md", VisemeCard(kv));
+      folder.Commit();
+      std::printf("%s\n", vis_out.c_str());
+      LogInfo(std::to_string(kv.visemes.size()) + " key visemes, " +
+              std::to_string(kv.unseen.size()) + " classes unseen");
+      return;
+    }
+    if (rbf->parsed()) {
+      OutputFolder folder(rbf_out);
+      const PairsData p = ReadPairs(rbf_pairs);
+      RbfModel m = FitRbf(p.inputs, p.outputs);
+      m.markers = p.markers;
+      m.blendshapes = p.blendshapes;
+      m.pca_mean = p.pca_mean;
+      m.pca_components = p.pca_components;
+      // Baselines in the same leave-one-out: the other pairs' mean, the nearest other pair.
+      const Eigen::Index n = p.inputs.cols();
+      double sq_mean = 0, sq_nn = 0;
+      const Eigen::VectorXd total = p.outputs.colwise().sum();
+      for (Eigen::Index i = 0; i < n; ++i) {
+        const Eigen::VectorXd others = (total - p.outputs.row(i).transpose()) / double(n - 1);
+        sq_mean += (others - p.outputs.row(i).transpose()).squaredNorm();
+        Eigen::Index nn = -1;
+        double best = 1e300;
+        for (Eigen::Index j = 0; j < n; ++j) {
+          if (j == i) continue;
+          const double d = (p.inputs.col(j) - p.inputs.col(i)).squaredNorm();
+          if (d < best) best = d, nn = j;
+        }
+        sq_nn += (p.outputs.row(nn) - p.outputs.row(i)).squaredNorm();
+      }
+      const double cells = static_cast<double>(n * p.outputs.cols());
+      m.Write(folder.partial / "rbf.json");
+      WriteTextFileAtomically(folder.partial / "rbf-card.md",
+                              RbfCard(m, p, std::sqrt(sq_mean / cells), std::sqrt(sq_nn / cells)));
+      folder.Commit();
+      std::printf("%s\n", rbf_out.c_str());
+      LogInfo("RBF " + std::string(RbfKernelName(m.kernel)) + ": leave-one-out RMSE " +
+              FormatFixed(m.loo_rmse, 4) + " (mean of the others " +
+              FormatFixed(std::sqrt(sq_mean / cells), 4) + ")");
+      return;
+    }
     if (expr->parsed()) {
       OutputFolder folder(expr_out);
       const auto folders = ListTakeFolders(expr_session);

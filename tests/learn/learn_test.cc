@@ -6,6 +6,7 @@
 #include <Eigen/Dense>
 #include <cmath>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <random>
 
 #include "core/error.h"
@@ -15,7 +16,9 @@
 #include "learn/coarticulation.h"
 #include "learn/em_pca.h"
 #include "learn/expression_space.h"
+#include "learn/key_visemes.h"
 #include "learn/nnls.h"
+#include "learn/rbf.h"
 #include "tests/support/testing.h"
 
 namespace facemo::learn {
@@ -339,6 +342,118 @@ TEST(ExpressionSpace, PerformerExpressionsOccupyDistinctRegions) {
   }
   EXPECT_TRUE(
       r.Displacement(Eigen::Vector3d(1, 2, 3)).isApprox(s.Displacement(Eigen::Vector3d(1, 2, 3))));
+}
+
+TEST(KeyVisemes, PerformerShapesShowTheirArticulation) {
+  const std::filesystem::path session = FACEMO_LEARN_SESSION;
+  std::vector<FaceTake> takes;
+  for (const auto& f : ListTakeFolders(session)) takes.push_back(ReadFaceTake(f, {}));
+  const KeyVisemes kv = ExtractKeyVisemes(takes, DefaultVisemeTable());
+  EXPECT_TRUE(kv.unseen.empty());
+  ASSERT_EQ(kv.visemes.size(), 13u);
+  // Normalised takes are in the rig's frame of the reference take: z up, the face towards -y.
+  auto gap = [&](const std::string& cls) {  // lip aperture: UL above LL
+    const auto& m = kv.visemes.at(cls).mean_mm;
+    const auto ul = std::find(kv.markers.begin(), kv.markers.end(), "UL") - kv.markers.begin();
+    const auto ll = std::find(kv.markers.begin(), kv.markers.end(), "LL") - kv.markers.begin();
+    return m(3 * ul + 2) - m(3 * ll + 2);
+  };
+  auto width = [&](const std::string& cls) {
+    const auto& m = kv.visemes.at(cls).mean_mm;
+    const auto l = std::find(kv.markers.begin(), kv.markers.end(), "LCL") - kv.markers.begin();
+    const auto r = std::find(kv.markers.begin(), kv.markers.end(), "LCR") - kv.markers.begin();
+    return (m.segment<3>(3 * l) - m.segment<3>(3 * r)).norm();
+  };
+  // The performer closes the lips on P B M and opens them on AA; rounding narrows the mouth.
+  EXPECT_LT(gap("bilabial") + 2.0, gap("open"));
+  EXPECT_LT(gap("bilabial"), gap("spread"));
+  EXPECT_LT(width("rounded") + 1.0, width("spread"));
+  ScratchDir dir;
+  kv.Write(dir.path() / "kv.json");
+  const KeyVisemes r = KeyVisemes::Read(dir.path() / "kv.json");
+  EXPECT_EQ(r.table.classes, kv.table.classes);
+  EXPECT_TRUE(r.ForPhone("M")->mean_mm.isApprox(kv.visemes.at("bilabial").mean_mm));
+}
+
+TEST(Rbf, LearnsASmoothMappingAndReadsThePairsFolder) {
+  // 60 pairs in 8-D; weights a smooth function of the coefficients, in [0, 1].
+  std::mt19937_64 rng(4);
+  std::normal_distribution<double> g;
+  auto truth = [](const Eigen::VectorXd& x) {
+    Eigen::Vector3d w;
+    w(0) = 1 / (1 + std::exp(-x(0)));
+    w(1) = std::exp(-0.5 * (x(1) * x(1) + x(2) * x(2)));
+    w(2) = 0.5 + 0.4 * std::tanh(x(3) - 0.5 * x(0));
+    return w;
+  };
+  const int n = 60;
+  Eigen::MatrixXd x(8, n), y(n, 3);
+  for (int i = 0; i < n; ++i) {
+    for (int k = 0; k < 8; ++k) x(k, i) = g(rng) * (k < 4 ? 1.0 : 0.1);
+    y.row(i) = truth(x.col(i)).transpose();
+  }
+  const RbfModel m = FitRbf(x, y);
+  // Leave-one-out against the mean of the others (about 0.2 here).
+  double sq_mean = 0;
+  for (int i = 0; i < n; ++i) {
+    const Eigen::VectorXd others = (y.colwise().sum() - y.row(i)).transpose() / (n - 1);
+    sq_mean += (others - y.row(i).transpose()).squaredNorm();
+  }
+  const double mean_rmse = std::sqrt(sq_mean / (3 * n));
+  EXPECT_LT(m.loo_rmse, 0.5 * mean_rmse) << m.loo_rmse << " vs " << mean_rmse;
+  // New points.
+  double sq = 0;
+  for (int t = 0; t < 100; ++t) {
+    Eigen::VectorXd p(8);
+    for (int k = 0; k < 8; ++k) p(k) = g(rng) * (k < 4 ? 0.7 : 0.1);
+    const Eigen::VectorXd w = m.PredictCoefficients(p);
+    EXPECT_GE(w.minCoeff(), 0.0);
+    EXPECT_LE(w.maxCoeff(), 1.0);
+    sq += (w - truth(p)).squaredNorm();
+  }
+  EXPECT_LT(std::sqrt(sq / 300), 0.08);
+  // A pairs folder on disk: pairs.json and the artist's weights.csv.
+  ScratchDir dir;
+  nlohmann::json pj;
+  pj["format"] = "facemo-pairs";
+  pj["version"] = 1;
+  pj["markers"] = {"A", "B", "C"};
+  pj["blendshapes"] = {"jawOpen", "mouthClose", "smile"};
+  std::vector<double> mean(9, 1.0);
+  pj["pca"] = {{"mean_mm", mean}, {"components", nlohmann::json::array()}};
+  for (int k = 0; k < 8; ++k) {
+    std::vector<double> c(9, 0.0);
+    c[k] = 1;
+    pj["pca"]["components"].push_back(c);
+  }
+  std::string csv = "pair_id,image,jawOpen,mouthClose,smile\n";
+  for (int i = 0; i < n; ++i) {
+    const std::string id = "p" + std::to_string(i);
+    pj["pairs"].push_back(
+        {{"id", id}, {"pca", std::vector<double>(x.col(i).data(), x.col(i).data() + 8)}});
+    csv += id + ",images/" + id + ".png," + std::to_string(y(i, 0)) + "," +
+           std::to_string(y(i, 1)) + "," + std::to_string(y(i, 2)) + "\n";
+  }
+  std::ofstream(dir.path() / "pairs.json") << pj.dump();
+  std::ofstream(dir.path() / "weights.csv") << csv;
+  const PairsData pd = ReadPairs(dir.path());
+  EXPECT_EQ(pd.ids.size(), 60u);
+  EXPECT_NEAR(pd.outputs(5, 1), y(5, 1), 1e-6);
+  auto r = facemo::testing::RunFacemo(
+      "learn", {"rbf", dir.path().string(), "-o", (dir.path() / "m").string(), "-q"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const RbfModel back = RbfModel::Read(dir.path() / "m/rbf.json");
+  const Eigen::VectorXd probe = x.col(7) * 0.9;
+  EXPECT_TRUE(back.PredictCoefficients(probe).isApprox(
+      FitRbf(pd.inputs, pd.outputs).PredictCoefficients(probe), 1e-9));
+  // An empty weight cell names the row and the column.
+  std::ofstream(dir.path() / "weights.csv")
+      << "pair_id,image,jawOpen,mouthClose,smile\np0,i.png,0.5,,0.1\n";
+  r = facemo::testing::RunFacemo("learn",
+                                 {"rbf", dir.path().string(), "-o", (dir.path() / "m2").string()});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("row 2 column mouthClose"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.path() / "m2"));
 }
 
 TEST(LearnTool, WritesModelCardAndPlots) {
