@@ -33,13 +33,14 @@ add_dependencies(test_fixtures facemo-info facemo-fixture facemo-import)
 set(FACEMO_ALIGN_HELDOUT ${CMAKE_BINARY_DIR}/test-data/align-heldout)
 add_test(NAME align_heldout_setup
          COMMAND sh -c "rm -rf '${FACEMO_ALIGN_HELDOUT}' && '$<TARGET_FILE:facemo-fixture>' --quiet --out '${FACEMO_ALIGN_HELDOUT}' --sentences 8 --first-sentence 50 --seed 13 --no-video")
-set_tests_properties(align_heldout_setup PROPERTIES FIXTURES_SETUP align_heldout)
+# A second setup test of the same fixture (gtest_discover_tests takes one fixture name per test).
+set_tests_properties(align_heldout_setup PROPERTIES FIXTURES_SETUP performer_session)
 
 facemo_add_test(preprocess
   SOURCES preprocess/sync_test.cc preprocess/normalize_test.cc preprocess/clean_test.cc
     preprocess/pairs_test.cc preprocess/align_test.cc
   DEPS facemo::preprocess facemo::fixtures opencv_imgcodecs
-  PROPERTIES FIXTURES_REQUIRED "performer_session;align_heldout")
+  PROPERTIES FIXTURES_REQUIRED performer_session)
 target_compile_definitions(test_preprocess PRIVATE FACEMO_TEST_SESSION="${FACEMO_TEST_SESSION}"
   FACEMO_ALIGN_HELDOUT="${FACEMO_ALIGN_HELDOUT}")
 add_dependencies(test_preprocess facemo-sync facemo-normalize facemo-clean facemo-pairs
