@@ -9,3 +9,6 @@ target_link_libraries(facemo-bench-sync PRIVATE facemo::preprocess facemo::fixtu
 add_executable(facemo-bench-align align_bench.cc)
 target_compile_options(facemo-bench-align PRIVATE ${FACEMO_WARNINGS})
 target_link_libraries(facemo-bench-align PRIVATE facemo::preprocess)
+add_executable(facemo-bench-learn learn_bench.cc)
+target_compile_options(facemo-bench-learn PRIVATE ${FACEMO_WARNINGS})
+target_link_libraries(facemo-bench-learn PRIVATE facemo::learn)

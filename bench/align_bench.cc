@@ -1,6 +1,7 @@
 // Alignment speed: facemo-bench-align SESSION MODE aligns every take of a performer session and
 // prints one JSON line (audio seconds per wall second, peak RSS, accuracy against the truth).
-// MODE: "facemo" (defaults: two frame grids, free-loop confidences, two threads) or "plain"
+// MODE: "facemo" (defaults: free-loop confidences, two threads), "facemo-2grids" (two frame
+// grids averaged) or "plain"
 // (pocketsphinx's phone grammar alone: one grid, no confidences, one thread), the baseline.
 #include <sys/resource.h>
 
@@ -28,7 +29,7 @@ int main(int argc, char** argv) {
   using namespace facemo;
   using namespace facemo::preprocess;
   if (argc != 3) {
-    std::fprintf(stderr, "usage: facemo-bench-align SESSION facemo|plain\n");
+    std::fprintf(stderr, "usage: facemo-bench-align SESSION facemo|facemo-2grids|plain\n");
     return 2;
   }
   const std::string mode = argv[2];
@@ -37,10 +38,11 @@ int main(int argc, char** argv) {
     o.grid_passes = 1;
     o.confidence = false;
     o.threads = 1;
-  } else if (mode == "facemo") {
+  } else if (mode == "facemo" || mode == "facemo-2grids") {
     o.corrections = BoundaryCorrections::FestivalTablePath();
+    if (mode == "facemo-2grids") o.grid_passes = 2;
   } else {
-    std::fprintf(stderr, "MODE: expected facemo or plain, found %s\n", mode.c_str());
+    std::fprintf(stderr, "MODE: expected facemo, facemo-2grids or plain, found %s\n", mode.c_str());
     return 2;
   }
   struct Item {

@@ -383,6 +383,7 @@ Eigen::MatrixXd CoarticulationModel::Synthesize(const std::vector<TimedLabel>& p
   SynthesisStats local;
   auto diphone = [&](size_t i) {
     auto it = diphones.find(phones[i].label + " " + phones[i + 1].label);
+    if (it != diphones.end() && it->second.instances < min_instances_diphone) it = diphones.end();
     frames_in(mid[i], mid[i + 1], [&](size_t k, double t) {
       if (it != diphones.end()) {
         out.col(static_cast<Eigen::Index>(k)) =
@@ -401,7 +402,9 @@ Eigen::MatrixXd CoarticulationModel::Synthesize(const std::vector<TimedLabel>& p
     if (i + 2 < n) {
       auto it =
           triphones.find(phones[i].label + " " + phones[i + 1].label + " " + phones[i + 2].label);
-      if (it != triphones.end()) tri = &it->second;
+      if (it != triphones.end() && it->second.instances >= min_instances_triphone) {
+        tri = &it->second;
+      }
     }
     if (tri != nullptr) {
       frames_in(mid[i], mid[i + 2], [&](size_t k, double t) {
@@ -525,6 +528,7 @@ void CoarticulationModel::Write(const std::filesystem::path& path) const {
   j["degree"] = selection.chosen_degree;
   j["lambda"] = selection.chosen_lambda;
   j["blend"] = {{"lambda", blend_lambda}, {"n", blend_n}};
+  j["min_instances"] = {{"diphone", min_instances_diphone}, {"triphone", min_instances_triphone}};
   nlohmann::ordered_json s = nlohmann::ordered_json::object();
   for (const auto& [phone, sample] : samples) {
     s[phone] = {{"mean", ToJson(sample.mean)}, {"count", sample.count}};
@@ -588,6 +592,11 @@ CoarticulationModel CoarticulationModel::Read(const std::filesystem::path& path)
     const JsonFields blend = f.Object("blend");
     m.blend_lambda = blend.Number("lambda");
     m.blend_n = static_cast<int>(blend.Integer("n"));
+    if (j.contains("min_instances")) {
+      const JsonFields mi = f.Object("min_instances");
+      m.min_instances_diphone = static_cast<int>(mi.Integer("diphone", 1));
+      m.min_instances_triphone = static_cast<int>(mi.Integer("triphone", 1));
+    }
     for (const auto& [phone, s] : f.Object("phone_samples").json().items()) {
       m.samples[phone] = {VectorFrom(s.at("mean"), "phone_samples." + phone, k),
                           s.value("count", 0)};

@@ -88,7 +88,11 @@ class CoarticulationModel {
   std::map<std::string, PhoneSample> samples;   // by phone
   std::map<std::string, CurveModel> diphones;   // key "A B"
   std::map<std::string, CurveModel> triphones;  // key "A B C"
-  double blend_lambda = 0.5;                    // Eq. 10's lambda and n for triphone overlaps
+  // Models fitted to fewer recorded segments than this are not used by Synthesize (a curve
+  // fitted to one segment follows that segment's noise); the next shorter model is used instead.
+  int min_instances_diphone = 2;
+  int min_instances_triphone = 3;
+  double blend_lambda = 0.5;  // Eq. 10's lambda and n for triphone overlaps
   int blend_n = 2;
   int neutral_takes = 0;
   int frames = 0;

@@ -339,6 +339,15 @@ int main(int argc, char** argv) {
   coart->add_option("--degree", o.degree, "polynomial degree (default: chosen)");
   coart->add_option("--lambda", o.lambda, "ridge penalty of Eq. 7-9 (default: chosen)");
   coart->add_option("--dimensions", o.dimensions, "PCA dimensions")->capture_default_str();
+  int min_di = 2, min_tri = 3;
+  coart
+      ->add_option("--min-diphone-segments", min_di,
+                   "segments a diphone model needs to be used in synthesis")
+      ->capture_default_str();
+  coart
+      ->add_option("--min-triphone-segments", min_tri,
+                   "segments a triphone model needs to be used in synthesis")
+      ->capture_default_str();
 
   auto* expr = app.add_subcommand("expr", "the expression eigen-space PIEES (paper Sec. V)");
   std::string expr_session, expr_out;
@@ -466,6 +475,8 @@ int main(int argc, char** argv) {
       cli.progress().Begin("learn", 0);
       CoarticulationModel m = LearnCoarticulation(neutral, o);
       m.lip_markers = lips;
+      m.min_instances_diphone = min_di;
+      m.min_instances_triphone = min_tri;
       cli.progress().End();
       m.Write(folder.partial / "coart.json");
       std::vector<std::string> train_names, test_names;

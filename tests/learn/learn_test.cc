@@ -169,7 +169,8 @@ TEST(Coarticulation, RecoversKnownWeightCurves) {
   CoartOptions o;
   o.degree = 3;
   o.lambda = 0;
-  const CoarticulationModel m = LearnCoarticulation(takes, o);
+  CoarticulationModel m = LearnCoarticulation(takes, o);
+  m.min_instances_diphone = 1;
   EXPECT_GT(m.pca.explained(), 1 - 1e-9);  // the data lie in 5 dimensions
   int checked = 0;
   for (const auto& [key, c] : m.diphones) {
@@ -241,8 +242,8 @@ TEST(Coarticulation, PerformerHeldOutSentencesBeatInterpolation) {
   std::vector<LipTake> held(takes.end() - 5, takes.end());
   takes.resize(25);
   const CoarticulationModel m = LearnCoarticulation(takes, CoartOptions{});
-  // Measured: 94.2 % kept by 5 components, degree 3 chosen, held out 1.785 (learned) vs 1.999
-  // (linear) and 2.026 (cosine) in coefficients, 0.940 / 0.982 / 0.988 mm in positions.
+  // Measured: 94.2 % kept by 5 components, degree 3 chosen, held out 1.776 (learned) vs 1.999
+  // (linear) and 2.026 (cosine) in coefficients, 0.938 / 0.982 / 0.988 mm in positions.
   EXPECT_GT(m.pca.explained(), 0.90);
   EXPECT_GT(m.diphones.size(), 250u);
   const auto e = EvaluateReconstruction(m, held);
@@ -272,7 +273,9 @@ TEST(Coarticulation, RealEmaRecordingsGiveModels) {
     auto imported = fixtures::Import(io);
     fixtures::WriteImportedTake(dir.path() / "take", imported);
     const LipTake take = ReadLipTake(dir.path() / "take", c.lips);
-    const CoarticulationModel m = LearnCoarticulation({take}, CoartOptions{});
+    CoarticulationModel m = LearnCoarticulation({take}, CoartOptions{});
+    // One take: most models rest on one segment; use them all to check they were fitted.
+    m.min_instances_diphone = m.min_instances_triphone = 1;
     EXPECT_GE(m.diphones.size(), c.min_diphones) << c.source;
     EXPECT_GT(m.pca.explained(), 0.9) << c.source;
     for (const auto& [k, d] : m.diphones) {

@@ -1,0 +1,102 @@
+// Learning speed: facemo-bench-learn SESSION learns the co-articulation model, the expression
+// space and the key visemes from an aligned session and prints one JSON line per step with its
+// time and the process's peak RSS; the baseline is the same PCA by a full SVD (Eigen's BDCSVD)
+// beside the EM-PCA the paper uses, on the pooled expression signals (the largest matrix).
+#include <sys/resource.h>
+
+#include <chrono>
+#include <cstdio>
+#include <nlohmann/json.hpp>
+
+#include "core/take.h"
+#include "core/visemes.h"
+#include "learn/coarticulation.h"
+#include "learn/expression_space.h"
+#include "learn/key_visemes.h"
+
+namespace {
+
+double PeakRssMiB() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_maxrss) / 1024.0;
+}
+
+template <typename Fn>
+double Seconds(Fn&& fn) {
+  const auto t0 = std::chrono::steady_clock::now();
+  fn();
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace facemo;
+  using namespace facemo::learn;
+  if (argc != 2) {
+    std::fprintf(stderr, "usage: facemo-bench-learn ALIGNED_SESSION\n");
+    return 2;
+  }
+  std::vector<FaceTake> faces;
+  std::vector<LipTake> lips;
+  const double read_s = Seconds([&] {
+    for (const auto& f : ListTakeFolders(argv[1])) {
+      faces.push_back(ReadFaceTake(f, DefaultExcludedMarkers()));
+      if (faces.back().expression == "neutral") lips.push_back(ReadLipTake(f, DefaultLipMarkers()));
+    }
+  });
+  CoarticulationModel coart;
+  const double coart_s = Seconds([&] { coart = LearnCoarticulation(lips, CoartOptions{}); });
+  ExpressionSpace expr;
+  const double expr_s = Seconds([&] { expr = LearnExpressionSpace(faces); });
+  std::vector<FaceTake> neutral_all;  // key visemes: neutral takes (eyelids excluded here)
+  for (const auto& f : faces) {
+    if (f.expression == "neutral") neutral_all.push_back(f);
+  }
+  KeyVisemes kv;
+  const double vis_s = Seconds([&] { kv = ExtractKeyVisemes(neutral_all, DefaultVisemeTable()); });
+  // Baseline: the expression signals' PCA by EM-PCA and by a full SVD, on the same matrix.
+  Eigen::Index cols = 0;
+  for (const auto& [e, curves] : expr.expressions) {
+    for (const auto& c : curves) cols += c.coefficients.cols();
+  }
+  Eigen::MatrixXd pooled(expr.pca.mean.size(), cols);
+  Eigen::Index k = 0;
+  for (const auto& [e, curves] : expr.expressions) {
+    for (const auto& c : curves) {
+      for (Eigen::Index f = 0; f < c.coefficients.cols(); ++f, ++k) {
+        const Eigen::VectorXd v = c.coefficients.col(f);
+        pooled.col(k) = v.allFinite() ? expr.pca.Reconstruct(v) : expr.pca.mean;
+      }
+    }
+  }
+  // Make the matrix full rank again (the reconstruction lies in 3-D): add small noise.
+  pooled += 0.05 * Eigen::MatrixXd::Random(pooled.rows(), pooled.cols());
+  Pca em, svd;
+  const double em_s = Seconds([&] { em = EmPca(pooled, 3); });
+  const double svd_s = Seconds([&] { svd = SvdPca(pooled, 3); });
+  int64_t frames = 0;
+  for (const auto& f : faces) frames += f.frames.cols();
+  const nlohmann::json j = {
+      {"takes", faces.size()},
+      {"neutral_takes", lips.size()},
+      {"frames", frames},
+      {"read_s", read_s},
+      {"coart_s", coart_s},
+      {"expr_s", expr_s},
+      {"visemes_s", vis_s},
+      {"learn_total_s", coart_s + expr_s + vis_s},
+      {"diphones", coart.diphones.size()},
+      {"triphones", coart.triphones.size()},
+      {"coart_explained", coart.pca.explained()},
+      {"piees_explained", expr.pca.explained()},
+      {"piees_frame_accuracy", expr.separation.frame_accuracy},
+      {"pca_matrix", std::to_string(pooled.rows()) + " x " + std::to_string(pooled.cols())},
+      {"em_pca_s", em_s},
+      {"svd_pca_s", svd_s},
+      {"em_svd_explained_diff", std::abs(em.explained() - svd.explained())},
+      {"peak_rss_mib", PeakRssMiB()}};
+  std::printf("%s\n", j.dump().c_str());
+  return 0;
+}
