@@ -225,8 +225,8 @@ Aligner::Aligner(Lexicon lexicon, AlignOptions options)
     free_decoder_ = std::make_unique<Decoder>(
         options_, phones_,
         // The loop only normalises scores: every fourth frame evaluated, narrower beams.
-        std::vector<std::string>{"-ds", "4", "-beam", "1e-30", "-pbeam", "1e-30", "-wbeam",
-                                 "1e-20"});
+        std::vector<std::string>{"-ds", "4", "-beam", "1e-20", "-pbeam", "1e-20", "-wbeam",
+                                 "1e-15"});
   }
 }
 

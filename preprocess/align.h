@@ -1,9 +1,10 @@
 // Forced phone alignment with pocketsphinx (en-us acoustic model): a transcript's words, their
 // pronunciations (CMU dictionary, Festival letter-to-sound for the rest) and optional pauses become
 // a finite-state grammar whose "words" are phones, and the decoder's best path through it gives
-// phone and word times. The boundaries are refined by decoding the audio again on frame grids
-// shifted by a fraction of the 10 ms frame step and averaging (docs/align.md), and every phone gets
-// a confidence from how its forced acoustic score compares with a free phone loop's.
+// phone and word times. Boundaries can be refined by decoding the audio again on frame grids
+// shifted by a fraction of the 10 ms frame step and averaging, and by learned boundary-specific
+// corrections (docs/align.md); every phone gets a confidence from how often a free phone loop
+// hears the same phone over its frames.
 #pragma once
 
 #include <filesystem>
@@ -21,7 +22,7 @@ namespace facemo::preprocess {
 struct AlignOptions {
   std::filesystem::path model_dir = "/usr/share/pocketsphinx/model/en-us/en-us";
   int frame_rate = 100;          // frames per second (the model was trained at 100)
-  int grid_passes = 2;           // frame grids (shifts of 10 ms / passes); 1 = plain pocketsphinx
+  int grid_passes = 1;           // frame grids (shifts of 10 ms / passes); 1 = plain pocketsphinx
   bool optional_silence = true;  // a pause may sit between words (and at both ends)
   bool letter_to_sound = true;   // Festival for words the dictionary lacks; else an error
   bool confidence = true;        // free phone-loop pass for per-phone confidences

@@ -172,8 +172,9 @@ TEST(Aligner, HeldOutFestivalSentencesWithinTwentyMilliseconds) {
   }
   plain.Finish();
   fixed.Finish();
-  // Measured on sentences 41-70 (3181 boundaries): plain 76.8 % within 20 ms, mean 14.3 ms;
-  // corrected 89.3 %, 9.8 ms. Eight sentences vary by a few percent.
+  // Measured on sentences 41-70 (3181 boundaries): without corrections 76.8 % within 20 ms,
+  // mean 14.3 ms; corrected (one grid, the default) 88.7 %, 10.3 ms. Eight sentences vary by a
+  // few percent.
   EXPECT_GT(plain.within_20ms, 0.68);
   EXPECT_GE(fixed.within_20ms, 0.85) << fixed.mean_abs_ms << " ms mean";
   EXPECT_LT(fixed.mean_abs_ms, 12.0);
@@ -193,8 +194,8 @@ TEST(Aligner, HaskinsAndMochaAgainstTheirLabels) {
   };
   auto lab = haskins;
   lab.replace_extension(".phones.lab");
-  // Measured: Haskins 75.0 % within 20 ms (12.7 ms mean) against its machine labels on a 10 ms
-  // grid; MOCHA 86.7 % (10.3 ms) against its hand labels.
+  // Measured: Haskins 78.6 % within 20 ms (12.8 ms mean) against its machine labels on a 10 ms
+  // grid; MOCHA 80.0 % (10.6 ms; 12 of 15 boundaries) against its hand labels.
   const auto h = run(haskins, "The birch canoe slid on the smooth planks.", {lab});
   EXPECT_GE(h.within_20ms, 0.65);
   EXPECT_LT(h.mean_abs_ms, 18.0);
