@@ -367,7 +367,8 @@ Eigen::MatrixXd CoarticulationModel::Synthesize(const std::vector<TimedLabel>& p
                                                 const std::vector<Eigen::VectorXd>& keys,
                                                 const std::vector<double>& times,
                                                 SynthesisStats* stats) const {
-  const Eigen::Index dims = pca.components.cols();
+  // Keys of any dimension: PCA coefficients, or whole marker configurations (offsets).
+  const Eigen::Index dims = keys.empty() ? pca.components.cols() : keys.front().size();
   const size_t n = phones.size();
   if (keys.size() != n) throw Error("synthesis: one key shape per phone expected");
   Eigen::MatrixXd out =

@@ -97,9 +97,11 @@ class CoarticulationModel {
   int neutral_takes = 0;
   int frames = 0;
 
-  // Coefficient trajectories (dimensions x times.size()) for phones with times, where key(i) is
-  // the key shape of phones[i] in PCA coefficients. Times outside the first and last phone
-  // middles hold the end key shapes.
+  // Trajectories (key dimension x times.size()) for phones with times, where keys[i] is the key
+  // shape of phones[i]: PCA coefficients, or any linear representation of the shape whose origin
+  // is the PCA mean (for example whole-face marker offsets from the neutral mean face; the
+  // weights are learned on the lips and applied to the whole key). Times outside the first and
+  // last phone middles hold the end key shapes.
   Eigen::MatrixXd Synthesize(const std::vector<TimedLabel>& phones,
                              const std::vector<Eigen::VectorXd>& keys,
                              const std::vector<double>& times,

@@ -27,6 +27,18 @@ KeyVisemes ExtractKeyVisemes(const std::vector<FaceTake>& takes, const VisemeTab
   };
   std::map<std::string, std::vector<Sample>> by_class;
   std::map<std::string, std::vector<std::string>> phones_seen;
+  kv.neutral_mean_mm = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(3 * kv.markers.size()));
+  int64_t valid_frames = 0;
+  for (const auto& t : takes) {
+    for (Eigen::Index f = 0; f < t.frames.cols(); ++f) {
+      if (t.valid[static_cast<size_t>(f)] && t.markers == kv.markers) {
+        kv.neutral_mean_mm += t.frames.col(f);
+        ++valid_frames;
+      }
+    }
+  }
+  if (valid_frames == 0) throw Error("key visemes: no neutral frame has every marker");
+  kv.neutral_mean_mm /= static_cast<double>(valid_frames);
   for (const auto& t : takes) {
     if (t.markers != kv.markers) throw Error(t.name + ": its markers differ from the first take's");
     for (const auto& p : t.phones) {
@@ -70,6 +82,8 @@ void KeyVisemes::Write(const std::filesystem::path& path) const {
   j["version"] = 1;
   j["markers"] = markers;
   j["table"] = FormatVisemeTable(table);
+  j["neutral_mean_mm"] = std::vector<double>(neutral_mean_mm.data(),
+                                             neutral_mean_mm.data() + neutral_mean_mm.size());
   nlohmann::ordered_json v = nlohmann::ordered_json::object();
   for (const auto& [cls, k] : visemes) {
     v[cls] = {
@@ -92,6 +106,16 @@ KeyVisemes KeyVisemes::Read(const std::filesystem::path& path) {
   for (const auto& m : f.Array("markers")) kv.markers.push_back(m.get<std::string>());
   kv.table = ParseVisemeTable(f.String("table"), path.string() + ": table");
   const size_t d = 3 * kv.markers.size();
+  const auto neutral = f.Array("neutral_mean_mm").get<std::vector<double>>();
+  if (neutral.size() != d) {
+    ThrowFieldError(path.string(), "neutral_mean_mm", std::to_string(d) + " numbers",
+                    std::to_string(neutral.size()));
+  }
+  kv.neutral_mean_mm =
+      Eigen::Map<const Eigen::VectorXd>(neutral.data(), static_cast<Eigen::Index>(d));
+  if (!kv.neutral_mean_mm.allFinite()) {
+    ThrowFieldError(path.string(), "neutral_mean_mm", "finite numbers", "NaN");
+  }
   for (const auto& [cls, v] : f.Object("visemes").json().items()) {
     KeyViseme k;
     k.phones = v.at("phones").get<std::vector<std::string>>();

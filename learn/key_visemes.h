@@ -29,6 +29,8 @@ struct KeyVisemes {
   std::vector<std::string> markers;
   VisemeTable table;
   std::map<std::string, KeyViseme> visemes;  // by class; classes never seen are absent
+  Eigen::VectorXd neutral_mean_mm;           // mean of every valid neutral frame (the origin
+                                             // key shapes are offsets from in synthesis)
   std::vector<std::string> unseen;           // classes without samples
 
   // The key shape of a phone (its class's mean); nullptr if its class was not seen.

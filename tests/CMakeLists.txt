@@ -57,3 +57,10 @@ facemo_add_test(learn
   PROPERTIES FIXTURES_REQUIRED learn_session)
 target_compile_definitions(test_learn PRIVATE FACEMO_LEARN_SESSION="${FACEMO_LEARN_SESSION}")
 add_dependencies(test_learn facemo-learn facemo-fixture facemo-clean facemo-normalize facemo-align)
+
+facemo_add_test(synth
+  SOURCES synth/synth_test.cc
+  DEPS facemo::synth
+  PROPERTIES FIXTURES_REQUIRED learn_session)
+target_compile_definitions(test_synth PRIVATE FACEMO_LEARN_SESSION="${FACEMO_LEARN_SESSION}")
+add_dependencies(test_synth facemo-synth facemo-learn)

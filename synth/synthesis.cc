@@ -1,0 +1,143 @@
+#include "synth/synthesis.h"
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+
+#include "core/error.h"
+
+namespace facemo::synth {
+
+SpeechResult SynthesizeSpeech(const learn::CoarticulationModel& coart,
+                              const learn::KeyVisemes& keys, const std::vector<TimedLabel>& phones,
+                              double rate_hz, int64_t frames) {
+  if (phones.empty()) throw Error("synthesis: no phones");
+  if (!(rate_hz > 0) || frames <= 0) throw Error("synthesis: no frames to make");
+  const learn::KeyViseme* silence = keys.ForPhone("sil");
+  SpeechResult r;
+  std::vector<Eigen::VectorXd> offsets;
+  for (const auto& p : phones) {
+    const learn::KeyViseme* k = keys.ForPhone(p.label);
+    if (k == nullptr) {
+      if (silence == nullptr) {
+        throw Error("synthesis: no key viseme for '" + p.label + "' and none for silence");
+      }
+      if (std::find(r.missing_visemes.begin(), r.missing_visemes.end(), p.label) ==
+          r.missing_visemes.end()) {
+        r.missing_visemes.push_back(p.label);
+      }
+      k = silence;
+    }
+    offsets.push_back(k->mean_mm - keys.neutral_mean_mm);
+  }
+  std::vector<double> times(static_cast<size_t>(frames));
+  for (int64_t f = 0; f < frames; ++f) times[static_cast<size_t>(f)] = f / rate_hz;
+  r.markers_mm = coart.Synthesize(phones, offsets, times, &r.stats);
+  r.markers_mm.colwise() += keys.neutral_mean_mm;
+  return r;
+}
+
+Eigen::MatrixXd PatchSample(const std::vector<Eigen::MatrixXd>& inputs, int64_t frames,
+                            const PatchOptions& o, PatchStats* stats) {
+  if (o.patch < 2 || o.boundary < 1 || o.boundary >= o.patch) {
+    throw Error("patch sampling: expected 1 <= boundary < patch");
+  }
+  // Candidate patch starts: windows of `patch` finite samples.
+  struct Window {
+    const Eigen::MatrixXd* curve;
+    Eigen::Index start;
+  };
+  std::vector<Window> windows;
+  Eigen::Index dims = -1;
+  for (const auto& c : inputs) {
+    if (dims < 0) dims = c.rows();
+    if (c.rows() != dims) throw Error("patch sampling: curves of different dimensions");
+    Eigen::Index run = 0;
+    for (Eigen::Index f = 0; f < c.cols(); ++f) {
+      run = c.col(f).allFinite() ? run + 1 : 0;
+      if (run >= o.patch) windows.push_back({&c, f - o.patch + 1});
+    }
+  }
+  if (windows.empty()) {
+    throw Error("patch sampling: no stretch of " + std::to_string(o.patch) +
+                " known samples in the expression's curves");
+  }
+  std::mt19937_64 rng(o.seed);
+  PatchStats st;
+  Eigen::MatrixXd out(dims, frames);
+  std::uniform_int_distribution<size_t> any(0, windows.size() - 1);
+  const Window& first = windows[any(rng)];
+  Eigen::Index filled = std::min<Eigen::Index>(o.patch, frames);
+  out.leftCols(filled) = first.curve->block(0, first.start, dims, filled);
+  st.patches = 1;
+  const int b = o.boundary;
+  while (filled < frames) {
+    // The last `b` output samples against each window's first `b`.
+    const Eigen::MatrixXd tail = out.block(0, filled - b, dims, b);
+    const double magnitude = std::sqrt(tail.squaredNorm() / b) + 1e-9;
+    std::vector<double> dist(windows.size());
+    for (size_t w = 0; w < windows.size(); ++w) {
+      dist[w] = std::sqrt(
+          (windows[w].curve->block(0, windows[w].start, dims, b) - tail).squaredNorm() / b);
+    }
+    double tol = o.tolerance;
+    std::vector<size_t> ok;
+    for (;;) {
+      ok.clear();
+      for (size_t w = 0; w < windows.size(); ++w) {
+        if (dist[w] <= tol * magnitude) ok.push_back(w);
+      }
+      if (!ok.empty()) break;
+      tol *= o.relax;  // the paper's future work: relax instead of getting stuck
+      ++st.relaxations;
+    }
+    st.max_tolerance = std::max(st.max_tolerance, tol);
+    const Window& w = windows[ok[std::uniform_int_distribution<size_t>(0, ok.size() - 1)(rng)]];
+    // Blend the boundary zones (linear cross-fade), then copy the rest of the patch.
+    for (int k = 0; k < b; ++k) {
+      const double a = (k + 1.0) / (b + 1.0);
+      out.col(filled - b + k) = (1 - a) * out.col(filled - b + k) + a * w.curve->col(w.start + k);
+    }
+    const Eigen::Index n = std::min<Eigen::Index>(o.patch - b, frames - filled);
+    out.block(0, filled, dims, n) = w.curve->block(0, w.start + b, dims, n);
+    filled += n;
+    ++st.patches;
+  }
+  if (stats) *stats = st;
+  return out;
+}
+
+Eigen::MatrixXd ExpressionDisplacements(const learn::ExpressionSpace& space,
+                                        const std::string& expression,
+                                        const std::vector<std::string>& markers, int64_t frames,
+                                        const PatchOptions& o, PatchStats* stats,
+                                        Eigen::MatrixXd* curve_out) {
+  auto it = space.expressions.find(expression);
+  if (it == space.expressions.end()) {
+    std::string names;
+    for (const auto& [n, c] : space.expressions) names += (names.empty() ? "" : ", ") + n;
+    throw UsageError("expression: expected one of " + names + ", found '" + expression + "'");
+  }
+  std::vector<Eigen::MatrixXd> inputs;
+  for (const auto& c : it->second) inputs.push_back(c.coefficients);
+  const Eigen::MatrixXd curve = PatchSample(inputs, frames, o, stats);
+  if (curve_out) *curve_out = curve;
+  Eigen::MatrixXd out =
+      Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(3 * markers.size()), frames);
+  std::vector<int> where(space.markers.size(), -1);
+  for (size_t m = 0; m < space.markers.size(); ++m) {
+    auto f = std::find(markers.begin(), markers.end(), space.markers[m]);
+    if (f != markers.end()) where[m] = static_cast<int>(f - markers.begin());
+  }
+  for (int64_t f = 0; f < frames; ++f) {
+    const Eigen::VectorXd d = space.Displacement(curve.col(f));
+    for (size_t m = 0; m < space.markers.size(); ++m) {
+      if (where[m] >= 0) {
+        out.block<3, 1>(3 * where[m], f) = d.segment<3>(static_cast<Eigen::Index>(3 * m));
+      }
+    }
+  }
+  return out;
+}
+
+}  // namespace facemo::synth

@@ -1,0 +1,176 @@
+// synth: patch sampling (determinism, continuity, never stuck), neutral speech from the learned
+// models on held-out performer sentences (the lips close on bilabials), and facemo-synth.
+#include "synth/synthesis.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "core/c3d.h"
+#include "core/error.h"
+#include "core/take.h"
+#include "tests/support/testing.h"
+
+namespace facemo::synth {
+namespace {
+
+using facemo::testing::ScratchDir;
+
+std::vector<Eigen::MatrixXd> Sines(int count) {
+  std::vector<Eigen::MatrixXd> out;
+  for (int c = 0; c < count; ++c) {
+    Eigen::MatrixXd m(3, 200);
+    for (int f = 0; f < 200; ++f) {
+      const double t = f / 120.0;
+      m.col(f) << 5 + std::sin(2 * t + c), 3 * std::cos(1.3 * t + 0.5 * c), 0.5 * std::sin(5 * t);
+    }
+    out.push_back(m);
+  }
+  return out;
+}
+
+TEST(PatchSample, DeterministicContinuousAndExactLength) {
+  const auto in = Sines(4);
+  PatchOptions o;
+  PatchStats st;
+  const Eigen::MatrixXd a = PatchSample(in, 1000, o, &st);
+  EXPECT_EQ(a.cols(), 1000);
+  EXPECT_TRUE(a.allFinite());
+  EXPECT_TRUE(a.isApprox(PatchSample(in, 1000, o)));  // same seed, same curve
+  o.seed = 2;
+  EXPECT_FALSE(a.isApprox(PatchSample(in, 1000, o)));
+  // The inputs move at most ~0.06 per sample; a seam must not jump much more.
+  double max_step = 0;
+  for (int f = 1; f < 1000; ++f) max_step = std::max(max_step, (a.col(f) - a.col(f - 1)).norm());
+  EXPECT_LT(max_step, 0.5);
+  EXPECT_GT(st.patches, 30);
+}
+
+TEST(PatchSample, RelaxesInsteadOfGettingStuck) {
+  // Two constant curves far apart: after a patch of one, no patch of the other qualifies at the
+  // tolerance, and one of the same curve always does; with jumps only between them it relaxes.
+  std::vector<Eigen::MatrixXd> in = {Eigen::MatrixXd::Constant(3, 40, 0.0),
+                                     Eigen::MatrixXd::Constant(3, 40, 10.0)};
+  in[0].col(39).setConstant(1.0);  // every patch ends away from every start of its own curve
+  in[1].col(39).setConstant(11.0);
+  PatchOptions o;
+  o.patch = 40;
+  PatchStats st;
+  const Eigen::MatrixXd a = PatchSample(in, 400, o, &st);
+  EXPECT_EQ(a.cols(), 400);
+  EXPECT_TRUE(a.allFinite());
+  EXPECT_GT(st.relaxations, 0);
+  EXPECT_THROW(PatchSample({Eigen::MatrixXd::Constant(3, 10, 1.0)}, 50, PatchOptions{}), Error);
+}
+
+struct Models {
+  learn::CoarticulationModel coart;
+  learn::KeyVisemes visemes;
+  std::vector<learn::FaceTake> held_out;
+};
+
+const Models& LearnedModels() {
+  static const Models m = [] {
+    Models out;
+    std::vector<learn::LipTake> lips;
+    std::vector<learn::FaceTake> faces;
+    const auto takes = ListTakeFolders(FACEMO_LEARN_SESSION);
+    for (size_t i = 0; i < takes.size(); ++i) {
+      if (i < 25) {
+        lips.push_back(learn::ReadLipTake(takes[i], learn::DefaultLipMarkers()));
+        faces.push_back(learn::ReadFaceTake(takes[i], {}));
+      } else {
+        out.held_out.push_back(learn::ReadFaceTake(takes[i], {}));
+      }
+    }
+    out.coart = learn::LearnCoarticulation(lips, learn::CoartOptions{});
+    out.visemes = learn::ExtractKeyVisemes(faces, DefaultVisemeTable());
+    return out;
+  }();
+  return m;
+}
+
+TEST(Speech, HeldOutSentencesCloseTheLipsOnBilabials) {
+  const Models& m = LearnedModels();
+  ASSERT_EQ(m.held_out.size(), 5u);
+  const auto& labels = m.visemes.markers;
+  const int ul = static_cast<int>(std::find(labels.begin(), labels.end(), "UL") - labels.begin());
+  const int ll = static_cast<int>(std::find(labels.begin(), labels.end(), "LL") - labels.begin());
+  double closed = 0, open = 0;
+  int n_closed = 0, n_open = 0;
+  double sq = 0;
+  int64_t samples = 0;
+  for (const auto& t : m.held_out) {
+    const int64_t frames = t.frames.cols();
+    const SpeechResult r = SynthesizeSpeech(m.coart, m.visemes, t.phones, t.rate_hz, frames);
+    ASSERT_TRUE(r.markers_mm.allFinite());
+    for (const auto& p : t.phones) {
+      const int64_t f = std::llround((p.start_s + p.end_s) / 2 * t.rate_hz);
+      if (f >= frames) continue;
+      const double gap =
+          (r.markers_mm.block<3, 1>(3 * ul, f) - r.markers_mm.block<3, 1>(3 * ll, f)).norm();
+      if (p.label == "P" || p.label == "B" || p.label == "M") closed += gap, ++n_closed;
+      if (p.label == "AA" || p.label == "AE" || p.label == "AW") open += gap, ++n_open;
+    }
+    // The synthesised face stays near the recorded one (same speaker, same sentence's phones).
+    for (int64_t f = 0; f < frames; ++f) {
+      if (!t.valid[static_cast<size_t>(f)]) continue;
+      sq += (r.markers_mm.col(f) - t.frames.col(f)).squaredNorm();
+      samples += static_cast<int64_t>(labels.size());
+    }
+  }
+  ASSERT_GT(n_closed, 3);
+  ASSERT_GT(n_open, 3);
+  EXPECT_LT(closed / n_closed + 3.0, open / n_open);
+  const double rmse = std::sqrt(sq / samples);
+  EXPECT_LT(rmse, 3.0) << "RMSE per marker over the whole face, mm";
+}
+
+TEST(SynthTool, WritesMarkersCurvesAndReport) {
+  ScratchDir dir;
+  const auto session = std::string(FACEMO_LEARN_SESSION);
+  for (const char* what : {"coart", "visemes"}) {
+    auto r = facemo::testing::RunFacemo("learn",
+                                        {what, session, "-o", (dir.path() / what).string(), "-q"});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+  }
+  auto r = facemo::testing::RunFacemo(
+      "learn", {"expr", session + "-expressions", "-o", (dir.path() / "expr").string(), "-q"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto take = ListTakeFolders(session).back();
+  const auto out = dir.path() / "out";
+  const std::vector<std::string> common = {
+      "--phones",  (take / "phones.lab").string(),
+      "--coart",   (dir.path() / "coart/coart.json").string(),
+      "--visemes", (dir.path() / "visemes/key-visemes.json").string(),
+      "-q"};
+  auto args = common;
+  const std::vector<std::string> more = {"--expression-space",
+                                         (dir.path() / "expr/expression-space.json").string(),
+                                         "--expression",
+                                         "sad",
+                                         "-o",
+                                         out.string()};
+  args.insert(args.end(), more.begin(), more.end());
+  r = facemo::testing::RunFacemo("synth", args);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const C3dFile c3d = ReadC3d(out / "synth.c3d");
+  EXPECT_EQ(c3d.points.marker_count(), 36);
+  EXPECT_NEAR(c3d.points.rate_hz, 120.0, 1e-9);
+  EXPECT_EQ(c3d.points.GapFraction(), 0.0);
+  EXPECT_NE(facemo::testing::ReadFileBytes(out / "report.md").find("Expression sad"),
+            std::string::npos);
+  EXPECT_NE(facemo::testing::ReadFileBytes(out / "curves.csv").find("piees_1"), std::string::npos);
+  // Nothing overwritten; an unknown expression names the ones there are.
+  r = facemo::testing::RunFacemo("synth", args);
+  EXPECT_EQ(r.exit_code, 2);
+  args.back() = (dir.path() / "out2").string();
+  args[args.size() - 3] = "bored";
+  r = facemo::testing::RunFacemo("synth", args);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("happy"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.path() / "out2"));
+}
+
+}  // namespace
+}  // namespace facemo::synth
