@@ -35,7 +35,18 @@ struct OutputFolder {
   void Commit() {
     if (fs::exists(final_path)) fs::remove(final_path);  // empty
     fs::rename(partial, final_path);
+    committed = true;
   }
+  // A run that fails leaves nothing behind.
+  ~OutputFolder() {
+    if (!committed) {
+      std::error_code ec;
+      fs::remove_all(partial, ec);
+    }
+  }
+  OutputFolder(const OutputFolder&) = delete;
+  OutputFolder& operator=(const OutputFolder&) = delete;
+  bool committed = false;
 };
 
 // A plot that cannot be drawn is reported; the model is still written.

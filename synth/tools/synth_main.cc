@@ -139,6 +139,15 @@ int main(int argc, char** argv) {
     const fs::path partial = out + ".partial";
     fs::remove_all(partial);
     fs::create_directories(partial / "plots");
+    // A run that fails leaves nothing behind.
+    struct Cleanup {
+      fs::path dir;
+      bool keep = false;
+      ~Cleanup() {
+        std::error_code ec;
+        if (!keep) fs::remove_all(dir, ec);
+      }
+    } cleanup{partial};
     const auto phones = ReadPhoneFile(phones_path, tier, phoneset);
     const auto coart = learn::CoarticulationModel::Read(coart_path);
     const auto keys = learn::KeyVisemes::Read(visemes_path);
@@ -248,6 +257,7 @@ int main(int argc, char** argv) {
     WriteTextFileAtomically(partial / "report.md", report.str());
     if (fs::exists(out)) fs::remove(out);
     fs::rename(partial, out);
+    cleanup.keep = true;
     std::printf("%s\n", out.c_str());
     LogInfo(std::to_string(frames) + " frames; " + std::to_string(speech.stats.triphones) +
             " triphones, " + std::to_string(speech.stats.diphones) + " diphones, " +

@@ -457,6 +457,7 @@ TEST(Rbf, LearnsASmoothMappingAndReadsThePairsFolder) {
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.err.find("row 2 column mouthClose"), std::string::npos) << r.err;
   EXPECT_FALSE(std::filesystem::exists(dir.path() / "m2"));
+  EXPECT_FALSE(std::filesystem::exists(dir.path() / "m2.partial"));
 }
 
 TEST(LearnTool, WritesModelCardAndPlots) {

@@ -170,6 +170,7 @@ TEST(SynthTool, WritesMarkersCurvesAndReport) {
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("happy"), std::string::npos) << r.err;
   EXPECT_FALSE(std::filesystem::exists(dir.path() / "out2"));
+  EXPECT_FALSE(std::filesystem::exists(dir.path() / "out2.partial"));
 }
 
 }  // namespace
