@@ -140,4 +140,27 @@ Eigen::MatrixXd ExpressionDisplacements(const learn::ExpressionSpace& space,
   return out;
 }
 
+Eigen::MatrixXd BlendshapeWeights(const learn::RbfModel& rbf,
+                                  const std::vector<std::string>& markers,
+                                  const Eigen::MatrixXd& markers_mm) {
+  std::vector<Eigen::Index> rows;
+  for (const auto& label : rbf.markers) {
+    auto it = std::find(markers.begin(), markers.end(), label);
+    if (it == markers.end()) {
+      throw Error("blendshape mapping: the RBF model needs marker " + label +
+                  ", which the synthesis does not have");
+    }
+    rows.push_back(3 * (it - markers.begin()));
+  }
+  Eigen::MatrixXd out(static_cast<Eigen::Index>(rbf.blendshapes.size()), markers_mm.cols());
+  Eigen::VectorXd x(static_cast<Eigen::Index>(3 * rows.size()));
+  for (Eigen::Index f = 0; f < markers_mm.cols(); ++f) {
+    for (size_t m = 0; m < rows.size(); ++m) {
+      x.segment<3>(static_cast<Eigen::Index>(3 * m)) = markers_mm.block<3, 1>(rows[m], f);
+    }
+    out.col(f) = rbf.PredictMarkers(x);
+  }
+  return out;
+}
+
 }  // namespace facemo::synth

@@ -13,6 +13,7 @@
 #include "learn/coarticulation.h"
 #include "learn/expression_space.h"
 #include "learn/key_visemes.h"
+#include "learn/rbf.h"
 
 namespace facemo::synth {
 
@@ -53,5 +54,12 @@ Eigen::MatrixXd ExpressionDisplacements(const learn::ExpressionSpace& space,
                                         const std::vector<std::string>& markers, int64_t frames,
                                         const PatchOptions& options, PatchStats* stats = nullptr,
                                         Eigen::MatrixXd* curve = nullptr);
+
+// Blendshape weights (outputs x frames, in [0, 1]) of marker trajectories through an RBF model
+// (paper Sec. VI-C). The model's markers are looked up by label in `markers`; throws
+// facemo::Error naming a marker the synthesis does not have.
+Eigen::MatrixXd BlendshapeWeights(const learn::RbfModel& rbf,
+                                  const std::vector<std::string>& markers,
+                                  const Eigen::MatrixXd& markers_mm);
 
 }  // namespace facemo::synth

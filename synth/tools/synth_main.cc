@@ -126,6 +126,8 @@ int main(int argc, char** argv) {
   app.add_option("--patch", po.patch, "patch size, samples")->capture_default_str();
   app.add_option("--boundary", po.boundary, "boundary zone, samples")->capture_default_str();
   app.add_option("--tolerance", po.tolerance, "patch tolerance (relative)")->capture_default_str();
+  std::string rbf_path;
+  app.add_option("--rbf", rbf_path, "rbf.json (facemo-learn rbf): also write blendshape weights");
   app.add_option("-o,--out", out, "output folder to create")->required();
 
   return cli.Run(argc, argv, [&] {
@@ -190,6 +192,21 @@ int main(int argc, char** argv) {
       csv << "\n";
     }
     WriteTextFileAtomically(partial / "curves.csv", csv.str());
+    // weights.csv: one column per blendshape of the RBF model, in [0, 1].
+    if (!rbf_path.empty()) {
+      const auto rbf = learn::RbfModel::Read(rbf_path);
+      const Eigen::MatrixXd w = synth::BlendshapeWeights(rbf, keys.markers, motion);
+      std::ostringstream wc;
+      wc << "time_s";
+      for (const auto& b : rbf.blendshapes) wc << "," << b;
+      wc << "\n";
+      for (int64_t f = 0; f < frames; ++f) {
+        wc << FormatFixed(f / rate, 6);
+        for (Eigen::Index b = 0; b < w.rows(); ++b) wc << "," << FormatFixed(w(b, f), 5);
+        wc << "\n";
+      }
+      WriteTextFileAtomically(partial / "weights.csv", wc.str());
+    }
     // Plot: lip aperture (UL - LL along the vertical of the head frame) with phone middles.
     const auto ul = std::find(keys.markers.begin(), keys.markers.end(), "UL");
     const auto ll = std::find(keys.markers.begin(), keys.markers.end(), "LL");
@@ -253,7 +270,10 @@ int main(int argc, char** argv) {
              << po.tolerance << "), the tolerance relaxed " << ps.relaxations << " times (largest "
              << FormatFixed(ps.max_tolerance, 3) << "), seed " << po.seed << ".\n";
     }
-    report << "\nFiles: synth.c3d (markers, head frame, mm), curves.csv, plots/synth.png.\n";
+    report << "\nFiles: synth.c3d (markers, head frame, mm), curves.csv"
+           << (rbf_path.empty() ? ""
+                                : ", weights.csv (blendshape weights through " + rbf_path + ")")
+           << ", plots/synth.png.\n";
     WriteTextFileAtomically(partial / "report.md", report.str());
     if (fs::exists(out)) fs::remove(out);
     fs::rename(partial, out);

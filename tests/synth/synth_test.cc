@@ -126,6 +126,89 @@ TEST(Speech, HeldOutSentencesCloseTheLipsOnBilabials) {
   EXPECT_LT(rmse, 3.0) << "RMSE per marker over the whole face, mm";
 }
 
+// Blendshape weights: an RBF fitted on performer frames whose "artist" weights are known functions
+// of the lip opening and the mouth width must reproduce them on synthesised motion.
+TEST(Speech, BlendshapeWeightsFollowTheLips) {
+  const Models& m = LearnedModels();
+  const auto& labels = m.visemes.markers;
+  auto index = [&](const char* l) {
+    return static_cast<Eigen::Index>(std::find(labels.begin(), labels.end(), l) - labels.begin());
+  };
+  const Eigen::Index ul = index("UL"), ll = index("LL"), lcl = index("LCL"), lcr = index("LCR");
+  auto opening = [&](const Eigen::VectorXd& x) {
+    return (x.segment<3>(3 * ul) - x.segment<3>(3 * ll)).norm();
+  };
+  auto width = [&](const Eigen::VectorXd& x) {
+    return (x.segment<3>(3 * lcl) - x.segment<3>(3 * lcr)).norm();
+  };
+  // Pairs: the phone middles of the held-out takes' first three sentences.
+  std::vector<Eigen::VectorXd> frames;
+  for (size_t t = 0; t < 3; ++t) {
+    const auto& take = m.held_out[t];
+    for (const auto& p : take.phones) {
+      const int64_t f = std::llround((p.start_s + p.end_s) / 2 * take.rate_hz);
+      if (f < take.frames.cols() && take.valid[static_cast<size_t>(f)]) {
+        frames.push_back(take.frames.col(f));
+      }
+    }
+  }
+  ASSERT_GT(frames.size(), 40u);
+  double omin = 1e9, omax = -1e9, wmin = 1e9, wmax = -1e9;
+  for (const auto& x : frames) {
+    omin = std::min(omin, opening(x)), omax = std::max(omax, opening(x));
+    wmin = std::min(wmin, width(x)), wmax = std::max(wmax, width(x));
+  }
+  auto artist = [&](const Eigen::VectorXd& x) {
+    return Eigen::Vector2d(std::clamp((opening(x) - omin) / (omax - omin), 0.0, 1.0),
+                           std::clamp((width(x) - wmin) / (wmax - wmin), 0.0, 1.0));
+  };
+  learn::RbfModel rbf;
+  // Inputs: the lip markers through the co-articulation model's PCA.
+  rbf.markers = m.coart.lip_markers.empty() ? learn::DefaultLipMarkers() : m.coart.lip_markers;
+  rbf.pca_mean = m.coart.pca.mean;
+  rbf.pca_components = m.coart.pca.components;
+  auto lips = [&](const Eigen::VectorXd& x) {
+    Eigen::VectorXd v(static_cast<Eigen::Index>(3 * rbf.markers.size()));
+    for (size_t k = 0; k < rbf.markers.size(); ++k) {
+      v.segment<3>(static_cast<Eigen::Index>(3 * k)) =
+          x.segment<3>(3 * index(rbf.markers[k].c_str()));
+    }
+    return v;
+  };
+  Eigen::MatrixXd in(rbf.pca_components.cols(), static_cast<Eigen::Index>(frames.size()));
+  Eigen::MatrixXd outw(static_cast<Eigen::Index>(frames.size()), 2);
+  for (size_t i = 0; i < frames.size(); ++i) {
+    in.col(static_cast<Eigen::Index>(i)) =
+        rbf.pca_components.transpose() * (lips(frames[i]) - rbf.pca_mean);
+    outw.row(static_cast<Eigen::Index>(i)) = artist(frames[i]).transpose();
+  }
+  learn::RbfModel fitted = learn::FitRbf(in, outw);
+  fitted.markers = rbf.markers;
+  fitted.pca_mean = rbf.pca_mean;
+  fitted.pca_components = rbf.pca_components;
+  fitted.blendshapes = {"jawOpen", "mouthWide"};
+  // Synthesised motion of the other two held-out sentences.
+  for (size_t t = 3; t < 5; ++t) {
+    const auto& take = m.held_out[t];
+    const auto r =
+        SynthesizeSpeech(m.coart, m.visemes, take.phones, take.rate_hz, take.frames.cols());
+    const Eigen::MatrixXd w = BlendshapeWeights(fitted, labels, r.markers_mm);
+    EXPECT_GE(w.minCoeff(), 0.0);
+    EXPECT_LE(w.maxCoeff(), 1.0);
+    // Correlation of predicted jawOpen with the artist's rule applied to the synthesised markers.
+    Eigen::VectorXd a(w.cols()), b(w.cols());
+    for (Eigen::Index f = 0; f < w.cols(); ++f) {
+      a(f) = w(0, f);
+      b(f) = artist(r.markers_mm.col(f))(0);
+    }
+    const Eigen::VectorXd ac = a.array() - a.mean(), bc = b.array() - b.mean();
+    EXPECT_GT(ac.dot(bc) / (ac.norm() * bc.norm()), 0.9) << take.name;
+  }
+  std::vector<std::string> no_lips = labels;
+  no_lips[static_cast<size_t>(ul)] = "X";
+  EXPECT_THROW(BlendshapeWeights(fitted, no_lips, Eigen::MatrixXd::Zero(3 * 36, 2)), Error);
+}
+
 TEST(SynthTool, WritesMarkersCurvesAndReport) {
   ScratchDir dir;
   const auto session = std::string(FACEMO_LEARN_SESSION);
