@@ -82,8 +82,8 @@ void KeyVisemes::Write(const std::filesystem::path& path) const {
   j["version"] = 1;
   j["markers"] = markers;
   j["table"] = FormatVisemeTable(table);
-  j["neutral_mean_mm"] = std::vector<double>(neutral_mean_mm.data(),
-                                             neutral_mean_mm.data() + neutral_mean_mm.size());
+  j["neutral_mean_mm"] =
+      std::vector<double>(neutral_mean_mm.data(), neutral_mean_mm.data() + neutral_mean_mm.size());
   nlohmann::ordered_json v = nlohmann::ordered_json::object();
   for (const auto& [cls, k] : visemes) {
     v[cls] = {
