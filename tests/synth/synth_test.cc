@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <sstream>
 
 #include "core/c3d.h"
 #include "core/error.h"
@@ -235,9 +236,41 @@ TEST(SynthTool, WritesMarkersCurvesAndReport) {
                                          "-o",
                                          out.string()};
   args.insert(args.end(), more.begin(), more.end());
+  // An RBF model on the lip markers (weights: the first PCA coefficient, squashed to 0..1).
+  const Models& models = LearnedModels();
+  {
+    const auto& pca = models.coart.pca;
+    Eigen::MatrixXd in(pca.components.cols(), 30), w(30, 1);
+    for (int i = 0; i < 30; ++i) {
+      in.col(i) = Eigen::VectorXd::Constant(pca.components.cols(), 0.0);
+      in(0, i) = -6 + 0.4 * i;
+      w(i, 0) = 1 / (1 + std::exp(-in(0, i)));
+    }
+    learn::RbfModel rbf = learn::FitRbf(in, w);
+    rbf.markers = learn::DefaultLipMarkers();
+    rbf.pca_mean = pca.mean;
+    rbf.pca_components = pca.components;
+    rbf.blendshapes = {"jawOpen"};
+    rbf.Write(dir.path() / "rbf.json");
+  }
+  args.insert(args.end() - 2, {"--rbf", (dir.path() / "rbf.json").string()});
   r = facemo::testing::RunFacemo("synth", args);
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const C3dFile c3d = ReadC3d(out / "synth.c3d");
+  {
+    std::istringstream weights(facemo::testing::ReadFileBytes(out / "weights.csv"));
+    std::string line;
+    std::getline(weights, line);
+    EXPECT_EQ(line, "time_s,jawOpen");
+    int64_t rows = 0;
+    while (std::getline(weights, line)) {
+      const double v = std::stod(line.substr(line.find(',') + 1));
+      EXPECT_GE(v, 0.0);
+      EXPECT_LE(v, 1.0);
+      ++rows;
+    }
+    EXPECT_EQ(rows, c3d.points.frame_count);
+  }
   EXPECT_EQ(c3d.points.marker_count(), 36);
   EXPECT_NEAR(c3d.points.rate_hz, 120.0, 1e-9);
   EXPECT_EQ(c3d.points.GapFraction(), 0.0);
@@ -248,7 +281,7 @@ TEST(SynthTool, WritesMarkersCurvesAndReport) {
   r = facemo::testing::RunFacemo("synth", args);
   EXPECT_EQ(r.exit_code, 2);
   args.back() = (dir.path() / "out2").string();
-  args[args.size() - 3] = "bored";
+  *(std::find(args.begin(), args.end(), "--expression") + 1) = "bored";
   r = facemo::testing::RunFacemo("synth", args);
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("happy"), std::string::npos) << r.err;
