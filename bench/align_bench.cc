@@ -3,27 +3,17 @@
 // MODE: "facemo" (defaults: free-loop confidences, two threads), "facemo-2grids" (two frame
 // grids averaged) or "plain"
 // (pocketsphinx's phone grammar alone: one grid, no confidences, one thread), the baseline.
-#include <sys/resource.h>
 
 #include <chrono>
 #include <cstdio>
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "bench/bench_util.h"
 #include "core/take.h"
 #include "preprocess/align.h"
 #include "preprocess/align_eval.h"
 #include "preprocess/decode.h"
-
-namespace {
-
-double PeakRssMiB() {
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
-  return static_cast<double>(u.ru_maxrss) / 1024.0;
-}
-
-}  // namespace
 
 int main(int argc, char** argv) {
   using namespace facemo;
@@ -78,7 +68,7 @@ int main(int argc, char** argv) {
                             {"x_real_time", audio_s / seconds},
                             {"mean_abs_ms", e.mean_abs_ms},
                             {"within_20ms", e.within_20ms},
-                            {"peak_rss_mib", PeakRssMiB()}};
+                            {"peak_rss_mib", facemo::bench::PeakRssMiB()}};
   std::printf("%s\n", j.dump().c_str());
   return 0;
 }

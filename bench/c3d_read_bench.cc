@@ -5,7 +5,6 @@
 //   facemo-bench-c3d read FILE                                   facemo::ReadC3d
 // Each mode prints one JSON line: seconds, MB/s and the process's peak RSS. bench/run drives it,
 // one process per measurement so that peak memory belongs to that measurement alone.
-#include <sys/resource.h>
 
 #include <chrono>
 #include <cstdio>
@@ -16,17 +15,12 @@
 
 #include <nlohmann/json.hpp>
 
+#include "bench/bench_util.h"
 #include "core/c3d.h"
 #include "core/cli.h"
 #include "core/error.h"
 
 namespace {
-
-double PeakRssMiB() {
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
-  return static_cast<double>(u.ru_maxrss) / 1024.0;  // ru_maxrss is KiB on Linux
-}
 
 void Generate(const std::string& path, int markers, int64_t frames) {
   facemo::C3dFile f;
@@ -90,7 +84,7 @@ int main(int argc, char** argv) {
                         {"file_mb", mb},
                         {"seconds", seconds},
                         {"mb_per_s", mb / seconds},
-                        {"peak_rss_mib", PeakRssMiB()},
+                        {"peak_rss_mib", facemo::bench::PeakRssMiB()},
                         {"checksum", checksum}};
     std::cout << j.dump() << std::endl;
   });

@@ -2,12 +2,12 @@
 // space and the key visemes from an aligned session and prints one JSON line per step with its
 // time and the process's peak RSS; the baseline is the same PCA by a full SVD (Eigen's BDCSVD)
 // beside the EM-PCA the paper uses, on the pooled expression signals (the largest matrix).
-#include <sys/resource.h>
 
 #include <chrono>
 #include <cstdio>
 #include <nlohmann/json.hpp>
 
+#include "bench/bench_util.h"
 #include "core/take.h"
 #include "core/visemes.h"
 #include "learn/coarticulation.h"
@@ -15,12 +15,6 @@
 #include "learn/key_visemes.h"
 
 namespace {
-
-double PeakRssMiB() {
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
-  return static_cast<double>(u.ru_maxrss) / 1024.0;
-}
 
 template <typename Fn>
 double Seconds(Fn&& fn) {
@@ -96,7 +90,7 @@ int main(int argc, char** argv) {
       {"em_pca_s", em_s},
       {"svd_pca_s", svd_s},
       {"em_svd_explained_diff", std::abs(em.explained() - svd.explained())},
-      {"peak_rss_mib", PeakRssMiB()}};
+      {"peak_rss_mib", facemo::bench::PeakRssMiB()}};
   std::printf("%s\n", j.dump().c_str());
   return 0;
 }

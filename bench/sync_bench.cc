@@ -3,7 +3,6 @@
 // baseline: one plain full-rate FFT cross-correlation (no PHAT, no coarse-to-fine).
 //   facemo-bench-sync sync|baseline [--minutes M]
 // One JSON line per run: seconds, samples/s, the error against the truth, peak RSS.
-#include <sys/resource.h>
 
 #include <chrono>
 #include <cmath>
@@ -13,19 +12,10 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 
+#include "bench/bench_util.h"
 #include "core/cli.h"
 #include "fixtures/performer/media.h"
 #include "preprocess/sync.h"
-
-namespace {
-
-double PeakRssMiB() {
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
-  return static_cast<double>(u.ru_maxrss) / 1024.0;
-}
-
-}  // namespace
 
 int main(int argc, char** argv) {
   facemo::Cli cli("bench-sync", "facemo-sync benchmark (see bench/run).");
@@ -85,7 +75,7 @@ int main(int argc, char** argv) {
                         {"audio_seconds_per_second", minutes * 60 / seconds},
                         {"offset_error_samples", (offset - offset_s) * fs},
                         {"drift_error_ppm", mode == "sync" ? drift - true_drift : 0.0},
-                        {"peak_rss_mib", PeakRssMiB()}};
+                        {"peak_rss_mib", facemo::bench::PeakRssMiB()}};
     std::cout << j.dump() << std::endl;
   });
 }

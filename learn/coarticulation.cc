@@ -10,6 +10,7 @@
 #include "core/error.h"
 #include "core/json_io.h"
 #include "core/take.h"
+#include "learn/model_json.h"
 #include "learn/nnls.h"
 
 namespace facemo::learn {
@@ -118,23 +119,6 @@ double HeldOutError(const Collected& c, const std::vector<Eigen::VectorXd>& coef
   return e;
 }
 
-nlohmann::ordered_json ToJson(const Eigen::VectorXd& v) {
-  return nlohmann::ordered_json(std::vector<double>(v.data(), v.data() + v.size()));
-}
-
-Eigen::VectorXd VectorFrom(const nlohmann::json& j, const std::string& what, Eigen::Index size) {
-  if (!j.is_array() || (size >= 0 && static_cast<Eigen::Index>(j.size()) != size)) {
-    throw Error(what + ": expected an array of " + std::to_string(size) + " numbers");
-  }
-  Eigen::VectorXd v(static_cast<Eigen::Index>(j.size()));
-  for (size_t i = 0; i < j.size(); ++i) {
-    if (!j[i].is_number()) throw Error(what + ": expected numbers");
-    v(static_cast<Eigen::Index>(i)) = j[i].get<double>();
-    if (!std::isfinite(v(static_cast<Eigen::Index>(i)))) throw Error(what + ": not finite");
-  }
-  return v;
-}
-
 }  // namespace
 
 std::vector<std::string> DefaultLipMarkers() {
@@ -153,8 +137,15 @@ double RationalBlend(double t, double lambda, int n) {
 }
 
 LipTake ReadLipTake(const std::filesystem::path& folder, const std::vector<std::string>& markers) {
+  const Take take = WithContext("take " + folder.string(), [&] {
+    return ReadTakeFolder(folder, {.verify_checksums = true, .read_audio = false});
+  });
+  return LipTakeFromTake(take, folder, markers);
+}
+
+LipTake LipTakeFromTake(const Take& take, const std::filesystem::path& folder,
+                        const std::vector<std::string>& markers) {
   return WithContext("take " + folder.string(), [&] {
-    const Take take = ReadTakeFolder(folder, {.verify_checksums = true, .read_audio = false});
     LipTake t;
     t.name = folder.filename().string();
     t.sentence = take.manifest.sentence;
@@ -515,24 +506,14 @@ void CoarticulationModel::Write(const std::filesystem::path& path) const {
   j["lip_markers"] = lip_markers;
   j["neutral_takes"] = neutral_takes;
   j["frames"] = frames;
-  nlohmann::ordered_json p;
-  p["mean"] = ToJson(pca.mean);
-  p["components"] = nlohmann::ordered_json::array();
-  for (Eigen::Index c = 0; c < pca.components.cols(); ++c) {
-    p["components"].push_back(ToJson(pca.components.col(c)));
-  }
-  p["variances"] = ToJson(pca.variances);
-  p["total_variance"] = pca.total_variance;
-  p["explained"] = pca.explained();
-  p["iterations"] = pca.iterations;
-  j["pca"] = p;
+  j["pca"] = PcaToJson(pca);
   j["degree"] = selection.chosen_degree;
   j["lambda"] = selection.chosen_lambda;
   j["blend"] = {{"lambda", blend_lambda}, {"n", blend_n}};
   j["min_instances"] = {{"diphone", min_instances_diphone}, {"triphone", min_instances_triphone}};
   nlohmann::ordered_json s = nlohmann::ordered_json::object();
   for (const auto& [phone, sample] : samples) {
-    s[phone] = {{"mean", ToJson(sample.mean)}, {"count", sample.count}};
+    s[phone] = {{"mean", VectorToJson(sample.mean)}, {"count", sample.count}};
   }
   j["phone_samples"] = s;
   auto models = [](const std::map<std::string, CurveModel>& m) {
@@ -545,7 +526,7 @@ void CoarticulationModel::Write(const std::filesystem::path& path) const {
       cj["weight_rmse"] = c.weight_rmse;
       cj["frame_rmse"] = c.frame_rmse;
       cj["curves"] = nlohmann::ordered_json::array();
-      for (const auto& coef : c.coefficients) cj["curves"].push_back(ToJson(coef));
+      for (const auto& coef : c.coefficients) cj["curves"].push_back(VectorToJson(coef));
       a.push_back(cj);
     }
     return a;
@@ -569,22 +550,9 @@ CoarticulationModel CoarticulationModel::Read(const std::filesystem::path& path)
     for (const auto& l : f.Array("lip_markers")) m.lip_markers.push_back(l.get<std::string>());
     m.neutral_takes = static_cast<int>(f.Integer("neutral_takes", 0));
     m.frames = static_cast<int>(f.Integer("frames", 0));
-    const JsonFields p = f.Object("pca");
     const Eigen::Index d = static_cast<Eigen::Index>(3 * m.lip_markers.size());
-    m.pca.mean = VectorFrom(p.json().at("mean"), "pca.mean", d);
-    const auto& comps = p.Array("components");
-    if (comps.empty() || comps.size() > static_cast<size_t>(d)) {
-      throw Error("pca.components: expected 1 to " + std::to_string(d) + " components");
-    }
-    m.pca.components.resize(d, static_cast<Eigen::Index>(comps.size()));
-    for (size_t c = 0; c < comps.size(); ++c) {
-      m.pca.components.col(static_cast<Eigen::Index>(c)) =
-          VectorFrom(comps[c], "pca.components", d);
-    }
+    m.pca = PcaFromJson(f.Object("pca").json(), path.string(), d);
     const Eigen::Index k = m.pca.components.cols();
-    m.pca.variances = VectorFrom(p.json().at("variances"), "pca.variances", k);
-    m.pca.total_variance = p.Number("total_variance");
-    m.pca.iterations = static_cast<int>(p.Integer("iterations", 0));
     m.selection.chosen_degree = static_cast<int>(f.Integer("degree"));
     m.selection.chosen_lambda = f.Number("lambda");
     if (m.selection.chosen_degree < 0 || m.selection.chosen_degree > 20) {
@@ -599,7 +567,7 @@ CoarticulationModel CoarticulationModel::Read(const std::filesystem::path& path)
       m.min_instances_triphone = static_cast<int>(mi.Integer("triphone", 1));
     }
     for (const auto& [phone, s] : f.Object("phone_samples").json().items()) {
-      m.samples[phone] = {VectorFrom(s.at("mean"), "phone_samples." + phone, k),
+      m.samples[phone] = {VectorFromJson(s.at("mean"), path.string(), "phone_samples." + phone, k),
                           s.value("count", 0)};
     }
     auto models = [&](const char* name, size_t len, std::map<std::string, CurveModel>& out) {
@@ -619,8 +587,9 @@ CoarticulationModel CoarticulationModel::Read(const std::filesystem::path& path)
                       std::to_string(len) + " curves");
         }
         for (const auto& cv : curves) {
-          c.coefficients.push_back(VectorFrom(cv, std::string(name) + " " + Join(c.phones),
-                                              m.selection.chosen_degree + 1));
+          c.coefficients.push_back(VectorFromJson(cv, path.string(),
+                                                  std::string(name) + " " + Join(c.phones),
+                                                  m.selection.chosen_degree + 1));
         }
         out[Join(c.phones)] = std::move(c);
       }

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "core/labels.h"
+#include "core/take.h"
 #include "learn/em_pca.h"
 
 namespace facemo::learn {
@@ -36,6 +37,9 @@ std::vector<std::string> DefaultLipMarkers();
 // Reads a preprocessed take folder: take.c3d and its "phones" attachment (facemo-align's
 // phones.lab). Throws facemo::Error naming the take and what is missing.
 LipTake ReadLipTake(const std::filesystem::path& take, const std::vector<std::string>& markers);
+// The same from a take already read from `folder` (its phones file is read from there).
+LipTake LipTakeFromTake(const Take& take, const std::filesystem::path& folder,
+                        const std::vector<std::string>& markers);
 
 struct CoartOptions {
   int dimensions = 5;

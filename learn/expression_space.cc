@@ -12,6 +12,7 @@
 #include "core/json_io.h"
 #include "core/take.h"
 #include "learn/coarticulation.h"
+#include "learn/model_json.h"
 
 namespace facemo::learn {
 namespace {
@@ -45,13 +46,20 @@ std::vector<std::string> DefaultExcludedMarkers() {
 
 FaceTake ReadFaceTake(const std::filesystem::path& folder,
                       const std::vector<std::string>& exclude) {
-  const Take take = ReadTakeFolder(folder, {.verify_checksums = false, .read_audio = false});
+  const Take take = WithContext("take " + folder.string(), [&] {
+    return ReadTakeFolder(folder, {.verify_checksums = true, .read_audio = false});
+  });
+  return FaceTakeFromTake(take, folder, exclude);
+}
+
+FaceTake FaceTakeFromTake(const Take& take, const std::filesystem::path& folder,
+                          const std::vector<std::string>& exclude) {
   std::vector<std::string> markers;
   for (const auto& l : take.markers.labels) {
     if (std::find(exclude.begin(), exclude.end(), l) == exclude.end()) markers.push_back(l);
   }
-  // The lip-take reader selects markers, checks the take and reads its phones.
-  LipTake t = ReadLipTake(folder, markers);
+  // The lip-take builder selects the markers, checks the take and reads its phones.
+  LipTake t = LipTakeFromTake(take, folder, markers);
   FaceTake f;
   f.name = t.name;
   f.sentence = t.sentence;
@@ -269,20 +277,7 @@ void ExpressionSpace::Write(const std::filesystem::path& path) const {
   j["version"] = 1;
   j["markers"] = markers;
   j["rate_hz"] = rate_hz;
-  auto vec = [](const Eigen::VectorXd& v) {
-    return nlohmann::ordered_json(std::vector<double>(v.data(), v.data() + v.size()));
-  };
-  nlohmann::ordered_json p;
-  p["mean"] = vec(pca.mean);
-  p["components"] = nlohmann::ordered_json::array();
-  for (Eigen::Index c = 0; c < pca.components.cols(); ++c) {
-    p["components"].push_back(vec(pca.components.col(c)));
-  }
-  p["variances"] = vec(pca.variances);
-  p["total_variance"] = pca.total_variance;
-  p["explained"] = pca.explained();
-  p["iterations"] = pca.iterations;
-  j["pca"] = p;
+  j["pca"] = PcaToJson(pca);
   nlohmann::ordered_json ex = nlohmann::ordered_json::object();
   for (const auto& [name, curves] : expressions) {
     nlohmann::ordered_json a = nlohmann::ordered_json::array();
@@ -292,7 +287,7 @@ void ExpressionSpace::Write(const std::filesystem::path& path) const {
         if (!c.coefficients.col(f).allFinite()) {
           frames.push_back(nullptr);  // unknown frame
         } else {
-          frames.push_back(vec(c.coefficients.col(f)));
+          frames.push_back(VectorToJson(c.coefficients.col(f)));
         }
       }
       a.push_back({{"take", c.take}, {"frames", frames}});
@@ -305,7 +300,7 @@ void ExpressionSpace::Write(const std::filesystem::path& path) const {
   sep["fisher_ratio"] = separation.fisher_ratio;
   sep["sentences"] = separation.sentences;
   nlohmann::ordered_json means = nlohmann::ordered_json::object();
-  for (const auto& [name, m] : separation.means) means[name] = vec(m);
+  for (const auto& [name, m] : separation.means) means[name] = VectorToJson(m);
   sep["means"] = means;
   j["separation"] = sep;
   j["skipped"] = skipped;
@@ -324,33 +319,8 @@ ExpressionSpace ExpressionSpace::Read(const std::filesystem::path& path) {
       ThrowFieldError(path.string(), "rate_hz", "a frame rate", std::to_string(s.rate_hz));
     }
     const Eigen::Index d = static_cast<Eigen::Index>(3 * s.markers.size());
-    auto vec = [&](const nlohmann::json& a, const std::string& what, Eigen::Index n) {
-      if (!a.is_array() || static_cast<Eigen::Index>(a.size()) != n) {
-        ThrowFieldError(path.string(), what, std::to_string(n) + " numbers",
-                        a.dump().substr(0, 40));
-      }
-      Eigen::VectorXd v(n);
-      for (Eigen::Index i = 0; i < n; ++i) {
-        if (!a[static_cast<size_t>(i)].is_number())
-          ThrowFieldError(path.string(), what, "numbers", "?");
-        v(i) = a[static_cast<size_t>(i)].get<double>();
-      }
-      if (!v.allFinite()) ThrowFieldError(path.string(), what, "finite numbers", "NaN or inf");
-      return v;
-    };
-    const JsonFields p = f.Object("pca");
-    s.pca.mean = vec(p.json().at("mean"), "pca.mean", d);
-    const auto& comps = p.Array("components");
-    if (comps.empty() || static_cast<Eigen::Index>(comps.size()) > d) {
-      ThrowFieldError(path.string(), "pca.components", "1 to " + std::to_string(d),
-                      std::to_string(comps.size()));
-    }
-    const Eigen::Index k = static_cast<Eigen::Index>(comps.size());
-    s.pca.components.resize(d, k);
-    for (Eigen::Index c = 0; c < k; ++c)
-      s.pca.components.col(c) = vec(comps[static_cast<size_t>(c)], "pca.components", d);
-    s.pca.variances = vec(p.json().at("variances"), "pca.variances", k);
-    s.pca.total_variance = p.Number("total_variance");
+    s.pca = PcaFromJson(f.Object("pca").json(), path.string(), d);
+    const Eigen::Index k = s.pca.components.cols();
     for (const auto& [name, curves] : f.Object("expressions").json().items()) {
       for (const auto& c : curves) {
         ExpressionCurve curve;
@@ -361,7 +331,7 @@ ExpressionSpace ExpressionSpace::Read(const std::filesystem::path& path) {
         for (size_t i = 0; i < frames.size(); ++i) {
           if (frames[i].is_null()) continue;
           curve.coefficients.col(static_cast<Eigen::Index>(i)) =
-              vec(frames[i], "expressions." + name, k);
+              VectorFromJson(frames[i], path.string(), "expressions." + name, k);
         }
         s.expressions[name].push_back(std::move(curve));
       }

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "core/labels.h"
+#include "core/take.h"
 #include "learn/em_pca.h"
 
 namespace facemo::learn {
@@ -33,6 +34,9 @@ std::vector<std::string> DefaultExcludedMarkers();
 
 // Reads a preprocessed, aligned take folder with every marker but `exclude`.
 FaceTake ReadFaceTake(const std::filesystem::path& take, const std::vector<std::string>& exclude);
+// The same from a take already read from `folder`.
+FaceTake FaceTakeFromTake(const Take& take, const std::filesystem::path& folder,
+                          const std::vector<std::string>& exclude);
 
 // Frame times of `neutral` mapped into `expressive` by the piecewise-linear warp through the
 // starts and ends of their non-pause phones, paired by the longest common subsequence (readings

@@ -12,6 +12,7 @@
 #include "core/error.h"
 #include "core/json_io.h"
 #include "core/numbers.h"
+#include "learn/model_json.h"
 
 namespace facemo::learn {
 namespace {
@@ -37,8 +38,6 @@ Eigen::MatrixXd Distances(const Eigen::MatrixXd& x) {
   }
   return d;
 }
-
-std::vector<double> ToVector(const Eigen::VectorXd& v) { return {v.data(), v.data() + v.size()}; }
 
 }  // namespace
 
@@ -223,22 +222,22 @@ void RbfModel::Write(const std::filesystem::path& path) const {
   j["version"] = 1;
   j["markers"] = markers;
   j["blendshapes"] = blendshapes;
-  j["pca"] = {{"mean_mm", ToVector(pca_mean)}, {"components", nlohmann::ordered_json::array()}};
+  j["pca"] = {{"mean_mm", VectorToJson(pca_mean)}, {"components", nlohmann::ordered_json::array()}};
   for (Eigen::Index c = 0; c < pca_components.cols(); ++c) {
-    j["pca"]["components"].push_back(ToVector(pca_components.col(c)));
+    j["pca"]["components"].push_back(VectorToJson(pca_components.col(c)));
   }
   j["kernel"] = RbfKernelName(kernel);
   j["scale"] = scale;
   j["lambda"] = lambda;
   j["loo_rmse"] = loo_rmse;
-  j["output_mean"] = ToVector(output_mean);
+  j["output_mean"] = VectorToJson(output_mean);
   j["centers"] = nlohmann::ordered_json::array();
   for (Eigen::Index i = 0; i < centers.cols(); ++i) {
-    j["centers"].push_back(ToVector(centers.col(i)));
+    j["centers"].push_back(VectorToJson(centers.col(i)));
   }
   j["coefficients"] = nlohmann::ordered_json::array();
   for (Eigen::Index i = 0; i < coefficients.rows(); ++i) {
-    j["coefficients"].push_back(ToVector(coefficients.row(i).transpose()));
+    j["coefficients"].push_back(VectorToJson(coefficients.row(i).transpose()));
   }
   j["candidates"] = nlohmann::ordered_json::array();
   for (const auto& c : candidates) {
@@ -260,14 +259,7 @@ RbfModel RbfModel::Read(const std::filesystem::path& path) {
     for (const auto& x : f.Array("blendshapes")) m.blendshapes.push_back(x.get<std::string>());
     const Eigen::Index d = static_cast<Eigen::Index>(3 * m.markers.size());
     auto vec = [&](const nlohmann::json& a, const std::string& what, Eigen::Index size) {
-      const auto v = a.get<std::vector<double>>();
-      if (static_cast<Eigen::Index>(v.size()) != size) {
-        ThrowFieldError(path.string(), what, std::to_string(size) + " numbers",
-                        std::to_string(v.size()));
-      }
-      Eigen::VectorXd out = Eigen::Map<const Eigen::VectorXd>(v.data(), size);
-      if (!out.allFinite()) ThrowFieldError(path.string(), what, "finite numbers", "NaN");
-      return out;
+      return VectorFromJson(a, path.string(), what, size);
     };
     const JsonFields pca = f.Object("pca");
     m.pca_mean = vec(pca.json().at("mean_mm"), "pca.mean_mm", d);

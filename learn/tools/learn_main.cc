@@ -390,9 +390,9 @@ int main(int argc, char** argv) {
           vis_table.empty() ? DefaultVisemeTable() : ReadVisemeTable(vis_table);
       std::vector<FaceTake> takes;
       for (const auto& f : ListTakeFolders(vis_session)) {
-        const Take t = ReadTakeFolder(f, {.verify_checksums = false, .read_audio = false});
+        const Take t = ReadTakeFolder(f, {.verify_checksums = true, .read_audio = false});
         if (t.manifest.expression == "neutral" || t.manifest.expression.empty()) {
-          takes.push_back(ReadFaceTake(f, {}));
+          takes.push_back(FaceTakeFromTake(t, f, {}));
         }
       }
       const KeyVisemes kv = ExtractKeyVisemes(takes, table);
@@ -470,9 +470,9 @@ int main(int argc, char** argv) {
       std::vector<LipTake> neutral;
       cli.progress().Begin("read takes", static_cast<int64_t>(folders.size()));
       for (const auto& f : folders) {
-        const Take t = ReadTakeFolder(f, {.verify_checksums = false, .read_audio = false});
+        const Take t = ReadTakeFolder(f, {.verify_checksums = true, .read_audio = false});
         if (t.manifest.expression == "neutral" || t.manifest.expression.empty()) {
-          neutral.push_back(ReadLipTake(f, lips));
+          neutral.push_back(LipTakeFromTake(t, f, lips));
         }
         cli.progress().Advance();
       }
