@@ -29,12 +29,11 @@ constexpr const char* kPauseModel = "SIL";
 
 constexpr double kWindowS = 0.025625;  // the model's -wlen
 
-// One recognised unit of one decode: its label and first/last frame (inclusive), acoustic score.
+// One recognised unit of one decode: its label and first/last frame (inclusive).
 struct Segment {
   std::string label;
   int first_frame = 0;
   int last_frame = 0;
-  double acoustic_ln = 0.0;  // natural log
 };
 
 // The path through the transcript that the first pass chose: one pronunciation per word and
@@ -91,16 +90,12 @@ struct Aligner::Decoder {
 
   std::vector<Segment> Collect() {
     std::vector<Segment> segs;
-    logmath_t* lmath = ps_get_logmath(ps);
     for (ps_seg_t* s = ps_seg_iter(ps); s != nullptr; s = ps_seg_next(s)) {
       const char* word = ps_seg_word(s);
       if (word == nullptr || word[0] == '(') continue;  // "(NULL)": a null transition
       Segment seg;
       seg.label = word;
       ps_seg_frames(s, &seg.first_frame, &seg.last_frame);
-      int32 ascr = 0, lscr = 0, lback = 0;
-      ps_seg_prob(s, &ascr, &lscr, &lback);
-      seg.acoustic_ln = logmath_log_to_ln(lmath, ascr);
       segs.push_back(std::move(seg));
     }
     return segs;

@@ -81,9 +81,9 @@ void Report(const fs::path& what, const Alignment& a) {
 }
 
 // Aligns a take folder into a derived take with phones.lab, words.lab, alignment.TextGrid and
-// alignment.json attached.
-void AlignTake(Aligner& aligner, const fs::path& in, const fs::path& out, const std::string& text) {
-  WithContext("take " + in.string(), [&] {
+// alignment.json attached. Returns whether the alignment has low confidence.
+bool AlignTake(Aligner& aligner, const fs::path& in, const fs::path& out, const std::string& text) {
+  return WithContext("take " + in.string(), [&] {
     Take take = ReadTakeFolder(in);
     if (!take.audio) throw Error(in.string() + ": the take has no audio (take.wav)");
     const std::string transcript = text.empty() ? take.manifest.sentence : text;
@@ -107,6 +107,7 @@ void AlignTake(Aligner& aligner, const fs::path& in, const fs::path& out, const 
     take.attachments["alignment_textgrid"] = "alignment.TextGrid";
     take.attachments["alignment"] = "alignment.json";
     WriteDerivedTakeFolder(in, out, take);
+    return a.low_confidence;
   });
 }
 
@@ -297,7 +298,7 @@ int main(int argc, char** argv) {
       low = a.low_confidence;
       if (!json) std::printf("%s\n", grid.c_str());
     } else if (!take.empty()) {
-      AlignTake(aligner, take, output, text);
+      low = AlignTake(aligner, take, output, text);
       std::printf("%s\n", output.c_str());
     } else {
       if (!text.empty()) throw UsageError("--session takes each take's own sentence, not --text");
@@ -306,7 +307,7 @@ int main(int argc, char** argv) {
       fs::create_directories(output);
       cli.progress().Begin("align", static_cast<int64_t>(takes.size()));
       for (const auto& t : takes) {
-        AlignTake(aligner, t, fs::path(output) / t.filename(), "");
+        low |= AlignTake(aligner, t, fs::path(output) / t.filename(), "");
         cli.progress().Advance();
       }
       cli.progress().End();
