@@ -214,4 +214,14 @@ bool ProgramAvailable(const std::string& program) {
   return false;
 }
 
+std::string SiblingExecutable(const std::string& name) {
+  std::error_code ec;
+  const std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    const std::filesystem::path sibling = self.parent_path() / name;
+    if (std::filesystem::exists(sibling, ec)) return sibling.string();
+  }
+  return name;
+}
+
 }  // namespace facemo

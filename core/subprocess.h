@@ -46,4 +46,8 @@ class StreamingProcess {
 // True if `program` is found on PATH.
 bool ProgramAvailable(const std::string& program);
 
+// Another facemo executable: `name` in the folder of the running program when it is there
+// (build/bin, an install's bin), else `name` alone (looked up on PATH).
+std::string SiblingExecutable(const std::string& name);
+
 }  // namespace facemo

@@ -73,6 +73,25 @@ KeyVisemes ExtractKeyVisemes(const std::vector<FaceTake>& takes, const VisemeTab
     v.spread_mm = std::sqrt(sq / (v.samples * static_cast<double>(kv.markers.size())));
     kv.visemes[cls] = std::move(v);
   }
+  // Durations: pauses inside a sentence are "sil"; the leading and trailing silences of a take
+  // are how long the recording ran, not speech timing, and are left out.
+  std::map<std::string, std::vector<double>> durations;
+  for (const auto& t : takes) {
+    for (size_t i = 0; i < t.phones.size(); ++i) {
+      const auto& p = t.phones[i];
+      const bool sil = p.label == "sil" || p.label == "sp" || p.label.empty();
+      if (sil && (i == 0 || i + 1 == t.phones.size())) continue;
+      durations[sil ? "sil" : p.label].push_back(p.end_s - p.start_s);
+    }
+  }
+  for (const auto& [phone, d] : durations) {
+    KeyVisemes::Duration s;
+    s.count = static_cast<int>(d.size());
+    for (double x : d) s.mean_s += x / s.count;
+    for (double x : d) s.sd_s += (x - s.mean_s) * (x - s.mean_s) / s.count;
+    s.sd_s = std::sqrt(s.sd_s);
+    kv.durations[phone] = s;
+  }
   return kv;
 }
 
@@ -95,6 +114,10 @@ void KeyVisemes::Write(const std::filesystem::path& path) const {
   }
   j["visemes"] = v;
   j["unseen"] = unseen;
+  nlohmann::ordered_json dur = nlohmann::ordered_json::object();
+  for (const auto& [phone, d] : durations)
+    dur[phone] = {{"mean_s", d.mean_s}, {"sd_s", d.sd_s}, {"count", d.count}};
+  j["durations"] = dur;
   WriteTextFileAtomically(path, j.dump(1) + "\n");
 }
 
@@ -135,6 +158,18 @@ KeyVisemes KeyVisemes::Read(const std::filesystem::path& path) {
     kv.visemes[cls] = std::move(k);
   }
   for (const auto& u : f.Array("unseen")) kv.unseen.push_back(u.get<std::string>());
+  if (f.Has("durations")) {
+    const JsonFields durations = f.Object("durations");
+    for (const auto& [phone, v] : durations.json().items()) {
+      const JsonFields d = durations.Object(phone);
+      Duration x;
+      x.mean_s = d.Number("mean_s");
+      x.sd_s = d.Number("sd_s", 0.0);
+      x.count = static_cast<int>(d.Integer("count", 1));
+      if (!(x.mean_s > 0 && x.mean_s < 10)) d.Fail("mean_s", "a duration in (0, 10) s");
+      kv.durations[phone] = x;
+    }
+  }
   return kv;
 }
 

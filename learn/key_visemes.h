@@ -32,6 +32,14 @@ struct KeyVisemes {
   Eigen::VectorXd neutral_mean_mm;           // mean of every valid neutral frame (the origin
                                              // key shapes are offsets from in synthesis)
   std::vector<std::string> unseen;           // classes without samples
+  // Phone durations in the neutral takes (s), by ARPAbet phone and "sil": synthesis from text
+  // alone times its phones with them. Absent in files written before they were added.
+  struct Duration {
+    double mean_s = 0.0;
+    double sd_s = 0.0;
+    int count = 0;
+  };
+  std::map<std::string, Duration> durations;
 
   // The key shape of a phone (its class's mean); nullptr if its class was not seen.
   const KeyViseme* ForPhone(const std::string& phone) const;

@@ -55,4 +55,76 @@ Eigen::VectorXd Nnls(const Eigen::MatrixXd& a, const Eigen::VectorXd& b, int max
   return x;
 }
 
+Eigen::VectorXd BoundedLeastSquares(const Eigen::MatrixXd& h, const Eigen::VectorXd& g,
+                                    const Eigen::VectorXd& lo, const Eigen::VectorXd& hi,
+                                    const Eigen::VectorXd& x0, int* iterations) {
+  const Eigen::Index n = g.size();
+  // State of each variable: 0 free, -1 at lo, +1 at hi.
+  std::vector<int> state(static_cast<size_t>(n), 0);
+  Eigen::VectorXd x = lo.cwiseMax(0.0).cwiseMin(hi);
+  if (x0.size() == n) x = x0.cwiseMax(lo).cwiseMin(hi);
+  for (Eigen::Index j = 0; j < n; ++j) {
+    if (x(j) <= lo(j))
+      state[static_cast<size_t>(j)] = -1;
+    else if (x(j) >= hi(j))
+      state[static_cast<size_t>(j)] = 1;
+  }
+  const double tol = 1e-12 * std::max(1.0, h.diagonal().cwiseAbs().maxCoeff());
+  int it = 0;
+  const int max_it = 20 * static_cast<int>(n) + 20;
+  for (; it < max_it; ++it) {
+    // Solve for the free variables with the bound ones fixed.
+    std::vector<Eigen::Index> f;
+    for (Eigen::Index j = 0; j < n; ++j)
+      if (state[static_cast<size_t>(j)] == 0) f.push_back(j);
+    Eigen::VectorXd z = x;
+    if (!f.empty()) {
+      const auto nf = static_cast<Eigen::Index>(f.size());
+      Eigen::MatrixXd hff(nf, nf);
+      Eigen::VectorXd rhs(nf);
+      for (Eigen::Index a = 0; a < nf; ++a) {
+        rhs(a) = g(f[static_cast<size_t>(a)]);
+        for (Eigen::Index j = 0; j < n; ++j)
+          if (state[static_cast<size_t>(j)] != 0) rhs(a) -= h(f[static_cast<size_t>(a)], j) * x(j);
+        for (Eigen::Index b = 0; b < nf; ++b)
+          hff(a, b) = h(f[static_cast<size_t>(a)], f[static_cast<size_t>(b)]);
+      }
+      const Eigen::VectorXd zf = hff.ldlt().solve(rhs);
+      for (Eigen::Index a = 0; a < nf; ++a) z(f[static_cast<size_t>(a)]) = zf(a);
+    }
+    // Step towards z; stop at the first bound on the way.
+    double alpha = 1.0;
+    Eigen::Index blocking = -1;
+    for (Eigen::Index j : f) {
+      const double d = z(j) - x(j);
+      if (z(j) < lo(j) && d < 0) {
+        const double a = (lo(j) - x(j)) / d;
+        if (a < alpha) alpha = a, blocking = j;
+      } else if (z(j) > hi(j) && d > 0) {
+        const double a = (hi(j) - x(j)) / d;
+        if (a < alpha) alpha = a, blocking = j;
+      }
+    }
+    x += alpha * (z - x);
+    if (blocking >= 0) {
+      state[static_cast<size_t>(blocking)] = z(blocking) < lo(blocking) ? -1 : 1;
+      x(blocking) = state[static_cast<size_t>(blocking)] < 0 ? lo(blocking) : hi(blocking);
+      continue;
+    }
+    // At the minimum over the free set: free the bound variable whose multiplier is wrong.
+    const Eigen::VectorXd grad = h * x - g;
+    Eigen::Index worst = -1;
+    double worst_v = tol;
+    for (Eigen::Index j = 0; j < n; ++j) {
+      const int s = state[static_cast<size_t>(j)];
+      const double v = s < 0 ? -grad(j) : s > 0 ? grad(j) : 0.0;  // > 0: moving inwards helps
+      if (v > worst_v) worst_v = v, worst = j;
+    }
+    if (worst < 0) break;
+    state[static_cast<size_t>(worst)] = 0;
+  }
+  if (iterations) *iterations = it;
+  return x.cwiseMax(lo).cwiseMin(hi);
+}
+
 }  // namespace facemo::learn

@@ -10,4 +10,14 @@ namespace facemo::learn {
 // Returns x >= 0. Exact for full-rank A; with dependent columns, one minimiser.
 Eigen::VectorXd Nnls(const Eigen::MatrixXd& a, const Eigen::VectorXd& b, int max_iterations = 100);
 
+// Bounded least squares in normal-equation form: min 1/2 x'Hx - g'x subject to lo <= x <= hi,
+// H symmetric positive definite (A'A plus a ridge), by a primal active-set method (the
+// bounded-variable generalisation of Lawson and Hanson's, as in Stark and Parker 1995): free
+// variables are solved exactly, a step that would leave the box stops at the first bound, and
+// the bound variable whose multiplier most violates optimality is freed. x0 (clamped) warm-starts
+// it: consecutive frames of an animation differ little. iterations, if given, receives the count.
+Eigen::VectorXd BoundedLeastSquares(const Eigen::MatrixXd& h, const Eigen::VectorXd& g,
+                                    const Eigen::VectorXd& lo, const Eigen::VectorXd& hi,
+                                    const Eigen::VectorXd& x0, int* iterations = nullptr);
+
 }  // namespace facemo::learn

@@ -59,8 +59,9 @@ target_compile_definitions(test_learn PRIVATE FACEMO_LEARN_SESSION="${FACEMO_LEA
 add_dependencies(test_learn facemo-learn facemo-fixture facemo-clean facemo-normalize facemo-align)
 
 facemo_add_test(synth
-  SOURCES synth/synth_test.cc
-  DEPS facemo::synth
+  SOURCES synth/synth_test.cc synth/face_test.cc
+  DEPS facemo::synth facemo::fixtures
   PROPERTIES FIXTURES_REQUIRED learn_session)
-target_compile_definitions(test_synth PRIVATE FACEMO_LEARN_SESSION="${FACEMO_LEARN_SESSION}")
-add_dependencies(test_synth facemo-synth facemo-learn)
+target_compile_definitions(test_synth PRIVATE FACEMO_LEARN_SESSION="${FACEMO_LEARN_SESSION}"
+  FACEMO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+add_dependencies(test_synth facemo-synth facemo-learn facemo-align)

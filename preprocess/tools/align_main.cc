@@ -201,8 +201,36 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--plot", plot, "evaluation: histogram of boundary errors (.png or .svg)");
   app.add_flag("--json", json, "print the result as JSON on stdout");
+  bool pronounce = false;
+  app.add_flag("--pronounce", pronounce,
+               "print the transcript's words with their first pronunciation ('word PH ONES' "
+               "lines; the dictionary, then Festival's letter-to-sound) and exit");
 
   return cli.Run(argc, argv, [&] {
+    if (pronounce) {
+      if (!transcript.empty()) text = ReadText(transcript);
+      if (text.empty()) throw UsageError("--pronounce needs --text or --transcript");
+      const auto words = TranscriptWords(text);
+      const Lexicon lex =
+          Lexicon::Read(dictionary.empty() ? Lexicon::DefaultPath() : fs::path(dictionary));
+      std::vector<std::string> missing;
+      for (const auto& w : words)
+        if (lex.Find(w).empty()) missing.push_back(w);
+      std::map<std::string, Pronunciation> lts;
+      if (!missing.empty()) {
+        if (!o.letter_to_sound)
+          throw Error("not in the dictionary: " + missing.front() + " (letter-to-sound is off)");
+        lts = FestivalPronunciations(missing);
+      }
+      for (const auto& w : words) {
+        const auto found = lex.Find(w);
+        const Pronunciation& p = found.empty() ? lts.at(w) : found.front();
+        std::printf("%s", w.c_str());
+        for (const auto& ph : p) std::printf(" %s", ph.c_str());
+        std::printf("\n");
+      }
+      return;
+    }
     if (evaluate) {
       if (reference.empty() || hypothesis.empty()) {
         throw UsageError("--evaluate needs --reference and --hypothesis");

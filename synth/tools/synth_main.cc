@@ -1,26 +1,55 @@
-// facemo-synth: expressive facial motion from phones with times and the learned models
-// (Algorithm 2 up to the marker level): synth.c3d, curves.csv, a report and plots.
+// facemo-synth: expressive facial animation from phones with times, text and speech, or text
+// alone, and the learned models (Algorithm 2): markers (synth.c3d), the face's blendshape
+// weights (weights.csv), the animated face (face.glb), a preview video, a report and plots.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
+#include <numeric>
 #include <sstream>
 
 #include "core/atomic_file.h"
 #include "core/c3d.h"
 #include "core/cli.h"
 #include "core/error.h"
+#include "core/face_model.h"
 #include "core/labels.h"
 #include "core/numbers.h"
 #include "core/phonesets.h"
 #include "core/plot.h"
+#include "core/subprocess.h"
 #include "core/textgrid.h"
+#include "core/wav.h"
+#include "synth/face_fit.h"
+#include "synth/preview.h"
 #include "synth/synthesis.h"
 
 namespace fs = std::filesystem;
 using namespace facemo;
 
 namespace {
+
+std::vector<TimedLabel> NormalisePhones(std::vector<TimedLabel> labels, const PhoneSet& set,
+                                        const std::string& source) {
+  for (auto& l : labels) {
+    if (l.label.empty() || l.label == "sp" || l.label == "pau" || l.label == "#") {
+      l.label = "sil";
+      continue;
+    }
+    auto a = ToArpabet(set, l.label);
+    if (a) l.label = *a;
+  }
+  if (labels.empty()) throw Error(source + ": no phones");
+  for (size_t i = 0; i < labels.size(); ++i) {
+    if (!(labels[i].end_s > labels[i].start_s) ||
+        (i && labels[i].start_s < labels[i - 1].start_s)) {
+      ThrowFieldError(source, "phone " + std::to_string(i + 1), "increasing times with end > start",
+                      FormatFixed(labels[i].start_s, 3));
+    }
+  }
+  return labels;
+}
 
 std::vector<TimedLabel> ReadPhoneFile(const fs::path& path, const std::string& tier,
                                       const std::string& set_name) {
@@ -35,23 +64,7 @@ std::vector<TimedLabel> ReadPhoneFile(const fs::path& path, const std::string& t
   } else {
     labels = ReadLabelFile(path);
   }
-  for (auto& l : labels) {
-    if (l.label.empty() || l.label == "sp" || l.label == "pau" || l.label == "#") {
-      l.label = "sil";
-      continue;
-    }
-    auto a = ToArpabet(*set, l.label);
-    if (a) l.label = *a;
-  }
-  if (labels.empty()) throw Error(path.string() + ": no phones");
-  for (size_t i = 0; i < labels.size(); ++i) {
-    if (!(labels[i].end_s > labels[i].start_s) ||
-        (i && labels[i].start_s < labels[i - 1].start_s)) {
-      ThrowFieldError(path.string(), "phone " + std::to_string(i + 1),
-                      "increasing times with end > start", FormatFixed(labels[i].start_s, 3));
-    }
-  }
-  return labels;
+  return NormalisePhones(labels, *set, path.string());
 }
 
 // A constant, or "time value" lines (linear between them, held at the ends), clamped to 0..1.
@@ -100,19 +113,111 @@ std::vector<double> Intensity(const std::string& spec, double rate_hz, int64_t f
   return out;
 }
 
+// Phones of `text` in `audio`, by facemo-align run as its own stage into `scratch`.
+std::vector<TimedLabel> AlignedPhones(const std::string& text, const std::string& audio,
+                                      const std::string& corrections, const fs::path& scratch) {
+  const fs::path out = scratch / "alignment";
+  RunProcessChecked({SiblingExecutable("facemo-align"), "--quiet", "--progress", "none", audio,
+                     "--text", text, "--corrections", corrections, "-o", out.string()});
+  const TextGrid g = ReadTextGrid(out.string() + ".TextGrid");
+  const TextGridTier* t = g.Find("phones");
+  if (t == nullptr) throw Error(out.string() + ".TextGrid: no phones tier");
+  return NormalisePhones(t->items, PhoneSet::kArpabet, out.string() + ".TextGrid");
+}
+
+// Phones of `text` (facemo-align --pronounce) timed by the learned phone durations, with the
+// learned pause before and after.
+std::vector<TimedLabel> TimedFromText(const std::string& text, const learn::KeyVisemes& keys,
+                                      std::string* note) {
+  if (keys.durations.empty())
+    throw Error(
+        "--text without --audio needs phone durations in key-visemes.json (learn them "
+        "again with this version of facemo-learn visemes)");
+  const std::string listing = RunProcessChecked(
+      {SiblingExecutable("facemo-align"), "--quiet", "--pronounce", "--text", text});
+  double all = 0;
+  int count = 0;
+  for (const auto& [phone, d] : keys.durations)
+    if (phone != "sil") all += d.mean_s * d.count, count += d.count;
+  const double fallback = count ? all / count : 0.08;
+  int unknown = 0;
+  const auto sil = keys.durations.find("sil");
+  const double pause = sil != keys.durations.end() ? std::max(0.15, sil->second.mean_s) : 0.2;
+  std::vector<TimedLabel> phones;
+  double t = 0;
+  auto add = [&](const std::string& label, double d) {
+    phones.push_back({t, t + d, label});
+    t += d;
+  };
+  add("sil", pause);
+  std::istringstream lines(listing);
+  std::string line;
+  while (std::getline(lines, line)) {
+    std::istringstream f(line);
+    std::string word, ph;
+    f >> word;
+    while (f >> ph) {
+      const auto d = keys.durations.find(ph);
+      if (d == keys.durations.end()) ++unknown;
+      add(ph, d == keys.durations.end() ? fallback : d->second.mean_s);
+    }
+  }
+  add("sil", pause);
+  if (phones.size() <= 2) throw Error("--text: no phones for '" + text + "'");
+  *note =
+      "Phones from the text (facemo-align --pronounce), timed by the mean durations learned "
+      "from the neutral takes (" +
+      std::to_string(count) + " phones" +
+      (unknown ? ", " + std::to_string(unknown) + " phones never seen took the overall mean" : "") +
+      ").";
+  return phones;
+}
+
+// Curves (rows x frames at rate) resampled to `out_rate` by linear interpolation.
+Eigen::MatrixXf Resampled(const Eigen::MatrixXd& w, double rate, double out_rate,
+                          std::vector<float>* times) {
+  const double duration = (w.cols() - 1) / rate;
+  const auto n = static_cast<Eigen::Index>(std::floor(duration * out_rate + 1e-9)) + 1;
+  Eigen::MatrixXf out(w.rows(), n);
+  times->clear();
+  for (Eigen::Index k = 0; k < n; ++k) {
+    const double t = k / out_rate;
+    times->push_back(static_cast<float>(t));
+    const double x = std::min(t * rate, static_cast<double>(w.cols() - 1));
+    const auto i0 = static_cast<Eigen::Index>(std::floor(x));
+    const Eigen::Index i1 = std::min<Eigen::Index>(i0 + 1, w.cols() - 1);
+    out.col(k) = (w.col(i0) + (x - i0) * (w.col(i1) - w.col(i0))).cast<float>();
+  }
+  return out;
+}
+
+fs::path DefaultFacePath() {
+  if (const char* env = std::getenv("FACEMO_DEFAULT_FACE")) return env;
+  return FACEMO_DEFAULT_FACE;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   Cli cli("synth",
-          "Synthesise expressive facial motion from phones with times and the learned models "
-          "(co-articulation, key visemes, expression space).");
+          "Synthesise expressive facial animation from phones with times, text and speech, or "
+          "text alone, with the learned models: markers, blendshape weights, an animated glTF "
+          "face and a preview video.");
   std::string phones_path, tier = "phones", phoneset = "arpabet", coart_path, visemes_path,
-                           expr_path, expression, intensity = "1", out;
-  double rate = 120;
+                           expr_path, expression, intensity = "1", out, text, audio_path,
+                           corrections = "none";
+  double rate = 120, gltf_rate = 30;
   synth::PatchOptions po;
   auto& app = cli.app();
-  app.add_option("--phones", phones_path, "phones with times: TextGrid, or 'start end label' lines")
-      ->required();
+  app.add_option("--phones", phones_path,
+                 "phones with times: TextGrid, or 'start end label' lines");
+  app.add_option("--text", text,
+                 "the sentence: aligned to --audio on the fly (facemo-align), or timed by the "
+                 "learned phone durations without it");
+  app.add_option("--audio", audio_path,
+                 "the speech (any format FFmpeg reads for --text; WAV for the preview's sound)");
+  app.add_option("--corrections", corrections, "with --text and --audio: facemo-align's table")
+      ->capture_default_str();
   app.add_option("--tier", tier, "TextGrid tier")->capture_default_str();
   app.add_option("--phoneset", phoneset, "phone set of the labels")->capture_default_str();
   app.add_option("--coart", coart_path, "coart.json (facemo-learn coart)")->required();
@@ -121,20 +226,35 @@ int main(int argc, char** argv) {
   app.add_option("--expression", expression, "expression name (needs --expression-space)");
   app.add_option("--intensity", intensity, "0..1, or a file of 'time value' lines")
       ->capture_default_str();
-  app.add_option("--rate", rate, "frames per second")->capture_default_str();
+  app.add_option("--rate", rate, "marker frames per second")->capture_default_str();
   app.add_option("--seed", po.seed, "random seed of the patch sampling")->capture_default_str();
   app.add_option("--patch", po.patch, "patch size, samples")->capture_default_str();
   app.add_option("--boundary", po.boundary, "boundary zone, samples")->capture_default_str();
   app.add_option("--tolerance", po.tolerance, "patch tolerance (relative)")->capture_default_str();
-  std::string rbf_path;
-  app.add_option("--rbf", rbf_path, "rbf.json (facemo-learn rbf): also write blendshape weights");
+  std::string rbf_path, face_path = DefaultFacePath().string(), marker_vertices_path;
+  app.add_option("--face", face_path, "target face (.glb/.gltf with morph targets)")
+      ->capture_default_str();
+  app.add_option("--rbf", rbf_path,
+                 "rbf.json (facemo-learn rbf, from the artist's weights table): the face's weights "
+                 "through it instead of the morph-target fit");
+  app.add_option("--marker-vertices", marker_vertices_path,
+                 "the mesh vertex under each marker (docs/formats/marker-vertices.md); the default "
+                 "face carries its own");
+  app.add_option("--gltf-rate", gltf_rate, "animation keys per second in face.glb")
+      ->capture_default_str();
+  bool no_preview = false;
+  app.add_flag("--no-preview", no_preview, "skip the preview video");
   app.add_option("-o,--out", out, "output folder to create")->required();
 
   return cli.Run(argc, argv, [&] {
     if (!(rate > 0 && rate <= 1000)) throw UsageError("--rate: expected 0 < rate <= 1000");
+    if (!(gltf_rate > 0 && gltf_rate <= 1000))
+      throw UsageError("--gltf-rate: expected 0 < rate <= 1000");
     if (expression.empty() != expr_path.empty()) {
       throw UsageError("--expression and --expression-space go together");
     }
+    if (phones_path.empty() == text.empty())
+      throw UsageError("give the phones: --phones FILE, or --text (with or without --audio)");
     if (fs::exists(out) && !fs::is_empty(out)) {
       throw UsageError(out + ": exists and is not empty (nothing is overwritten)");
     }
@@ -150,17 +270,42 @@ int main(int argc, char** argv) {
         if (!keep) fs::remove_all(dir, ec);
       }
     } cleanup{partial};
-    const auto phones = ReadPhoneFile(phones_path, tier, phoneset);
+    Progress& progress = cli.progress();
     const auto coart = learn::CoarticulationModel::Read(coart_path);
     const auto keys = learn::KeyVisemes::Read(visemes_path);
+    std::string timing_note;
+    std::vector<TimedLabel> phones;
+    if (!phones_path.empty()) {
+      phones = ReadPhoneFile(phones_path, tier, phoneset);
+      timing_note = "Phones with times from " + phones_path + ".";
+    } else if (!audio_path.empty()) {
+      progress.Begin("aligning the text to " + audio_path + " (facemo-align)", 0);
+      phones = AlignedPhones(text, audio_path, corrections, partial);
+      fs::rename(partial / "alignment.TextGrid", partial / "phones.TextGrid");
+      fs::remove(partial / "alignment.json");
+      timing_note = "Phones aligned to " + audio_path + " by facemo-align (phones.TextGrid).";
+    } else {
+      phones = TimedFromText(text, keys, &timing_note);
+    }
+    // The sound of the preview: the speech given (any format facemo-align read; WAV here).
+    Audio audio;
+    if (!audio_path.empty() && !no_preview) {
+      try {
+        audio = ReadAudio(audio_path);
+      } catch (const Error& e) {
+        LogWarning(std::string(e.what()) + ": the preview stays silent");
+      }
+    }
     const double duration = phones.back().end_s;
     const int64_t frames = static_cast<int64_t>(std::floor(duration * rate)) + 1;
+    progress.Begin("neutral speech (Algorithm 1), " + std::to_string(frames) + " frames", 0);
     const synth::SpeechResult speech = synth::SynthesizeSpeech(coart, keys, phones, rate, frames);
     Eigen::MatrixXd motion = speech.markers_mm;
     Eigen::MatrixXd curve;
     synth::PatchStats ps;
     std::vector<double> level(static_cast<size_t>(frames), 0.0);
     if (!expression.empty()) {
+      progress.Begin("expression " + expression + " (patch sampling in the PIEES)", 0);
       const auto space = learn::ExpressionSpace::Read(expr_path);
       level = Intensity(intensity, rate, frames);
       const Eigen::MatrixXd d =
@@ -192,21 +337,85 @@ int main(int argc, char** argv) {
       csv << "\n";
     }
     WriteTextFileAtomically(partial / "curves.csv", csv.str());
-    // weights.csv: one column per blendshape of the RBF model, in [0, 1].
+
+    // The face: its weights through the RBF model, or fitted to its morph targets.
+    progress.Begin("mapping to the face " + face_path, 0);
+    FaceModel face = FaceModel::Load(face_path);
+    std::vector<std::string> weight_names;
+    Eigen::MatrixXd weights;
+    int animated = 0;
+    std::string mapping_note;
     if (!rbf_path.empty()) {
       const auto rbf = learn::RbfModel::Read(rbf_path);
-      const Eigen::MatrixXd w = synth::BlendshapeWeights(rbf, keys.markers, motion);
-      std::ostringstream wc;
-      wc << "time_s";
-      for (const auto& b : rbf.blendshapes) wc << "," << b;
-      wc << "\n";
-      for (int64_t f = 0; f < frames; ++f) {
-        wc << FormatFixed(f / rate, 6);
-        for (Eigen::Index b = 0; b < w.rows(); ++b) wc << "," << FormatFixed(w(b, f), 5);
-        wc << "\n";
+      weights = synth::BlendshapeWeights(rbf, keys.markers, motion);
+      weight_names = rbf.blendshapes;
+      mapping_note = "Weights through the RBF model " + rbf_path + " (" +
+                     std::to_string(weight_names.size()) + " blendshapes).";
+    } else {
+      synth::MarkerVertices map;
+      if (!marker_vertices_path.empty()) {
+        map = synth::ReadMarkerVertices(marker_vertices_path);
+      } else {
+        for (const auto& mesh : face.morph_meshes()) {
+          map.vertices = face.MarkerVertices(mesh);
+          if (!map.vertices.empty()) {
+            map.mesh = mesh;
+            break;
+          }
+        }
+        if (map.vertices.empty())
+          throw UsageError(face_path +
+                           ": the face does not say which vertex lies under each marker: give "
+                           "--marker-vertices FILE or --rbf rbf.json");
       }
-      WriteTextFileAtomically(partial / "weights.csv", wc.str());
+      // The face's rest pose is the face at rest: the silence key shape, else the neutral mean.
+      const auto sil = keys.visemes.find("sil");
+      const Eigen::VectorXd rest =
+          sil != keys.visemes.end() ? sil->second.mean_mm : keys.neutral_mean_mm;
+      const synth::FaceFit fit =
+          synth::PrepareFaceFit(face.Geometry(map.mesh), map, keys.markers, rest);
+      synth::FitStats fs_stats;
+      weights = synth::FitFaceWeights(fit, motion, &fs_stats);
+      weight_names = fit.targets;
+      mapping_note = "Weights fitted to the morph targets of mesh " + map.mesh + " at " +
+                     std::to_string(fit.markers.size()) +
+                     " marked vertices (bounded least squares, weights in [0, 1]): rest "
+                     "alignment " +
+                     FormatFixed(fit.alignment_rms_mm, 2) + " mm RMS, fit residual " +
+                     FormatFixed(fs_stats.rms_residual_mm, 2) + " mm RMS.";
+      if (!fit.unmatched.empty())
+        mapping_note +=
+            " Marked but not synthesised: " + std::to_string(fit.unmatched.size()) + ".";
     }
+    std::ostringstream wc;
+    wc << "time_s";
+    for (const auto& b : weight_names) wc << "," << b;
+    wc << "\n";
+    for (int64_t f = 0; f < frames; ++f) {
+      wc << FormatFixed(f / rate, 6);
+      for (Eigen::Index b = 0; b < weights.rows(); ++b) wc << "," << FormatFixed(weights(b, f), 5);
+      wc << "\n";
+    }
+    WriteTextFileAtomically(partial / "weights.csv", wc.str());
+    std::vector<float> key_times;
+    const Eigen::MatrixXf keyed = Resampled(weights, rate, gltf_rate, &key_times);
+    animated = face.AddWeightsAnimation(expression.empty() ? "speech" : expression, weight_names,
+                                        key_times, keyed);
+    face.WriteGlb(partial / "face.glb");
+    mapping_note += " face.glb animates " + std::to_string(animated) + " of the face's " +
+                    std::to_string(face.target_names().size()) + " targets at " +
+                    FormatFixed(gltf_rate, 0) + " keys/s.";
+    if (!no_preview) {
+      progress.Begin("rendering the preview video", 0);
+      std::vector<FaceMeshGeometry> meshes;
+      for (const auto& m : face.morph_meshes()) meshes.push_back(face.Geometry(m));
+      synth::PreviewOptions vo;
+      vo.caption = expression.empty() ? "neutral speech" : expression + ", intensity " + intensity;
+      synth::WritePreview(partial / "preview.mp4", meshes, weight_names, weights, rate, phones,
+                          audio, vo);
+    }
+
+    progress.End();
     // Plot: lip aperture (UL - LL along the vertical of the head frame) with phone middles.
     const auto ul = std::find(keys.markers.begin(), keys.markers.end(), "UL");
     const auto ll = std::find(keys.markers.begin(), keys.markers.end(), "LL");
@@ -246,6 +455,23 @@ int main(int argc, char** argv) {
         }
         plot.panels.push_back(e);
       }
+      // The five most used weights of the face.
+      std::vector<Eigen::Index> order(static_cast<size_t>(weights.rows()));
+      std::iota(order.begin(), order.end(), 0);
+      std::sort(order.begin(), order.end(), [&](Eigen::Index a, Eigen::Index b) {
+        return weights.row(a).sum() > weights.row(b).sum();
+      });
+      PlotPanel wp{"blendshape weights (the five most used)", "time (s)", "weight", {}, false, {}};
+      for (size_t k = 0; k < std::min<size_t>(5, order.size()); ++k) {
+        PlotSeries s;
+        s.title = weight_names[static_cast<size_t>(order[k])];
+        for (int64_t f = 0; f < frames; ++f) {
+          s.x.push_back(f / rate);
+          s.y.push_back(weights(order[k], f));
+        }
+        wp.series.push_back(s);
+      }
+      plot.panels.push_back(wp);
       try {
         WritePlot(partial / "plots/synth.png", plot);
       } catch (const std::exception& e) {
@@ -254,8 +480,8 @@ int main(int argc, char** argv) {
     }
     std::ostringstream report;
     report << "# Synthesis report\n\n"
-           << phones.size() << " phones from " << phones_path << ", " << FormatFixed(duration, 3)
-           << " s, " << frames << " frames at " << rate << " Hz.\n\n"
+           << phones.size() << " phones, " << FormatFixed(duration, 3) << " s, " << frames
+           << " frames at " << rate << " Hz. " << timing_note << "\n\n"
            << "Neutral speech (Algorithm 1): " << speech.stats.triphones << " triphone models, "
            << speech.stats.diphones << " diphone models, " << speech.stats.cosine
            << " cosine joins where no model was learned.\n";
@@ -270,10 +496,10 @@ int main(int argc, char** argv) {
              << po.tolerance << "), the tolerance relaxed " << ps.relaxations << " times (largest "
              << FormatFixed(ps.max_tolerance, 3) << "), seed " << po.seed << ".\n";
     }
-    report << "\nFiles: synth.c3d (markers, head frame, mm), curves.csv"
-           << (rbf_path.empty() ? ""
-                                : ", weights.csv (blendshape weights through " + rbf_path + ")")
-           << ", plots/synth.png.\n";
+    report << "\nFace " << face_path << ": " << mapping_note << "\n"
+           << "\nFiles: synth.c3d (markers, head frame, mm), curves.csv, weights.csv, face.glb"
+           << (no_preview ? "" : ", preview.mp4") << ", plots/synth.png.\n\n"
+           << "![synthesis](plots/synth.png)\n";
     WriteTextFileAtomically(partial / "report.md", report.str());
     if (fs::exists(out)) fs::remove(out);
     fs::rename(partial, out);
@@ -281,6 +507,7 @@ int main(int argc, char** argv) {
     std::printf("%s\n", out.c_str());
     LogInfo(std::to_string(frames) + " frames; " + std::to_string(speech.stats.triphones) +
             " triphones, " + std::to_string(speech.stats.diphones) + " diphones, " +
-            std::to_string(speech.stats.cosine) + " cosine joins");
+            std::to_string(speech.stats.cosine) + " cosine joins; " + std::to_string(animated) +
+            " face targets animated");
   });
 }

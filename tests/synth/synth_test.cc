@@ -9,12 +9,16 @@
 
 #include "core/c3d.h"
 #include "core/error.h"
+#include "core/labels.h"
+#include "core/subprocess.h"
 #include "core/take.h"
+#include "core/textgrid.h"
 #include "tests/support/testing.h"
 
 namespace facemo::synth {
 namespace {
 
+using facemo::testing::ReadFileBytes;
 using facemo::testing::ScratchDir;
 
 std::vector<Eigen::MatrixXd> Sines(int count) {
@@ -287,6 +291,56 @@ TEST(SynthTool, WritesMarkersCurvesAndReport) {
   EXPECT_NE(r.err.find("happy"), std::string::npos) << r.err;
   EXPECT_FALSE(std::filesystem::exists(dir.path() / "out2"));
   EXPECT_FALSE(std::filesystem::exists(dir.path() / "out2.partial"));
+  // The default face animated, and a preview of the same length as the speech.
+  EXPECT_TRUE(std::filesystem::exists(out / "face.glb"));
+  const auto probe =
+      RunProcess({"ffprobe", "-v", "error", "-show_entries", "stream=codec_name:format=duration",
+                  "-of", "csv=p=0", (out / "preview.mp4").string()});
+  ASSERT_EQ(probe.exit_code, 0) << probe.err;
+  EXPECT_NE(probe.out.find("h264"), std::string::npos) << probe.out;
+  const double seconds =
+      std::stod(probe.out.substr(probe.out.rfind('\n', probe.out.size() - 2) + 1));
+  EXPECT_NEAR(seconds, (c3d.points.frame_count - 1) / 120.0, 0.1) << probe.out;
+}
+
+// Text with its speech (aligned on the fly) and text alone (timed by the learned durations).
+TEST(SynthTool, FromTextWithAndWithoutAudio) {
+  ScratchDir dir;
+  const auto session = std::string(FACEMO_LEARN_SESSION);
+  for (const char* what : {"coart", "visemes"}) {
+    auto r = facemo::testing::RunFacemo("learn",
+                                        {what, session, "-o", (dir.path() / what).string(), "-q"});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+  }
+  const auto take = ListTakeFolders(session).back();
+  const Take folder = ReadTakeFolder(take);
+  const std::vector<std::string> models = {
+      "--coart", (dir.path() / "coart/coart.json").string(), "--visemes",
+      (dir.path() / "visemes/key-visemes.json").string(), "-q"};
+  auto with = [&](std::vector<std::string> a) {
+    a.insert(a.end(), models.begin(), models.end());
+    return facemo::testing::RunFacemo("synth", a);
+  };
+  auto r = with({"--text", folder.manifest.sentence, "--audio", (take / "take.wav").string(), "-o",
+                 (dir.path() / "aligned").string()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const TextGrid g = ReadTextGrid(dir.path() / "aligned/phones.TextGrid");
+  const auto truth = ReadLabelFile(take / "phones.lab");
+  EXPECT_NEAR(g.Find("phones")->items.back().end_s, truth.back().end_s, 0.05);
+  EXPECT_GT(ReadFileBytes(dir.path() / "aligned/preview.mp4").size(), 1000u);
+  // Text alone: as many phones as the sentence has, lasting about as long as it was spoken.
+  r = with(
+      {"--text", folder.manifest.sentence, "--no-preview", "-o", (dir.path() / "text").string()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const C3dFile c3d = ReadC3d(dir.path() / "text/synth.c3d");
+  const double spoken = truth.back().end_s;
+  EXPECT_NEAR((c3d.points.frame_count - 1) / 120.0, spoken, 0.35 * spoken);
+  EXPECT_FALSE(std::filesystem::exists(dir.path() / "text/preview.mp4"));
+  EXPECT_NE(ReadFileBytes(dir.path() / "text/report.md").find("mean durations"), std::string::npos);
+  // Neither phones nor text.
+  r = with({"-o", (dir.path() / "none").string()});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--text"), std::string::npos) << r.err;
 }
 
 }  // namespace

@@ -1,0 +1,491 @@
+#include "core/face_model.h"
+
+#include <tiny_gltf.h>
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cstring>
+#include <set>
+
+#include "core/atomic_file.h"
+#include "core/error.h"
+
+namespace facemo {
+namespace {
+
+// Images are kept as the bytes they are (the writer puts the same buffer view back): nothing is
+// decoded or re-encoded, so a JPEG texture stays the same JPEG.
+bool KeepImageAsIs(tinygltf::Image* image, const int, std::string*, std::string*, int, int,
+                   const unsigned char* bytes, int size, void*) {
+  image->as_is = true;
+  if (image->bufferView < 0 && bytes != nullptr && size > 0)
+    image->image.assign(bytes, bytes + size);
+  return true;
+}
+
+int ComponentCount(int type) {
+  switch (type) {
+    case TINYGLTF_TYPE_SCALAR:
+      return 1;
+    case TINYGLTF_TYPE_VEC2:
+      return 2;
+    case TINYGLTF_TYPE_VEC3:
+      return 3;
+    case TINYGLTF_TYPE_VEC4:
+      return 4;
+    default:
+      return 0;
+  }
+}
+
+int ComponentBytes(int component_type) {
+  switch (component_type) {
+    case TINYGLTF_COMPONENT_TYPE_BYTE:
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
+      return 1;
+    case TINYGLTF_COMPONENT_TYPE_SHORT:
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT:
+      return 2;
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT:
+    case TINYGLTF_COMPONENT_TYPE_FLOAT:
+      return 4;
+    default:
+      return 0;
+  }
+}
+
+double ReadComponent(const unsigned char* p, int component_type, bool normalized) {
+  switch (component_type) {
+    case TINYGLTF_COMPONENT_TYPE_FLOAT: {
+      float f;
+      std::memcpy(&f, p, 4);
+      return f;
+    }
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT: {
+      uint32_t v;
+      std::memcpy(&v, p, 4);
+      return v;
+    }
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: {
+      uint16_t v;
+      std::memcpy(&v, p, 2);
+      return normalized ? v / 65535.0 : v;
+    }
+    case TINYGLTF_COMPONENT_TYPE_SHORT: {
+      int16_t v;
+      std::memcpy(&v, p, 2);
+      return normalized ? std::max(v / 32767.0, -1.0) : v;
+    }
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
+      return normalized ? p[0] / 255.0 : p[0];
+    case TINYGLTF_COMPONENT_TYPE_BYTE: {
+      const int8_t v = static_cast<int8_t>(p[0]);
+      return normalized ? std::max(v / 127.0, -1.0) : v;
+    }
+    default:
+      return 0;
+  }
+}
+
+// The bytes of `count` elements of `element_bytes` at byte_offset in a buffer view, checked
+// against the buffer; returns the stride.
+const unsigned char* ViewBytes(const tinygltf::Model& m, const std::string& file, int view,
+                               size_t byte_offset, size_t count, size_t element_bytes,
+                               size_t* stride, const std::string& what) {
+  if (view < 0 || static_cast<size_t>(view) >= m.bufferViews.size())
+    ThrowFieldError(file, what + ".bufferView", "an existing buffer view", std::to_string(view));
+  const tinygltf::BufferView& bv = m.bufferViews[static_cast<size_t>(view)];
+  if (bv.buffer < 0 || static_cast<size_t>(bv.buffer) >= m.buffers.size())
+    ThrowFieldError(file, "bufferViews[" + std::to_string(view) + "].buffer", "an existing buffer",
+                    std::to_string(bv.buffer));
+  const auto& data = m.buffers[static_cast<size_t>(bv.buffer)].data;
+  *stride = bv.byteStride ? bv.byteStride : element_bytes;
+  const size_t need = count == 0 ? 0 : byte_offset + (count - 1) * *stride + element_bytes;
+  if (*stride < element_bytes || need > bv.byteLength ||
+      bv.byteOffset + bv.byteLength > data.size())
+    ThrowFieldError(
+        file, what, "data inside its buffer view and buffer",
+        std::to_string(need) + " bytes from a view of " + std::to_string(bv.byteLength));
+  return data.data() + bv.byteOffset + byte_offset;
+}
+
+// An accessor as doubles, count x components (sparse accessors applied).
+Eigen::MatrixXd ReadAccessor(const tinygltf::Model& m, const std::string& file, int index) {
+  const std::string what = "accessors[" + std::to_string(index) + "]";
+  if (index < 0 || static_cast<size_t>(index) >= m.accessors.size())
+    ThrowFieldError(file, what, "an existing accessor", "none");
+  const tinygltf::Accessor& a = m.accessors[static_cast<size_t>(index)];
+  const int comps = ComponentCount(a.type), bytes = ComponentBytes(a.componentType);
+  if (comps == 0 || bytes == 0)
+    ThrowFieldError(file, what + ".type", "SCALAR or VEC2..4 of a known component type",
+                    std::to_string(a.type));
+  // Bounded by what the file holds: every element takes at least one byte of some buffer.
+  size_t total = 0;
+  for (const auto& b : m.buffers) total += b.data.size();
+  if (a.count > total)
+    ThrowFieldError(file, what + ".count", "at most the bytes of the buffers",
+                    std::to_string(a.count));
+  Eigen::MatrixXd out = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(a.count), comps);
+  if (a.bufferView >= 0) {
+    size_t stride = 0;
+    const unsigned char* p = ViewBytes(m, file, a.bufferView, a.byteOffset, a.count,
+                                       static_cast<size_t>(comps * bytes), &stride, what);
+    for (size_t i = 0; i < a.count; ++i)
+      for (int c = 0; c < comps; ++c)
+        out(static_cast<Eigen::Index>(i), c) = ReadComponent(
+            p + i * stride + static_cast<size_t>(c * bytes), a.componentType, a.normalized);
+  }
+  if (a.sparse.isSparse) {
+    const size_t n = static_cast<size_t>(std::max(a.sparse.count, 0));
+    const int ib = ComponentBytes(a.sparse.indices.componentType);
+    if (n > a.count || ib == 0)
+      ThrowFieldError(file, what + ".sparse", "at most count indices of a known type",
+                      std::to_string(n));
+    size_t is = 0, vs = 0;
+    const unsigned char* ip =
+        ViewBytes(m, file, a.sparse.indices.bufferView,
+                  static_cast<size_t>(std::max(a.sparse.indices.byteOffset, 0)), n,
+                  static_cast<size_t>(ib), &is, what + ".sparse.indices");
+    const unsigned char* vp =
+        ViewBytes(m, file, a.sparse.values.bufferView,
+                  static_cast<size_t>(std::max(a.sparse.values.byteOffset, 0)), n,
+                  static_cast<size_t>(comps * bytes), &vs, what + ".sparse.values");
+    for (size_t k = 0; k < n; ++k) {
+      const auto i =
+          static_cast<size_t>(ReadComponent(ip + k * is, a.sparse.indices.componentType, false));
+      if (i >= a.count)
+        ThrowFieldError(file, what + ".sparse.indices", "indices below count", std::to_string(i));
+      for (int c = 0; c < comps; ++c)
+        out(static_cast<Eigen::Index>(i), c) = ReadComponent(
+            vp + k * vs + static_cast<size_t>(c * bytes), a.componentType, a.normalized);
+    }
+  }
+  return out;
+}
+
+std::vector<std::string> TargetNamesOf(const tinygltf::Mesh& mesh) {
+  std::vector<std::string> names;
+  if (!mesh.extras.Has("targetNames")) return names;
+  const tinygltf::Value& v = mesh.extras.Get("targetNames");
+  for (size_t i = 0; i < v.ArrayLen(); ++i) {
+    const tinygltf::Value& s = v.Get(static_cast<int>(i));
+    names.push_back(s.IsString() ? s.Get<std::string>() : "target" + std::to_string(i));
+  }
+  return names;
+}
+
+size_t TargetCount(const tinygltf::Mesh& mesh) {
+  size_t n = 0;
+  for (const auto& p : mesh.primitives) n = std::max(n, p.targets.size());
+  return n;
+}
+
+Eigen::Matrix4d NodeMatrix(const tinygltf::Node& n) {
+  Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
+  if (n.matrix.size() == 16) {
+    for (int i = 0; i < 16; ++i) m(i % 4, i / 4) = n.matrix[static_cast<size_t>(i)];
+    return m;
+  }
+  Eigen::Affine3d t = Eigen::Affine3d::Identity();
+  if (n.translation.size() == 3)
+    t.translate(Eigen::Vector3d(n.translation[0], n.translation[1], n.translation[2]));
+  if (n.rotation.size() == 4)
+    t.rotate(Eigen::Quaterniond(n.rotation[3], n.rotation[0], n.rotation[1], n.rotation[2])
+                 .normalized());
+  if (n.scale.size() == 3) t.scale(Eigen::Vector3d(n.scale[0], n.scale[1], n.scale[2]));
+  return t.matrix();
+}
+
+}  // namespace
+
+FaceModel::FaceModel() : model_(std::make_unique<tinygltf::Model>()) {}
+FaceModel::FaceModel(FaceModel&&) noexcept = default;
+FaceModel& FaceModel::operator=(FaceModel&&) noexcept = default;
+FaceModel::~FaceModel() = default;
+
+FaceModel FaceModel::Load(const std::filesystem::path& path) {
+  FaceModel face;
+  face.path_ = path;
+  tinygltf::TinyGLTF loader;
+  loader.SetImageLoader(&KeepImageAsIs, nullptr);
+  std::string err, warn;
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) throw Error(path.string() + ": no such file");
+  const std::string ext = path.extension().string();
+  const bool binary = ext == ".glb" || ext == ".GLB" || ext == ".vrm";
+  const bool ok = binary ? loader.LoadBinaryFromFile(face.model_.get(), &err, &warn, path.string())
+                         : loader.LoadASCIIFromFile(face.model_.get(), &err, &warn, path.string());
+  if (!ok) throw Error(path.string() + ": cannot read glTF: " + (err.empty() ? warn : err));
+  face.Index();
+  return face;
+}
+
+FaceModel FaceModel::FromModel(tinygltf::Model model, const std::filesystem::path& name) {
+  FaceModel face;
+  face.path_ = name;
+  *face.model_ = std::move(model);
+  face.Index();
+  return face;
+}
+
+void FaceModel::Index() {
+  const std::string file = path_.string();
+  names_.clear();
+  std::set<std::string> seen;
+  for (size_t i = 0; i < model_->meshes.size(); ++i) {
+    const tinygltf::Mesh& mesh = model_->meshes[i];
+    const size_t n = TargetCount(mesh);
+    if (n == 0) continue;
+    for (const auto& p : mesh.primitives) {
+      if (p.targets.size() != n)
+        ThrowFieldError(file, "meshes[" + std::to_string(i) + "].primitives",
+                        "the same number of morph targets in every primitive",
+                        std::to_string(p.targets.size()) + " and " + std::to_string(n));
+    }
+    const auto names = TargetNamesOf(mesh);
+    if (names.size() != n)
+      ThrowFieldError(file, "meshes[" + std::to_string(i) + "].extras.targetNames",
+                      std::to_string(n) + " names (one per morph target)",
+                      std::to_string(names.size()));
+    for (const auto& s : names)
+      if (seen.insert(s).second) names_.push_back(s);
+  }
+  if (names_.empty())
+    throw Error(file + ": expected meshes with morph targets named in mesh.extras.targetNames");
+}
+
+std::vector<std::string> FaceModel::morph_meshes() const {
+  std::vector<std::string> out;
+  for (const auto& m : model_->meshes)
+    if (TargetCount(m) > 0) out.push_back(m.name);
+  return out;
+}
+
+int FaceModel::animation_count() const { return static_cast<int>(model_->animations.size()); }
+
+std::map<std::string, int> FaceModel::MarkerVertices(const std::string& mesh_name) const {
+  std::map<std::string, int> out;
+  for (const auto& mesh : model_->meshes) {
+    if (mesh.name != mesh_name || !mesh.extras.Has("facemo_marker_vertices")) continue;
+    const tinygltf::Value& v = mesh.extras.Get("facemo_marker_vertices");
+    for (const auto& key : v.Keys()) {
+      const tinygltf::Value& i = v.Get(key);
+      if (i.IsInt()) out[key] = i.Get<int>();
+    }
+  }
+  return out;
+}
+
+FaceMeshGeometry FaceModel::Geometry(const std::string& mesh_name) const {
+  const std::string file = path_.string();
+  int index = -1;
+  for (size_t i = 0; i < model_->meshes.size(); ++i)
+    if (model_->meshes[i].name == mesh_name && TargetCount(model_->meshes[i]) > 0)
+      index = static_cast<int>(i);
+  if (index < 0) ThrowFieldError(file, "meshes", "a morphable mesh named " + mesh_name, "none");
+  const tinygltf::Mesh& mesh = model_->meshes[static_cast<size_t>(index)];
+  FaceMeshGeometry g;
+  g.name = mesh_name;
+  g.target_names = TargetNamesOf(mesh);
+  const size_t n = TargetCount(mesh);
+  std::vector<Eigen::MatrixXd> rest_parts;
+  std::vector<std::vector<Eigen::MatrixXd>> delta_parts(n);
+  Eigen::Index offset = 0;
+  for (const auto& p : mesh.primitives) {
+    const auto pos = p.attributes.find("POSITION");
+    if (pos == p.attributes.end()) continue;
+    const Eigen::MatrixXd rest = ReadAccessor(*model_, file, pos->second);
+    if (rest.cols() != 3) ThrowFieldError(file, "POSITION", "VEC3", std::to_string(rest.cols()));
+    for (size_t t = 0; t < n; ++t) {
+      const auto tp = p.targets[t].find("POSITION");
+      Eigen::MatrixXd d = Eigen::MatrixXd::Zero(rest.rows(), 3);
+      if (tp != p.targets[t].end()) {
+        d = ReadAccessor(*model_, file, tp->second);
+        if (d.rows() != rest.rows() || d.cols() != 3)
+          ThrowFieldError(file, "morph target " + std::to_string(t) + " POSITION",
+                          std::to_string(rest.rows()) + " VEC3", std::to_string(d.rows()));
+      }
+      delta_parts[t].push_back(d);
+    }
+    if (p.mode == TINYGLTF_MODE_TRIANGLES || p.mode == -1) {
+      Eigen::MatrixXd idx;
+      if (p.indices >= 0) {
+        idx = ReadAccessor(*model_, file, p.indices);
+      } else {
+        idx.resize(rest.rows(), 1);
+        for (Eigen::Index i = 0; i < rest.rows(); ++i) idx(i, 0) = static_cast<double>(i);
+      }
+      for (Eigen::Index k = 0; k + 2 < idx.rows(); k += 3) {
+        Eigen::Vector3i t(static_cast<int>(idx(k, 0)), static_cast<int>(idx(k + 1, 0)),
+                          static_cast<int>(idx(k + 2, 0)));
+        if ((t.array() < 0).any() || (t.array() >= rest.rows()).any())
+          ThrowFieldError(file, "indices of mesh " + mesh_name, "vertex indices below the count",
+                          std::to_string(t.maxCoeff()));
+        g.triangles.push_back(t + Eigen::Vector3i::Constant(static_cast<int>(offset)));
+      }
+    }
+    rest_parts.push_back(rest);
+    offset += rest.rows();
+  }
+  g.rest.resize(offset, 3);
+  Eigen::Index row = 0;
+  for (const auto& r : rest_parts) {
+    g.rest.middleRows(row, r.rows()) = r.cast<float>();
+    row += r.rows();
+  }
+  for (size_t t = 0; t < n; ++t) {
+    Eigen::MatrixX3f d(offset, 3);
+    row = 0;
+    for (const auto& part : delta_parts[t]) {
+      d.middleRows(row, part.rows()) = part.cast<float>();
+      row += part.rows();
+    }
+    g.deltas.push_back(d);
+  }
+  // The node carrying the mesh: its world transform (a skinned mesh is in its bind pose already).
+  std::vector<int> parent(model_->nodes.size(), -1);
+  for (size_t i = 0; i < model_->nodes.size(); ++i)
+    for (int c : model_->nodes[i].children)
+      if (c >= 0 && static_cast<size_t>(c) < parent.size())
+        parent[static_cast<size_t>(c)] = static_cast<int>(i);
+  for (size_t i = 0; i < model_->nodes.size(); ++i) {
+    const auto& node = model_->nodes[i];
+    if (node.mesh != index) continue;
+    if (node.skin >= 0) break;
+    Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
+    std::set<int> visited;
+    for (int k = static_cast<int>(i); k >= 0 && visited.insert(k).second;
+         k = parent[static_cast<size_t>(k)])
+      m = NodeMatrix(model_->nodes[static_cast<size_t>(k)]) * m;
+    g.world_from_mesh = m;
+    break;
+  }
+  return g;
+}
+
+int AppendFloatAccessor(tinygltf::Model& m, const Eigen::MatrixXf& values, int target) {
+  if (m.buffers.empty()) m.buffers.emplace_back();
+  auto& data = m.buffers[0].data;
+  while (data.size() % 4) data.push_back(0);
+  tinygltf::BufferView bv;
+  bv.buffer = 0;
+  bv.byteOffset = data.size();
+  bv.byteLength = static_cast<size_t>(values.size()) * sizeof(float);
+  bv.target = target;
+  const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> rm = values;
+  const auto* p = reinterpret_cast<const unsigned char*>(rm.data());
+  data.insert(data.end(), p, p + bv.byteLength);
+  m.bufferViews.push_back(bv);
+  tinygltf::Accessor a;
+  a.bufferView = static_cast<int>(m.bufferViews.size() - 1);
+  a.byteOffset = 0;
+  a.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+  a.count = static_cast<size_t>(values.rows());
+  a.type = values.cols() == 3 ? TINYGLTF_TYPE_VEC3 : TINYGLTF_TYPE_SCALAR;
+  if (values.cols() != 1 && values.cols() != 3) throw Error("AppendFloatAccessor: 1 or 3 columns");
+  for (Eigen::Index c = 0; c < values.cols(); ++c) {
+    a.minValues.push_back(values.rows() ? values.col(c).minCoeff() : 0.0);
+    a.maxValues.push_back(values.rows() ? values.col(c).maxCoeff() : 0.0);
+  }
+  m.accessors.push_back(a);
+  return static_cast<int>(m.accessors.size() - 1);
+}
+
+int AppendIndexAccessor(tinygltf::Model& m, const std::vector<Eigen::Vector3i>& triangles) {
+  if (m.buffers.empty()) m.buffers.emplace_back();
+  auto& data = m.buffers[0].data;
+  while (data.size() % 4) data.push_back(0);
+  tinygltf::BufferView bv;
+  bv.buffer = 0;
+  bv.byteOffset = data.size();
+  bv.byteLength = triangles.size() * 3 * sizeof(uint32_t);
+  bv.target = TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER;
+  uint32_t lo = UINT32_MAX, hi = 0;
+  for (const auto& t : triangles) {
+    for (int k = 0; k < 3; ++k) {
+      const auto v = static_cast<uint32_t>(t[k]);
+      lo = std::min(lo, v), hi = std::max(hi, v);
+      const auto* p = reinterpret_cast<const unsigned char*>(&v);
+      data.insert(data.end(), p, p + 4);
+    }
+  }
+  m.bufferViews.push_back(bv);
+  tinygltf::Accessor a;
+  a.bufferView = static_cast<int>(m.bufferViews.size() - 1);
+  a.componentType = TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
+  a.count = triangles.size() * 3;
+  a.type = TINYGLTF_TYPE_SCALAR;
+  a.minValues = {static_cast<double>(lo)};
+  a.maxValues = {static_cast<double>(hi)};
+  m.accessors.push_back(a);
+  return static_cast<int>(m.accessors.size() - 1);
+}
+
+int FaceModel::AddWeightsAnimation(const std::string& name, const std::vector<std::string>& names,
+                                   const std::vector<float>& times_s,
+                                   const Eigen::MatrixXf& weights) {
+  if (weights.rows() != static_cast<Eigen::Index>(names.size()) ||
+      weights.cols() != static_cast<Eigen::Index>(times_s.size()) || times_s.empty())
+    throw Error("AddWeightsAnimation: weights must be names x times, with at least one time");
+  for (size_t k = 1; k < times_s.size(); ++k)
+    if (!(times_s[k] > times_s[k - 1])) throw Error("AddWeightsAnimation: times must increase");
+  tinygltf::Model& m = *model_;
+  // The buffer that becomes the GLB's BIN chunk holds the animation too.
+  if (m.buffers.empty()) m.buffers.emplace_back();
+  m.buffers[0].uri.clear();
+  Eigen::MatrixXf t(static_cast<Eigen::Index>(times_s.size()), 1);
+  for (size_t k = 0; k < times_s.size(); ++k) t(static_cast<Eigen::Index>(k), 0) = times_s[k];
+  const int input = AppendFloatAccessor(m, t, 0);
+  tinygltf::Animation anim;
+  anim.name = name;
+  std::set<std::string> animated;
+  std::map<int, int> output_of_mesh;  // one output accessor per mesh, shared by its nodes
+  for (size_t ni = 0; ni < m.nodes.size(); ++ni) {
+    const int mi = m.nodes[ni].mesh;
+    if (mi < 0 || static_cast<size_t>(mi) >= m.meshes.size()) continue;
+    const tinygltf::Mesh& mesh = m.meshes[static_cast<size_t>(mi)];
+    const size_t n = TargetCount(mesh);
+    if (n == 0) continue;
+    auto it = output_of_mesh.find(mi);
+    if (it == output_of_mesh.end()) {
+      const auto mesh_names = TargetNamesOf(mesh);
+      // Output: for each time, one weight per target of this mesh.
+      Eigen::MatrixXf out = Eigen::MatrixXf::Zero(static_cast<Eigen::Index>(times_s.size() * n), 1);
+      for (size_t tg = 0; tg < n; ++tg) {
+        const auto f = std::find(names.begin(), names.end(), mesh_names[tg]);
+        if (f == names.end()) continue;
+        animated.insert(mesh_names[tg]);
+        const auto row = f - names.begin();
+        for (size_t k = 0; k < times_s.size(); ++k)
+          out(static_cast<Eigen::Index>(k * n + tg), 0) =
+              weights(row, static_cast<Eigen::Index>(k));
+      }
+      it = output_of_mesh.emplace(mi, AppendFloatAccessor(m, out, 0)).first;
+    }
+    tinygltf::AnimationSampler s;
+    s.input = input;
+    s.output = it->second;
+    s.interpolation = "LINEAR";
+    anim.samplers.push_back(s);
+    tinygltf::AnimationChannel c;
+    c.sampler = static_cast<int>(anim.samplers.size() - 1);
+    c.target_node = static_cast<int>(ni);
+    c.target_path = "weights";
+    anim.channels.push_back(c);
+  }
+  if (anim.channels.empty()) throw Error(path_.string() + ": no node carries a morphable mesh");
+  m.animations.push_back(anim);
+  return static_cast<int>(animated.size());
+}
+
+void FaceModel::WriteGlb(const std::filesystem::path& path) const {
+  WriteAtomically(path, [&](const std::filesystem::path& temp) {
+    tinygltf::TinyGLTF writer;
+    if (!writer.WriteGltfSceneToFile(model_.get(), temp.string(), /*embedImages=*/true,
+                                     /*embedBuffers=*/true, /*prettyPrint=*/false,
+                                     /*writeBinary=*/true))
+      throw Error(path.string() + ": tinygltf could not write the GLB");
+  });
+}
+
+}  // namespace facemo

@@ -1,0 +1,78 @@
+// A target face: a glTF 2.0 model (.glb or .gltf, read and written through tinygltf) whose meshes
+// carry morph targets named in mesh.extras.targetNames. Read for the geometry (rest positions,
+// target displacements, triangles) and written back with an animation of the morph weights,
+// keeping everything the file had: images stay in their encoded form, extras and extensions are
+// carried through (docs/formats/face-glb.md).
+#pragma once
+
+#include <Eigen/Core>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace tinygltf {
+class Model;
+}
+
+namespace facemo {
+
+// The geometry of one mesh with morph targets, all primitives concatenated, in the mesh's own
+// coordinates (for a skinned mesh: the bind pose).
+struct FaceMeshGeometry {
+  std::string name;
+  std::vector<std::string> target_names;  // one per delta
+  Eigen::MatrixX3f rest;                  // vertices x 3
+  std::vector<Eigen::MatrixX3f> deltas;   // one per target, vertices x 3
+  std::vector<Eigen::Vector3i> triangles;
+  Eigen::Matrix4d world_from_mesh = Eigen::Matrix4d::Identity();  // node transform (unskinned)
+};
+
+class FaceModel {
+ public:
+  // Throws facemo::Error naming the file and what is wrong (no morph targets, names that differ
+  // between the primitives of a mesh, accessors outside their buffers, ...).
+  static FaceModel Load(const std::filesystem::path& path);
+  FaceModel(FaceModel&&) noexcept;
+  FaceModel& operator=(FaceModel&&) noexcept;
+  ~FaceModel();
+
+  const std::filesystem::path& path() const { return path_; }
+  // Every target name of every morphable mesh, first appearance order.
+  const std::vector<std::string>& target_names() const { return names_; }
+  // Names of the meshes with morph targets.
+  std::vector<std::string> morph_meshes() const;
+  FaceMeshGeometry Geometry(const std::string& mesh) const;  // throws if absent
+  // mesh.extras.facemo_marker_vertices of a mesh (label -> vertex), empty when it has none.
+  std::map<std::string, int> MarkerVertices(const std::string& mesh) const;
+  int animation_count() const;
+
+  // Adds an animation `name` sampling every morphable node's weights at times_s (increasing)
+  // from weights (names.size() x times): a target takes the row of its name, targets not in
+  // `names` keep 0. Returns the number of target names of the face that were animated.
+  int AddWeightsAnimation(const std::string& name, const std::vector<std::string>& names,
+                          const std::vector<float>& times_s, const Eigen::MatrixXf& weights);
+
+  // Binary glTF, written to a temporary name and renamed.
+  void WriteGlb(const std::filesystem::path& path) const;
+
+  // For building a face from scratch (the default face): takes the model over.
+  static FaceModel FromModel(tinygltf::Model model, const std::filesystem::path& name);
+
+ private:
+  FaceModel();
+  void Index();  // fills names_ and checks the morph meshes
+  std::filesystem::path path_;
+  std::unique_ptr<tinygltf::Model> model_;
+  std::vector<std::string> names_;
+};
+
+// Appends float data (count x components, row-major in `values`) to buffer 0 as a new buffer view
+// and accessor (type "SCALAR" or "VEC3"; min and max set, as POSITION and animation inputs need);
+// returns the accessor's index. target: 0, or the buffer view target (34962 for vertex data).
+int AppendFloatAccessor(tinygltf::Model& model, const Eigen::MatrixXf& values, int target);
+// Appends unsigned 32-bit triangle indices; returns the accessor's index.
+int AppendIndexAccessor(tinygltf::Model& model, const std::vector<Eigen::Vector3i>& triangles);
+
+}  // namespace facemo
