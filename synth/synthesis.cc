@@ -66,11 +66,17 @@ Eigen::MatrixXd PatchSample(const std::vector<Eigen::MatrixXd>& inputs, int64_t 
   PatchStats st;
   Eigen::MatrixXd out(dims, frames);
   std::uniform_int_distribution<size_t> any(0, windows.size() - 1);
-  const Window& first = windows[any(rng)];
+  const Window* previous = &windows[any(rng)];
   Eigen::Index filled = std::min<Eigen::Index>(o.patch, frames);
-  out.leftCols(filled) = first.curve->block(0, first.start, dims, filled);
+  out.leftCols(filled) = previous->curve->block(0, previous->start, dims, filled);
   st.patches = 1;
   const int b = o.boundary;
+  // A window continuing the previous patch's stretch of its curve (within the boundary zone of
+  // the natural continuation) would copy the training curve for longer than a patch: such
+  // windows are taken only when there is nothing else at all.
+  auto continues = [&](const Window& w) {
+    return w.curve == previous->curve && std::abs(w.start - (previous->start + o.patch - b)) <= b;
+  };
   while (filled < frames) {
     // The last `b` output samples against each window's first `b`.
     const Eigen::MatrixXd tail = out.block(0, filled - b, dims, b);
@@ -80,12 +86,14 @@ Eigen::MatrixXd PatchSample(const std::vector<Eigen::MatrixXd>& inputs, int64_t 
       dist[w] = std::sqrt(
           (windows[w].curve->block(0, windows[w].start, dims, b) - tail).squaredNorm() / b);
     }
+    size_t others = 0;
+    for (const auto& w : windows) others += !continues(w);
     double tol = o.tolerance;
     std::vector<size_t> ok;
     for (;;) {
       ok.clear();
       for (size_t w = 0; w < windows.size(); ++w) {
-        if (dist[w] <= tol * magnitude) ok.push_back(w);
+        if (dist[w] <= tol * magnitude && (others == 0 || !continues(windows[w]))) ok.push_back(w);
       }
       if (!ok.empty()) break;
       tol *= o.relax;  // the paper's future work: relax instead of getting stuck
@@ -93,6 +101,7 @@ Eigen::MatrixXd PatchSample(const std::vector<Eigen::MatrixXd>& inputs, int64_t 
     }
     st.max_tolerance = std::max(st.max_tolerance, tol);
     const Window& w = windows[ok[std::uniform_int_distribution<size_t>(0, ok.size() - 1)(rng)]];
+    previous = &w;
     // Blend the boundary zones (linear cross-fade), then copy the rest of the patch.
     for (int k = 0; k < b; ++k) {
       const double a = (k + 1.0) / (b + 1.0);

@@ -13,6 +13,7 @@
 #include "core/subprocess.h"
 #include "core/take.h"
 #include "core/textgrid.h"
+#include "learn/coarticulation.h"
 #include "tests/support/testing.h"
 
 namespace facemo::synth {
@@ -66,6 +67,38 @@ TEST(PatchSample, RelaxesInsteadOfGettingStuck) {
   EXPECT_TRUE(a.allFinite());
   EXPECT_GT(st.relaxations, 0);
   EXPECT_THROW(PatchSample({Eigen::MatrixXd::Constant(3, 10, 1.0)}, 50, PatchOptions{}), Error);
+}
+
+// New signals, not copies: no stretch of the output longer than a patch equals a stretch of an
+// input; every sample inside the inputs' range (cross-fades stay between their ends).
+TEST(PatchSample, OutputIsNewYetWithinTheTrainingRange) {
+  const auto in = Sines(4);
+  PatchOptions o;
+  const Eigen::MatrixXd a = PatchSample(in, 3000, o);
+  Eigen::VectorXd lo = in[0].rowwise().minCoeff(), hi = in[0].rowwise().maxCoeff();
+  for (const auto& c : in) {
+    lo = lo.cwiseMin(c.rowwise().minCoeff());
+    hi = hi.cwiseMax(c.rowwise().maxCoeff());
+  }
+  for (Eigen::Index f = 0; f < a.cols(); ++f) {
+    EXPECT_TRUE((a.col(f).array() >= lo.array() - 1e-12).all() &&
+                (a.col(f).array() <= hi.array() + 1e-12).all())
+        << f;
+  }
+  // Longest run of output samples equal, one for one, to consecutive samples of one input.
+  Eigen::Index longest = 0;
+  for (const auto& c : in) {
+    for (Eigen::Index shift = -c.cols(); shift < a.cols(); ++shift) {
+      Eigen::Index run = 0;
+      for (Eigen::Index f = std::max<Eigen::Index>(0, shift); f < a.cols() && f - shift < c.cols();
+           ++f) {
+        run = (a.col(f) - c.col(f - shift)).norm() < 1e-12 ? run + 1 : 0;
+        longest = std::max(longest, run);
+      }
+    }
+  }
+  EXPECT_LE(longest, o.patch);
+  EXPECT_GE(longest, o.patch - o.boundary);  // the patches themselves are copied
 }
 
 struct Models {
@@ -129,6 +162,57 @@ TEST(Speech, HeldOutSentencesCloseTheLipsOnBilabials) {
   EXPECT_LT(closed / n_closed + 3.0, open / n_open);
   const double rmse = std::sqrt(sq / samples);
   EXPECT_LT(rmse, 3.0) << "RMSE per marker over the whole face, mm";
+}
+
+// Against the baselines on the same key shapes and timing: the key shape of each phone at its
+// middle, joined linearly or by a raised cosine. The learned co-articulation must be closer to the
+// recorded lips of the held-out sentences than both.
+TEST(Speech, HeldOutSentencesBeatLinearAndCosineInterpolation) {
+  const Models& m = LearnedModels();
+  const auto& labels = m.visemes.markers;
+  std::vector<Eigen::Index> lips;
+  for (const auto& l : learn::DefaultLipMarkers())
+    lips.push_back(std::find(labels.begin(), labels.end(), l) - labels.begin());
+  double sq_learned = 0, sq_linear = 0, sq_cosine = 0;
+  int64_t n = 0;
+  for (const auto& t : m.held_out) {
+    const int64_t frames = t.frames.cols();
+    const SpeechResult r = SynthesizeSpeech(m.coart, m.visemes, t.phones, t.rate_hz, frames);
+    std::vector<double> mid;
+    std::vector<Eigen::VectorXd> key;
+    for (const auto& p : t.phones) {
+      const auto* k = m.visemes.ForPhone(p.label);
+      if (k == nullptr) k = m.visemes.ForPhone("sil");
+      mid.push_back((p.start_s + p.end_s) / 2);
+      key.push_back(k->mean_mm);
+    }
+    for (int64_t f = 0; f < frames; ++f) {
+      const double time = f / t.rate_hz;
+      if (!t.valid[static_cast<size_t>(f)] || time < mid.front() || time > mid.back()) continue;
+      const size_t i =
+          static_cast<size_t>(std::upper_bound(mid.begin(), mid.end(), time) - mid.begin() - 1);
+      const size_t j = std::min(i + 1, mid.size() - 1);
+      const double u = j == i ? 0.0 : (time - mid[i]) / (mid[j] - mid[i]);
+      const double c = 0.5 - 0.5 * std::cos(M_PI * u);
+      for (Eigen::Index l : lips) {
+        const Eigen::Vector3d truth = t.frames.block<3, 1>(3 * l, f);
+        const Eigen::Vector3d lin =
+            (1 - u) * key[i].segment<3>(3 * l) + u * key[j].segment<3>(3 * l);
+        const Eigen::Vector3d cos =
+            (1 - c) * key[i].segment<3>(3 * l) + c * key[j].segment<3>(3 * l);
+        sq_learned += (r.markers_mm.block<3, 1>(3 * l, f) - truth).squaredNorm();
+        sq_linear += (lin - truth).squaredNorm();
+        sq_cosine += (cos - truth).squaredNorm();
+        ++n;
+      }
+    }
+  }
+  const double learned = std::sqrt(sq_learned / n), linear = std::sqrt(sq_linear / n),
+               cosine = std::sqrt(sq_cosine / n);
+  std::printf("held-out lip RMSE per marker: learned %.3f mm, linear %.3f mm, cosine %.3f mm\n",
+              learned, linear, cosine);
+  EXPECT_LT(learned, linear);
+  EXPECT_LT(learned, cosine);
 }
 
 // Blendshape weights: an RBF fitted on performer frames whose "artist" weights are known functions
@@ -291,6 +375,20 @@ TEST(SynthTool, WritesMarkersCurvesAndReport) {
   EXPECT_NE(r.err.find("happy"), std::string::npos) << r.err;
   EXPECT_FALSE(std::filesystem::exists(dir.path() / "out2"));
   EXPECT_FALSE(std::filesystem::exists(dir.path() / "out2.partial"));
+  // Intensity 0 is the neutral speech exactly.
+  {
+    auto base = common;
+    base.insert(base.end(), {"--no-preview", "-o", (dir.path() / "neutral").string()});
+    ASSERT_EQ(facemo::testing::RunFacemo("synth", base).exit_code, 0);
+    auto zero = common;
+    zero.insert(zero.end(), {"--no-preview", "--expression-space",
+                             (dir.path() / "expr/expression-space.json").string(), "--expression",
+                             "happy", "--intensity", "0", "-o", (dir.path() / "zero").string()});
+    ASSERT_EQ(facemo::testing::RunFacemo("synth", zero).exit_code, 0);
+    const C3dFile a = ReadC3d(dir.path() / "neutral/synth.c3d"),
+                  b = ReadC3d(dir.path() / "zero/synth.c3d");
+    EXPECT_EQ(a.points.positions_mm, b.points.positions_mm);
+  }
   // The default face animated, and a preview of the same length as the speech.
   EXPECT_TRUE(std::filesystem::exists(out / "face.glb"));
   const auto probe =
