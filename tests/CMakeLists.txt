@@ -65,3 +65,10 @@ facemo_add_test(synth
 target_compile_definitions(test_synth PRIVATE FACEMO_LEARN_SESSION="${FACEMO_LEARN_SESSION}"
   FACEMO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_dependencies(test_synth facemo-synth facemo-learn facemo-align)
+
+facemo_add_test(capture
+  SOURCES capture/capture_test.cc
+  DEPS facemo::capture)
+target_compile_definitions(test_capture PRIVATE FACEMO_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+  FACEMO_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+add_dependencies(test_capture facemo-rig facemo-capture)

@@ -1,0 +1,383 @@
+#include "capture/capture.h"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <condition_variable>
+#include <cstdio>
+#include <deque>
+#include <fstream>
+#include <mutex>
+#include <thread>
+
+#include "core/cli.h"
+#include "core/error.h"
+#include "core/numbers.h"
+#include "core/take.h"
+
+namespace facemo::capture {
+namespace {
+
+namespace fs = std::filesystem;
+using namespace facemo::drivers;
+
+// The writer thread: appends encoded messages to the journal, fsyncs it periodically. A write
+// error (disk full) is kept and reported; the receive side then stops the take.
+class JournalWriter {
+ public:
+  JournalWriter(const fs::path& path, double sync_interval_s) : sync_s_(sync_interval_s) {
+    fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+    if (fd_ < 0)
+      throw Error(path.string() + ": cannot create the journal: " + std::strerror(errno));
+    thread_ = std::thread([this] { Run(); });
+  }
+  ~JournalWriter() { Close(); }
+  void Push(std::string bytes) {
+    {
+      std::lock_guard<std::mutex> l(mu_);
+      queue_.push_back(std::move(bytes));
+      max_queue_ = std::max(max_queue_, queue_.size());
+    }
+    cv_.notify_one();
+  }
+  // Writes what is queued, fsyncs, stops the thread.
+  void Close() {
+    {
+      std::lock_guard<std::mutex> l(mu_);
+      if (closing_) return;
+      closing_ = true;
+    }
+    cv_.notify_one();
+    if (thread_.joinable()) thread_.join();
+    if (fd_ >= 0) {
+      ::fsync(fd_);
+      ::close(fd_);
+      fd_ = -1;
+    }
+  }
+  std::string error() const {
+    std::lock_guard<std::mutex> l(mu_);
+    return error_;
+  }
+  size_t max_queue() const { return max_queue_; }
+
+ private:
+  void Run() {
+    auto last_sync = std::chrono::steady_clock::now();
+    for (;;) {
+      std::deque<std::string> batch;
+      {
+        std::unique_lock<std::mutex> l(mu_);
+        cv_.wait_for(l, std::chrono::milliseconds(50), [&] { return !queue_.empty() || closing_; });
+        batch.swap(queue_);
+        if (batch.empty() && closing_) return;
+      }
+      for (const auto& b : batch) {
+        size_t done = 0;
+        while (done < b.size() && error().empty()) {
+          const ssize_t n = ::write(fd_, b.data() + done, b.size() - done);
+          if (n < 0 && errno == EINTR) continue;
+          if (n <= 0) {
+            std::lock_guard<std::mutex> l(mu_);
+            error_ = std::string("journal write failed: ") + std::strerror(errno);
+            break;
+          }
+          done += static_cast<size_t>(n);
+        }
+      }
+      const auto now = std::chrono::steady_clock::now();
+      if (std::chrono::duration<double>(now - last_sync).count() >= sync_s_) {
+        ::fdatasync(fd_);
+        last_sync = now;
+      }
+    }
+  }
+
+  double sync_s_;
+  int fd_ = -1;
+  std::thread thread_;
+  mutable std::mutex mu_;
+  std::condition_variable cv_;
+  std::deque<std::string> queue_;
+  size_t max_queue_ = 0;
+  bool closing_ = false;
+  std::string error_;
+};
+
+double Percentile(std::vector<double> v, double p) {
+  if (v.empty()) return 0;
+  const size_t k = std::min(v.size() - 1, static_cast<size_t>(p * (v.size() - 1) + 0.5));
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
+  return v[k];
+}
+
+// The take folder from the journal's messages.
+CaptureStats Finalise(const fs::path& partial, const fs::path& folder, CaptureStats stats,
+                      const std::vector<std::string>& notes) {
+  const fs::path journal = partial / "journal.mks";
+  Mks1Decoder decoder(journal.string());
+  {
+    std::ifstream in(journal, std::ios::binary);
+    std::vector<char> buf(1 << 16);
+    while (in) {
+      in.read(buf.data(), static_cast<std::streamsize>(buf.size()));
+      decoder.Feed(buf.data(), static_cast<size_t>(in.gcount()));
+    }
+  }
+  std::optional<Hello> hello;
+  std::optional<Describe> describe;
+  std::vector<Frame> frames;
+  std::vector<AudioChunk> audio;
+  std::vector<StreamEvent> events;
+  std::string damage;
+  try {
+    while (auto d = decoder.Next()) {
+      if (auto* h = std::get_if<Hello>(&d->message)) hello = *h;
+      if (auto* s = std::get_if<Describe>(&d->message)) describe = *s;
+      if (auto* f = std::get_if<Frame>(&d->message)) frames.push_back(std::move(*f));
+      if (auto* a = std::get_if<AudioChunk>(&d->message)) audio.push_back(std::move(*a));
+      if (auto* e = std::get_if<StreamEvent>(&d->message)) events.push_back(*e);
+    }
+  } catch (const Error& e) {
+    damage = e.what();  // a crash mid-write: everything before it is used
+  }
+  if (decoder.pending())
+    damage += (damage.empty() ? "" : "; ") + std::to_string(decoder.pending()) +
+              " bytes at the end are not a whole message";
+  if (!hello || !describe || frames.empty())
+    throw Error(journal.string() + ": no frames to make a take from" +
+                (damage.empty() ? "" : " (" + damage + ")"));
+  std::sort(frames.begin(), frames.end(),
+            [](const Frame& a, const Frame& b) { return a.frame_number < b.frame_number; });
+  Take take;
+  auto& m = take.markers;
+  m.labels = describe->labels;
+  m.rate_hz = hello->frame_rate_hz;
+  m.first_frame = frames.front().frame_number;
+  const int64_t span = frames.back().frame_number - m.first_frame + 1;
+  if (span > static_cast<int64_t>(frames.size()) * 64 + 1000000)
+    throw Error(journal.string() + ": frame numbers span " + std::to_string(span) + " frames for " +
+                std::to_string(frames.size()) + " received (impossible)");
+  m.Resize(span);  // every sample occluded until a frame fills it
+  stats.dropped_frames.clear();
+  int64_t expected = m.first_frame, labelled = 0, seen = 0;
+  for (const auto& f : frames) {
+    if (f.frame_number < expected) continue;  // a duplicate
+    for (int64_t k = expected; k < f.frame_number; ++k) stats.dropped_frames.push_back(k);
+    expected = f.frame_number + 1;
+    const int64_t fi = f.frame_number - m.first_frame;
+    for (int k = 0; k < m.marker_count(); ++k) {
+      const float* p = &f.labelled[static_cast<size_t>(k) * 4];
+      ++seen;
+      if (p[3] < 0) continue;
+      ++labelled;
+      m.set_position(fi, k, Eigen::Vector3f(p[0], p[1], p[2]));
+      m.flags[m.sample_index(fi, k)] = 0;  // measured
+      m.residuals_mm[m.sample_index(fi, k)] = p[3];
+    }
+  }
+  stats.frames = static_cast<int64_t>(frames.size());
+  stats.labelled_share = seen ? static_cast<double>(labelled) / seen : 0.0;
+  // Audio: the chunks in place; samples that never arrived are silence (and counted).
+  int64_t audio_missing = 0;
+  if (!audio.empty()) {
+    Audio a;
+    a.sample_rate_hz = static_cast<int>(audio.front().sample_rate_hz);
+    a.channels = audio.front().channels;
+    int64_t end = 0;
+    for (const auto& c : audio)
+      end = std::max<int64_t>(end,
+                              c.first_sample + static_cast<int64_t>(c.samples.size() / c.channels));
+    a.samples.assign(static_cast<size_t>(end * a.channels), 0.0f);
+    int64_t have = 0;
+    for (const auto& c : audio) {
+      if (c.channels != a.channels) continue;
+      for (size_t i = 0; i < c.samples.size(); ++i)
+        a.samples[static_cast<size_t>(c.first_sample * a.channels) + i] = c.samples[i] / 32768.0f;
+      have += static_cast<int64_t>(c.samples.size() / c.channels);
+    }
+    audio_missing = end - have;
+    take.audio = a;
+  }
+  auto& man = take.manifest;
+  man.take_id = folder.filename().string();
+  man.subject = describe->subject;
+  man.sentence = describe->sentence;
+  man.expression = describe->expression;
+  man.rig = hello->rig;
+  man.devices.push_back({"marker-stream", hello->rig, "", "mks1"});
+  man.dropped_frames = stats.dropped_frames;
+  for (const auto& e : events) {
+    Event ev;
+    ev.kind = e.kind == 0   ? EventKind::kTakeStart
+              : e.kind == 1 ? EventKind::kTakeStop
+              : e.kind == 2 ? EventKind::kMark
+                            : EventKind::kOther;
+    ev.time_s = (e.frame_number - m.first_frame) / m.rate_hz;
+    ev.label = e.label;
+    man.events.push_back(ev);
+  }
+  if (hello->timecode_standard > 0 && frames.front().timecode_frame >= 0) {
+    static const TimecodeStandard standards[] = {
+        TimecodeStandard::k24, TimecodeStandard::k25, TimecodeStandard::k2997Drop,
+        TimecodeStandard::k2997NonDrop, TimecodeStandard::k30};
+    Timecode tc = Timecode::FromFrameNumber(frames.front().timecode_frame,
+                                            standards[hello->timecode_standard - 1]);
+    tc.subframes_per_frame = hello->subframes_per_frame;
+    tc.subframe = frames.front().subframe;
+    man.timecode = tc;
+  }
+  nlohmann::json cap = {{"frames_received", stats.frames},
+                        {"dropped_frame_count", stats.dropped_frames.size()},
+                        {"lost_messages", stats.lost_messages},
+                        {"reconnects", stats.reconnects},
+                        {"latency_p50_ms", stats.latency_p50_ms},
+                        {"latency_p99_ms", stats.latency_p99_ms},
+                        {"clock_offset_ms", stats.clock_offset_ms},
+                        {"labelled_share", stats.labelled_share},
+                        {"audio_samples_missing", audio_missing},
+                        {"stopped_by", stats.stopped_by},
+                        {"notes", notes}};
+  if (!damage.empty()) cap["journal_damage"] = damage;
+  man.extra["capture"] = cap;
+  take.attachments["journal"] = "journal.mks";
+  WriteTakeFolder(partial, take);
+  fs::rename(partial, folder);
+  return stats;
+}
+
+}  // namespace
+
+void CheckNewTake(const CaptureOptions& o) {
+  const fs::path folder = o.session / o.take;
+  const fs::path partial = o.session / (o.take + ".partial");
+  if (fs::exists(folder))
+    throw UsageError(folder.string() + ": the take exists (nothing is overwritten)");
+  if (fs::exists(partial))
+    throw UsageError(partial.string() +
+                     ": an unfinished capture is there: facemo-capture --recover " +
+                     partial.string());
+}
+
+CaptureStats Capture(MarkerSource& source, const CaptureOptions& o, const std::atomic<bool>& stop) {
+  CheckNewTake(o);
+  const fs::path folder = o.session / o.take;
+  const fs::path partial = o.session / (o.take + ".partial");
+  fs::create_directories(partial);
+  CaptureStats stats;
+  std::vector<double> latency;
+  double min_delta = 1e300;
+  std::optional<uint64_t> last_seq;
+  double first_receive = 0, last_status = 0;
+  int64_t status_frames = 0;
+  {
+    JournalWriter journal(partial / "journal.mks", o.sync_interval_s);
+    journal.Push(Mks1StreamHeader());
+    uint64_t seq = 0;
+    int64_t last_frame = std::numeric_limits<int64_t>::min(), drops = 0;
+    bool have_hello = false, have_describe = false;
+    try {
+      for (;;) {
+        if (stop) {
+          stats.stopped_by = "signal";
+          break;
+        }
+        std::optional<DecodedMessage> d = source.Next(stop);
+        if (!d) {
+          stats.stopped_by = stop                   ? "signal"
+                             : source.notes.empty() ? "end of stream"
+                                                    : "disconnect";
+          break;
+        }
+        if (last_seq && d->sequence > *last_seq + 1)
+          stats.lost_messages += static_cast<int64_t>(d->sequence - *last_seq - 1);
+        last_seq = d->sequence;
+        // A reconnect repeats HELLO and DESCRIBE: the journal keeps the first.
+        if (std::holds_alternative<Hello>(d->message)) {
+          last_seq.reset();
+          if (have_hello) continue;
+          have_hello = true;
+        }
+        if (std::holds_alternative<Describe>(d->message)) {
+          if (have_describe) continue;
+          have_describe = true;
+        }
+        journal.Push(EncodeMks1(d->message, seq++));
+        if (const auto* f = std::get_if<Frame>(&d->message)) {
+          ++stats.frames;
+          if (last_frame != std::numeric_limits<int64_t>::min() && f->frame_number > last_frame + 1)
+            drops += f->frame_number - last_frame - 1;
+          last_frame = std::max(last_frame, f->frame_number);
+          const double delta = f->receive_time_s - f->send_time_s;
+          min_delta = std::min(min_delta, delta);
+          latency.push_back(delta);
+          if (first_receive == 0) first_receive = last_status = f->receive_time_s;
+          if (o.duration_s > 0 && f->receive_time_s - first_receive >= o.duration_s) {
+            stats.stopped_by = "duration";
+            break;
+          }
+          if (o.status && f->receive_time_s - last_status >= 1.0) {
+            const double fps = (stats.frames - status_frames) / (f->receive_time_s - last_status);
+            std::fprintf(stderr,
+                         "\rfacemo-capture: %lld frames, %.0f fps, latency p50 %.2f ms p99 %.2f "
+                         "ms, %lld dropped   ",
+                         static_cast<long long>(stats.frames), fps, 1000 * Percentile(latency, 0.5),
+                         1000 * Percentile(latency, 0.99), static_cast<long long>(drops));
+            last_status = f->receive_time_s;
+            status_frames = stats.frames;
+          }
+        }
+        if (const auto* e = std::get_if<StreamEvent>(&d->message); e && e->kind == 1) {
+          stats.stopped_by = "take stop";
+          // END may follow; the take is over either way.
+        }
+        if (std::holds_alternative<End>(d->message)) {
+          stats.stopped_by = "end";
+          break;
+        }
+        if (!journal.error().empty()) {
+          stats.stopped_by = "error: " + journal.error();
+          break;
+        }
+      }
+    } catch (const Error& e) {
+      stats.stopped_by = std::string("error: ") + e.what();  // what arrived so far is kept
+      LogWarning(std::string(e.what()) + ": the take so far is kept");
+    }
+    journal.Close();
+    if (!journal.error().empty()) LogWarning(partial.string() + ": " + journal.error());
+    if (o.status && stats.frames) std::fprintf(stderr, "\n");
+  }
+  stats.reconnects = source.reconnects();
+  if (!latency.empty()) {
+    stats.latency_p50_ms = 1000 * Percentile(latency, 0.5);
+    stats.latency_p99_ms = 1000 * Percentile(latency, 0.99);
+    stats.clock_offset_ms = 1000 * min_delta;
+  }
+  if (stats.frames == 0) {
+    std::error_code ec;
+    fs::remove_all(partial, ec);
+    throw Error(source.name() + ": no frame arrived (" + stats.stopped_by + ")");
+  }
+  return Finalise(partial, folder, stats, source.notes);
+}
+
+CaptureStats Recover(const fs::path& partial_folder) {
+  fs::path p = partial_folder;
+  if (p.filename().empty()) p = p.parent_path();
+  const std::string name = p.filename().string();
+  if (name.size() <= 8 || name.substr(name.size() - 8) != ".partial")
+    throw UsageError(p.string() + ": expected the NAME.partial folder of an unfinished capture");
+  if (!fs::exists(p / "journal.mks")) throw Error(p.string() + ": no journal.mks in it");
+  const fs::path folder = p.parent_path() / name.substr(0, name.size() - 8);
+  if (fs::exists(folder))
+    throw UsageError(folder.string() + ": the take exists (nothing is overwritten)");
+  CaptureStats stats;
+  stats.stopped_by = "recovered from the journal";
+  return Finalise(p, folder, stats,
+                  {"recovered after an interrupted capture: latency not measured"});
+}
+
+}  // namespace facemo::capture

@@ -1,0 +1,51 @@
+// Crash-safe capture of one take (issue #4): messages from a MarkerSource go, through a queue, to
+// a writer thread that appends them to an append-only journal (a .mks file: every message carries
+// its CRC) and flushes it to disk every `sync_interval_s`; the receive path never touches the
+// disk. When the take ends the journal is finalised into a take folder (take.c3d, take.wav,
+// take.json with the dropped frames, events, reconnects, latency and clock offset), the journal
+// kept beside them. After a crash, Recover() finalises whatever the journal holds.
+#pragma once
+
+#include <atomic>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "drivers/sources.h"
+
+namespace facemo::capture {
+
+struct CaptureOptions {
+  std::filesystem::path session;
+  std::string take;
+  double duration_s = 0;          // 0: until the source ends the take
+  double sync_interval_s = 0.25;  // journal fsync period: at most this much is lost on power loss
+  bool status = true;             // a status line on stderr every second
+};
+
+struct CaptureStats {
+  int64_t frames = 0;
+  std::vector<int64_t> dropped_frames;  // frame numbers that never arrived
+  int64_t lost_messages = 0;            // gaps in the sequence numbers
+  int reconnects = 0;
+  double latency_p50_ms = 0, latency_p99_ms = 0;  // rig send -> our buffer
+  double clock_offset_ms = 0;  // host minus rig clock, estimated by the minimum of receive - send
+  double labelled_share = 0;   // of labelled marker samples that were not occluded
+  std::string stopped_by;  // "end", "take stop", "duration", "signal", "disconnect", "error: ..."
+};
+
+// Throws facemo::UsageError when SESSION/TAKE exists, or SESSION/TAKE.partial (a crashed capture
+// to recover first). Capture() checks it too; callers check before opening a source.
+void CheckNewTake(const CaptureOptions& options);
+
+// Records DIR/TAKE from the source. Refuses an existing take (or a crashed one: recover it
+// first). Returns when the take ends, `stop` is set, or the source fails: in every case what
+// arrived is finalised into the take folder. Throws facemo::Error only before anything arrived.
+CaptureStats Capture(drivers::MarkerSource& source, const CaptureOptions& options,
+                     const std::atomic<bool>& stop);
+
+// A take folder from a journal: DIR/TAKE.partial/journal.mks -> DIR/TAKE. Messages after the first
+// damaged one (a crash mid-write) are not used; the report says how many bytes were left.
+CaptureStats Recover(const std::filesystem::path& partial_folder);
+
+}  // namespace facemo::capture

@@ -1,0 +1,300 @@
+// drivers and capture: the mks1 codec (round trip in any chunking, damage named), and
+// facemo-capture recording from facemo-rig over loopback — both real executables — with the
+// faults of issue #4: dropped frames, a disconnect, a malformed message, kill -9 then --recover.
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cstring>
+#include <fstream>
+#include <random>
+#include <thread>
+
+#include "core/error.h"
+#include "core/take.h"
+#include "drivers/mks1.h"
+#include "drivers/sources.h"
+#include "tests/support/testing.h"
+
+namespace facemo::drivers {
+namespace {
+
+using facemo::testing::ScratchDir;
+namespace fs = std::filesystem;
+
+const fs::path kTake = fs::path(FACEMO_SOURCE_DIR) / "fixtures/session/s026_happy";
+const std::string kBin = FACEMO_BIN_DIR;
+
+std::vector<Message> Sample() {
+  Frame f;
+  f.frame_number = 42;
+  f.capture_time_s = 1.5;
+  f.send_time_s = 1.5001;
+  f.timecode_frame = 1080000;
+  f.subframe = 3;
+  f.labelled = {1, 2, 3, 0.1f, 4, 5, 6, -1};
+  f.unlabelled = {7, 8, 9};
+  AudioChunk a;
+  a.sample_rate_hz = 48000;
+  a.channels = 2;
+  a.first_sample = 400;
+  a.samples = {1, -2, 3, -32768};
+  return {Hello{120.0, 5, 4, "rig"},
+          Describe{"subject", "take", "a sentence", "happy", {"A", "B"}},
+          f,
+          a,
+          StreamEvent{2, 42, "pedal"},
+          End{42}};
+}
+
+TEST(Mks1, RoundTripsInAnyChunkingAndSkipsUnknownMessages) {
+  const auto messages = Sample();
+  std::string stream = Mks1StreamHeader();
+  for (size_t i = 0; i < messages.size(); ++i) stream += EncodeMks1(messages[i], i);
+  std::mt19937 rng(2);
+  for (int trial = 0; trial < 20; ++trial) {
+    Mks1Decoder d("test");
+    std::vector<DecodedMessage> got;
+    for (size_t at = 0; at < stream.size();) {
+      const size_t n = std::min(stream.size() - at, static_cast<size_t>(1 + rng() % 40));
+      d.Feed(stream.data() + at, n);
+      at += n;
+      while (auto m = d.Next()) got.push_back(*m);
+    }
+    ASSERT_EQ(got.size(), messages.size());
+    for (size_t i = 0; i < got.size(); ++i) {
+      EXPECT_EQ(got[i].sequence, i);
+      EXPECT_EQ(got[i].message.index(), messages[i].index());
+    }
+    const auto& f = std::get<Frame>(got[2].message);
+    EXPECT_EQ(f.labelled, std::get<Frame>(messages[2]).labelled);
+    EXPECT_EQ(f.unlabelled, std::get<Frame>(messages[2]).unlabelled);
+    EXPECT_EQ(f.timecode_frame, 1080000);
+    EXPECT_EQ(std::get<AudioChunk>(got[3].message).samples,
+              std::get<AudioChunk>(messages[3]).samples);
+    EXPECT_EQ(std::get<Describe>(got[1].message).labels, (std::vector<std::string>{"A", "B"}));
+    EXPECT_EQ(d.pending(), 0u);
+  }
+  // A message of an unknown type (from a newer sender) is skipped by its length.
+  std::string unknown = EncodeMks1(End{1}, 0);
+  unknown[4] = 99;
+  const uint32_t crc = Mks1Crc(unknown.data(), unknown.size() - 4);
+  std::memcpy(unknown.data() + unknown.size() - 4, &crc, 4);
+  const std::string s2 = Mks1StreamHeader() + unknown + EncodeMks1(End{7}, 1);
+  Mks1Decoder d("x");
+  d.Feed(s2.data(), s2.size());
+  const auto m = d.Next();
+  ASSERT_TRUE(m);
+  EXPECT_EQ(std::get<End>(m->message).last_frame_number, 7);
+  EXPECT_EQ(d.skipped(), 1);
+}
+
+TEST(Mks1, DamageIsNamedAndWhatCameBeforeIsKept) {
+  const auto messages = Sample();
+  std::string stream = Mks1StreamHeader();
+  for (size_t i = 0; i < messages.size(); ++i) stream += EncodeMks1(messages[i], i);
+  const size_t third = 8 + EncodeMks1(messages[0], 0).size() + EncodeMks1(messages[1], 1).size();
+  std::string bad = stream;
+  bad[third + 20] ^= 0x40;  // inside the FRAME
+  Mks1Decoder d("stream.mks");
+  d.Feed(bad.data(), bad.size());
+  ASSERT_TRUE(d.Next());
+  ASSERT_TRUE(d.Next());
+  try {
+    d.Next();
+    ADD_FAILURE() << "a damaged message was accepted";
+  } catch (const Error& e) {
+    const std::string w = e.what();
+    EXPECT_NE(w.find("stream.mks"), std::string::npos) << w;
+    EXPECT_NE(w.find("byte " + std::to_string(third)), std::string::npos) << w;
+    EXPECT_NE(w.find("CRC"), std::string::npos) << w;
+  }
+  // An impossible length is refused before anything is allocated.
+  std::string huge = Mks1StreamHeader() + EncodeMks1(End{1}, 0);
+  huge[8 + 3] = 0x7f;
+  Mks1Decoder h("huge");
+  h.Feed(huge.data(), huge.size());
+  EXPECT_THROW(h.Next(), Error);
+  // Not mks1 at all; a truncated tail stays pending.
+  Mks1Decoder n("not");
+  n.Feed("RIFF1234", 8);
+  EXPECT_THROW(n.Next(), Error);
+  Mks1Decoder t("tail");
+  t.Feed(stream.data(), stream.size() - 3);
+  int count = 0;
+  while (t.Next()) ++count;
+  EXPECT_EQ(count, static_cast<int>(messages.size()) - 1);
+  EXPECT_GT(t.pending(), 0u);
+}
+
+// facemo-rig in the background, its URI read from its first line of output.
+struct Rig {
+  pid_t pid = -1;
+  std::string uri;
+  explicit Rig(const std::vector<std::string>& args, const fs::path& dir) {
+    const fs::path out = dir / "rig.out";
+    pid = fork();
+    if (pid == 0) {
+      std::vector<std::string> argv = {
+          kBin + "/facemo-rig", "--session", kTake.string(), "--once", "--port", "0", "-q"};
+      argv.insert(argv.end(), args.begin(), args.end());
+      std::vector<char*> c;
+      for (auto& a : argv) c.push_back(a.data());
+      c.push_back(nullptr);
+      if (!freopen(out.c_str(), "w", stdout)) _exit(127);
+      execv(c[0], c.data());
+      _exit(127);
+    }
+    for (int i = 0; i < 200 && uri.empty(); ++i) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      std::ifstream in(out);
+      std::getline(in, uri);
+    }
+  }
+  ~Rig() {
+    if (pid > 0) {
+      kill(pid, SIGTERM);
+      waitpid(pid, nullptr, 0);
+    }
+  }
+};
+
+TEST(Capture, RecordsWhatTheRigSentWithExactDropsOverLoopback) {
+  ScratchDir dir;
+  Rig rig({"--pace", "fast", "--drop-every", "50"}, dir.path());
+  ASSERT_FALSE(rig.uri.empty());
+  const auto r = facemo::testing::RunFacemo(
+      "capture", {"--source", rig.uri, "--session", (dir / "s").string(), "--take", "t1", "-q"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const Take source = ReadTakeFolder(kTake), got = ReadTakeFolder(dir / "s/t1");
+  std::vector<int64_t> expected;
+  for (int64_t f = 49; f < source.markers.frame_count; f += 50)
+    expected.push_back(source.markers.first_frame + f);
+  EXPECT_EQ(got.manifest.dropped_frames, expected);
+  ASSERT_EQ(
+      got.markers.frame_count,
+      source.markers.frame_count -
+          (expected.back() == source.markers.first_frame + source.markers.frame_count - 1 ? 1 : 0));
+  EXPECT_EQ(got.markers.labels, source.markers.labels);
+  int compared = 0;
+  for (int64_t f = 0; f < got.markers.frame_count; ++f) {
+    const bool dropped = std::count(expected.begin(), expected.end(), got.markers.first_frame + f);
+    for (int m = 0; m < got.markers.marker_count(); ++m) {
+      const size_t s = got.markers.sample_index(f, m);
+      if (dropped) {
+        EXPECT_FALSE(SampleHasPosition(got.markers.flags[s]));
+        continue;
+      }
+      ASSERT_EQ(SampleHasPosition(got.markers.flags[s]),
+                SampleHasPosition(source.markers.flags[s]));
+      if (SampleHasPosition(source.markers.flags[s])) {
+        EXPECT_EQ(got.markers.position(f, m), source.markers.position(f, m));
+        ++compared;
+      }
+    }
+  }
+  EXPECT_GT(compared, 10000);
+  ASSERT_TRUE(got.audio && source.audio);
+  EXPECT_EQ(got.audio->samples, source.audio->samples);  // 16-bit audio, bit for bit
+  EXPECT_EQ(got.manifest.sentence, source.manifest.sentence);
+  EXPECT_EQ(got.manifest.timecode, source.manifest.timecode);
+  EXPECT_EQ(got.manifest.extra["capture"]["lost_messages"], expected.size());
+  EXPECT_EQ(got.attachments.at("journal"), "journal.mks");
+  // Nothing is overwritten.
+  const auto again =
+      facemo::testing::RunFacemo("capture", {"--source", "replay:" + kTake.string(), "--session",
+                                             (dir / "s").string(), "--take", "t1", "-q"});
+  EXPECT_EQ(again.exit_code, 2);
+  EXPECT_NE(again.err.find("exists"), std::string::npos) << again.err;
+}
+
+TEST(Capture, SurvivesADisconnectAndRejectsAMalformedMessage) {
+  ScratchDir dir;
+  {
+    Rig rig({"--pace", "realtime", "--disconnect-at", "100"}, dir.path());
+    const auto r = facemo::testing::RunFacemo(
+        "capture", {"--source", rig.uri, "--session", (dir / "s").string(), "--take", "t1", "-q"});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const Take got = ReadTakeFolder(dir / "s/t1");
+    EXPECT_EQ(got.manifest.extra["capture"]["reconnects"], 1);
+    EXPECT_FALSE(got.manifest.dropped_frames.empty());
+    EXPECT_EQ(got.manifest.dropped_frames.front(), got.markers.first_frame + 100);
+    EXPECT_EQ(got.manifest.extra["capture"]["stopped_by"], "end");
+    EXPECT_LT(got.manifest.extra["capture"]["latency_p99_ms"].get<double>(), 50.0);
+  }
+  {
+    Rig rig({"--pace", "fast", "--malformed-at", "200"}, dir.path());
+    const auto r = facemo::testing::RunFacemo(
+        "capture", {"--source", rig.uri, "--session", (dir / "s").string(), "--take", "t2", "-q"});
+    EXPECT_EQ(r.exit_code, 1);
+    EXPECT_NE(r.err.find("CRC mismatch"), std::string::npos) << r.err;
+    const Take got = ReadTakeFolder(dir / "s/t2");  // the frames before it are kept
+    EXPECT_EQ(got.markers.frame_count, 200);
+  }
+}
+
+TEST(Capture, KillNineThenRecoverLosesLessThanASecond) {
+  ScratchDir dir;
+  Rig rig({"--pace", "realtime"}, dir.path());
+  const fs::path session = dir / "s";
+  const pid_t pid = fork();
+  if (pid == 0) {
+    const std::string s = session.string();
+    execl((kBin + "/facemo-capture").c_str(), "facemo-capture", "--source", rig.uri.c_str(),
+          "--session", s.c_str(), "--take", "t1", "-q", static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  std::this_thread::sleep_for(std::chrono::milliseconds(1800));
+  kill(pid, SIGKILL);
+  waitpid(pid, nullptr, 0);
+  const double killed_after =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_TRUE(fs::exists(session / "t1.partial/journal.mks"));
+  ASSERT_FALSE(fs::exists(session / "t1"));
+  // A second capture into the same take is refused until it is recovered.
+  auto r = facemo::testing::RunFacemo(
+      "capture", {"--source", rig.uri, "--session", session.string(), "--take", "t1", "-q"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--recover"), std::string::npos) << r.err;
+  r = facemo::testing::RunFacemo("capture", {"--recover", (session / "t1.partial").string(), "-q"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const Take got = ReadTakeFolder(session / "t1");
+  // The rig sent 120 frames a second from about when capture connected.
+  const double recorded = got.markers.frame_count / got.markers.rate_hz;
+  EXPECT_GT(recorded, killed_after - 1.0 - 0.3) << "lost more than a second";
+  EXPECT_LE(recorded, killed_after + 0.05);
+  const Take source = ReadTakeFolder(kTake);
+  for (int64_t f = 0; f < got.markers.frame_count; ++f)
+    for (int m = 0; m < got.markers.marker_count(); ++m) {
+      if (SampleHasPosition(source.markers.flags[source.markers.sample_index(f, m)])) {
+        ASSERT_EQ(got.markers.position(f, m), source.markers.position(f, m));
+      }
+    }
+}
+
+TEST(Capture, ReplaysATakeFolderAndAnMksFile) {
+  ScratchDir dir;
+  auto r = facemo::testing::RunFacemo(
+      "capture", {"--source", "replay:" + kTake.string(), "--pace", "fast", "--session",
+                  (dir / "s").string(), "--take", "a", "-q"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  r = facemo::testing::RunFacemo(
+      "capture", {"--source", "replay:" + (dir / "s/a/journal.mks").string(), "--pace", "fast",
+                  "--session", (dir / "s").string(), "--take", "b", "-q"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const Take a = ReadTakeFolder(dir / "s/a"), b = ReadTakeFolder(dir / "s/b");
+  EXPECT_EQ(a.markers.positions_mm, b.markers.positions_mm);
+  EXPECT_EQ(a.audio->samples, b.audio->samples);
+  EXPECT_TRUE(a.manifest.dropped_frames.empty());
+  r = facemo::testing::RunFacemo("capture",
+                                 {"--source", "tcp://x", "--session", "s", "--take", "t"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("mks1://HOST:PORT"), std::string::npos) << r.err;
+}
+
+}  // namespace
+}  // namespace facemo::drivers
