@@ -115,7 +115,7 @@ double Percentile(std::vector<double> v, double p) {
 
 // The take folder from the journal's messages.
 CaptureStats Finalise(const fs::path& partial, const fs::path& folder, CaptureStats stats,
-                      const std::vector<std::string>& notes) {
+                      const std::vector<std::string>& notes, const fs::path& video) {
   const fs::path journal = partial / "journal.mks";
   Mks1Decoder decoder(journal.string());
   {
@@ -243,6 +243,12 @@ CaptureStats Finalise(const fs::path& partial, const fs::path& folder, CaptureSt
   if (!damage.empty()) cap["journal_damage"] = damage;
   man.extra["capture"] = cap;
   take.attachments["journal"] = "journal.mks";
+  if (!video.empty()) {
+    const fs::path copy = partial / ("video" + video.extension().string());
+    fs::copy_file(video, copy, fs::copy_options::overwrite_existing);
+    take.video = copy;
+    man.devices.push_back({"video", video.filename().string(), "", "reference video"});
+  }
   WriteTakeFolder(partial, take);
   fs::rename(partial, folder);
   return stats;
@@ -265,6 +271,8 @@ CaptureStats Capture(MarkerSource& source, const CaptureOptions& o, const std::a
   CheckNewTake(o);
   const fs::path folder = o.session / o.take;
   const fs::path partial = o.session / (o.take + ".partial");
+  if (!o.video.empty() && !fs::is_regular_file(o.video))
+    throw UsageError("--video " + o.video.string() + ": no such file");
   fs::create_directories(partial);
   CaptureStats stats;
   std::vector<double> latency;
@@ -361,10 +369,10 @@ CaptureStats Capture(MarkerSource& source, const CaptureOptions& o, const std::a
     fs::remove_all(partial, ec);
     throw Error(source.name() + ": no frame arrived (" + stats.stopped_by + ")");
   }
-  return Finalise(partial, folder, stats, source.notes);
+  return Finalise(partial, folder, stats, source.notes, o.video);
 }
 
-CaptureStats Recover(const fs::path& partial_folder) {
+CaptureStats Recover(const fs::path& partial_folder, const fs::path& video) {
   fs::path p = partial_folder;
   if (p.filename().empty()) p = p.parent_path();
   const std::string name = p.filename().string();
@@ -377,7 +385,7 @@ CaptureStats Recover(const fs::path& partial_folder) {
   CaptureStats stats;
   stats.stopped_by = "recovered from the journal";
   return Finalise(p, folder, stats,
-                  {"recovered after an interrupted capture: latency not measured"});
+                  {"recovered after an interrupted capture: latency not measured"}, video);
 }
 
 }  // namespace facemo::capture

@@ -21,6 +21,7 @@ struct CaptureOptions {
   double duration_s = 0;          // 0: until the source ends the take
   double sync_interval_s = 0.25;  // journal fsync period: at most this much is lost on power loss
   bool status = true;             // a status line on stderr every second
+  std::filesystem::path video;    // a reference video recorded beside (copied into the take)
 };
 
 struct CaptureStats {
@@ -46,6 +47,7 @@ CaptureStats Capture(drivers::MarkerSource& source, const CaptureOptions& option
 
 // A take folder from a journal: DIR/TAKE.partial/journal.mks -> DIR/TAKE. Messages after the first
 // damaged one (a crash mid-write) are not used; the report says how many bytes were left.
-CaptureStats Recover(const std::filesystem::path& partial_folder);
+CaptureStats Recover(const std::filesystem::path& partial_folder,
+                     const std::filesystem::path& video = {});
 
 }  // namespace facemo::capture

@@ -50,11 +50,13 @@ int main(int argc, char** argv) {
   app.add_option("--sync-interval", o.sync_interval_s, "journal fsync period, s")
       ->capture_default_str();
   app.add_option("--recover", recover, "finalise SESSION/TAKE.partial from its journal");
+  std::string video;
+  app.add_option("--video", video, "the reference video recorded beside the take (copied in)");
   app.add_flag("!--no-status", o.status, "no live status line");
 
   return cli.Run(argc, argv, [&] {
     if (!recover.empty()) {
-      const auto s = capture::Recover(recover);
+      const auto s = capture::Recover(recover, video);
       std::string r = recover;
       while (!r.empty() && r.back() == '/') r.pop_back();
       Report(s, r.substr(0, r.size() - 8));
@@ -67,6 +69,7 @@ int main(int argc, char** argv) {
     if (pace != "realtime" && pace != "fast") throw UsageError("--pace: expected realtime or fast");
     o.session = session;
     o.take = take;
+    o.video = video;
     o.status = o.status && cli.progress().mode() != ProgressMode::kNone;
     capture::CheckNewTake(o);
     signal(SIGINT, OnSignal);
