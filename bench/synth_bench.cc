@@ -69,8 +69,8 @@ int main(int argc, char** argv) {
   const double expr_s = Seconds([&] {
     d = synth::ExpressionDisplacements(expr, "happy", keys.markers, frames, synth::PatchOptions{});
   });
-  Eigen::MatrixXd motion;
-  const double blend_s = Seconds([&] { motion = speech.markers_mm + d; });
+  const double blend_s = Seconds([&] { speech.markers_mm += d; });  // intensity 1, in place
+  const Eigen::MatrixXd& motion = speech.markers_mm;
   const FaceModel face = FaceModel::Load(argv[2]);
   Eigen::MatrixXd weights;
   const double fit_s = Seconds([&] {

@@ -359,6 +359,13 @@ CaptureStats Capture(MarkerSource& source, const CaptureOptions& o, const std::a
     if (o.status && stats.frames) std::fprintf(stderr, "\n");
   }
   stats.reconnects = source.reconnects();
+  std::vector<std::string> notes = source.notes;
+  if (!latency.empty() && min_delta < -0.001) {
+    // Frames arrived before their own capture time: a replay faster than real time.
+    notes.push_back(
+        "the source ran ahead of its capture clock (a fast replay): latency not measured");
+    latency.clear();
+  }
   if (!latency.empty()) {
     stats.latency_p50_ms = 1000 * Percentile(latency, 0.5);
     stats.latency_p99_ms = 1000 * Percentile(latency, 0.99);
@@ -369,7 +376,7 @@ CaptureStats Capture(MarkerSource& source, const CaptureOptions& o, const std::a
     fs::remove_all(partial, ec);
     throw Error(source.name() + ": no frame arrived (" + stats.stopped_by + ")");
   }
-  return Finalise(partial, folder, stats, source.notes, o.video);
+  return Finalise(partial, folder, stats, notes, o.video);
 }
 
 CaptureStats Recover(const fs::path& partial_folder, const fs::path& video) {

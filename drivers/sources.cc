@@ -16,6 +16,7 @@
 
 #include "core/cli.h"
 #include "core/error.h"
+#include "drivers/qtm.h"
 
 namespace facemo::drivers {
 namespace {
@@ -159,16 +160,20 @@ double WallSeconds() {
 
 std::unique_ptr<MarkerSource> OpenSource(const std::string& uri, Pace pace, double reconnect_s) {
   if (uri.rfind("replay:", 0) == 0) return std::make_unique<ReplaySource>(uri.substr(7), pace);
-  if (uri.rfind("mks1://", 0) == 0) {
-    const std::string rest = uri.substr(7);
+  for (const std::string scheme : {"mks1://", "qtm://"}) {
+    if (uri.rfind(scheme, 0) != 0) continue;
+    const std::string rest = uri.substr(scheme.size());
     const auto colon = rest.rfind(':');
-    int port = 0;
-    if (colon == std::string::npos || (port = std::atoi(rest.c_str() + colon + 1)) <= 0 ||
-        port > 65535)
-      throw UsageError("--source " + uri + ": expected mks1://HOST:PORT");
-    return std::make_unique<TcpSource>(rest.substr(0, colon), port, reconnect_s);
+    int port = scheme == "qtm://" ? 22223 : 0;
+    if (colon != std::string::npos) port = std::atoi(rest.c_str() + colon + 1);
+    if (port <= 0 || port > 65535)
+      throw UsageError("--source " + uri + ": expected " + scheme + "HOST:PORT");
+    const std::string host = rest.substr(0, colon);
+    if (scheme == "qtm://") return OpenQtmSource(host, port);
+    return std::make_unique<TcpSource>(host, port, reconnect_s);
   }
-  throw UsageError("--source " + uri + ": expected mks1://HOST:PORT or replay:PATH");
+  throw UsageError("--source " + uri +
+                   ": expected mks1://HOST:PORT, qtm://HOST[:PORT] or replay:PATH");
 }
 
 std::vector<Message> TakeToMessages(const Take& take, const std::string& rig, double start_s) {

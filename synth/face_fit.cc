@@ -105,12 +105,12 @@ Eigen::MatrixXd FitFaceWeights(const FaceFit& fit, const Eigen::MatrixXd& marker
   Eigen::MatrixXd h = fit.basis_mm.transpose() * fit.basis_mm;
   h.diagonal().array() += fit.ridge;
   const Eigen::VectorXd lo = Eigen::VectorXd::Zero(t), hi = Eigen::VectorXd::Ones(t);
+  const Eigen::LDLT<Eigen::MatrixXd> free_solve(h);  // the answer when no bound is active
   Eigen::MatrixXd w(t, markers_mm.cols());
-  Eigen::VectorXd x = Eigen::VectorXd::Zero(t);
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(t), d(3 * n), g(t);
   double sq = 0;
   long iterations = 0;
   for (Eigen::Index f = 0; f < markers_mm.cols(); ++f) {
-    Eigen::VectorXd d(3 * n);
     for (Eigen::Index k = 0; k < n; ++k)
       d.segment<3>(3 * k) = markers_mm.block<3, 1>(3 * fit.markers[static_cast<size_t>(k)], f) -
                             fit.rest_mm.segment<3>(3 * k);
@@ -118,8 +118,14 @@ Eigen::MatrixXd FitFaceWeights(const FaceFit& fit, const Eigen::MatrixXd& marker
       w.col(f) = x;
       continue;
     }
+    g.noalias() = fit.basis_mm.transpose() * d;
     int it = 0;
-    x = learn::BoundedLeastSquares(h, fit.basis_mm.transpose() * d, lo, hi, x, &it);
+    const Eigen::VectorXd unbounded = free_solve.solve(g);
+    if ((unbounded.array() >= 0).all() && (unbounded.array() <= 1).all()) {
+      x = unbounded;
+    } else {
+      x = learn::BoundedLeastSquares(h, g, lo, hi, x, &it);
+    }
     iterations += it;
     w.col(f) = x;
     sq += (fit.basis_mm * x - d).squaredNorm();

@@ -8,14 +8,17 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstring>
 #include <fstream>
+#include <limits>
 #include <random>
 #include <thread>
 
 #include "core/error.h"
 #include "core/take.h"
 #include "drivers/mks1.h"
+#include "drivers/qtm.h"
 #include "drivers/sources.h"
 #include "tests/support/testing.h"
 
@@ -294,6 +297,103 @@ TEST(Capture, ReplaysATakeFolderAndAnMksFile) {
                                  {"--source", "tcp://x", "--session", "s", "--take", "t"});
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("mks1://HOST:PORT"), std::string::npos) << r.err;
+}
+
+}  // namespace
+}  // namespace facemo::drivers
+
+namespace facemo::drivers {
+namespace {
+
+TEST(Qtm, DataPacketsRoundTripAndBadSizesAreNamed) {
+  QtmFrame f;
+  f.timestamp_us = 123456789;
+  f.frame_number = 77;
+  f.labelled = {1, 2, 3, 0.5f, std::numeric_limits<float>::quiet_NaN(), 0, 0, -1};
+  f.unlabelled = {4, 5, 6, 0.25f};
+  f.timecode = QtmTimecode{10, 0, 8, 3, 2};
+  f.has_analog = true;
+  f.analog = {0.5f, -0.25f, 0.125f};
+  f.analog_first_sample = 4000;
+  const std::string packet = EncodeQtmData(f);
+  QtmReader r("test");
+  r.Feed(packet.data(), packet.size());
+  const auto p = r.Next();
+  ASSERT_TRUE(p);
+  EXPECT_EQ(p->type, kQtmData);
+  const QtmFrame g = DecodeQtmData(p->body, "test");
+  EXPECT_EQ(g.timestamp_us, f.timestamp_us);
+  EXPECT_EQ(g.frame_number, 77u);
+  ASSERT_EQ(g.labelled.size(), 8u);
+  EXPECT_EQ(g.labelled[2], 3.0f);
+  EXPECT_TRUE(std::isnan(g.labelled[4]));
+  EXPECT_EQ(g.unlabelled, f.unlabelled);
+  ASSERT_TRUE(g.timecode);
+  EXPECT_EQ(g.timecode->hours, 10);
+  EXPECT_EQ(g.timecode->seconds, 8);
+  EXPECT_EQ(g.timecode->frames, 3);
+  EXPECT_EQ(g.timecode->subframe, 2);
+  EXPECT_EQ(g.analog, f.analog);
+  EXPECT_EQ(g.analog_first_sample, 4000u);
+  // A component size past the packet, a marker count past the component: errors, no allocation.
+  std::string bad = p->body;
+  const uint32_t huge = 0x7fffffff;
+  std::memcpy(&bad[16], &huge, 4);
+  EXPECT_THROW(DecodeQtmData(bad, "bad"), Error);
+  bad = p->body;
+  std::memcpy(&bad[24], &huge, 4);
+  EXPECT_THROW(DecodeQtmData(bad, "bad"), Error);
+  std::string tiny = EncodeQtmPacket(kQtmData, "");
+  const uint32_t four = 4;
+  std::memcpy(&tiny[0], &four, 4);
+  QtmReader t("tiny");
+  t.Feed(tiny.data(), tiny.size());
+  EXPECT_THROW(t.Next(), Error);
+  // The parameters XML the rig sends reads back.
+  const auto params = ParseQtmParameters(QtmParametersXml(120, {"UL", "LL"}, 48000), "xml");
+  EXPECT_EQ(params.frequency_hz, 120);
+  EXPECT_EQ(params.labels, (std::vector<std::string>{"UL", "LL"}));
+  EXPECT_EQ(params.analog_rate_hz, 48000);
+  EXPECT_THROW(ParseQtmParameters("<General></General>", "xml"), Error);
+}
+
+TEST(Qtm, CaptureFromTheRigOverTheQtmProtocol) {
+  ScratchDir dir;
+  Rig rig({"--protocol", "qtm", "--pace", "realtime", "--drop-every", "100"}, dir.path());
+  ASSERT_EQ(rig.uri.rfind("qtm://", 0), 0u) << rig.uri;
+  const auto r = facemo::testing::RunFacemo(
+      "capture", {"--source", rig.uri, "--session", (dir / "s").string(), "--take", "q", "-q"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const Take source = ReadTakeFolder(kTake), got = ReadTakeFolder(dir / "s/q");
+  EXPECT_EQ(got.manifest.dropped_frames, (std::vector<int64_t>{100, 200, 300}));
+  EXPECT_EQ(got.markers.labels, source.markers.labels);
+  EXPECT_NEAR(got.markers.rate_hz, 120.0, 1e-9);
+  for (int64_t f = 0; f < got.markers.frame_count; f += 7) {
+    if (f + 1 == 100 || f + 1 == 200 || f + 1 == 300) continue;
+    for (int m = 0; m < got.markers.marker_count(); ++m) {
+      const size_t s = got.markers.sample_index(f, m);
+      ASSERT_EQ(SampleHasPosition(got.markers.flags[s]),
+                SampleHasPosition(source.markers.flags[s]));
+      if (SampleHasPosition(source.markers.flags[s])) {
+        EXPECT_EQ(got.markers.position(f, m), source.markers.position(f, m));
+      }
+    }
+  }
+  // The audio came as the analog component: bit for bit where frames were not dropped.
+  ASSERT_TRUE(got.audio);
+  EXPECT_EQ(got.audio->frame_count(), source.audio->frame_count());
+  EXPECT_EQ(got.audio->samples[1000], source.audio->samples[1000]);
+  EXPECT_EQ(got.manifest.timecode->ToString(), source.manifest.timecode->ToString());
+  EXPECT_EQ(got.manifest.extra["capture"]["stopped_by"], "end");
+  EXPECT_GE(got.manifest.extra["capture"]["latency_p50_ms"].get<double>(), 0.0);
+  EXPECT_LT(got.manifest.extra["capture"]["latency_p99_ms"].get<double>(), 50.0);
+  // A malformed data packet: named, the take so far kept.
+  Rig bad({"--protocol", "qtm", "--pace", "fast", "--malformed-at", "50"}, dir.path());
+  const auto r2 = facemo::testing::RunFacemo(
+      "capture", {"--source", bad.uri, "--session", (dir / "s").string(), "--take", "q2", "-q"});
+  EXPECT_EQ(r2.exit_code, 1);
+  EXPECT_NE(r2.err.find("component"), std::string::npos) << r2.err;
+  EXPECT_EQ(ReadTakeFolder(dir / "s/q2").markers.frame_count, 50);
 }
 
 }  // namespace
