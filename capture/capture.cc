@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <deque>
 #include <fstream>
+#include <functional>
 #include <mutex>
 #include <thread>
 
@@ -27,7 +28,9 @@ using namespace facemo::drivers;
 // error (disk full) is kept and reported; the receive side then stops the take.
 class JournalWriter {
  public:
-  JournalWriter(const fs::path& path, double sync_interval_s) : sync_s_(sync_interval_s) {
+  JournalWriter(const fs::path& path, double sync_interval_s, double stall_at_s = -1,
+                int stall_ms = 0)
+      : sync_s_(sync_interval_s), stall_at_s_(stall_at_s), stall_ms_(stall_ms) {
     fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
     if (fd_ < 0)
       throw Error(path.string() + ": cannot create the journal: " + std::strerror(errno));
@@ -65,8 +68,15 @@ class JournalWriter {
 
  private:
   void Run() {
-    auto last_sync = std::chrono::steady_clock::now();
+    const auto start = std::chrono::steady_clock::now();
+    auto last_sync = start;
     for (;;) {
+      if (stall_at_s_ >= 0 &&
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() >=
+              stall_at_s_) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(stall_ms_));  // the disk stalls
+        stall_at_s_ = -1;
+      }
       std::deque<std::string> batch;
       {
         std::unique_lock<std::mutex> l(mu_);
@@ -96,6 +106,8 @@ class JournalWriter {
   }
 
   double sync_s_;
+  double stall_at_s_;
+  int stall_ms_;
   int fd_ = -1;
   std::thread thread_;
   mutable std::mutex mu_;
@@ -117,59 +129,74 @@ double Percentile(std::vector<double> v, double p) {
 CaptureStats Finalise(const fs::path& partial, const fs::path& folder, CaptureStats stats,
                       const std::vector<std::string>& notes, const fs::path& video) {
   const fs::path journal = partial / "journal.mks";
-  Mks1Decoder decoder(journal.string());
-  {
+  // Two passes over the journal, reading it in pieces: the first finds the frame range (and
+  // keeps the small messages), the second fills the trajectories. Memory: the take, not the file.
+  std::string damage;
+  size_t tail = 0;
+  auto for_each = [&](const std::function<void(DecodedMessage&)>& fn) {
+    Mks1Decoder decoder(journal.string());
     std::ifstream in(journal, std::ios::binary);
     std::vector<char> buf(1 << 16);
-    while (in) {
-      in.read(buf.data(), static_cast<std::streamsize>(buf.size()));
-      decoder.Feed(buf.data(), static_cast<size_t>(in.gcount()));
+    damage.clear();
+    try {
+      while (in) {
+        in.read(buf.data(), static_cast<std::streamsize>(buf.size()));
+        decoder.Feed(buf.data(), static_cast<size_t>(in.gcount()));
+        while (auto d = decoder.Next()) fn(*d);
+      }
+    } catch (const Error& e) {
+      damage = e.what();  // a crash mid-write: everything before it is used
     }
-  }
+    tail = decoder.pending();
+  };
   std::optional<Hello> hello;
   std::optional<Describe> describe;
-  std::vector<Frame> frames;
+  std::vector<int64_t> numbers;
+  int64_t first_number = 0;
+  int32_t first_tc = -1;
+  uint8_t first_sub = 0;
   std::vector<AudioChunk> audio;
   std::vector<StreamEvent> events;
-  std::string damage;
-  try {
-    while (auto d = decoder.Next()) {
-      if (auto* h = std::get_if<Hello>(&d->message)) hello = *h;
-      if (auto* s = std::get_if<Describe>(&d->message)) describe = *s;
-      if (auto* f = std::get_if<Frame>(&d->message)) frames.push_back(std::move(*f));
-      if (auto* a = std::get_if<AudioChunk>(&d->message)) audio.push_back(std::move(*a));
-      if (auto* e = std::get_if<StreamEvent>(&d->message)) events.push_back(*e);
+  for_each([&](DecodedMessage& d) {
+    if (auto* h = std::get_if<Hello>(&d.message)) hello = *h;
+    if (auto* s = std::get_if<Describe>(&d.message)) describe = *s;
+    if (auto* f = std::get_if<Frame>(&d.message)) {
+      if (numbers.empty() || f->frame_number < first_number)
+        first_number = f->frame_number, first_tc = f->timecode_frame, first_sub = f->subframe;
+      numbers.push_back(f->frame_number);
     }
-  } catch (const Error& e) {
-    damage = e.what();  // a crash mid-write: everything before it is used
-  }
-  if (decoder.pending())
-    damage += (damage.empty() ? "" : "; ") + std::to_string(decoder.pending()) +
+    if (auto* a = std::get_if<AudioChunk>(&d.message)) audio.push_back(std::move(*a));
+    if (auto* e = std::get_if<StreamEvent>(&d.message)) events.push_back(*e);
+  });
+  if (tail)
+    damage += (damage.empty() ? "" : "; ") + std::to_string(tail) +
               " bytes at the end are not a whole message";
-  if (!hello || !describe || frames.empty())
+  if (!hello || !describe || numbers.empty())
     throw Error(journal.string() + ": no frames to make a take from" +
                 (damage.empty() ? "" : " (" + damage + ")"));
-  std::sort(frames.begin(), frames.end(),
-            [](const Frame& a, const Frame& b) { return a.frame_number < b.frame_number; });
+  std::sort(numbers.begin(), numbers.end());
+  numbers.erase(std::unique(numbers.begin(), numbers.end()), numbers.end());
   Take take;
   auto& m = take.markers;
   m.labels = describe->labels;
   m.rate_hz = hello->frame_rate_hz;
-  m.first_frame = frames.front().frame_number;
-  const int64_t span = frames.back().frame_number - m.first_frame + 1;
-  if (span > static_cast<int64_t>(frames.size()) * 64 + 1000000)
+  m.first_frame = numbers.front();
+  const int64_t span = numbers.back() - m.first_frame + 1;
+  if (span > static_cast<int64_t>(numbers.size()) * 64 + 1000000)
     throw Error(journal.string() + ": frame numbers span " + std::to_string(span) + " frames for " +
-                std::to_string(frames.size()) + " received (impossible)");
+                std::to_string(numbers.size()) + " received (impossible)");
   m.Resize(span);  // every sample occluded until a frame fills it
   stats.dropped_frames.clear();
-  int64_t expected = m.first_frame, labelled = 0, seen = 0;
-  for (const auto& f : frames) {
-    if (f.frame_number < expected) continue;  // a duplicate
-    for (int64_t k = expected; k < f.frame_number; ++k) stats.dropped_frames.push_back(k);
-    expected = f.frame_number + 1;
-    const int64_t fi = f.frame_number - m.first_frame;
+  for (size_t i = 1; i < numbers.size(); ++i)
+    for (int64_t k = numbers[i - 1] + 1; k < numbers[i]; ++k) stats.dropped_frames.push_back(k);
+  int64_t labelled = 0, seen = 0;
+  const std::string first_damage = damage;
+  for_each([&](DecodedMessage& d) {
+    const auto* f = std::get_if<Frame>(&d.message);
+    if (f == nullptr) return;
+    const int64_t fi = f->frame_number - m.first_frame;
     for (int k = 0; k < m.marker_count(); ++k) {
-      const float* p = &f.labelled[static_cast<size_t>(k) * 4];
+      const float* p = &f->labelled[static_cast<size_t>(k) * 4];
       ++seen;
       if (p[3] < 0) continue;
       ++labelled;
@@ -177,7 +204,9 @@ CaptureStats Finalise(const fs::path& partial, const fs::path& folder, CaptureSt
       m.flags[m.sample_index(fi, k)] = 0;  // measured
       m.residuals_mm[m.sample_index(fi, k)] = p[3];
     }
-  }
+  });
+  damage = first_damage;
+  const std::vector<int64_t>& frames = numbers;
   stats.frames = static_cast<int64_t>(frames.size());
   stats.labelled_share = seen ? static_cast<double>(labelled) / seen : 0.0;
   // Audio: the chunks in place; samples that never arrived are silence (and counted).
@@ -219,14 +248,13 @@ CaptureStats Finalise(const fs::path& partial, const fs::path& folder, CaptureSt
     ev.label = e.label;
     man.events.push_back(ev);
   }
-  if (hello->timecode_standard > 0 && frames.front().timecode_frame >= 0) {
+  if (hello->timecode_standard > 0 && first_tc >= 0) {
     static const TimecodeStandard standards[] = {
         TimecodeStandard::k24, TimecodeStandard::k25, TimecodeStandard::k2997Drop,
         TimecodeStandard::k2997NonDrop, TimecodeStandard::k30};
-    Timecode tc = Timecode::FromFrameNumber(frames.front().timecode_frame,
-                                            standards[hello->timecode_standard - 1]);
+    Timecode tc = Timecode::FromFrameNumber(first_tc, standards[hello->timecode_standard - 1]);
     tc.subframes_per_frame = hello->subframes_per_frame;
-    tc.subframe = frames.front().subframe;
+    tc.subframe = first_sub;
     man.timecode = tc;
   }
   nlohmann::json cap = {{"frames_received", stats.frames},
@@ -239,6 +267,7 @@ CaptureStats Finalise(const fs::path& partial, const fs::path& folder, CaptureSt
                         {"labelled_share", stats.labelled_share},
                         {"audio_samples_missing", audio_missing},
                         {"stopped_by", stats.stopped_by},
+                        {"max_writer_queue", stats.max_queue},
                         {"notes", notes}};
   if (!damage.empty()) cap["journal_damage"] = damage;
   man.extra["capture"] = cap;
@@ -281,20 +310,22 @@ CaptureStats Capture(MarkerSource& source, const CaptureOptions& o, const std::a
   double first_receive = 0, last_status = 0;
   int64_t status_frames = 0;
   {
-    JournalWriter journal(partial / "journal.mks", o.sync_interval_s);
+    JournalWriter journal(partial / "journal.mks", o.sync_interval_s, o.stall_at_s, o.stall_ms);
     journal.Push(Mks1StreamHeader());
     uint64_t seq = 0;
     int64_t last_frame = std::numeric_limits<int64_t>::min(), drops = 0;
     bool have_hello = false, have_describe = false;
     try {
       for (;;) {
+        const char* stop_reason =
+            o.stopped_by_broadcast && *o.stopped_by_broadcast ? "capture stop broadcast" : "signal";
         if (stop) {
-          stats.stopped_by = "signal";
+          stats.stopped_by = stop_reason;
           break;
         }
         std::optional<DecodedMessage> d = source.Next(stop);
         if (!d) {
-          stats.stopped_by = stop                   ? "signal"
+          stats.stopped_by = stop                   ? stop_reason
                              : source.notes.empty() ? "end of stream"
                                                     : "disconnect";
           break;
@@ -355,6 +386,7 @@ CaptureStats Capture(MarkerSource& source, const CaptureOptions& o, const std::a
       LogWarning(std::string(e.what()) + ": the take so far is kept");
     }
     journal.Close();
+    stats.max_queue = journal.max_queue();
     if (!journal.error().empty()) LogWarning(partial.string() + ": " + journal.error());
     if (o.status && stats.frames) std::fprintf(stderr, "\n");
   }

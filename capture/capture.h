@@ -22,6 +22,12 @@ struct CaptureOptions {
   double sync_interval_s = 0.25;  // journal fsync period: at most this much is lost on power loss
   bool status = true;             // a status line on stderr every second
   std::filesystem::path video;    // a reference video recorded beside (copied into the take)
+  // Fault injection for tests and benchmarks: the journal writer stalls once, for stall_ms, when
+  // it has run for stall_at_s seconds (a disk that stops answering).
+  double stall_at_s = -1;
+  int stall_ms = 0;
+  // What `stop` means when it is set (the manifest's stopped_by): a signal, or the caller's reason.
+  const std::atomic<bool>* stopped_by_broadcast = nullptr;
 };
 
 struct CaptureStats {
@@ -33,6 +39,7 @@ struct CaptureStats {
   double clock_offset_ms = 0;  // host minus rig clock, estimated by the minimum of receive - send
   double labelled_share = 0;   // of labelled marker samples that were not occluded
   std::string stopped_by;  // "end", "take stop", "duration", "signal", "disconnect", "error: ..."
+  size_t max_queue = 0;    // most messages waiting for the journal writer at once
 };
 
 // Throws facemo::UsageError when SESSION/TAKE exists, or SESSION/TAKE.partial (a crashed capture

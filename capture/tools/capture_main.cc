@@ -4,11 +4,13 @@
 
 #include <atomic>
 #include <cstdio>
+#include <thread>
 
 #include "capture/capture.h"
 #include "core/cli.h"
 #include "core/error.h"
 #include "core/numbers.h"
+#include "drivers/vicon_broadcast.h"
 
 using namespace facemo;
 
@@ -50,8 +52,11 @@ int main(int argc, char** argv) {
   app.add_option("--sync-interval", o.sync_interval_s, "journal fsync period, s")
       ->capture_default_str();
   app.add_option("--recover", recover, "finalise SESSION/TAKE.partial from its journal");
-  std::string video;
+  std::string video, trigger;
   app.add_option("--video", video, "the reference video recorded beside the take (copied in)");
+  app.add_option("--trigger", trigger,
+                 "vicon[:PORT]: start at a Vicon CaptureStart broadcast (UDP, port 30 by default; "
+                 "the take is named after it unless --take is given) and stop at its CaptureStop");
   app.add_flag("!--no-status", o.status, "no live status line");
 
   return cli.Run(argc, argv, [&] {
@@ -62,22 +67,75 @@ int main(int argc, char** argv) {
       Report(s, r.substr(0, r.size() - 8));
       return;
     }
-    if (source_uri.empty() || session.empty() || take.empty())
-      throw UsageError("--source, --session and --take are required (or --recover)");
-    if (take.find('/') != std::string::npos || take == "." || take == "..")
-      throw UsageError("--take " + take + ": expected a folder name");
+    if (source_uri.empty() || session.empty() || (take.empty() && trigger.empty()))
+      throw UsageError("--source, --session and --take (or --trigger) are required (or --recover)");
+    auto check_name = [](const std::string& t) {
+      if (t.empty() || t.find('/') != std::string::npos || t == "." || t == "..")
+        throw UsageError("--take '" + t + "': expected a folder name");
+    };
+    if (!take.empty()) check_name(take);
+    int trigger_port = 0;
+    if (!trigger.empty()) {
+      if (trigger != "vicon" && trigger.rfind("vicon:", 0) != 0)
+        throw UsageError("--trigger " + trigger + ": expected vicon or vicon:PORT");
+      trigger_port = trigger == "vicon" ? 30 : std::atoi(trigger.c_str() + 6);
+      if (trigger_port <= 0 || trigger_port > 65535)
+        throw UsageError("--trigger " + trigger + ": expected a UDP port 1..65535");
+    }
     if (pace != "realtime" && pace != "fast") throw UsageError("--pace: expected realtime or fast");
     o.session = session;
     o.take = take;
     o.video = video;
     o.status = o.status && cli.progress().mode() != ProgressMode::kNone;
-    capture::CheckNewTake(o);
+    if (!take.empty()) capture::CheckNewTake(o);
     signal(SIGINT, OnSignal);
     signal(SIGTERM, OnSignal);
     signal(SIGPIPE, SIG_IGN);
+    std::unique_ptr<drivers::CaptureBroadcastListener> listener;
+    if (trigger_port) listener = std::make_unique<drivers::CaptureBroadcastListener>(trigger_port);
     auto source = drivers::OpenSource(
         source_uri, pace == "fast" ? drivers::Pace::kFast : drivers::Pace::kRealtime, reconnect_s);
-    const auto s = capture::Capture(*source, o, g_stop);
+    std::atomic<bool> stop{false}, by_broadcast{false}, done{false};
+    std::thread watcher;
+    if (listener) {
+      LogInfo("waiting for a capture start broadcast on UDP port " + std::to_string(trigger_port));
+      const auto start = listener->Next(g_stop);
+      if (!start) throw Error("interrupted before a capture start broadcast arrived");
+      if (!start->start) throw Error("a capture stop broadcast arrived before any start");
+      if (take.empty()) take = start->name;
+      check_name(take);
+      o.take = take;
+      capture::CheckNewTake(o);
+      LogInfo("capture start broadcast: " + start->name);
+      o.stopped_by_broadcast = &by_broadcast;
+      watcher = std::thread([&, name = start->name] {
+        while (!done && !g_stop) {
+          const auto b = listener->Next(done, 0.2);
+          if (b && !b->start && b->name == name) {
+            by_broadcast = true;
+            stop = true;
+            return;
+          }
+        }
+      });
+    }
+    std::thread relay([&] {  // signals reach the capture through `stop`
+      while (!done) {
+        if (g_stop) stop = true;
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      }
+    });
+    struct Join {
+      std::atomic<bool>& done;
+      std::thread& a;
+      std::thread& b;
+      ~Join() {
+        done = true;
+        if (a.joinable()) a.join();
+        if (b.joinable()) b.join();
+      }
+    } join{done, watcher, relay};
+    const auto s = capture::Capture(*source, o, stop);
     const std::string folder = (std::filesystem::path(session) / take).string();
     Report(s, folder);
     if (s.stopped_by.rfind("error", 0) == 0)

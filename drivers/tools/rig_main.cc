@@ -19,6 +19,7 @@
 #include "core/take.h"
 #include "drivers/qtm.h"
 #include "drivers/sources.h"
+#include "drivers/vicon_broadcast.h"
 
 using namespace facemo;
 using namespace facemo::drivers;
@@ -157,6 +158,10 @@ int main(int argc, char** argv) {
                  "fault: close the connection at this frame index (the rig goes on; a client that "
                  "reconnects gets the frames from then on)");
   app.add_option("--malformed-at", malformed_at, "fault: corrupt the message of this frame index");
+  std::string broadcast;
+  app.add_option("--broadcast", broadcast,
+                 "HOST:PORT: send Vicon's CaptureStart / CaptureStop UDP notification around each "
+                 "take (port 30 is Vicon's default)");
 
   return cli.Run(argc, argv, [&] {
     if (protocol != "mks1" && protocol != "qtm")
@@ -174,6 +179,24 @@ int main(int argc, char** argv) {
     signal(SIGINT, OnSignal);
     signal(SIGTERM, OnSignal);
     signal(SIGPIPE, SIG_IGN);
+    std::string bc_host;
+    int bc_port = 0;
+    if (!broadcast.empty()) {
+      const auto colon = broadcast.rfind(':');
+      bc_port = colon == std::string::npos ? 30 : std::atoi(broadcast.c_str() + colon + 1);
+      bc_host = broadcast.substr(0, colon);
+      if (bc_port <= 0 || bc_port > 65535) throw UsageError("--broadcast: expected HOST:PORT");
+    }
+    int64_t packet_id = 0;
+    auto notify = [&](bool start, const std::string& name) {
+      if (bc_port == 0) return;
+      CaptureBroadcast b;
+      b.start = start;
+      b.name = name;
+      b.description = "facemo-rig (simulator)";
+      b.packet_id = ++packet_id;
+      SendCaptureBroadcast(bc_host, bc_port, b);
+    };
     int bound = 0;
     const int listener = TcpListen(host, port, &bound);
     std::printf("%s://%s:%d\n", protocol.c_str(), host.c_str(), bound);
@@ -187,8 +210,13 @@ int main(int argc, char** argv) {
       if (fd < 0) break;
       if (protocol == "qtm") {
         const Faults faults{drop_every, stall_at, stall_ms, malformed_at, jitter_ms};
-        for (const auto& path : takes)
-          if (!ServeQtm(fd, ReadTakeFolder(path), pace == "realtime", faults)) break;
+        for (const auto& path : takes) {
+          const Take take = ReadTakeFolder(path);
+          notify(true, take.manifest.take_id);
+          const bool ok = ServeQtm(fd, take, pace == "realtime", faults);
+          notify(false, take.manifest.take_id);
+          if (!ok) break;
+        }
         // Let the client read to the end before closing.
         shutdown(fd, SHUT_WR);
         char drain[256];
@@ -208,6 +236,7 @@ int main(int argc, char** argv) {
         const Describe describe = std::get<Describe>(messages[1]);
         uint64_t seq = 0;
         auto send = [&](const Message& m) { return SendAll(fd, EncodeMks1(m, seq++)); };
+        notify(true, take.manifest.take_id);
         bool alive = SendAll(fd, Mks1StreamHeader());
         int64_t index = -1;
         double skip_until = -1;  // after a disconnect: frames captured before this are lost
@@ -249,6 +278,7 @@ int main(int argc, char** argv) {
           }
           if (!alive) break;
         }
+        notify(false, take.manifest.take_id);
         if (!alive || g_stop) break;
       }
       if (fd >= 0) close(fd);

@@ -1,7 +1,10 @@
 // drivers and capture: the mks1 codec (round trip in any chunking, damage named), and
 // facemo-capture recording from facemo-rig over loopback — both real executables — with the
 // faults of issue #4: dropped frames, a disconnect, a malformed message, kill -9 then --recover.
+#include <arpa/inet.h>
+#include <netinet/in.h>
 #include <signal.h>
+#include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -20,6 +23,7 @@
 #include "drivers/mks1.h"
 #include "drivers/qtm.h"
 #include "drivers/sources.h"
+#include "drivers/vicon_broadcast.h"
 #include "tests/support/testing.h"
 
 namespace facemo::drivers {
@@ -394,6 +398,82 @@ TEST(Qtm, CaptureFromTheRigOverTheQtmProtocol) {
   EXPECT_EQ(r2.exit_code, 1);
   EXPECT_NE(r2.err.find("component"), std::string::npos) << r2.err;
   EXPECT_EQ(ReadTakeFolder(dir / "s/q2").markers.frame_count, 50);
+}
+
+}  // namespace
+}  // namespace facemo::drivers
+
+namespace facemo::drivers {
+namespace {
+
+TEST(ViconBroadcast, EncodesDecodesAndIgnoresStrayPackets) {
+  CaptureBroadcast b;
+  b.name = "Take \"01\" & <more>";
+  b.notes = "n";
+  b.delay_ms = 40;
+  b.packet_id = 7;
+  const auto d = DecodeCaptureBroadcast(EncodeCaptureBroadcast(b), "test");
+  EXPECT_TRUE(d.start);
+  EXPECT_EQ(d.name, b.name);
+  EXPECT_EQ(d.delay_ms, 40);
+  EXPECT_EQ(d.packet_id, 7);
+  b.start = false;
+  b.result = "CANCEL";
+  const auto s = DecodeCaptureBroadcast(EncodeCaptureBroadcast(b), "test");
+  EXPECT_FALSE(s.start);
+  EXPECT_EQ(s.result, "CANCEL");
+  // What Shogun sends (a hand-written datagram in its layout).
+  const auto v = DecodeCaptureBroadcast(
+      "<?xml version=\"1.0\" encoding=\"UTF-8\" standalone=\"no\" ?><CaptureStart><Name "
+      "VALUE=\"ROM_01\"/><Notes VALUE=\"\"/><Description VALUE=\"\"/><DatabasePath "
+      "VALUE=\"D:/Shogun/Session 1\"/><Delay VALUE=\"0\"/><PacketID VALUE=\"12\"/></CaptureStart>",
+      "shogun");
+  EXPECT_EQ(v.name, "ROM_01");
+  EXPECT_EQ(v.database_path, "D:/Shogun/Session 1");
+  EXPECT_THROW(DecodeCaptureBroadcast("<Something/>", "stray"), Error);
+  // Over UDP on loopback, a stray datagram first.
+  CaptureBroadcastListener listener(0);
+  std::atomic<bool> stop{false};
+  const int fd = socket(AF_INET, SOCK_DGRAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_port = htons(static_cast<uint16_t>(listener.port()));
+  inet_pton(AF_INET, "127.0.0.1", &a.sin_addr);
+  sendto(fd, "junk", 4, 0, reinterpret_cast<sockaddr*>(&a), sizeof a);
+  close(fd);
+  b.start = true;
+  b.name = "t";
+  SendCaptureBroadcast("127.0.0.1", listener.port(), b);
+  const auto got = listener.Next(stop, 2.0);
+  ASSERT_TRUE(got);
+  EXPECT_EQ(got->name, "t");
+}
+
+TEST(ViconBroadcast, CaptureStartsAndStopsOnTheRigsBroadcast) {
+  ScratchDir dir;
+  const int port = 20000 + static_cast<int>(getpid() % 20000);
+  // capture waits for the start notification, then names the take after it.
+  const pid_t pid = fork();
+  if (pid == 0) {
+    const std::string s = (dir / "s").string(), trig = "vicon:" + std::to_string(port);
+    // The rig is started below; capture retries its connection meanwhile.
+    std::string uri;
+    for (int i = 0; i < 250 && uri.empty(); ++i) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      std::ifstream in(dir / "rig.out");
+      std::getline(in, uri);
+    }
+    execl((kBin + "/facemo-capture").c_str(), "facemo-capture", "--source", uri.c_str(),
+          "--session", s.c_str(), "--trigger", trig.c_str(), "-q", static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  Rig rig({"--pace", "realtime", "--broadcast", "127.0.0.1:" + std::to_string(port)}, dir.path());
+  int status = 0;
+  waitpid(pid, &status, 0);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 0);
+  const Take got = ReadTakeFolder(dir / "s/s026_happy");
+  EXPECT_GT(got.markers.frame_count, 300);
 }
 
 }  // namespace
