@@ -9,6 +9,7 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
@@ -100,6 +101,7 @@ int main(int argc, char** argv) {
     j["lost_messages"] = s.lost_messages;
     j["latency_p50_ms"] = s.latency_p50_ms;
     j["latency_p99_ms"] = s.latency_p99_ms;
+    j["latency_max_ms"] = s.latency_max_ms;
     j["max_writer_queue"] = s.max_queue;
     j["total_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     j["take_mb"] = static_cast<double>(std::filesystem::file_size(dir / "load/take.c3d")) / 1e6;
@@ -139,6 +141,8 @@ int main(int argc, char** argv) {
     j["dropped"] = drops;
     j["latency_p50_ms"] = 1000 * Percentile(latency, 0.5);
     j["latency_p99_ms"] = 1000 * Percentile(latency, 0.99);
+    j["latency_max_ms"] =
+        latency.empty() ? 0.0 : 1000 * *std::max_element(latency.begin(), latency.end());
     j["total_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
   stop = true;

@@ -238,7 +238,30 @@ CaptureStats Finalise(const fs::path& partial, const fs::path& folder, CaptureSt
   man.rig = hello->rig;
   man.devices.push_back({"marker-stream", hello->rig, "", "mks1"});
   man.dropped_frames = stats.dropped_frames;
+  nlohmann::json usb_timecode = nlohmann::json::array();
+  std::vector<std::string> device_notes;
+  std::optional<std::pair<int64_t, Timecode>> first_usb_tc;
   for (const auto& e : events) {
+    if (e.kind == 3 && e.label.rfind("usb timecode ", 0) == 0) {
+      // "usb timecode HH:MM:SS:FF STANDARD": one sample a second into the manifest.
+      const std::string text = e.label.substr(13);
+      const auto space = text.find(' ');
+      const auto standard = TimecodeStandardFromName(text.substr(space + 1));
+      if (space == std::string::npos || !standard) continue;
+      try {
+        const Timecode tc = Timecode::Parse(text.substr(0, space), *standard);
+        if (!first_usb_tc) first_usb_tc = std::make_pair(e.frame_number, tc);
+        if (usb_timecode.empty() || tc.seconds != usb_timecode.back()["second"].get<int>())
+          usb_timecode.push_back(
+              {{"frame", e.frame_number}, {"timecode", tc.ToString()}, {"second", tc.seconds}});
+      } catch (const Error&) {
+      }
+      continue;
+    }
+    if (e.kind == 3 && e.label.rfind("usb ", 0) == 0) {
+      device_notes.push_back("frame " + std::to_string(e.frame_number) + ": " + e.label);
+      continue;
+    }
     Event ev;
     ev.kind = e.kind == 0   ? EventKind::kTakeStart
               : e.kind == 1 ? EventKind::kTakeStop
@@ -247,6 +270,18 @@ CaptureStats Finalise(const fs::path& partial, const fs::path& folder, CaptureSt
     ev.time_s = (e.frame_number - m.first_frame) / m.rate_hz;
     ev.label = e.label;
     man.events.push_back(ev);
+  }
+  for (auto& u : usb_timecode) u.erase("second");
+  if (first_usb_tc && !(hello->timecode_standard > 0 && first_tc >= 0)) {
+    // The take's timecode from the USB reader: its first reading, moved back to frame 0.
+    const auto& [frame, tc] = *first_usb_tc;
+    const double fps = FramesPerSecond(tc.standard);
+    const int64_t tc_frames =
+        tc.ToFrameNumber() - std::llround((frame - m.first_frame) / m.rate_hz * fps);
+    Timecode t0 = Timecode::FromFrameNumber(std::max<int64_t>(0, tc_frames), tc.standard);
+    t0.subframes_per_frame = std::max(1, static_cast<int>(std::lround(m.rate_hz / fps)));
+    man.timecode = t0;
+    man.devices.push_back({"timecode", "USB-MIDI timecode (MTC)", "", ""});
   }
   if (hello->timecode_standard > 0 && first_tc >= 0) {
     static const TimecodeStandard standards[] = {
@@ -263,6 +298,7 @@ CaptureStats Finalise(const fs::path& partial, const fs::path& folder, CaptureSt
                         {"reconnects", stats.reconnects},
                         {"latency_p50_ms", stats.latency_p50_ms},
                         {"latency_p99_ms", stats.latency_p99_ms},
+                        {"latency_max_ms", stats.latency_max_ms},
                         {"clock_offset_ms", stats.clock_offset_ms},
                         {"labelled_share", stats.labelled_share},
                         {"audio_samples_missing", audio_missing},
@@ -270,6 +306,8 @@ CaptureStats Finalise(const fs::path& partial, const fs::path& folder, CaptureSt
                         {"max_writer_queue", stats.max_queue},
                         {"notes", notes}};
   if (!damage.empty()) cap["journal_damage"] = damage;
+  if (!usb_timecode.empty()) cap["usb_timecode"] = usb_timecode;
+  if (!device_notes.empty()) cap["device_notes"] = device_notes;
   man.extra["capture"] = cap;
   take.attachments["journal"] = "journal.mks";
   if (!video.empty()) {
@@ -284,6 +322,18 @@ CaptureStats Finalise(const fs::path& partial, const fs::path& folder, CaptureSt
 }
 
 }  // namespace
+
+void ExternalEvents::Push(uint8_t kind, std::string label, double host_time_s) {
+  std::lock_guard<std::mutex> l(mu_);
+  items_.push_back({kind, std::move(label), host_time_s});
+}
+
+std::vector<ExternalEvents::Item> ExternalEvents::Drain() {
+  std::lock_guard<std::mutex> l(mu_);
+  std::vector<Item> out;
+  out.swap(items_);
+  return out;
+}
 
 void CheckNewTake(const CaptureOptions& o) {
   const fs::path folder = o.session / o.take;
@@ -315,6 +365,7 @@ CaptureStats Capture(MarkerSource& source, const CaptureOptions& o, const std::a
     uint64_t seq = 0;
     int64_t last_frame = std::numeric_limits<int64_t>::min(), drops = 0;
     bool have_hello = false, have_describe = false;
+    double rate_hz = 0;
     try {
       for (;;) {
         const char* stop_reason =
@@ -344,6 +395,15 @@ CaptureStats Capture(MarkerSource& source, const CaptureOptions& o, const std::a
           have_describe = true;
         }
         journal.Push(EncodeMks1(d->message, seq++));
+        if (const auto* f = std::get_if<Frame>(&d->message); f && o.external && have_hello) {
+          // Device events: at the frame received when they happened.
+          for (auto& e : o.external->Drain()) {
+            const int64_t back = std::llround((f->receive_time_s - e.host_time_s) * rate_hz);
+            journal.Push(EncodeMks1(
+                StreamEvent{e.kind, f->frame_number - std::max<int64_t>(0, back), e.label}, seq++));
+          }
+        }
+        if (const auto* h = std::get_if<Hello>(&d->message)) rate_hz = h->frame_rate_hz;
         if (const auto* f = std::get_if<Frame>(&d->message)) {
           ++stats.frames;
           if (last_frame != std::numeric_limits<int64_t>::min() && f->frame_number > last_frame + 1)
@@ -401,6 +461,7 @@ CaptureStats Capture(MarkerSource& source, const CaptureOptions& o, const std::a
   if (!latency.empty()) {
     stats.latency_p50_ms = 1000 * Percentile(latency, 0.5);
     stats.latency_p99_ms = 1000 * Percentile(latency, 0.99);
+    stats.latency_max_ms = 1000 * *std::max_element(latency.begin(), latency.end());
     stats.clock_offset_ms = 1000 * min_delta;
   }
   if (stats.frames == 0) {

@@ -8,12 +8,31 @@
 
 #include <atomic>
 #include <filesystem>
+#include <mutex>
 #include <string>
 #include <vector>
 
 #include "drivers/sources.h"
 
 namespace facemo::capture {
+
+// Events from devices beside the marker stream (a USB timecode reader, a footswitch), stamped
+// with the host's wall clock: the capture loop places each at the frame received at that moment
+// and journals it as an mks1 EVENT, so it is as crash-safe as the frames.
+class ExternalEvents {
+ public:
+  struct Item {
+    uint8_t kind;  // mks1 EVENT kind: 2 mark, 3 other
+    std::string label;
+    double host_time_s;
+  };
+  void Push(uint8_t kind, std::string label, double host_time_s);
+  std::vector<Item> Drain();
+
+ private:
+  std::mutex mu_;
+  std::vector<Item> items_;
+};
 
 struct CaptureOptions {
   std::filesystem::path session;
@@ -28,6 +47,7 @@ struct CaptureOptions {
   int stall_ms = 0;
   // What `stop` means when it is set (the manifest's stopped_by): a signal, or the caller's reason.
   const std::atomic<bool>* stopped_by_broadcast = nullptr;
+  ExternalEvents* external = nullptr;  // device events to place on the frames, if any
 };
 
 struct CaptureStats {
@@ -35,7 +55,7 @@ struct CaptureStats {
   std::vector<int64_t> dropped_frames;  // frame numbers that never arrived
   int64_t lost_messages = 0;            // gaps in the sequence numbers
   int reconnects = 0;
-  double latency_p50_ms = 0, latency_p99_ms = 0;  // rig send -> our buffer
+  double latency_p50_ms = 0, latency_p99_ms = 0, latency_max_ms = 0;  // rig send -> our buffer
   double clock_offset_ms = 0;  // host minus rig clock, estimated by the minimum of receive - send
   double labelled_share = 0;   // of labelled marker samples that were not occluded
   std::string stopped_by;  // "end", "take stop", "duration", "signal", "disconnect", "error: ..."

@@ -1,5 +1,7 @@
 # drivers: device links (README.md): mks1, marker sources, the rig simulator.
+pkg_check_modules(LIBUSB REQUIRED IMPORTED_TARGET libusb-1.0)
+find_package(Threads REQUIRED)
 facemo_add_library(drivers
-  SOURCES mks1.cc qtm.cc sources.cc vicon_broadcast.cc
-  DEPS facemo::core PkgConfig::AVUTIL)
+  SOURCES mks1.cc qtm.cc sources.cc usb.cc vicon_broadcast.cc
+  DEPS facemo::core PkgConfig::AVUTIL PkgConfig::LIBUSB Threads::Threads)
 facemo_add_executable(rig SOURCES tools/rig_main.cc DEPS facemo::drivers)

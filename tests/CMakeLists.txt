@@ -72,3 +72,20 @@ facemo_add_test(capture
 target_compile_definitions(test_capture PRIVATE FACEMO_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
   FACEMO_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
 add_dependencies(test_capture facemo-rig facemo-capture)
+
+# USB: real libusb against devices umockdev emulates in user space; the binary runs under
+# umockdev-wrapper (it preloads the library that redirects /sys, /dev and the usbfs ioctls).
+pkg_check_modules(UMOCKDEV IMPORTED_TARGET umockdev-1.0)
+find_program(UMOCKDEV_WRAPPER umockdev-wrapper)
+if(UMOCKDEV_FOUND AND UMOCKDEV_WRAPPER)
+  add_executable(test_usb usb/usb_test.cc)
+  target_compile_options(test_usb PRIVATE ${FACEMO_WARNINGS})
+  target_link_libraries(test_usb PRIVATE facemo::capture facemo::testing GTest::gtest GTest::gtest_main PkgConfig::UMOCKDEV)
+  target_compile_definitions(test_usb PRIVATE FACEMO_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+    FACEMO_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+  add_dependencies(test_usb facemo-capture)
+  add_test(NAME usb_devices_under_umockdev COMMAND ${UMOCKDEV_WRAPPER} $<TARGET_FILE:test_usb>)
+  set_tests_properties(usb_devices_under_umockdev PROPERTIES TIMEOUT 120)
+else()
+  message(WARNING "umockdev (libumockdev-dev, umockdev) is missing: the USB tests are not built")
+endif()

@@ -4,12 +4,14 @@
 
 #include <atomic>
 #include <cstdio>
+#include <memory>
 #include <thread>
 
 #include "capture/capture.h"
 #include "core/cli.h"
 #include "core/error.h"
 #include "core/numbers.h"
+#include "drivers/usb.h"
 #include "drivers/vicon_broadcast.h"
 
 using namespace facemo;
@@ -54,6 +56,12 @@ int main(int argc, char** argv) {
   app.add_option("--recover", recover, "finalise SESSION/TAKE.partial from its journal");
   std::string video, trigger;
   app.add_option("--video", video, "the reference video recorded beside the take (copied in)");
+  std::string usb_timecode, usb_pedal;
+  app.add_option("--timecode", usb_timecode,
+                 "usb-midi[:VID:PID]: MIDI Time Code from a USB-MIDI device (Tentacle Sync E, a "
+                 "class-compliant interface) gives the take's timecode");
+  app.add_option("--pedal", usb_pedal,
+                 "usb-hid[:VID:PID]: a USB footswitch (boot keyboard); each press is a mark");
   app.add_option("--trigger", trigger,
                  "vicon[:PORT]: start at a Vicon CaptureStart broadcast (UDP, port 30 by default; "
                  "the take is named after it unless --take is given) and stop at its CaptureStop");
@@ -91,6 +99,47 @@ int main(int argc, char** argv) {
     signal(SIGINT, OnSignal);
     signal(SIGTERM, OnSignal);
     signal(SIGPIPE, SIG_IGN);
+    // USB devices beside the stream: their events are placed on the frames and journalled.
+    capture::ExternalEvents external;
+    std::vector<std::unique_ptr<drivers::UsbInputReader>> usb;
+    auto status_fn = [&](const std::string& which) {
+      return [&external, which](const std::string& line, double t) {
+        external.Push(3, "usb " + which + ": " + line, t);
+        LogInfo(which + ": " + line);
+      };
+    };
+    auto mtc = std::make_shared<drivers::MtcDecoder>();
+    if (!usb_timecode.empty()) {
+      const auto sel = drivers::UsbSelector::Parse(usb_timecode);
+      if (sel.kind != drivers::UsbSelector::Kind::kMidi)
+        throw UsageError("--timecode " + usb_timecode + ": expected usb-midi[:VID:PID]");
+      usb.push_back(std::make_unique<drivers::UsbInputReader>(
+          sel,
+          [&external, mtc](const uint8_t* d, int n, double t) {
+            for (int i = 0; i + 3 < n; i += 4) mtc->FeedUsbMidiPacket(d + i, t);
+            for (const auto& r : mtc->Take())
+              external.Push(3,
+                            "usb timecode " + r.timecode.ToString() + " " +
+                                TimecodeStandardName(r.timecode.standard),
+                            r.host_time_s);
+          },
+          status_fn(sel.ToString())));
+    }
+    if (!usb_pedal.empty()) {
+      const auto sel = drivers::UsbSelector::Parse(usb_pedal);
+      if (sel.kind != drivers::UsbSelector::Kind::kHidKeyboard)
+        throw UsageError("--pedal " + usb_pedal + ": expected usb-hid[:VID:PID]");
+      auto pedal = std::make_shared<drivers::PedalDecoder>();
+      usb.push_back(std::make_unique<drivers::UsbInputReader>(
+          sel,
+          [&external, pedal](const uint8_t* d, int n, double t) {
+            for (auto key : pedal->Feed(d, n))
+              external.Push(2, "pedal (key " + std::to_string(key) + ")", t);
+          },
+          status_fn(sel.ToString())));
+    }
+    for (auto& r : usb) r->Start();
+    if (!usb.empty()) o.external = &external;
     std::unique_ptr<drivers::CaptureBroadcastListener> listener;
     if (trigger_port) listener = std::make_unique<drivers::CaptureBroadcastListener>(trigger_port);
     auto source = drivers::OpenSource(
@@ -136,6 +185,7 @@ int main(int argc, char** argv) {
       }
     } join{done, watcher, relay};
     const auto s = capture::Capture(*source, o, stop);
+    for (auto& r : usb) r->Stop();
     const std::string folder = (std::filesystem::path(session) / take).string();
     Report(s, folder);
     if (s.stopped_by.rfind("error", 0) == 0)
