@@ -99,6 +99,7 @@ int main(int argc, char** argv) {
     signal(SIGINT, OnSignal);
     signal(SIGTERM, OnSignal);
     signal(SIGPIPE, SIG_IGN);
+    signal(SIGXFSZ, SIG_IGN);  // a file-size limit (a full quota) fails the write, not the process
     // USB devices beside the stream: their events are placed on the frames and journalled.
     capture::ExternalEvents external;
     std::vector<std::unique_ptr<drivers::UsbInputReader>> usb;

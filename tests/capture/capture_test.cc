@@ -478,3 +478,58 @@ TEST(ViconBroadcast, CaptureStartsAndStopsOnTheRigsBroadcast) {
 
 }  // namespace
 }  // namespace facemo::drivers
+
+namespace facemo::drivers {
+namespace {
+
+TEST(Capture, SigintFinalisesCleanly) {
+  ScratchDir dir;
+  Rig rig({"--pace", "realtime"}, dir.path());
+  const pid_t pid = fork();
+  if (pid == 0) {
+    const std::string s = (dir / "s").string();
+    execl((kBin + "/facemo-capture").c_str(), "facemo-capture", "--source", rig.uri.c_str(),
+          "--session", s.c_str(), "--take", "t", "-q", static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(1200));
+  kill(pid, SIGINT);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 0);
+  const Take got = ReadTakeFolder(dir / "s/t");
+  EXPECT_EQ(got.manifest.extra["capture"]["stopped_by"], "signal");
+  EXPECT_GT(got.markers.frame_count, 80);
+  EXPECT_LT(got.markers.frame_count, 200);
+}
+
+// A full disk, simulated by a file-size limit (RLIMIT_FSIZE, per file): the journal cannot grow,
+// the capture stops with a message naming it, and what was written is finalised into the take.
+TEST(Capture, FullDiskStopsCleanlyKeepingWhatWasWritten) {
+  ScratchDir dir;
+  Rig rig({"--pace", "fast"}, dir.path());
+  const std::string cmd = "ulimit -f 400 && exec '" + kBin + "/facemo-capture' --source '" +
+                          rig.uri + "' --session '" + (dir / "s").string() + "' --take t -q 2>'" +
+                          (dir / "err").string() + "' >/dev/null";
+  const int status = std::system(("sh -c \"" + cmd + "\"").c_str());
+  EXPECT_EQ(WEXITSTATUS(status), 1);
+  const std::string err = facemo::testing::ReadFileBytes(dir / "err");
+  EXPECT_NE(err.find("journal write failed"), std::string::npos) << err;
+  const Take got = ReadTakeFolder(dir / "s/t");
+  EXPECT_GT(got.markers.frame_count, 50);
+  EXPECT_LT(got.markers.frame_count, 351);
+  EXPECT_EQ(got.manifest.extra["capture"]["stopped_by"].get<std::string>().rfind(
+                "error: journal write failed", 0),
+            0u);
+  // Every frame in the take is one the rig sent, unchanged.
+  const Take source = ReadTakeFolder(kTake);
+  for (int64_t f = 0; f < got.markers.frame_count; ++f) {
+    if (SampleHasPosition(source.markers.flags[source.markers.sample_index(f, 0)])) {
+      ASSERT_EQ(got.markers.position(f, 0), source.markers.position(f, 0));
+    }
+  }
+}
+
+}  // namespace
+}  // namespace facemo::drivers
