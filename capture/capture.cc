@@ -358,7 +358,7 @@ CaptureStats Capture(MarkerSource& source, const CaptureOptions& o, const std::a
   double min_delta = 1e300;
   std::optional<uint64_t> last_seq;
   double first_receive = 0, last_status = 0;
-  int64_t status_frames = 0;
+  int64_t status_frames = 0, status_samples = 0, status_labelled = 0;
   {
     JournalWriter journal(partial / "journal.mks", o.sync_interval_s, o.stall_at_s, o.stall_ms);
     journal.Push(Mks1StreamHeader());
@@ -417,13 +417,21 @@ CaptureStats Capture(MarkerSource& source, const CaptureOptions& o, const std::a
             stats.stopped_by = "duration";
             break;
           }
+          for (size_t k = 3; k < f->labelled.size(); k += 4) {
+            ++status_samples;
+            status_labelled += f->labelled[k] >= 0;
+          }
           if (o.status && f->receive_time_s - last_status >= 1.0) {
             const double fps = (stats.frames - status_frames) / (f->receive_time_s - last_status);
+            int gaps = 0;  // markers not seen in this frame
+            for (size_t k = 3; k < f->labelled.size(); k += 4) gaps += f->labelled[k] < 0;
             std::fprintf(stderr,
                          "\rfacemo-capture: %lld frames, %.0f fps, latency p50 %.2f ms p99 %.2f "
-                         "ms, %lld dropped   ",
+                         "ms, %lld dropped, %.1f %% labelled, %d markers in gaps now   ",
                          static_cast<long long>(stats.frames), fps, 1000 * Percentile(latency, 0.5),
-                         1000 * Percentile(latency, 0.99), static_cast<long long>(drops));
+                         1000 * Percentile(latency, 0.99), static_cast<long long>(drops),
+                         status_samples ? 100.0 * status_labelled / status_samples : 0.0, gaps);
+            status_samples = status_labelled = 0;
             last_status = f->receive_time_s;
             status_frames = stats.frames;
           }

@@ -169,6 +169,52 @@ struct Rig {
   }
 };
 
+// Everything of the source in the recording: every frame, every marker value and occlusion,
+// the audio samples, the events.
+void ExpectSameTake(const Take& source, const Take& got) {
+  ASSERT_EQ(got.markers.frame_count, source.markers.frame_count);
+  ASSERT_EQ(got.markers.labels, source.markers.labels);
+  EXPECT_EQ(got.markers.first_frame, source.markers.first_frame);
+  EXPECT_EQ(got.markers.rate_hz, source.markers.rate_hz);
+  for (int64_t f = 0; f < source.markers.frame_count; ++f) {
+    for (int m = 0; m < source.markers.marker_count(); ++m) {
+      const size_t s = source.markers.sample_index(f, m);
+      const bool has = SampleHasPosition(source.markers.flags[s]);
+      ASSERT_EQ(SampleHasPosition(got.markers.flags[s]), has) << f << " " << m;
+      if (has) {
+        ASSERT_EQ(got.markers.position(f, m), source.markers.position(f, m)) << f << " " << m;
+      }
+    }
+  }
+  ASSERT_TRUE(got.audio && source.audio);
+  EXPECT_EQ(got.audio->sample_rate_hz, source.audio->sample_rate_hz);
+  EXPECT_EQ(got.audio->samples, source.audio->samples);
+  std::vector<std::pair<std::string, double>> a, b;
+  for (const auto& e : source.manifest.events) a.emplace_back(EventKindName(e.kind), e.time_s);
+  for (const auto& e : got.manifest.events) b.emplace_back(EventKindName(e.kind), e.time_s);
+  EXPECT_EQ(a.size(), b.size());
+  for (size_t i = 0; i < std::min(a.size(), b.size()); ++i) {
+    EXPECT_EQ(a[i].first, b[i].first);
+    EXPECT_NEAR(a[i].second, b[i].second, 0.5 / source.markers.rate_hz);
+  }
+  EXPECT_EQ(got.manifest.timecode, source.manifest.timecode);
+  EXPECT_TRUE(got.manifest.dropped_frames.empty());
+}
+
+TEST(Capture, EndToEndTheRecordingEqualsTheSourceOverMks1AndQtm) {
+  ScratchDir dir;
+  const Take source = ReadTakeFolder(kTake);
+  for (const char* protocol : {"mks1", "qtm"}) {
+    Rig rig({"--protocol", protocol, "--pace", "fast"}, dir.path());
+    const auto r = facemo::testing::RunFacemo(
+        "capture",
+        {"--source", rig.uri, "--session", (dir / "s").string(), "--take", protocol, "-q"});
+    ASSERT_EQ(r.exit_code, 0) << protocol << ": " << r.err;
+    SCOPED_TRACE(protocol);
+    ExpectSameTake(source, ReadTakeFolder(dir / "s" / protocol));
+  }
+}
+
 TEST(Capture, RecordsWhatTheRigSentWithExactDropsOverLoopback) {
   ScratchDir dir;
   Rig rig({"--pace", "fast", "--drop-every", "50"}, dir.path());
