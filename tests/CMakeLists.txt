@@ -89,3 +89,8 @@ if(UMOCKDEV_FOUND AND UMOCKDEV_WRAPPER)
 else()
   message(WARNING "umockdev (libumockdev-dev, umockdev) is missing: the USB tests are not built")
 endif()
+
+facemo_add_test(eval
+  SOURCES eval/eval_test.cc
+  DEPS facemo::eval)
+add_dependencies(test_eval facemo-import)

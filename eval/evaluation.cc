@@ -1,0 +1,328 @@
+#include "eval/evaluation.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "core/error.h"
+
+namespace facemo::eval {
+namespace {
+
+double Middle(const TimedLabel& p) { return 0.5 * (p.start_s + p.end_s); }
+
+int64_t NearestFrame(const learn::LipTake& t, double time) {
+  return std::clamp<int64_t>(std::llround(time * t.rate_hz), 0, t.frames.cols() - 1);
+}
+
+// The test take's phones that have a key shape, with their keys.
+void KnownPhones(const learn::LipTake& take, const KeyShapes& keys, UnseenPolicy policy,
+                 std::vector<TimedLabel>* phones, std::vector<Eigen::VectorXd>* shapes) {
+  Eigen::VectorXd mean;
+  if (policy == UnseenPolicy::kMeanKey && !keys.empty()) {
+    mean = Eigen::VectorXd::Zero(keys.begin()->second.size());
+    for (const auto& [l, k] : keys) mean += k / static_cast<double>(keys.size());
+  }
+  const KeyShapes::const_iterator pause = keys.count("sp") ? keys.find("sp") : keys.find("sil");
+  for (const auto& p : take.phones) {
+    const auto it = keys.find(p.label);
+    if (it == keys.end()) {
+      if (policy == UnseenPolicy::kMeanKey && mean.size()) {
+        phones->push_back(p);
+        shapes->push_back(mean);
+      } else if (policy == UnseenPolicy::kPauseKey && pause != keys.end()) {
+        phones->push_back(p);
+        shapes->push_back(pause->second);
+      }
+      continue;
+    }
+    phones->push_back(p);
+    shapes->push_back(it->second);
+  }
+}
+
+}  // namespace
+
+const char* MethodName(Method m) {
+  switch (m) {
+    case Method::kLearned:
+      return "learned";
+    case Method::kLinear:
+      return "linear";
+    case Method::kCosine:
+      return "cosine";
+    case Method::kDominance:
+      return "dominance";
+  }
+  return "?";
+}
+
+KeyShapes PhoneMiddleKeyShapes(const std::vector<learn::LipTake>& takes) {
+  std::map<std::string, std::pair<Eigen::VectorXd, int>> sum;
+  for (const auto& t : takes) {
+    for (const auto& p : t.phones) {
+      const int64_t f = NearestFrame(t, Middle(p));
+      if (!t.valid[static_cast<size_t>(f)]) continue;
+      auto& s = sum[p.label];
+      if (s.second == 0) s.first = Eigen::VectorXd::Zero(t.frames.rows());
+      s.first += t.frames.col(f);
+      ++s.second;
+    }
+  }
+  KeyShapes keys;
+  for (const auto& [label, s] : sum) keys[label] = s.first / s.second;
+  return keys;
+}
+
+learn::LipTake Slice(const learn::LipTake& take, double t0, double t1) {
+  learn::LipTake out = take;
+  out.phones.clear();
+  for (const auto& p : take.phones) {
+    const double m = Middle(p);
+    if (m >= t0 && m < t1) out.phones.push_back(p);
+  }
+  // Frames outside the span are not valid for this slice (times are kept).
+  for (Eigen::Index f = 0; f < take.frames.cols(); ++f) {
+    const double t = f / take.rate_hz;
+    if (t < t0 || t >= t1) out.valid[static_cast<size_t>(f)] = false;
+  }
+  out.name = take.name + "[" + std::to_string(t0) + "," + std::to_string(t1) + ")";
+  return out;
+}
+
+Eigen::MatrixXd SynthesizeTake(Method method, const learn::LipTake& take, const KeyShapes& keys,
+                               const learn::CoarticulationModel* coart, const DominanceModel* dom,
+                               learn::SynthesisStats* stats, UnseenPolicy unseen) {
+  std::vector<TimedLabel> phones;
+  std::vector<Eigen::VectorXd> shapes;
+  KnownPhones(take, keys, unseen, &phones, &shapes);
+  const Eigen::Index n = take.frames.cols(), d = take.frames.rows();
+  Eigen::MatrixXd out = Eigen::MatrixXd::Constant(d, n, std::nan(""));
+  if (phones.empty()) return out;
+  std::vector<double> mid;
+  for (const auto& p : phones) mid.push_back(Middle(p));
+  if (method == Method::kLearned) {
+    if (coart == nullptr) throw Error("evaluation: no learned model");
+    std::vector<Eigen::VectorXd> offsets;
+    for (const auto& s : shapes) offsets.push_back(s - coart->pca.mean);
+    std::vector<double> times(static_cast<size_t>(n));
+    for (Eigen::Index f = 0; f < n; ++f) times[static_cast<size_t>(f)] = f / take.rate_hz;
+    out = coart->Synthesize(phones, offsets, times, stats);
+    out.colwise() += coart->pca.mean;
+    return out;
+  }
+  for (Eigen::Index f = 0; f < n; ++f) {
+    const double t = f / take.rate_hz;
+    if (method == Method::kDominance) {
+      Eigen::VectorXd acc = Eigen::VectorXd::Zero(d);
+      double w = 0;
+      for (size_t i = 0; i < phones.size(); ++i) {
+        const auto a = dom->alpha.find(phones[i].label);
+        const double alpha = a == dom->alpha.end() ? 1.0 : a->second;
+        const double di = alpha * std::exp(-dom->theta * std::pow(std::abs(t - mid[i]), dom->c));
+        acc += di * shapes[i];
+        w += di;
+      }
+      out.col(f) = w > 1e-300 ? Eigen::VectorXd(acc / w) : shapes.front();
+      continue;
+    }
+    if (t <= mid.front()) {
+      out.col(f) = shapes.front();
+      continue;
+    }
+    if (t >= mid.back()) {
+      out.col(f) = shapes.back();
+      continue;
+    }
+    const size_t i =
+        static_cast<size_t>(std::upper_bound(mid.begin(), mid.end(), t) - mid.begin() - 1);
+    const double span = mid[i + 1] - mid[i];
+    double u = span > 0 ? (t - mid[i]) / span : 0.0;
+    if (method == Method::kCosine) u = 0.5 - 0.5 * std::cos(M_PI * u);
+    out.col(f) = (1 - u) * shapes[i] + u * shapes[i + 1];
+  }
+  return out;
+}
+
+Score ScoreTake(const learn::LipTake& truth, const Eigen::MatrixXd& synth) {
+  Score s;
+  if (truth.phones.empty()) return s;
+  const double t0 = Middle(truth.phones.front()), t1 = Middle(truth.phones.back());
+  const Eigen::Index sensors = truth.frames.rows() / 3;
+  s.sensor_rmse_mm.assign(static_cast<size_t>(sensors), 0.0);
+  double sq = 0, vsq = 0;
+  int64_t vcount = 0;
+  std::vector<bool> scored(static_cast<size_t>(truth.frames.cols()), false);
+  for (Eigen::Index f = 0; f < truth.frames.cols(); ++f) {
+    const double t = f / truth.rate_hz;
+    if (t < t0 - 1e-9 || t > t1 + 1e-9 || !truth.valid[static_cast<size_t>(f)] ||
+        !synth.col(f).allFinite())
+      continue;
+    scored[static_cast<size_t>(f)] = true;
+    ++s.frames;
+    for (Eigen::Index k = 0; k < sensors; ++k) {
+      const double e =
+          (synth.block<3, 1>(3 * k, f) - truth.frames.block<3, 1>(3 * k, f)).squaredNorm();
+      sq += e;
+      s.sensor_rmse_mm[static_cast<size_t>(k)] += e;
+    }
+    if (f > 0 && scored[static_cast<size_t>(f - 1)]) {
+      const Eigen::VectorXd vt = (truth.frames.col(f) - truth.frames.col(f - 1)) * truth.rate_hz;
+      const Eigen::VectorXd vs = (synth.col(f) - synth.col(f - 1)) * truth.rate_hz;
+      vsq += (vs - vt).squaredNorm() / static_cast<double>(sensors);
+      ++vcount;
+    }
+  }
+  if (s.frames == 0) return s;
+  s.rmse_mm = std::sqrt(sq / (static_cast<double>(s.frames) * static_cast<double>(sensors)));
+  for (auto& v : s.sensor_rmse_mm) v = std::sqrt(v / s.frames);
+  s.velocity_rmse_mm_s = vcount ? std::sqrt(vsq / static_cast<double>(vcount)) : 0.0;
+  // Pearson correlation per coordinate over the scored frames, averaged.
+  double corr = 0;
+  int dims = 0;
+  for (Eigen::Index r = 0; r < truth.frames.rows(); ++r) {
+    double ma = 0, mb = 0;
+    for (Eigen::Index f = 0; f < truth.frames.cols(); ++f)
+      if (scored[static_cast<size_t>(f)]) ma += truth.frames(r, f), mb += synth(r, f);
+    ma /= s.frames, mb /= s.frames;
+    double ab = 0, aa = 0, bb = 0;
+    for (Eigen::Index f = 0; f < truth.frames.cols(); ++f) {
+      if (!scored[static_cast<size_t>(f)]) continue;
+      const double a = truth.frames(r, f) - ma, b = synth(r, f) - mb;
+      ab += a * b, aa += a * a, bb += b * b;
+    }
+    if (aa > 0 && bb > 0) corr += ab / std::sqrt(aa * bb), ++dims;
+  }
+  s.correlation = dims ? corr / dims : 0.0;
+  // Per phone: the RMSE within its span.
+  for (const auto& p : truth.phones) {
+    double e = 0;
+    int n = 0;
+    for (int64_t f = NearestFrame(truth, p.start_s); f <= NearestFrame(truth, p.end_s); ++f) {
+      if (!scored[static_cast<size_t>(f)]) continue;
+      e += (synth.col(f) - truth.frames.col(f)).squaredNorm() / static_cast<double>(sensors);
+      ++n;
+    }
+    if (n) s.worst_phones.emplace_back(p.label, std::sqrt(e / n));
+  }
+  std::sort(s.worst_phones.begin(), s.worst_phones.end(),
+            [](const auto& a, const auto& b) { return a.second > b.second; });
+  return s;
+}
+
+namespace {
+
+double TrainError(const std::vector<learn::LipTake>& train, const KeyShapes& keys,
+                  const DominanceModel& m) {
+  double sq = 0, n = 0;
+  for (const auto& t : train) {
+    const Score s = ScoreTake(t, SynthesizeTake(Method::kDominance, t, keys, nullptr, &m));
+    sq += s.rmse_mm * s.rmse_mm * s.frames;
+    n += s.frames;
+  }
+  return n > 0 ? std::sqrt(sq / n) : 1e300;
+}
+
+}  // namespace
+
+DominanceModel FitDominance(const std::vector<learn::LipTake>& train, const KeyShapes& keys) {
+  DominanceModel best;
+  double best_e = 1e300;
+  for (double theta : {2.0, 4.0, 6.0, 8.0, 10.0, 13.0, 16.0, 20.0, 25.0, 32.0, 40.0, 50.0, 65.0,
+                       80.0, 100.0, 130.0, 160.0}) {
+    for (double c : {0.5, 0.75, 1.0, 1.25, 1.5, 2.0}) {
+      DominanceModel m;
+      m.theta = theta, m.c = c;
+      const double e = TrainError(train, keys, m);
+      if (e < best_e) best_e = e, best = m;
+    }
+  }
+  // Per-phone dominance strength, two rounds of coordinate search.
+  for (int round = 0; round < 2; ++round) {
+    for (const auto& [label, shape] : keys) {
+      for (double factor : {0.5, 0.7, 1.4, 2.0}) {
+        DominanceModel m = best;
+        const double a = m.alpha.count(label) ? m.alpha[label] : 1.0;
+        m.alpha[label] = a * factor;
+        const double e = TrainError(train, keys, m);
+        if (e < best_e - 1e-9) best_e = e, best = m;
+      }
+    }
+  }
+  return best;
+}
+
+SettingResult Evaluate(const std::string& name, const std::vector<learn::LipTake>& train,
+                       const std::vector<learn::LipTake>& test, const learn::CoartOptions& options,
+                       int min_diphone, int min_triphone, UnseenPolicy unseen_policy) {
+  if (train.empty() || test.empty()) throw Error(name + ": needs train and test takes");
+  SettingResult r;
+  r.name = name;
+  const KeyShapes keys = PhoneMiddleKeyShapes(train);
+  learn::CoarticulationModel coart = learn::LearnCoarticulation(train, options);
+  coart.min_instances_diphone = min_diphone;
+  coart.min_instances_triphone = min_triphone;
+  r.dominance = FitDominance(train, keys);
+  const UnseenPolicy policy = unseen_policy;
+  int unseen = 0;
+  for (const auto& t : test)
+    for (const auto& p : t.phones) unseen += keys.count(p.label) == 0;
+  if (unseen)
+    r.notes.push_back(std::to_string(unseen) +
+                      " test phones have a label never seen in training: " +
+                      (policy == UnseenPolicy::kSkip
+                           ? "left out of every method's key sequence (interpolated across)"
+                       : policy == UnseenPolicy::kMeanKey ? "given the mean key shape"
+                                                          : "given the pause key shape"));
+  struct Acc {
+    double sq = 0, vsq = 0, corr = 0;
+    int frames = 0;
+    std::vector<double> sensor_sq;
+    std::vector<std::pair<std::string, double>> phones;
+  };
+  std::map<std::string, Acc> acc;
+  for (const auto& t : test) {
+    for (Method m : {Method::kLearned, Method::kLinear, Method::kCosine, Method::kDominance}) {
+      learn::SynthesisStats st;
+      const Eigen::MatrixXd y = SynthesizeTake(m, t, keys, &coart, &r.dominance, &st, policy);
+      if (m == Method::kLearned) {
+        r.learned_stats.triphones += st.triphones;
+        r.learned_stats.diphones += st.diphones;
+        r.learned_stats.cosine += st.cosine;
+      }
+      const Score s = ScoreTake(t, y);
+      Acc& a = acc[MethodName(m)];
+      a.sq += s.rmse_mm * s.rmse_mm * s.frames;
+      a.vsq += s.velocity_rmse_mm_s * s.velocity_rmse_mm_s * s.frames;
+      a.corr += s.correlation * s.frames;
+      a.frames += s.frames;
+      a.sensor_sq.resize(s.sensor_rmse_mm.size(), 0.0);
+      for (size_t k = 0; k < s.sensor_rmse_mm.size(); ++k)
+        a.sensor_sq[k] += s.sensor_rmse_mm[k] * s.sensor_rmse_mm[k] * s.frames;
+      a.phones.insert(a.phones.end(), s.worst_phones.begin(), s.worst_phones.end());
+      r.curves[MethodName(m)] = y;
+    }
+    r.test = t;
+  }
+  for (auto& [method, a] : acc) {
+    Score s;
+    s.frames = a.frames;
+    if (a.frames) {
+      s.rmse_mm = std::sqrt(a.sq / a.frames);
+      s.velocity_rmse_mm_s = std::sqrt(a.vsq / a.frames);
+      s.correlation = a.corr / a.frames;
+      for (double v : a.sensor_sq) s.sensor_rmse_mm.push_back(std::sqrt(v / a.frames));
+    }
+    std::sort(a.phones.begin(), a.phones.end(),
+              [](const auto& x, const auto& y) { return x.second > y.second; });
+    a.phones.resize(std::min<size_t>(5, a.phones.size()));
+    s.worst_phones = a.phones;
+    r.scores[method] = s;
+  }
+  if (r.learned_stats.diphones + r.learned_stats.triphones == 0)
+    r.notes.push_back(
+        "no learned diphone or triphone model applied to the test phones: the "
+        "learned method fell back to cosine joins throughout");
+  return r;
+}
+
+}  // namespace facemo::eval
