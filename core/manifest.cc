@@ -138,7 +138,12 @@ TakeManifest ManifestFromJson(const nlohmann::json& j, const std::string& source
 }
 
 TakeManifest ReadManifest(const std::filesystem::path& path) {
-  return ManifestFromJson(ReadJsonFile(path), path.string());
+  // Type and key errors of the JSON library become errors naming the file.
+  try {
+    return ManifestFromJson(ReadJsonFile(path), path.string());
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(path.string() + ": " + e.what());
+  }
 }
 
 void WriteManifest(const std::filesystem::path& path, const TakeManifest& m) {

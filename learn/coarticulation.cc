@@ -542,62 +542,69 @@ void CoarticulationModel::Write(const std::filesystem::path& path) const {
 }
 
 CoarticulationModel CoarticulationModel::Read(const std::filesystem::path& path) {
-  const auto j = ReadJsonFile(path);
-  JsonFields f(j, path.string());
-  f.CheckVersion("facemo-coart-model", 1);
-  return WithContext(path.string(), [&] {
-    CoarticulationModel m;
-    for (const auto& l : f.Array("lip_markers")) m.lip_markers.push_back(l.get<std::string>());
-    m.neutral_takes = static_cast<int>(f.Integer("neutral_takes", 0));
-    m.frames = static_cast<int>(f.Integer("frames", 0));
-    const Eigen::Index d = static_cast<Eigen::Index>(3 * m.lip_markers.size());
-    m.pca = PcaFromJson(f.Object("pca").json(), path.string(), d);
-    const Eigen::Index k = m.pca.components.cols();
-    m.selection.chosen_degree = static_cast<int>(f.Integer("degree"));
-    m.selection.chosen_lambda = f.Number("lambda");
-    if (m.selection.chosen_degree < 0 || m.selection.chosen_degree > 20) {
-      ThrowFieldError(path.string(), "degree", "0..20", std::to_string(m.selection.chosen_degree));
-    }
-    const JsonFields blend = f.Object("blend");
-    m.blend_lambda = blend.Number("lambda");
-    m.blend_n = static_cast<int>(blend.Integer("n"));
-    if (j.contains("min_instances")) {
-      const JsonFields mi = f.Object("min_instances");
-      m.min_instances_diphone = static_cast<int>(mi.Integer("diphone", 1));
-      m.min_instances_triphone = static_cast<int>(mi.Integer("triphone", 1));
-    }
-    for (const auto& [phone, s] : f.Object("phone_samples").json().items()) {
-      m.samples[phone] = {VectorFromJson(s.at("mean"), path.string(), "phone_samples." + phone, k),
-                          s.value("count", 0)};
-    }
-    auto models = [&](const char* name, size_t len, std::map<std::string, CurveModel>& out) {
-      for (const auto& cj : f.Array(name)) {
-        CurveModel c;
-        c.phones = cj.at("phones").get<std::vector<std::string>>();
-        if (c.phones.size() != len) {
-          throw Error(std::string(name) + ": expected " + std::to_string(len) + " phones each");
-        }
-        c.instances = cj.value("instances", 0);
-        c.points = cj.value("points", 0);
-        c.weight_rmse = cj.value("weight_rmse", 0.0);
-        c.frame_rmse = cj.value("frame_rmse", 0.0);
-        const auto& curves = cj.at("curves");
-        if (!curves.is_array() || curves.size() != len) {
-          throw Error(std::string(name) + " " + Join(c.phones) + ": expected " +
-                      std::to_string(len) + " curves");
-        }
-        for (const auto& cv : curves) {
-          c.coefficients.push_back(VectorFromJson(cv, path.string(),
-                                                  std::string(name) + " " + Join(c.phones),
-                                                  m.selection.chosen_degree + 1));
-        }
-        out[Join(c.phones)] = std::move(c);
+  // Type and key errors of the JSON library become errors naming the file.
+  try {
+    const auto j = ReadJsonFile(path);
+    JsonFields f(j, path.string());
+    f.CheckVersion("facemo-coart-model", 1);
+    return WithContext(path.string(), [&] {
+      CoarticulationModel m;
+      for (const auto& l : f.Array("lip_markers")) m.lip_markers.push_back(l.get<std::string>());
+      m.neutral_takes = static_cast<int>(f.Integer("neutral_takes", 0));
+      m.frames = static_cast<int>(f.Integer("frames", 0));
+      const Eigen::Index d = static_cast<Eigen::Index>(3 * m.lip_markers.size());
+      m.pca = PcaFromJson(f.Object("pca").json(), path.string(), d);
+      const Eigen::Index k = m.pca.components.cols();
+      m.selection.chosen_degree = static_cast<int>(f.Integer("degree"));
+      m.selection.chosen_lambda = f.Number("lambda");
+      if (m.selection.chosen_degree < 0 || m.selection.chosen_degree > 20) {
+        ThrowFieldError(path.string(), "degree", "0..20",
+                        std::to_string(m.selection.chosen_degree));
       }
-    };
-    models("diphones", 2, m.diphones);
-    models("triphones", 3, m.triphones);
-    return m;
-  });
+      const JsonFields blend = f.Object("blend");
+      m.blend_lambda = blend.Number("lambda");
+      m.blend_n = static_cast<int>(blend.Integer("n"));
+      if (j.contains("min_instances")) {
+        const JsonFields mi = f.Object("min_instances");
+        m.min_instances_diphone = static_cast<int>(mi.Integer("diphone", 1));
+        m.min_instances_triphone = static_cast<int>(mi.Integer("triphone", 1));
+      }
+      for (const auto& [phone, s] : f.Object("phone_samples").json().items()) {
+        m.samples[phone] = {
+            VectorFromJson(s.at("mean"), path.string(), "phone_samples." + phone, k),
+            s.value("count", 0)};
+      }
+      auto models = [&](const char* name, size_t len, std::map<std::string, CurveModel>& out) {
+        for (const auto& cj : f.Array(name)) {
+          CurveModel c;
+          c.phones = cj.at("phones").get<std::vector<std::string>>();
+          if (c.phones.size() != len) {
+            throw Error(std::string(name) + ": expected " + std::to_string(len) + " phones each");
+          }
+          c.instances = cj.value("instances", 0);
+          c.points = cj.value("points", 0);
+          c.weight_rmse = cj.value("weight_rmse", 0.0);
+          c.frame_rmse = cj.value("frame_rmse", 0.0);
+          const auto& curves = cj.at("curves");
+          if (!curves.is_array() || curves.size() != len) {
+            throw Error(std::string(name) + " " + Join(c.phones) + ": expected " +
+                        std::to_string(len) + " curves");
+          }
+          for (const auto& cv : curves) {
+            c.coefficients.push_back(VectorFromJson(cv, path.string(),
+                                                    std::string(name) + " " + Join(c.phones),
+                                                    m.selection.chosen_degree + 1));
+          }
+          out[Join(c.phones)] = std::move(c);
+        }
+      };
+      models("diphones", 2, m.diphones);
+      models("triphones", 3, m.triphones);
+      return m;
+    });
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(path.string() + ": " + e.what());
+  }
 }
 
 }  // namespace facemo::learn

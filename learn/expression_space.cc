@@ -308,41 +308,46 @@ void ExpressionSpace::Write(const std::filesystem::path& path) const {
 }
 
 ExpressionSpace ExpressionSpace::Read(const std::filesystem::path& path) {
-  const auto j = ReadJsonFile(path);
-  JsonFields f(j, path.string());
-  f.CheckVersion("facemo-expression-space", 1);
-  return WithContext(path.string(), [&] {
-    ExpressionSpace s;
-    for (const auto& m : f.Array("markers")) s.markers.push_back(m.get<std::string>());
-    s.rate_hz = f.Number("rate_hz");
-    if (!(s.rate_hz > 0 && s.rate_hz < 100000)) {
-      ThrowFieldError(path.string(), "rate_hz", "a frame rate", std::to_string(s.rate_hz));
-    }
-    const Eigen::Index d = static_cast<Eigen::Index>(3 * s.markers.size());
-    s.pca = PcaFromJson(f.Object("pca").json(), path.string(), d);
-    const Eigen::Index k = s.pca.components.cols();
-    for (const auto& [name, curves] : f.Object("expressions").json().items()) {
-      for (const auto& c : curves) {
-        ExpressionCurve curve;
-        curve.take = c.at("take").get<std::string>();
-        const auto& frames = c.at("frames");
-        curve.coefficients =
-            Eigen::MatrixXd::Constant(k, static_cast<Eigen::Index>(frames.size()), kNaN);
-        for (size_t i = 0; i < frames.size(); ++i) {
-          if (frames[i].is_null()) continue;
-          curve.coefficients.col(static_cast<Eigen::Index>(i)) =
-              VectorFromJson(frames[i], path.string(), "expressions." + name, k);
-        }
-        s.expressions[name].push_back(std::move(curve));
+  // Type and key errors of the JSON library become errors naming the file.
+  try {
+    const auto j = ReadJsonFile(path);
+    JsonFields f(j, path.string());
+    f.CheckVersion("facemo-expression-space", 1);
+    return WithContext(path.string(), [&] {
+      ExpressionSpace s;
+      for (const auto& m : f.Array("markers")) s.markers.push_back(m.get<std::string>());
+      s.rate_hz = f.Number("rate_hz");
+      if (!(s.rate_hz > 0 && s.rate_hz < 100000)) {
+        ThrowFieldError(path.string(), "rate_hz", "a frame rate", std::to_string(s.rate_hz));
       }
-    }
-    if (j.contains("separation")) {
-      const JsonFields sep = f.Object("separation");
-      s.separation.frame_accuracy = sep.Number("frame_accuracy", 0);
-      s.separation.fisher_ratio = sep.Number("fisher_ratio", 0);
-    }
-    return s;
-  });
+      const Eigen::Index d = static_cast<Eigen::Index>(3 * s.markers.size());
+      s.pca = PcaFromJson(f.Object("pca").json(), path.string(), d);
+      const Eigen::Index k = s.pca.components.cols();
+      for (const auto& [name, curves] : f.Object("expressions").json().items()) {
+        for (const auto& c : curves) {
+          ExpressionCurve curve;
+          curve.take = c.at("take").get<std::string>();
+          const auto& frames = c.at("frames");
+          curve.coefficients =
+              Eigen::MatrixXd::Constant(k, static_cast<Eigen::Index>(frames.size()), kNaN);
+          for (size_t i = 0; i < frames.size(); ++i) {
+            if (frames[i].is_null()) continue;
+            curve.coefficients.col(static_cast<Eigen::Index>(i)) =
+                VectorFromJson(frames[i], path.string(), "expressions." + name, k);
+          }
+          s.expressions[name].push_back(std::move(curve));
+        }
+      }
+      if (j.contains("separation")) {
+        const JsonFields sep = f.Object("separation");
+        s.separation.frame_accuracy = sep.Number("frame_accuracy", 0);
+        s.separation.fisher_ratio = sep.Number("fisher_ratio", 0);
+      }
+      return s;
+    });
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(path.string() + ": " + e.what());
+  }
 }
 
 }  // namespace facemo::learn

@@ -122,55 +122,60 @@ void KeyVisemes::Write(const std::filesystem::path& path) const {
 }
 
 KeyVisemes KeyVisemes::Read(const std::filesystem::path& path) {
-  const auto j = ReadJsonFile(path);
-  JsonFields f(j, path.string());
-  f.CheckVersion("facemo-key-visemes", 1);
-  KeyVisemes kv;
-  for (const auto& m : f.Array("markers")) kv.markers.push_back(m.get<std::string>());
-  kv.table = ParseVisemeTable(f.String("table"), path.string() + ": table");
-  const size_t d = 3 * kv.markers.size();
-  const auto neutral = f.Array("neutral_mean_mm").get<std::vector<double>>();
-  if (neutral.size() != d) {
-    ThrowFieldError(path.string(), "neutral_mean_mm", std::to_string(d) + " numbers",
-                    std::to_string(neutral.size()));
-  }
-  kv.neutral_mean_mm =
-      Eigen::Map<const Eigen::VectorXd>(neutral.data(), static_cast<Eigen::Index>(d));
-  if (!kv.neutral_mean_mm.allFinite()) {
-    ThrowFieldError(path.string(), "neutral_mean_mm", "finite numbers", "NaN");
-  }
-  for (const auto& [cls, v] : f.Object("visemes").json().items()) {
-    KeyViseme k;
-    k.phones = v.at("phones").get<std::vector<std::string>>();
-    k.samples = v.at("samples").get<int>();
-    const auto mean = v.at("mean_mm").get<std::vector<double>>();
-    if (mean.size() != d) {
-      ThrowFieldError(path.string(), "visemes." + cls + ".mean_mm", std::to_string(d) + " numbers",
-                      std::to_string(mean.size()));
+  // Type and key errors of the JSON library become errors naming the file.
+  try {
+    const auto j = ReadJsonFile(path);
+    JsonFields f(j, path.string());
+    f.CheckVersion("facemo-key-visemes", 1);
+    KeyVisemes kv;
+    for (const auto& m : f.Array("markers")) kv.markers.push_back(m.get<std::string>());
+    kv.table = ParseVisemeTable(f.String("table"), path.string() + ": table");
+    const size_t d = 3 * kv.markers.size();
+    const auto neutral = f.Array("neutral_mean_mm").get<std::vector<double>>();
+    if (neutral.size() != d) {
+      ThrowFieldError(path.string(), "neutral_mean_mm", std::to_string(d) + " numbers",
+                      std::to_string(neutral.size()));
     }
-    k.mean_mm = Eigen::Map<const Eigen::VectorXd>(mean.data(), static_cast<Eigen::Index>(d));
-    if (!k.mean_mm.allFinite()) {
-      ThrowFieldError(path.string(), "visemes." + cls + ".mean_mm", "finite numbers", "NaN");
+    kv.neutral_mean_mm =
+        Eigen::Map<const Eigen::VectorXd>(neutral.data(), static_cast<Eigen::Index>(d));
+    if (!kv.neutral_mean_mm.allFinite()) {
+      ThrowFieldError(path.string(), "neutral_mean_mm", "finite numbers", "NaN");
     }
-    k.medoid_take = v.at("medoid").at("take").get<std::string>();
-    k.medoid_frame = v.at("medoid").at("frame_index").get<int64_t>();
-    k.spread_mm = v.at("spread_mm").get<double>();
-    kv.visemes[cls] = std::move(k);
-  }
-  for (const auto& u : f.Array("unseen")) kv.unseen.push_back(u.get<std::string>());
-  if (f.Has("durations")) {
-    const JsonFields durations = f.Object("durations");
-    for (const auto& [phone, v] : durations.json().items()) {
-      const JsonFields d = durations.Object(phone);
-      Duration x;
-      x.mean_s = d.Number("mean_s");
-      x.sd_s = d.Number("sd_s", 0.0);
-      x.count = static_cast<int>(d.Integer("count", 1));
-      if (!(x.mean_s > 0 && x.mean_s < 10)) d.Fail("mean_s", "a duration in (0, 10) s");
-      kv.durations[phone] = x;
+    for (const auto& [cls, v] : f.Object("visemes").json().items()) {
+      KeyViseme k;
+      k.phones = v.at("phones").get<std::vector<std::string>>();
+      k.samples = v.at("samples").get<int>();
+      const auto mean = v.at("mean_mm").get<std::vector<double>>();
+      if (mean.size() != d) {
+        ThrowFieldError(path.string(), "visemes." + cls + ".mean_mm",
+                        std::to_string(d) + " numbers", std::to_string(mean.size()));
+      }
+      k.mean_mm = Eigen::Map<const Eigen::VectorXd>(mean.data(), static_cast<Eigen::Index>(d));
+      if (!k.mean_mm.allFinite()) {
+        ThrowFieldError(path.string(), "visemes." + cls + ".mean_mm", "finite numbers", "NaN");
+      }
+      k.medoid_take = v.at("medoid").at("take").get<std::string>();
+      k.medoid_frame = v.at("medoid").at("frame_index").get<int64_t>();
+      k.spread_mm = v.at("spread_mm").get<double>();
+      kv.visemes[cls] = std::move(k);
     }
+    for (const auto& u : f.Array("unseen")) kv.unseen.push_back(u.get<std::string>());
+    if (f.Has("durations")) {
+      const JsonFields durations = f.Object("durations");
+      for (const auto& [phone, v] : durations.json().items()) {
+        const JsonFields entry = durations.Object(phone);
+        Duration x;
+        x.mean_s = entry.Number("mean_s");
+        x.sd_s = entry.Number("sd_s", 0.0);
+        x.count = static_cast<int>(entry.Integer("count", 1));
+        if (!(x.mean_s > 0 && x.mean_s < 10)) entry.Fail("mean_s", "a duration in (0, 10) s");
+        kv.durations[phone] = x;
+      }
+    }
+    return kv;
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(path.string() + ": " + e.what());
   }
-  return kv;
 }
 
 }  // namespace facemo::learn

@@ -250,55 +250,60 @@ void RbfModel::Write(const std::filesystem::path& path) const {
 }
 
 RbfModel RbfModel::Read(const std::filesystem::path& path) {
-  const auto j = ReadJsonFile(path);
-  JsonFields f(j, path.string());
-  f.CheckVersion("facemo-rbf-model", 1);
-  return WithContext(path.string(), [&] {
-    RbfModel m;
-    for (const auto& x : f.Array("markers")) m.markers.push_back(x.get<std::string>());
-    for (const auto& x : f.Array("blendshapes")) m.blendshapes.push_back(x.get<std::string>());
-    const Eigen::Index d = static_cast<Eigen::Index>(3 * m.markers.size());
-    auto vec = [&](const nlohmann::json& a, const std::string& what, Eigen::Index size) {
-      return VectorFromJson(a, path.string(), what, size);
-    };
-    const JsonFields pca = f.Object("pca");
-    m.pca_mean = vec(pca.json().at("mean_mm"), "pca.mean_mm", d);
-    const auto& comps = pca.Array("components");
-    const Eigen::Index k = static_cast<Eigen::Index>(comps.size());
-    m.pca_components.resize(d, k);
-    for (Eigen::Index c = 0; c < k; ++c)
-      m.pca_components.col(c) = vec(comps[static_cast<size_t>(c)], "pca.components", d);
-    const std::string kernel = f.String("kernel");
-    bool known = false;
-    for (RbfKernel kk :
-         {RbfKernel::kGaussian, RbfKernel::kMultiquadric, RbfKernel::kInverseMultiquadric}) {
-      if (kernel == RbfKernelName(kk)) m.kernel = kk, known = true;
-    }
-    if (!known)
-      ThrowFieldError(path.string(), "kernel", "gaussian, multiquadric or inverse_multiquadric",
-                      kernel);
-    m.scale = f.Number("scale");
-    if (!(m.scale > 0)) ThrowFieldError(path.string(), "scale", "> 0", std::to_string(m.scale));
-    m.lambda = f.Number("lambda");
-    m.loo_rmse = f.Number("loo_rmse", 0);
-    const Eigen::Index outputs = static_cast<Eigen::Index>(m.blendshapes.size());
-    m.output_mean = vec(j.at("output_mean"), "output_mean", outputs);
-    const auto& centers = f.Array("centers");
-    const auto& coef = f.Array("coefficients");
-    if (centers.size() != coef.size() || centers.empty()) {
-      ThrowFieldError(path.string(), "centers", "as many as coefficients rows",
-                      std::to_string(centers.size()));
-    }
-    const Eigen::Index n = static_cast<Eigen::Index>(centers.size());
-    m.centers.resize(k, n);
-    m.coefficients.resize(n, outputs);
-    for (Eigen::Index i = 0; i < n; ++i) {
-      m.centers.col(i) = vec(centers[static_cast<size_t>(i)], "centers", k);
-      m.coefficients.row(i) =
-          vec(coef[static_cast<size_t>(i)], "coefficients", outputs).transpose();
-    }
-    return m;
-  });
+  // Type and key errors of the JSON library become errors naming the file.
+  try {
+    const auto j = ReadJsonFile(path);
+    JsonFields f(j, path.string());
+    f.CheckVersion("facemo-rbf-model", 1);
+    return WithContext(path.string(), [&] {
+      RbfModel m;
+      for (const auto& x : f.Array("markers")) m.markers.push_back(x.get<std::string>());
+      for (const auto& x : f.Array("blendshapes")) m.blendshapes.push_back(x.get<std::string>());
+      const Eigen::Index d = static_cast<Eigen::Index>(3 * m.markers.size());
+      auto vec = [&](const nlohmann::json& a, const std::string& what, Eigen::Index size) {
+        return VectorFromJson(a, path.string(), what, size);
+      };
+      const JsonFields pca = f.Object("pca");
+      m.pca_mean = vec(pca.json().at("mean_mm"), "pca.mean_mm", d);
+      const auto& comps = pca.Array("components");
+      const Eigen::Index k = static_cast<Eigen::Index>(comps.size());
+      m.pca_components.resize(d, k);
+      for (Eigen::Index c = 0; c < k; ++c)
+        m.pca_components.col(c) = vec(comps[static_cast<size_t>(c)], "pca.components", d);
+      const std::string kernel = f.String("kernel");
+      bool known = false;
+      for (RbfKernel kk :
+           {RbfKernel::kGaussian, RbfKernel::kMultiquadric, RbfKernel::kInverseMultiquadric}) {
+        if (kernel == RbfKernelName(kk)) m.kernel = kk, known = true;
+      }
+      if (!known)
+        ThrowFieldError(path.string(), "kernel", "gaussian, multiquadric or inverse_multiquadric",
+                        kernel);
+      m.scale = f.Number("scale");
+      if (!(m.scale > 0)) ThrowFieldError(path.string(), "scale", "> 0", std::to_string(m.scale));
+      m.lambda = f.Number("lambda");
+      m.loo_rmse = f.Number("loo_rmse", 0);
+      const Eigen::Index outputs = static_cast<Eigen::Index>(m.blendshapes.size());
+      m.output_mean = vec(j.at("output_mean"), "output_mean", outputs);
+      const auto& centers = f.Array("centers");
+      const auto& coef = f.Array("coefficients");
+      if (centers.size() != coef.size() || centers.empty()) {
+        ThrowFieldError(path.string(), "centers", "as many as coefficients rows",
+                        std::to_string(centers.size()));
+      }
+      const Eigen::Index n = static_cast<Eigen::Index>(centers.size());
+      m.centers.resize(k, n);
+      m.coefficients.resize(n, outputs);
+      for (Eigen::Index i = 0; i < n; ++i) {
+        m.centers.col(i) = vec(centers[static_cast<size_t>(i)], "centers", k);
+        m.coefficients.row(i) =
+            vec(coef[static_cast<size_t>(i)], "coefficients", outputs).transpose();
+      }
+      return m;
+    });
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(path.string() + ": " + e.what());
+  }
 }
 
 }  // namespace facemo::learn

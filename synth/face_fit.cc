@@ -11,27 +11,32 @@
 namespace facemo::synth {
 
 MarkerVertices ReadMarkerVertices(const std::filesystem::path& path) {
-  const nlohmann::json j = ReadJsonFile(path);
-  const JsonFields f(j, path.string());
-  if (f.String("format") != "facemo-marker-vertices")
-    f.Fail("format", "\"facemo-marker-vertices\"");
-  f.CheckVersion("facemo-marker-vertices", 1);
-  MarkerVertices m;
-  m.mesh = f.String("mesh");
-  const JsonFields v = f.Object("vertices");
-  for (const auto& [label, index] : v.json().items()) {
-    const int64_t i = v.Integer(label);
-    if (i < 0 || i > 100000000) v.Fail(label, "a vertex index >= 0");
-    m.vertices[label] = static_cast<int>(i);
-  }
-  if (m.vertices.empty()) f.Fail("vertices", "at least one marker");
-  if (f.Has("targets")) {
-    for (const auto& t : f.Array("targets")) {
-      if (!t.is_string()) f.Fail("targets", "an array of target names");
-      m.targets.push_back(t.get<std::string>());
+  // Type and key errors of the JSON library become errors naming the file.
+  try {
+    const nlohmann::json j = ReadJsonFile(path);
+    const JsonFields f(j, path.string());
+    if (f.String("format") != "facemo-marker-vertices")
+      f.Fail("format", "\"facemo-marker-vertices\"");
+    f.CheckVersion("facemo-marker-vertices", 1);
+    MarkerVertices m;
+    m.mesh = f.String("mesh");
+    const JsonFields v = f.Object("vertices");
+    for (const auto& [label, index] : v.json().items()) {
+      const int64_t i = v.Integer(label);
+      if (i < 0 || i > 100000000) v.Fail(label, "a vertex index >= 0");
+      m.vertices[label] = static_cast<int>(i);
     }
+    if (m.vertices.empty()) f.Fail("vertices", "at least one marker");
+    if (f.Has("targets")) {
+      for (const auto& t : f.Array("targets")) {
+        if (!t.is_string()) f.Fail("targets", "an array of target names");
+        m.targets.push_back(t.get<std::string>());
+      }
+    }
+    return m;
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(path.string() + ": " + e.what());
   }
-  return m;
 }
 
 FaceFit PrepareFaceFit(const FaceMeshGeometry& mesh, const MarkerVertices& map,

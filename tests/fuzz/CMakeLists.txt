@@ -1,0 +1,17 @@
+# libFuzzer targets, one per reader family (docs/robustness.md); built with -DFACEMO_FUZZ=ON
+# under clang and run by ./facemo fuzz SECONDS.
+set(FACEMO_FUZZ_TARGETS c3d trc wav manifest labels models streams gltf)
+foreach(name ${FACEMO_FUZZ_TARGETS})
+  add_executable(fuzz_${name} fuzz_${name}.cc)
+  target_include_directories(fuzz_${name} PRIVATE ${CMAKE_SOURCE_DIR})
+  target_compile_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)
+  target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)
+endforeach()
+target_link_libraries(fuzz_c3d PRIVATE facemo::core)
+target_link_libraries(fuzz_trc PRIVATE facemo::core)
+target_link_libraries(fuzz_wav PRIVATE facemo::core)
+target_link_libraries(fuzz_manifest PRIVATE facemo::core)
+target_link_libraries(fuzz_labels PRIVATE facemo::core)
+target_link_libraries(fuzz_models PRIVATE facemo::synth)
+target_link_libraries(fuzz_streams PRIVATE facemo::drivers)
+target_link_libraries(fuzz_gltf PRIVATE facemo::core)
