@@ -1,5 +1,7 @@
 #include "core/cli.h"
 
+#include <csignal>
+
 #include <cstdio>
 #include <iostream>
 
@@ -42,6 +44,8 @@ Cli::Cli(const std::string& verb, const std::string& description)
 }
 
 int Cli::Run(int argc, char** argv, const std::function<void()>& body) {
+  // A full disk or quota (a file-size limit) must fail the write with an error, not kill us.
+  signal(SIGXFSZ, SIG_IGN);
   try {
     app_.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -9,6 +9,7 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/numbers.h"
 
 namespace facemo {
 namespace {
@@ -138,8 +139,12 @@ Eigen::MatrixXd ReadAccessor(const tinygltf::Model& m, const std::string& file, 
   if (a.sparse.isSparse) {
     const size_t n = static_cast<size_t>(std::max(a.sparse.count, 0));
     const int ib = ComponentBytes(a.sparse.indices.componentType);
-    if (n > a.count || ib == 0)
-      ThrowFieldError(file, what + ".sparse", "at most count indices of a known type",
+    const int it = a.sparse.indices.componentType;
+    const bool unsigned_type = it == TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE ||
+                               it == TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT ||
+                               it == TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
+    if (n > a.count || ib == 0 || !unsigned_type)
+      ThrowFieldError(file, what + ".sparse", "at most count indices of an unsigned integer type",
                       std::to_string(n));
     size_t is = 0, vs = 0;
     const unsigned char* ip =
@@ -316,11 +321,17 @@ FaceMeshGeometry FaceModel::Geometry(const std::string& mesh_name) const {
         for (Eigen::Index i = 0; i < rest.rows(); ++i) idx(i, 0) = static_cast<double>(i);
       }
       for (Eigen::Index k = 0; k + 2 < idx.rows(); k += 3) {
+        // Checked as read (doubles) before they become ints: an index past the vertices is bad
+        // input, whatever its size.
+        for (int c = 0; c < 3; ++c) {
+          const double v = idx(k + c, 0);
+          if (!(v >= 0 && v < static_cast<double>(rest.rows())))
+            ThrowFieldError(file, "indices of mesh " + mesh_name,
+                            "vertex indices below the vertex count " + std::to_string(rest.rows()),
+                            FormatFixed(v, 0));
+        }
         Eigen::Vector3i t(static_cast<int>(idx(k, 0)), static_cast<int>(idx(k + 1, 0)),
                           static_cast<int>(idx(k + 2, 0)));
-        if ((t.array() < 0).any() || (t.array() >= rest.rows()).any())
-          ThrowFieldError(file, "indices of mesh " + mesh_name, "vertex indices below the count",
-                          std::to_string(t.maxCoeff()));
         g.triangles.push_back(t + Eigen::Vector3i::Constant(static_cast<int>(offset)));
       }
     }

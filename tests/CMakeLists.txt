@@ -94,3 +94,12 @@ facemo_add_test(eval
   SOURCES eval/eval_test.cc
   DEPS facemo::eval)
 add_dependencies(test_eval facemo-import)
+
+# The bad-input matrix of every executable (docs/robustness.md).
+facemo_add_test(robustness
+  SOURCES robustness/bad_input_test.cc
+  DEPS facemo::core)
+target_compile_definitions(test_robustness PRIVATE FACEMO_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+  FACEMO_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+add_dependencies(test_robustness facemo-info facemo-clean facemo-normalize facemo-import facemo-sync
+  facemo-align facemo-synth facemo-learn facemo-capture facemo-eval)

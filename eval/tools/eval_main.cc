@@ -228,8 +228,9 @@ int main(int argc, char** argv) {
       if (train.empty() || test.empty() || markers.empty())
         throw UsageError("--train, --test and --markers go together");
       const auto s = Split(markers);
-      run("custom", "your setting", ReadTakes(Split(train), s), ReadTakes(Split(test), s), s, 2, 3,
-          s.front());
+      auto tr = ReadTakes(Split(train), s);  // train first: its errors first
+      auto te = ReadTakes(Split(test), s);
+      run("custom", "your setting", std::move(tr), std::move(te), s, 2, 3, s.front());
     }
     if (results.empty())
       throw UsageError("nothing to evaluate: give --performer, the EMA takes, or --train/--test");

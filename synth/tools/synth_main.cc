@@ -271,20 +271,21 @@ int main(int argc, char** argv) {
       }
     } cleanup{partial};
     Progress& progress = cli.progress();
-    const auto coart = learn::CoarticulationModel::Read(coart_path);
-    const auto keys = learn::KeyVisemes::Read(visemes_path);
     std::string timing_note;
     std::vector<TimedLabel> phones;
-    if (!phones_path.empty()) {
+    if (!phones_path.empty()) {  // the cheapest input first: its errors come before the models'
       phones = ReadPhoneFile(phones_path, tier, phoneset);
       timing_note = "Phones with times from " + phones_path + ".";
-    } else if (!audio_path.empty()) {
+    }
+    const auto coart = learn::CoarticulationModel::Read(coart_path);
+    const auto keys = learn::KeyVisemes::Read(visemes_path);
+    if (phones_path.empty() && !audio_path.empty()) {
       progress.Begin("aligning the text to " + audio_path + " (facemo-align)", 0);
       phones = AlignedPhones(text, audio_path, corrections, partial);
       fs::rename(partial / "alignment.TextGrid", partial / "phones.TextGrid");
       fs::remove(partial / "alignment.json");
       timing_note = "Phones aligned to " + audio_path + " by facemo-align (phones.TextGrid).";
-    } else {
+    } else if (phones_path.empty()) {
       phones = TimedFromText(text, keys, &timing_note);
     }
     // The sound of the preview: the speech given (any format facemo-align read; WAV here).

@@ -16,12 +16,13 @@
 namespace facemo::fuzz {
 
 // A file holding the input, named with `extension`, in /dev/shm when there is one.
-inline std::filesystem::path InputFile(const uint8_t* data, size_t size, const std::string& extension) {
+inline std::filesystem::path InputFile(const uint8_t* data, size_t size,
+                                       const std::string& extension) {
   static const std::filesystem::path dir =
       std::filesystem::exists("/dev/shm") ? "/dev/shm" : std::filesystem::temp_directory_path();
   const auto path = dir / ("facemo-fuzz-" + std::to_string(getpid()) + extension);
-  std::ofstream(path, std::ios::binary).write(reinterpret_cast<const char*>(data),
-                                              static_cast<std::streamsize>(size));
+  std::ofstream(path, std::ios::binary)
+      .write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(size));
   return path;
 }
 
