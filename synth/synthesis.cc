@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
 
 #include "core/error.h"
@@ -77,28 +78,45 @@ Eigen::MatrixXd PatchSample(const std::vector<Eigen::MatrixXd>& inputs, int64_t 
   auto continues = [&](const Window& w) {
     return w.curve == previous->curve && std::abs(w.start - (previous->start + o.patch - b)) <= b;
   };
+  // Every window's first `b` samples, one column each, with their squared norms: the distance
+  // of all windows to the output's tail is then one matrix-vector product per patch.
+  // Single precision: the product is memory-bound, and distances are compared against a
+  // tolerance of a few per cent.
+  const Eigen::Index zone = dims * b;
+  Eigen::MatrixXf starts(zone, static_cast<Eigen::Index>(windows.size()));
+  for (size_t w = 0; w < windows.size(); ++w)
+    for (Eigen::Index k = 0; k < b; ++k)
+      starts.col(static_cast<Eigen::Index>(w)).segment(k * dims, dims) =
+          windows[w].curve->col(windows[w].start + k).cast<float>();
+  const Eigen::VectorXf norms = starts.colwise().squaredNorm().transpose();
   while (filled < frames) {
     // The last `b` output samples against each window's first `b`.
     const Eigen::MatrixXd tail = out.block(0, filled - b, dims, b);
     const double magnitude = std::sqrt(tail.squaredNorm() / b) + 1e-9;
+    const Eigen::VectorXf t = Eigen::Map<const Eigen::VectorXd>(tail.data(), zone).cast<float>();
+    const Eigen::VectorXf cross = starts.transpose() * t;
+    const double tt = t.squaredNorm();
     std::vector<double> dist(windows.size());
     for (size_t w = 0; w < windows.size(); ++w) {
-      dist[w] = std::sqrt(
-          (windows[w].curve->block(0, windows[w].start, dims, b) - tail).squaredNorm() / b);
+      const auto i = static_cast<Eigen::Index>(w);
+      dist[w] = std::sqrt(std::max(0.0, norms(i) - 2.0 * cross(i) + tt) / b);
     }
     size_t others = 0;
     for (const auto& w : windows) others += !continues(w);
+    auto eligible = [&](size_t w) { return others == 0 || !continues(windows[w]); };
+    // The tolerance grows by `relax` until the nearest eligible window qualifies (the paper's
+    // future work: relax instead of getting stuck); found from that window's distance directly.
+    double nearest = std::numeric_limits<double>::infinity();
+    for (size_t w = 0; w < windows.size(); ++w)
+      if (eligible(w)) nearest = std::min(nearest, dist[w]);
     double tol = o.tolerance;
-    std::vector<size_t> ok;
-    for (;;) {
-      ok.clear();
-      for (size_t w = 0; w < windows.size(); ++w) {
-        if (dist[w] <= tol * magnitude && (others == 0 || !continues(windows[w]))) ok.push_back(w);
-      }
-      if (!ok.empty()) break;
-      tol *= o.relax;  // the paper's future work: relax instead of getting stuck
+    while (nearest > tol * magnitude) {
+      tol *= o.relax;
       ++st.relaxations;
     }
+    std::vector<size_t> ok;
+    for (size_t w = 0; w < windows.size(); ++w)
+      if (dist[w] <= tol * magnitude && eligible(w)) ok.push_back(w);
     st.max_tolerance = std::max(st.max_tolerance, tol);
     const Window& w = windows[ok[std::uniform_int_distribution<size_t>(0, ok.size() - 1)(rng)]];
     previous = &w;
