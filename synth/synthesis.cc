@@ -75,8 +75,24 @@ Eigen::MatrixXd PatchSample(const std::vector<Eigen::MatrixXd>& inputs, int64_t 
   // A window continuing the previous patch's stretch of its curve (within the boundary zone of
   // the natural continuation) would copy the training curve for longer than a patch: such
   // windows are taken only when there is nothing else at all.
-  auto continues = [&](const Window& w) {
-    return w.curve == previous->curve && std::abs(w.start - (previous->start + o.patch - b)) <= b;
+  // Windows are stored curve by curve with increasing starts, so those continuing the previous
+  // patch form one index range [excluded_lo, excluded_hi), found by binary search in its curve.
+  size_t excluded_lo = 0, excluded_hi = 0;
+  auto exclude_continuations = [&] {
+    const Eigen::Index c = previous->start + o.patch - b;
+    const auto same = [&](const Window& w) { return w.curve == previous->curve; };
+    const size_t at = static_cast<size_t>(previous - windows.data());
+    size_t first = at, last = at + 1;
+    while (first > 0 && same(windows[first - 1])) --first;
+    while (last < windows.size() && same(windows[last])) ++last;
+    const auto begin = windows.begin() + static_cast<std::ptrdiff_t>(first);
+    const auto end = windows.begin() + static_cast<std::ptrdiff_t>(last);
+    const auto lo = std::lower_bound(begin, end, c - b,
+                                     [](const Window& w, Eigen::Index v) { return w.start < v; });
+    const auto hi = std::upper_bound(lo, end, c + b,
+                                     [](Eigen::Index v, const Window& w) { return v < w.start; });
+    excluded_lo = static_cast<size_t>(lo - windows.begin());
+    excluded_hi = static_cast<size_t>(hi - windows.begin());
   };
   // Every window's first `b` samples, one column each, with their squared norms: the distance
   // of all windows to the output's tail is then one matrix-vector product per patch.
@@ -96,27 +112,30 @@ Eigen::MatrixXd PatchSample(const std::vector<Eigen::MatrixXd>& inputs, int64_t 
     const Eigen::VectorXf t = Eigen::Map<const Eigen::VectorXd>(tail.data(), zone).cast<float>();
     const Eigen::VectorXf cross = starts.transpose() * t;
     const double tt = t.squaredNorm();
+    // Squared distances times b, compared against (tol * magnitude)^2 * b: no square roots.
     std::vector<double> dist(windows.size());
     for (size_t w = 0; w < windows.size(); ++w) {
       const auto i = static_cast<Eigen::Index>(w);
-      dist[w] = std::sqrt(std::max(0.0, norms(i) - 2.0 * cross(i) + tt) / b);
+      dist[w] = std::max(0.0, norms(i) - 2.0 * cross(i) + tt);
     }
-    size_t others = 0;
-    for (const auto& w : windows) others += !continues(w);
-    auto eligible = [&](size_t w) { return others == 0 || !continues(windows[w]); };
+    exclude_continuations();
+    const bool others = excluded_hi - excluded_lo < windows.size();
+    auto eligible = [&](size_t w) { return !others || w < excluded_lo || w >= excluded_hi; };
     // The tolerance grows by `relax` until the nearest eligible window qualifies (the paper's
     // future work: relax instead of getting stuck); found from that window's distance directly.
     double nearest = std::numeric_limits<double>::infinity();
     for (size_t w = 0; w < windows.size(); ++w)
       if (eligible(w)) nearest = std::min(nearest, dist[w]);
+    nearest = std::sqrt(nearest / b);
     double tol = o.tolerance;
     while (nearest > tol * magnitude) {
       tol *= o.relax;
       ++st.relaxations;
     }
+    const double limit = (tol * magnitude) * (tol * magnitude) * b;
     std::vector<size_t> ok;
     for (size_t w = 0; w < windows.size(); ++w)
-      if (dist[w] <= tol * magnitude && eligible(w)) ok.push_back(w);
+      if (dist[w] <= limit && eligible(w)) ok.push_back(w);
     st.max_tolerance = std::max(st.max_tolerance, tol);
     const Window& w = windows[ok[std::uniform_int_distribution<size_t>(0, ok.size() - 1)(rng)]];
     previous = &w;
