@@ -107,7 +107,7 @@ int main(int argc, char** argv) {
           "Score synthesised against recorded trajectories: the learned co-articulation beside "
           "linear, cosine and Cohen-Massaro dominance baselines on the same key shapes and "
           "timing.");
-  std::string performer, haskins_n, haskins_f, xrmb, mocha, train, test, markers, out, plot_sensor;
+  std::string performer, haskins_n, haskins_f, xrmb, mocha, train, test, markers, out;
   int performer_test = 5;
   auto& app = cli.app();
   app.add_option("--performer", performer,
