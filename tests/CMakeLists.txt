@@ -86,6 +86,11 @@ if(UMOCKDEV_FOUND AND UMOCKDEV_WRAPPER)
   add_dependencies(test_usb facemo-capture)
   add_test(NAME usb_devices_under_umockdev COMMAND ${UMOCKDEV_WRAPPER} $<TARGET_FILE:test_usb>)
   set_tests_properties(usb_devices_under_umockdev PROPERTIES TIMEOUT 120)
+  if(FACEMO_SANITIZE)
+    # umockdev's preload library comes before the ASan runtime: allow that order.
+    set_tests_properties(usb_devices_under_umockdev PROPERTIES
+      ENVIRONMENT "ASAN_OPTIONS=verify_asan_link_order=0:detect_leaks=0:abort_on_error=1")
+  endif()
 else()
   message(WARNING "umockdev (libumockdev-dev, umockdev) is missing: the USB tests are not built")
 endif()

@@ -141,7 +141,7 @@ gboolean HandleIoctl(UMockdevIoctlBase*, UMockdevIoctlClient* client, Emulated* 
         const Emulated::Reply r = dev->replies.front();
         dev->replies.pop_front();
         const int n = std::min<int>(static_cast<int>(r.data.size()), u->buffer_length);
-        std::memcpy(u->buffer, r.data.data(), static_cast<size_t>(n));
+        if (n > 0) std::memcpy(u->buffer, r.data.data(), static_cast<size_t>(n));
         u->actual_length = r.status ? 0 : n;
         u->status = r.status;
       }
