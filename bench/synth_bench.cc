@@ -19,16 +19,7 @@
 #include "synth/face_fit.h"
 #include "synth/synthesis.h"
 
-namespace {
-
-template <typename Fn>
-double Seconds(Fn&& fn) {
-  const auto t0 = std::chrono::steady_clock::now();
-  fn();
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
-}  // namespace
+using facemo::bench::Seconds;
 
 int main(int argc, char** argv) {
   using namespace facemo;

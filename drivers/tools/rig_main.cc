@@ -154,9 +154,10 @@ int main(int argc, char** argv) {
   app.add_option("--jitter-ms", jitter_ms, "fault: random extra delay per frame, up to this");
   app.add_option("--stall-at", stall_at, "fault: stop sending at this frame index ...");
   app.add_option("--stall-ms", stall_ms, "... for this long");
-  app.add_option("--disconnect-at", disconnect_at,
-                 "fault (mks1): close the connection at this frame index (the rig goes on; a client "
-                 "that reconnects gets the frames from then on)");
+  app.add_option(
+      "--disconnect-at", disconnect_at,
+      "fault (mks1): close the connection at this frame index (the rig goes on; a client "
+      "that reconnects gets the frames from then on)");
   app.add_option("--malformed-at", malformed_at, "fault: corrupt the message of this frame index");
   std::string broadcast;
   app.add_option("--broadcast", broadcast,
