@@ -304,6 +304,8 @@ CaptureStats Finalise(const fs::path& partial, const fs::path& folder, CaptureSt
                         {"audio_samples_missing", audio_missing},
                         {"stopped_by", stats.stopped_by},
                         {"max_writer_queue", stats.max_queue},
+                        {"source_silences", stats.source_silences},
+                        {"longest_silence_s", stats.longest_silence_s},
                         {"notes", notes}};
   if (!damage.empty()) cap["journal_damage"] = damage;
   if (!usb_timecode.empty()) cap["usb_timecode"] = usb_timecode;
@@ -357,7 +359,8 @@ CaptureStats Capture(MarkerSource& source, const CaptureOptions& o, const std::a
   std::vector<double> latency;
   double min_delta = 1e300;
   std::optional<uint64_t> last_seq;
-  double first_receive = 0, last_status = 0;
+  double first_receive = 0, last_status = 0, last_receive = 0;
+  std::vector<std::string> silence_notes;
   int64_t status_frames = 0, status_samples = 0, status_labelled = 0;
   {
     JournalWriter journal(partial / "journal.mks", o.sync_interval_s, o.stall_at_s, o.stall_ms);
@@ -413,6 +416,19 @@ CaptureStats Capture(MarkerSource& source, const CaptureOptions& o, const std::a
           min_delta = std::min(min_delta, delta);
           latency.push_back(delta);
           if (first_receive == 0) first_receive = last_status = f->receive_time_s;
+          const double silence = f->receive_time_s - last_receive;
+          if (last_receive > 0 && rate_hz > 0 && silence > std::max(0.5, 20.0 / rate_hz)) {
+            ++stats.source_silences;
+            stats.longest_silence_s = std::max(stats.longest_silence_s, silence);
+            char line[160];
+            std::snprintf(line, sizeof line,
+                          "the source sent no frame for %.2f s before frame %lld", silence,
+                          static_cast<long long>(f->frame_number));
+            if (o.status) std::fprintf(stderr, "\n");
+            LogWarning(source.name() + ": " + line);
+            if (silence_notes.size() < 20) silence_notes.push_back(line);
+          }
+          last_receive = f->receive_time_s;
           if (o.duration_s > 0 && f->receive_time_s - first_receive >= o.duration_s) {
             stats.stopped_by = "duration";
             break;
@@ -460,6 +476,10 @@ CaptureStats Capture(MarkerSource& source, const CaptureOptions& o, const std::a
   }
   stats.reconnects = source.reconnects();
   std::vector<std::string> notes = source.notes;
+  notes.insert(notes.end(), silence_notes.begin(), silence_notes.end());
+  if (stats.source_silences > static_cast<int>(silence_notes.size()))
+    notes.push_back(std::to_string(stats.source_silences - silence_notes.size()) +
+                    " more silences of the source");
   if (!latency.empty() && min_delta < -0.001) {
     // Frames arrived before their own capture time: a replay faster than real time.
     notes.push_back(
@@ -490,6 +510,13 @@ CaptureStats Recover(const fs::path& partial_folder, const fs::path& video) {
   const fs::path folder = p.parent_path() / name.substr(0, name.size() - 8);
   if (fs::exists(folder))
     throw UsageError(folder.string() + ": the take exists (nothing is overwritten)");
+  // A capture killed while it finalised leaves temporary files of the atomic writer
+  // ("take.c3d.tmp-PID-N"): never parts of the take, they go before it is written again.
+  for (const auto& entry : fs::directory_iterator(p)) {
+    if (entry.is_regular_file() &&
+        entry.path().filename().string().find(".tmp-") != std::string::npos)
+      fs::remove(entry.path());
+  }
   CaptureStats stats;
   stats.stopped_by = "recovered from the journal";
   return Finalise(p, folder, stats,

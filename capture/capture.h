@@ -60,6 +60,10 @@ struct CaptureStats {
   double labelled_share = 0;   // of labelled marker samples that were not occluded
   std::string stopped_by;  // "end", "take stop", "duration", "signal", "disconnect", "error: ..."
   size_t max_queue = 0;    // most messages waiting for the journal writer at once
+  // Silences of the source: a frame arriving more than max(0.5 s, 20 frame periods) after the
+  // one before (a stalled rig or network; the frames may all come, late). Each is a note too.
+  int source_silences = 0;
+  double longest_silence_s = 0;
 };
 
 // Throws facemo::UsageError when SESSION/TAKE exists, or SESSION/TAKE.partial (a crashed capture

@@ -73,6 +73,13 @@ target_compile_definitions(test_capture PRIVATE FACEMO_SOURCE_DIR="${CMAKE_SOURC
   FACEMO_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
 add_dependencies(test_capture facemo-rig facemo-capture)
 
+facemo_add_test(capture_faults
+  SOURCES capture/capture_faults_test.cc
+  DEPS facemo::capture)
+target_compile_definitions(test_capture_faults PRIVATE FACEMO_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+  FACEMO_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+add_dependencies(test_capture_faults facemo-rig facemo-capture)
+
 # USB: real libusb against devices umockdev emulates in user space; the binary runs under
 # umockdev-wrapper (it preloads the library that redirects /sys, /dev and the usbfs ioctls).
 pkg_check_modules(UMOCKDEV IMPORTED_TARGET umockdev-1.0)

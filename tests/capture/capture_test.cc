@@ -24,6 +24,7 @@
 #include "drivers/qtm.h"
 #include "drivers/sources.h"
 #include "drivers/vicon_broadcast.h"
+#include "tests/capture/rig.h"
 #include "tests/support/testing.h"
 
 namespace facemo::drivers {
@@ -31,9 +32,6 @@ namespace {
 
 using facemo::testing::ScratchDir;
 namespace fs = std::filesystem;
-
-const fs::path kTake = fs::path(FACEMO_SOURCE_DIR) / "fixtures/session/s026_happy";
-const std::string kBin = FACEMO_BIN_DIR;
 
 std::vector<Message> Sample() {
   Frame f;
@@ -136,38 +134,6 @@ TEST(Mks1, DamageIsNamedAndWhatCameBeforeIsKept) {
   EXPECT_EQ(count, static_cast<int>(messages.size()) - 1);
   EXPECT_GT(t.pending(), 0u);
 }
-
-// facemo-rig in the background, its URI read from its first line of output.
-struct Rig {
-  pid_t pid = -1;
-  std::string uri;
-  explicit Rig(const std::vector<std::string>& args, const fs::path& dir) {
-    const fs::path out = dir / "rig.out";
-    pid = fork();
-    if (pid == 0) {
-      std::vector<std::string> argv = {
-          kBin + "/facemo-rig", "--session", kTake.string(), "--once", "--port", "0", "-q"};
-      argv.insert(argv.end(), args.begin(), args.end());
-      std::vector<char*> c;
-      for (auto& a : argv) c.push_back(a.data());
-      c.push_back(nullptr);
-      if (!freopen(out.c_str(), "w", stdout)) _exit(127);
-      execv(c[0], c.data());
-      _exit(127);
-    }
-    for (int i = 0; i < 200 && uri.empty(); ++i) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
-      std::ifstream in(out);
-      std::getline(in, uri);
-    }
-  }
-  ~Rig() {
-    if (pid > 0) {
-      kill(pid, SIGTERM);
-      waitpid(pid, nullptr, 0);
-    }
-  }
-};
 
 // Everything of the source in the recording: every frame, every marker value and occlusion,
 // the audio samples, the events.

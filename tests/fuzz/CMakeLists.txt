@@ -1,6 +1,6 @@
 # libFuzzer targets, one per reader family (docs/robustness.md); built with -DFACEMO_FUZZ=ON
 # under clang and run by ./facemo fuzz SECONDS.
-set(FACEMO_FUZZ_TARGETS c3d trc wav manifest labels models streams gltf)
+set(FACEMO_FUZZ_TARGETS c3d trc wav manifest labels models streams gltf sync pairs)
 foreach(name ${FACEMO_FUZZ_TARGETS})
   add_executable(fuzz_${name} fuzz_${name}.cc)
   target_include_directories(fuzz_${name} PRIVATE ${CMAKE_SOURCE_DIR})
@@ -15,3 +15,9 @@ target_link_libraries(fuzz_labels PRIVATE facemo::core)
 target_link_libraries(fuzz_models PRIVATE facemo::synth)
 target_link_libraries(fuzz_streams PRIVATE facemo::drivers)
 target_link_libraries(fuzz_gltf PRIVATE facemo::core)
+target_link_libraries(fuzz_sync PRIVATE facemo::preprocess)
+target_link_libraries(fuzz_pairs PRIVATE facemo::learn)
+# Seeds for the streams target, written with facemo's own encoders (an ordinary program).
+add_executable(fuzz_seeds fuzz_seeds.cc)
+target_include_directories(fuzz_seeds PRIVATE ${CMAKE_SOURCE_DIR})
+target_link_libraries(fuzz_seeds PRIVATE facemo::drivers)

@@ -1,0 +1,94 @@
+// fuzz_seeds DIR: writes the streams target's seeds with facemo's own encoders, one file per
+// protocol (an mks1 stream, a QTM RT exchange, a QTM data body, the QTM parameters XML, a Vicon
+// capture broadcast, USB-MIDI time code, boot-keyboard reports), so the fuzzer starts from
+// well-formed messages of every kind the target decodes.
+#include <cmath>
+#include <cstdint>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <string>
+
+#include "drivers/mks1.h"
+#include "drivers/qtm.h"
+#include "drivers/vicon_broadcast.h"
+
+namespace {
+
+void Write(const std::filesystem::path& path, const std::string& bytes) {
+  std::ofstream(path, std::ios::binary)
+      .write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace facemo::drivers;
+  if (argc != 2) {
+    std::cerr << "usage: fuzz_seeds DIR\n";
+    return 2;
+  }
+  const std::filesystem::path dir = argv[1];
+  std::filesystem::create_directories(dir);
+  const std::vector<std::string> labels = {"nose", "lip_upper", "lip_lower"};
+
+  // mks1: every message type once, frames with an occluded and an unlabelled marker.
+  std::string mks = Mks1StreamHeader();
+  uint64_t seq = 0;
+  mks += EncodeMks1(Hello{120.0, 5, 1, "fuzz_seeds"}, seq++);
+  mks += EncodeMks1(Describe{"performer", "t", "a sentence", "happy", labels}, seq++);
+  for (int f = 0; f < 3; ++f) {
+    Frame fr;
+    fr.frame_number = f;
+    fr.capture_time_s = f / 120.0;
+    fr.send_time_s = fr.capture_time_s + 0.001;
+    fr.timecode_frame = 3600 * 30 + f;
+    fr.labelled = {0, 0, 0, 0.1f, 1, 2, 3, 0.2f, 4, 5, 6, -1};
+    fr.unlabelled = {7, 8, 9};
+    mks += EncodeMks1(fr, seq++);
+  }
+  mks += EncodeMks1(AudioChunk{48000, 1, 0, {0, 100, -100, 32767, -32768}}, seq++);
+  mks += EncodeMks1(StreamEvent{2, 1, "mark"}, seq++);
+  mks += EncodeMks1(End{2}, seq++);
+  Write(dir / "stream.mks", mks);
+
+  // QTM RT: the server's side of a session (greeting, XML, data, event, no more data).
+  QtmFrame q;
+  q.timestamp_us = 123456;
+  q.frame_number = 7;
+  q.labelled = {0, 0, 0, 0.1f, 1, 2, 3, 0.2f, NAN, NAN, NAN, 0};
+  q.unlabelled = {7, 8, 9, 0.3f};
+  q.timecode = QtmTimecode{1, 2, 3, 4, 0};
+  q.analog = {0.1f, -0.2f, 0.3f};
+  q.has_analog = true;
+  const std::string data = EncodeQtmData(q);
+  const std::string xml = QtmParametersXml(120.0, labels, 48000);
+  std::string qtm = EncodeQtmPacket(kQtmCommand, QtmString("QTM RT Interface connected"));
+  qtm += EncodeQtmPacket(kQtmCommand, QtmString("Version set to 1.25"));
+  qtm += EncodeQtmPacket(kQtmXml, QtmString(xml));
+  qtm += EncodeQtmPacket(kQtmData, data);
+  qtm += EncodeQtmPacket(kQtmEvent, std::string(1, static_cast<char>(kQtmEventRtFromFileStopped)));
+  qtm += EncodeQtmPacket(kQtmNoMoreData, "");
+  Write(dir / "qtm-session.bin", qtm);
+  Write(dir / "qtm-data-body.bin", data);
+  Write(dir / "qtm-parameters.xml", xml);
+
+  CaptureBroadcast b;
+  b.name = "take_001";
+  b.notes = "notes";
+  b.database_path = "D:/db";
+  b.packet_id = 42;
+  Write(dir / "vicon-start.xml", EncodeCaptureBroadcast(b));
+
+  // USB-MIDI: a full-frame SysEx (CIN 4 start/continue, CIN 7 end with three bytes), then eight
+  // quarter frames (CIN 2); boot-keyboard reports pressing and releasing key 0x05.
+  std::string midi = {0x04, char(0xF0), 0x7F, 0x7F, 0x04, 0x01,       0x01, 0x21,
+                      0x04, 0x02,       0x03, 0x04, 0x05, char(0xF7), 0x00, 0x00};
+  for (int piece = 0; piece < 8; ++piece)
+    midi += std::string{0x02, char(0xF1), static_cast<char>(piece << 4 | (piece & 1)), 0x00};
+  Write(dir / "usb-midi-mtc.bin", midi);
+  std::string pedal(16, '\0');
+  pedal[2] = 0x05;
+  Write(dir / "usb-hid-pedal.bin", pedal);
+  return 0;
+}
