@@ -19,6 +19,7 @@
 
 #include "bench/bench_util.h"
 #include "capture/capture.h"
+#include "core/numbers.h"
 #include "core/take.h"
 #include "drivers/sources.h"
 
@@ -56,13 +57,6 @@ void Serve(int listener, double seconds, std::atomic<bool>& stop) {
   }
   SendAll(fd, EncodeMks1(End{frames}, seq++));
   close(fd);
-}
-
-double Percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0;
-  const size_t k = std::min(v.size() - 1, static_cast<size_t>(p * (v.size() - 1) + 0.5));
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
-  return v[k];
 }
 
 }  // namespace

@@ -118,13 +118,6 @@ class JournalWriter {
   std::string error_;
 };
 
-double Percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0;
-  const size_t k = std::min(v.size() - 1, static_cast<size_t>(p * (v.size() - 1) + 0.5));
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
-  return v[k];
-}
-
 // The take folder from the journal's messages.
 CaptureStats Finalise(const fs::path& partial, const fs::path& folder, CaptureStats stats,
                       const std::vector<std::string>& notes, const fs::path& video) {
@@ -291,6 +284,21 @@ CaptureStats Finalise(const fs::path& partial, const fs::path& folder, CaptureSt
     tc.subframes_per_frame = hello->subframes_per_frame;
     tc.subframe = first_sub;
     man.timecode = tc;
+  }
+  if (take.audio && man.timecode) {
+    // The take's timecode goes into take.wav as a Broadcast WAV time reference (samples since
+    // midnight of its first sample, which is the first frame's), so that facemo-sync and any
+    // BWF-aware tool place the audio by timecode.
+    BroadcastInfo bext;
+    bext.description = man.take_id + (man.sentence.empty() ? "" : ": " + man.sentence);
+    bext.originator = "facemo-capture";
+    bext.origination_time = man.timecode->ToString().substr(0, 8);
+    bext.time_reference =
+        static_cast<uint64_t>(std::llround(man.timecode->ToSeconds() * take.audio->sample_rate_hz));
+    bext.coding_history = "A=PCM,F=" + std::to_string(take.audio->sample_rate_hz) +
+                          ",W=16,M=" + (take.audio->channels == 1 ? "mono" : "multi") +
+                          ",T=" + hello->rig;
+    take.audio->bext = bext;
   }
   nlohmann::json cap = {{"frames_received", stats.frames},
                         {"dropped_frame_count", stats.dropped_frames.size()},

@@ -518,10 +518,12 @@ inline void DecodeResidualWord(float word, float residual_unit, bool facemo_flag
   }
 }
 
+// Returns how many points had a valid residual but non-finite coordinates (float files only):
+// those are read as gaps, never passed on as numbers.
 template <C3dProcessor kProc, bool kFloat>
-void DecodeFrames(const uint8_t* src, int64_t frames, int points, int analog_values,
-                  float point_scale, float residual_unit, bool facemo_flags, float* pos,
-                  float* residual, uint8_t* mask, uint8_t* flags, float* analog) {
+int64_t DecodeFrames(const uint8_t* src, int64_t frames, int points, int analog_values,
+                     float point_scale, float residual_unit, bool facemo_flags, float* pos,
+                     float* residual, uint8_t* mask, uint8_t* flags, float* analog) {
   constexpr size_t kWord = kFloat ? 4 : 2;
   auto load = [](const uint8_t* p) -> float {
     if constexpr (kFloat) {
@@ -530,6 +532,7 @@ void DecodeFrames(const uint8_t* src, int64_t frames, int points, int analog_val
       return static_cast<float>(LoadI16(p, kProc));
     }
   };
+  int64_t nonfinite = 0;
   for (int64_t f = 0; f < frames; ++f) {
     for (int m = 0; m < points; ++m) {
       const float x = load(src), y = load(src + kWord), z = load(src + 2 * kWord);
@@ -539,9 +542,16 @@ void DecodeFrames(const uint8_t* src, int64_t frames, int points, int analog_val
       if (!SampleHasPosition(*flags)) {
         pos[0] = pos[1] = pos[2] = 0.0f;
       } else if constexpr (kFloat) {
-        pos[0] = x;
-        pos[1] = y;
-        pos[2] = z;
+        if (std::isfinite(x) && std::isfinite(y) && std::isfinite(z)) {
+          pos[0] = x;
+          pos[1] = y;
+          pos[2] = z;
+        } else {
+          ++nonfinite;
+          pos[0] = pos[1] = pos[2] = 0.0f;
+          *residual = -1.0f;
+          *flags = kSampleOccluded;
+        }
       } else {
         pos[0] = x * point_scale;
         pos[1] = y * point_scale;
@@ -557,10 +567,11 @@ void DecodeFrames(const uint8_t* src, int64_t frames, int points, int analog_val
       src += kWord;
     }
   }
+  return nonfinite;
 }
 
-using DecodeFn = void (*)(const uint8_t*, int64_t, int, int, float, float, bool, float*, float*,
-                          uint8_t*, uint8_t*, float*);
+using DecodeFn = int64_t (*)(const uint8_t*, int64_t, int, int, float, float, bool, float*, float*,
+                             uint8_t*, uint8_t*, float*);
 
 DecodeFn PickDecoder(C3dProcessor proc, bool is_float) {
   switch (proc) {
@@ -949,15 +960,21 @@ C3dFile ReadC3d(const std::filesystem::path& path, const C3dReadOptions& options
   in.Seek(data_offset);
   const size_t pts = point_count;
   const size_t analog_per_frame = static_cast<size_t>(channels) * samples_per_frame;
+  int64_t nonfinite = 0;
   for (int64_t f0 = 0; f0 < frames && frame_bytes > 0; f0 += chunk_frames) {
     const int64_t n = std::min(chunk_frames, frames - f0);
     in.ReadNext(buffer.data(), static_cast<size_t>(n) * frame_bytes, "data section");
     const size_t s = static_cast<size_t>(f0) * pts;
-    decode(buffer.data(), n, static_cast<int>(pts), static_cast<int>(analog_per_frame),
-           static_cast<float>(out.point_scale), residual_unit, facemo_flags,
-           out.points.positions_mm.data() + 3 * s, out.points.residuals_mm.data() + s,
-           out.points.camera_masks.data() + s, out.points.flags.data() + s,
-           out.analog_raw.data() + static_cast<size_t>(f0) * analog_per_frame);
+    nonfinite += decode(buffer.data(), n, static_cast<int>(pts), static_cast<int>(analog_per_frame),
+                        static_cast<float>(out.point_scale), residual_unit, facemo_flags,
+                        out.points.positions_mm.data() + 3 * s, out.points.residuals_mm.data() + s,
+                        out.points.camera_masks.data() + s, out.points.flags.data() + s,
+                        out.analog_raw.data() + static_cast<size_t>(f0) * analog_per_frame);
+  }
+  if (nonfinite > 0) {
+    out.warnings.push_back(std::to_string(nonfinite) +
+                           " points with a valid residual but non-finite coordinates (NaN or "
+                           "infinite) are read as gaps");
   }
   // ANALOG:FORMAT "UNSIGNED": int16 words hold unsigned values.
   if (const C3dParameter* fmt = params.Find("ANALOG", "FORMAT");

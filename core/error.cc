@@ -1,5 +1,7 @@
 #include "core/error.h"
 
+#include <filesystem>
+
 namespace facemo {
 
 void ThrowFieldError(const std::string& file, const std::string& field, const std::string& expected,
@@ -12,9 +14,25 @@ void ThrowFieldError(const std::string& file, const std::string& field, const st
 
 namespace {
 
+// std::filesystem's errors read "filesystem error: cannot create directories: Not a directory
+// [p1] [p2]"; facemo's messages start with the file: "p1: cannot create directories: Not a
+// directory (p2)".
+std::string Describe(const std::exception& e) {
+  const auto* fe = dynamic_cast<const std::filesystem::filesystem_error*>(&e);
+  if (fe == nullptr || fe->path1().empty()) return e.what();
+  std::string what = fe->what();
+  const std::string prefix = "filesystem error: ";
+  if (what.rfind(prefix, 0) == 0) what.erase(0, prefix.size());
+  const size_t bracket = what.find(" [");
+  if (bracket != std::string::npos) what.erase(bracket);
+  std::string out = fe->path1().string() + ": " + what;
+  if (!fe->path2().empty()) out += " (to " + fe->path2().string() + ")";
+  return out;
+}
+
 void AppendChain(const std::exception& e, std::string& out, int depth) {
   if (depth > 0) out += "\n  caused by: ";
-  out += e.what();
+  out += Describe(e);
   try {
     std::rethrow_if_nested(e);
   } catch (const std::exception& inner) {

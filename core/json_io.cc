@@ -18,6 +18,9 @@ nlohmann::json ReadJsonFile(const std::filesystem::path& path) {
   } catch (const nlohmann::json::parse_error& e) {
     // e.what() carries "line L, column C" when the parser knows it.
     throw Error(path.string() + ": not valid JSON: " + e.what());
+  } catch (const nlohmann::json::exception& e) {
+    // e.g. a number beyond double ("1e999"): out_of_range 406.
+    throw Error(path.string() + ": not a JSON file facemo can hold: " + e.what());
   }
 }
 

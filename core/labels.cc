@@ -23,7 +23,8 @@ std::vector<TimedLabel> ReadLabelFile(const std::filesystem::path& path) {
     if (w.empty()) continue;
     TimedLabel l;
     const std::string where = "line " + std::to_string(line_no);
-    if (w.size() < 3 || !ParseNumber(w[0], l.start_s) || !ParseNumber(w[1], l.end_s)) {
+    if (w.size() < 3 || !ParseNumber(w[0], l.start_s) || !ParseNumber(w[1], l.end_s) ||
+        !std::isfinite(l.start_s) || !std::isfinite(l.end_s)) {
       ThrowFieldError(path.string(), where, "'start end label' in seconds",
                       "'" + line.substr(0, 40) + "'");
     }
@@ -79,7 +80,7 @@ std::vector<TimedLabel> ReadFestivalSegs(const std::filesystem::path& path) {
     std::string end, colour, label;
     if (!(w >> end)) continue;
     TimedLabel l;
-    if (!(w >> colour >> label) || !ParseNumber(end, l.end_s)) {
+    if (!(w >> colour >> label) || !ParseNumber(end, l.end_s) || !std::isfinite(l.end_s)) {
       ThrowFieldError(path.string(), "line " + std::to_string(line_no), "'end_time colour label'",
                       "'" + line.substr(0, 40) + "'");
     }

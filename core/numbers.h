@@ -4,6 +4,7 @@
 
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace facemo {
 
@@ -12,5 +13,8 @@ std::string FormatFixed(double value, int decimals);
 
 // The whole of `text` (surrounding blanks and a leading '+' allowed) as a number; false if not.
 bool ParseNumber(std::string_view text, double& value);
+
+// The p-quantile (0..1) of `values` by nearest rank (no interpolation); 0 when there are none.
+double Percentile(std::vector<double> values, double p);
 
 }  // namespace facemo

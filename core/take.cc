@@ -5,7 +5,9 @@
 
 #include "core/c3d.h"
 #include "core/checksum.h"
+#include "core/cli.h"
 #include "core/error.h"
+#include "core/numbers.h"
 
 namespace facemo {
 namespace {
@@ -51,8 +53,17 @@ Take ReadTakeFolder(const std::filesystem::path& folder, const TakeReadOptions& 
     const std::string markers_name =
         markers_it != take.manifest.files.end() ? markers_it->second.path : kMarkersName;
     C3dFile c3d = ReadC3d(folder / markers_name);
+    for (const auto& w : c3d.warnings) LogWarning((folder / markers_name).string() + ": " + w);
     take.markers = std::move(c3d.points);
     take.analog = DecodeAnalog(c3d);
+    if (take.manifest.frame_rate_hz > 0 &&
+        std::fabs(take.markers.rate_hz - take.manifest.frame_rate_hz) >
+            1e-6 * take.manifest.frame_rate_hz) {
+      ThrowFieldError(
+          (folder / kManifestName).string(), "frame_rate_hz",
+          FormatFixed(take.markers.rate_hz, 3) + " Hz (the rate of " + markers_name + ")",
+          FormatFixed(take.manifest.frame_rate_hz, 3) + " Hz");
+    }
     if (take.markers.frame_count != take.manifest.frame_count) {
       ThrowFieldError(
           (folder / kManifestName).string(), "frame_count",

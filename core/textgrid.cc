@@ -1,5 +1,6 @@
 #include "core/textgrid.h"
 
+#include <cmath>
 #include <fstream>
 #include <sstream>
 
@@ -120,7 +121,7 @@ class Reader {
   double Number(const char* what) {
     const Token& k = Next(what);
     double v = 0;
-    if (k.kind != Token::kNumber || !ParseNumber(k.text, v)) Fail(k, what);
+    if (k.kind != Token::kNumber || !ParseNumber(k.text, v) || !std::isfinite(v)) Fail(k, what);
     return v;
   }
   int64_t Count(const char* what, int64_t max) {

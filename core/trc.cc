@@ -150,6 +150,9 @@ MarkerTrajectories ReadTrc(const std::filesystem::path& path, const TrcReadOptio
           present = false;
         }
       }
+      // Some writers put NaN where a marker was not seen: non-finite (or beyond float) is a gap.
+      for (int c = 0; c < 3 && present; ++c)
+        present = std::isfinite(static_cast<float>(xyz[c] * to_mm));
       if (!present) continue;
       const size_t s = m.sample_index(row, static_cast<int>(k));
       for (int c = 0; c < 3; ++c)

@@ -7,6 +7,7 @@
 #include <cstring>
 
 #include "core/atomic_file.h"
+#include "core/cli.h"
 #include "core/error.h"
 
 namespace facemo {
@@ -121,6 +122,7 @@ Audio ReadAudio(const std::filesystem::path& path) {
   std::vector<int> ibuf(integer_pcm ? kChunk * ch : 0);
   std::vector<float> fbuf(integer_pcm ? 0 : kChunk * ch);
   int64_t got = 0;
+  size_t nonfinite = 0, first_nonfinite = 0;
   while (got < frames) {
     const sf_count_t want = std::min<sf_count_t>(frames - got, kChunk);
     const sf_count_t n = integer_pcm ? sf_readf_int(f.handle, ibuf.data(), want)
@@ -133,9 +135,21 @@ Audio ReadAudio(const std::filesystem::path& path) {
         a.samples.push_back(static_cast<float>(ibuf[i] * (1.0 / 2147483648.0)));
       }
     } else {
+      // A damaged float file can hold NaN or infinite samples: silence, said once below.
+      for (size_t i = 0; i < values; ++i) {
+        if (!std::isfinite(fbuf[i])) {
+          if (nonfinite++ == 0) first_nonfinite = (a.samples.size() + i) / ch;
+          fbuf[i] = 0.0f;
+        }
+      }
       a.samples.insert(a.samples.end(), fbuf.begin(), fbuf.begin() + static_cast<long>(values));
     }
     got += n;
+  }
+  if (nonfinite > 0) {
+    LogWarning(path.string() + ": " + std::to_string(nonfinite) +
+               " non-finite (NaN or infinite) samples read as silence, the first in frame " +
+               std::to_string(first_nonfinite));
   }
   if (got < frames) {
     throw Error(path.string() + ": audio data: expected " + std::to_string(frames) +

@@ -8,9 +8,12 @@ extern "C" {
 #include <libswresample/swresample.h>
 }
 
+#include <cmath>
 #include <memory>
 
+#include "core/cli.h"
 #include "core/error.h"
+#include "core/numbers.h"
 
 namespace facemo::preprocess {
 namespace {
@@ -102,6 +105,22 @@ DecodedAudio DecodeAudio(const std::filesystem::path& path, int rate_hz, bool ke
   avcodec_send_packet(dec.get(), nullptr);
   drain(true);
   if (out.samples.empty()) throw Error(path.string() + ": audio stream: decoded no samples");
+  // Float files can hold NaN or infinite samples (a damaged recording): they become silence, said
+  // once, so that no correlation or recogniser ever sees a non-number.
+  size_t bad = 0, first = 0;
+  for (size_t i = 0; i < out.samples.size(); ++i) {
+    if (!std::isfinite(out.samples[i])) {
+      if (bad++ == 0) first = i;
+      out.samples[i] = 0.0f;
+    }
+  }
+  if (bad > 0) {
+    LogWarning(path.string() + ": " + std::to_string(bad) + " audio samples at " +
+               std::to_string(rate_hz) +
+               " Hz came out non-finite (NaN or infinite in the file) and are read as silence, "
+               "the first at " +
+               FormatFixed(static_cast<double>(first) / rate_hz, 3) + " s");
+  }
   return out;
 }
 

@@ -114,4 +114,5 @@ facemo_add_test(robustness
 target_compile_definitions(test_robustness PRIVATE FACEMO_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
   FACEMO_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
 add_dependencies(test_robustness facemo-info facemo-clean facemo-normalize facemo-import facemo-sync
-  facemo-align facemo-synth facemo-learn facemo-capture facemo-eval)
+  facemo-align facemo-synth facemo-learn facemo-capture facemo-eval facemo-pairs facemo-rig
+  facemo-fixture)

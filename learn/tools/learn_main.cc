@@ -395,6 +395,7 @@ int main(int argc, char** argv) {
           takes.push_back(FaceTakeFromTake(t, f, {}));
         }
       }
+      if (takes.empty()) throw Error(vis_session + ": no neutral take folders in it");
       const KeyVisemes kv = ExtractKeyVisemes(takes, table);
       kv.Write(folder.partial / "key-visemes.json");
       WriteTextFileAtomically(folder.partial / "visemes.txt", FormatVisemeTable(table));
@@ -443,6 +444,7 @@ int main(int argc, char** argv) {
     if (expr->parsed()) {
       OutputFolder folder(expr_out);
       const auto folders = ListTakeFolders(expr_session);
+      if (folders.empty()) throw Error(expr_session + ": no take folders in it");
       std::vector<FaceTake> takes;
       cli.progress().Begin("read takes", static_cast<int64_t>(folders.size()));
       for (const auto& f : folders) {

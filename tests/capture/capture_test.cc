@@ -31,6 +31,10 @@ namespace facemo::drivers {
 namespace {
 
 using facemo::testing::ScratchDir;
+
+// Latency is measured in bench/capture; here it is only checked to be measured and sane (a
+// stuck pipe or a broken clock gives seconds), with room for a machine loaded by other tests.
+constexpr double kLatencySanityMs = 250.0;
 namespace fs = std::filesystem;
 
 std::vector<Message> Sample() {
@@ -164,6 +168,11 @@ void ExpectSameTake(const Take& source, const Take& got) {
     EXPECT_NEAR(a[i].second, b[i].second, 0.5 / source.markers.rate_hz);
   }
   EXPECT_EQ(got.manifest.timecode, source.manifest.timecode);
+  if (source.manifest.timecode) {
+    // The timecode is in take.wav too: the same BWF time reference as the source's.
+    ASSERT_TRUE(got.audio->bext && source.audio->bext);
+    EXPECT_EQ(got.audio->bext->time_reference, source.audio->bext->time_reference);
+  }
   EXPECT_TRUE(got.manifest.dropped_frames.empty());
 }
 
@@ -242,7 +251,7 @@ TEST(Capture, SurvivesADisconnectAndRejectsAMalformedMessage) {
     EXPECT_FALSE(got.manifest.dropped_frames.empty());
     EXPECT_EQ(got.manifest.dropped_frames.front(), got.markers.first_frame + 100);
     EXPECT_EQ(got.manifest.extra["capture"]["stopped_by"], "end");
-    EXPECT_LT(got.manifest.extra["capture"]["latency_p99_ms"].get<double>(), 50.0);
+    EXPECT_LT(got.manifest.extra["capture"]["latency_p99_ms"].get<double>(), kLatencySanityMs);
   }
   {
     Rig rig({"--pace", "fast", "--malformed-at", "200"}, dir.path());
@@ -402,7 +411,7 @@ TEST(Qtm, CaptureFromTheRigOverTheQtmProtocol) {
   EXPECT_EQ(got.manifest.timecode->ToString(), source.manifest.timecode->ToString());
   EXPECT_EQ(got.manifest.extra["capture"]["stopped_by"], "end");
   EXPECT_GE(got.manifest.extra["capture"]["latency_p50_ms"].get<double>(), 0.0);
-  EXPECT_LT(got.manifest.extra["capture"]["latency_p99_ms"].get<double>(), 50.0);
+  EXPECT_LT(got.manifest.extra["capture"]["latency_p99_ms"].get<double>(), kLatencySanityMs);
   // A malformed data packet: named, the take so far kept.
   Rig bad({"--protocol", "qtm", "--pace", "fast", "--malformed-at", "50"}, dir.path());
   const auto r2 = facemo::testing::RunFacemo(

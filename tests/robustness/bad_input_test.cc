@@ -1,8 +1,11 @@
 // The bad-input matrix (issue #9, docs/robustness.md): every executable against a missing file,
-// an empty file, a truncated file, the wrong format, a huge declared count, NaN values, an
-// unwritable output and a full disk (a file-size limit). Each must exit 1 (2 for usage), never
-// crash, name the file in its message, and leave no output behind. The matrix of messages is
-// written to build/test-data/bad-input-matrix.md for the documentation.
+// an empty file, a truncated file, the wrong format, a huge declared count, NaN and infinite
+// values, mismatched frame rates, an unwritable output and a full disk (a file-size limit). Each
+// must exit 1 (2 for usage), never crash, name the file in its message, and leave no output
+// behind. The one deliberate exception: non-finite samples inside marker or audio data are read
+// as gaps or silence (exit 0, a warning naming the file), so one bad sample never costs a take;
+// non-finite values anywhere else (times, models, rates) are errors. The matrix of messages is
+// written to build/test-data/bad-input-matrix/ for the documentation.
 #include <sys/wait.h>
 
 #include <gtest/gtest.h>
@@ -10,8 +13,13 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <functional>
+#include <sstream>
 
 #include "core/c3d.h"
+#include "core/json_io.h"
+#include "core/take.h"
+#include "core/trc.h"
 #include "tests/support/testing.h"
 
 namespace facemo {
@@ -54,7 +62,21 @@ std::vector<Row>& Matrix() {
   return rows;
 }
 
-// Runs, checks the contract, records the first line of the message.
+// The message as the matrix shows it: the first line, and the innermost "caused by:" line (the
+// field and what was expected) when there is a chain.
+std::string Summary(const std::string& err) {
+  const size_t error = err.find("error: ");  // the error line, after any warnings or results
+  const size_t begin = error == std::string::npos ? 0 : err.rfind('\n', error) + 1;
+  std::string first = err.substr(begin, err.find('\n', begin) - begin);
+  const size_t cause = err.rfind("caused by: ");
+  if (cause != std::string::npos) {
+    const size_t from = cause + 11;
+    first += " — " + err.substr(from, err.find('\n', from) - from);
+  }
+  return first;
+}
+
+// Runs, checks the contract, records the message.
 void Expect(const std::string& verb, const std::string& kase, const std::vector<std::string>& args,
             const std::string& must_name, const fs::path& output) {
   const auto r = facemo::testing::RunFacemo(verb, args);
@@ -65,22 +87,41 @@ void Expect(const std::string& verb, const std::string& kase, const std::vector<
     EXPECT_FALSE(fs::exists(output)) << output << " was left behind";
     EXPECT_FALSE(fs::exists(output.string() + ".partial")) << output << ".partial was left behind";
   }
-  std::string first = r.err.substr(0, r.err.find('\n'));
-  Matrix().push_back({"facemo-" + verb, kase, first, r.exit_code});
+  Matrix().push_back({"facemo-" + verb, kase, Summary(r.err), r.exit_code});
+}
+
+// For the non-finite samples read as gaps: exit 0, a warning naming the file and `what`.
+facemo::testing::CommandResult ExpectWarned(const std::string& verb, const std::string& kase,
+                                            const std::vector<std::string>& args,
+                                            const std::string& must_name, const std::string& what) {
+  auto r = facemo::testing::RunFacemo(verb, args);
+  SCOPED_TRACE(verb + " / " + kase);
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  const size_t w = r.err.find("warning: ");
+  EXPECT_NE(w, std::string::npos) << r.err;
+  const std::string line = w == std::string::npos ? "" : r.err.substr(w, r.err.find('\n', w) - w);
+  EXPECT_NE(line.find(must_name), std::string::npos) << r.err;
+  EXPECT_NE(line.find(what), std::string::npos) << r.err;
+  Matrix().push_back({"facemo-" + verb, kase, line, r.exit_code});
+  return r;
 }
 
 class BadInput : public ::testing::Test {
  protected:
-  static void TearDownTestSuite() {
+  // Each test writes its rows to build/test-data/bad-input-matrix/TEST.md (ctest runs every test
+  // in its own process); docs/robustness.md joins them in the order of this file.
+  void SetUp() override { Matrix().clear(); }
+  void TearDown() override {
     std::ostringstream md;
-    md << "| executable | case | exit | message |\n|---|---|---|---|\n";
     for (const auto& r : Matrix()) {
       std::string m = r.message;
       for (auto& c : m)
         if (c == '|') c = '/';
       md << "| " << r.executable << " | " << r.kase << " | " << r.exit_code << " | " << m << " |\n";
     }
-    const fs::path out = fs::path(FACEMO_BIN_DIR).parent_path() / "test-data/bad-input-matrix.md";
+    const fs::path out =
+        fs::path(FACEMO_BIN_DIR).parent_path() / "test-data/bad-input-matrix" /
+        (std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) + ".md");
     fs::create_directories(out.parent_path());
     std::ofstream(out) << md.str();
   }
@@ -170,6 +211,198 @@ TEST_F(BadInput, MediaLabelsAndModels) {
          {"--train", (dir_ / "nope").string(), "--test", kTake.string(), "--markers", "UL", "-o",
           (dir_ / "ev").string()},
          "nope", dir_ / "ev/summary.json");
+}
+
+// A copy of the bundled take (with its truth/ folder) whose take.json `edit` changes.
+fs::path EditedTake(const fs::path& dir, const std::string& name,
+                    const std::function<void(nlohmann::json&)>& edit) {
+  const fs::path t = dir / name;
+  fs::copy(kTake, t, fs::copy_options::recursive);
+  nlohmann::json j = ReadJsonFile(t / "take.json");
+  edit(j);
+  std::ofstream(t / "take.json") << j.dump(1);
+  return t;
+}
+
+TEST_F(BadInput, NonFiniteValues) {
+  // Marker data: three measured samples made NaN, +inf and -inf in a float C3D (written by the
+  // take writer, so the checksums hold). They are read as gaps (and filled), with a warning.
+  Take take = ReadTakeFolder(kTake);
+  take.video.reset();
+  take.attachments.clear();
+  take.manifest.files.clear();
+  const float bad_values[] = {NAN, INFINITY, -INFINITY};
+  std::vector<std::pair<int64_t, int>> spoiled;
+  for (int64_t f = 10; spoiled.size() < 3; f += 20) {
+    const size_t i = take.markers.sample_index(f, 3);
+    ASSERT_TRUE(SampleHasPosition(take.markers.flags[i]));
+    take.markers.positions_mm[3 * i + spoiled.size() % 3] = bad_values[spoiled.size()];
+    spoiled.emplace_back(f, 3);
+  }
+  WriteTakeFolder(dir_ / "nan", take);
+  ExpectWarned("clean", "NaN and infinite marker values",
+               {(dir_ / "nan").string(), "-o", (dir_ / "nan_clean").string()}, "take.c3d",
+               "non-finite");
+  const Take cleaned = ReadTakeFolder(dir_ / "nan_clean");
+  for (size_t i = 0; i < cleaned.markers.flags.size(); ++i) {
+    if (!SampleHasPosition(cleaned.markers.flags[i])) continue;
+    for (int c = 0; c < 3; ++c) ASSERT_TRUE(std::isfinite(cleaned.markers.positions_mm[3 * i + c]));
+  }
+  for (const auto& [f, m] : spoiled) {
+    const uint8_t fl = cleaned.markers.flags[cleaned.markers.sample_index(f, m)];
+    EXPECT_TRUE(fl & (kSampleFilled | kSampleInterpolated))
+        << "frame " << f << " flags " << int(fl);
+  }
+  ExpectWarned("normalize", "NaN and infinite marker values",
+               {(dir_ / "nan").string(), "-o", (dir_ / "nan_norm").string()}, "take.c3d",
+               "non-finite");
+
+  // TRC: "NaN" is how some writers mark a marker not seen; it is a gap.
+  WriteTrc(dir_ / "m.trc", take.markers);
+  std::string trc = Bytes(dir_ / "m.trc");
+  size_t row = 0;
+  for (int line = 0; line < 5; ++line) row = trc.find('\n', row) + 1;
+  while (trc[row] == '\n' || trc[row] == '\r') ++row;  // the first data row: Frame#, Time, X1...
+  const size_t x1 = trc.find('\t', trc.find('\t', row) + 1) + 1;
+  trc.replace(x1, trc.find('\t', x1) - x1, "NaN");
+  Write(dir_ / "m.trc", trc);
+  auto r = facemo::testing::RunFacemo(
+      "import", {(dir_ / "m.trc").string(), "-o", (dir_ / "m_take").string(), "-q"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const Take imported = ReadTakeFolder(dir_ / "m_take");
+  EXPECT_FALSE(SampleHasPosition(imported.markers.flags[imported.markers.sample_index(0, 0)]));
+  EXPECT_TRUE(SampleHasPosition(imported.markers.flags[imported.markers.sample_index(0, 1)]));
+  Matrix().push_back({"facemo-import", "NaN marker values (TRC)",
+                      "(none: a NaN field is a marker not seen, read as a gap)", 0});
+
+  // Audio: the take's sound as 32-bit float with a burst of NaN and an infinite sample. Read as
+  // silence with a warning; the sync against the original still finds offset 0.
+  Audio audio = *take.audio;
+  audio.encoding = SampleEncoding::kFloat32;
+  audio.bext.reset();  // else the two files' BWF timecodes give the offset without any decoding
+  for (size_t i = 24000; i < 24480; ++i) audio.samples[i] = NAN;
+  audio.samples[30000] = INFINITY;
+  WriteWav(dir_ / "nan.wav", audio);
+  ExpectWarned("sync", "NaN and infinite audio samples",
+               {(kTake / "take.wav").string(), (dir_ / "nan.wav").string(), "-o",
+                (dir_ / "s.json").string(), "-q"},
+               "nan.wav", "non-finite");
+  const auto sync = ReadJsonFile(dir_ / "s.json");
+  EXPECT_NEAR(sync.at("offset_s").get<double>(), 0.0, 1.0 / 48000);
+
+  // Non-finite values where no gap can stand for them: errors.
+  Write(dir_ / "inf.lab", "0 0.1 sil\n0.1 inf AA\n");
+  Write(dir_ / "coart.json", "{\"format\": \"facemo-coart-model\", \"version\": 1, \"pca\": 3}");
+  Write(dir_ / "vis.json", "");
+  Expect("synth", "infinite values (labels)",
+         {"--phones", (dir_ / "inf.lab").string(), "--coart", (dir_ / "coart.json").string(),
+          "--visemes", (dir_ / "vis.json").string(), "-o", (dir_ / "syn").string()},
+         "inf.lab", dir_ / "syn");
+  Write(dir_ / "huge.json", "{\"format\": \"facemo-coart-model\", \"version\": 1, \"pca\": 1e999}");
+  Write(dir_ / "good.lab", "0 0.1 sil\n0.1 0.2 AA\n0.2 0.3 sil\n");
+  Expect("synth", "infinite values (model)",
+         {"--phones", (dir_ / "good.lab").string(), "--coart", (dir_ / "huge.json").string(),
+          "--visemes", (dir_ / "vis.json").string(), "-o", (dir_ / "syn").string()},
+         "huge.json", dir_ / "syn");
+  const fs::path nan_rate =
+      EditedTake(dir_.path(), "nan_rate", [](nlohmann::json& j) { j["frame_rate_hz"] = -1.0; });
+  Expect("clean", "NaN / negative rate", {nan_rate.string(), "-o", (dir_ / "o").string()},
+         "frame_rate_hz", dir_ / "o");
+}
+
+TEST_F(BadInput, MismatchedFrameRates) {
+  // take.json says 100 Hz, take.c3d holds 120 Hz.
+  const fs::path t =
+      EditedTake(dir_.path(), "rate", [](nlohmann::json& j) { j["frame_rate_hz"] = 100.0; });
+  for (const std::string verb : {"clean", "normalize"}) {
+    Expect(verb, "mismatched frame rates", {t.string(), "-o", (dir_ / "out").string()},
+           "frame_rate_hz", dir_ / "out");
+  }
+  Expect("info", "mismatched frame rates", {t.string()}, "frame_rate_hz", {});
+  Expect("align", "mismatched frame rates", {"--take", t.string(), "-o", (dir_ / "al").string()},
+         "frame_rate_hz", dir_ / "al");
+  Expect("pairs", "mismatched frame rates",
+         {t.string(), "-o", (dir_ / "pairs").string(), "--blendshapes", "jawOpen"}, "frame_rate_hz",
+         dir_ / "pairs");
+  Expect("eval", "mismatched frame rates",
+         {"--train", t.string(), "--test", kTake.string(), "--markers", "UL", "-o",
+          (dir_ / "ev").string()},
+         "frame_rate_hz", dir_ / "ev/summary.json");
+  // A C3D whose analog rate is not a whole multiple of its point rate cannot be a take.
+}
+
+TEST_F(BadInput, TheOtherExecutables) {
+  Write(dir_ / "empty.c3d", "");
+  Write(dir_ / "text.glb", "glTF? no, plain text");
+  Write(dir_ / "file", "x");
+  // facemo-import.
+  Expect("import", "empty file", {(dir_ / "empty.c3d").string(), "-o", (dir_ / "imp").string()},
+         "empty.c3d", dir_ / "imp");
+  Write(dir_ / "short.trc", "PathFileType\t4\t(X/Y/Z)\tshort.trc\n");
+  Expect("import", "truncated file", {(dir_ / "short.trc").string(), "-o", (dir_ / "imp").string()},
+         "short.trc", dir_ / "imp");
+  Write(dir_ / "huge.trc",
+        "PathFileType\t4\t(X/Y/Z)\thuge.trc\nDataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\t"
+        "OrigDataRate\tOrigDataStartFrame\tOrigNumFrames\n120\t120\t999999999999\t99999999\tmm\t"
+        "120\t1\t999999999999\nFrame#\tTime\tA\n\t\tX1\tY1\tZ1\n\n1\t0\t1\t2\t3\n");
+  Expect("import", "huge declared counts",
+         {(dir_ / "huge.trc").string(), "-o", (dir_ / "imp").string()}, "huge.trc", dir_ / "imp");
+  Expect("import", "unwritable output",
+         {(kTake / "take.c3d").string(), "-o", (dir_ / "file/imp").string()}, "file/imp", {});
+  // facemo-align.
+  Expect("align", "missing file",
+         {(dir_ / "nope.wav").string(), "--text", "two", "-o", (dir_ / "al").string()}, "nope.wav",
+         dir_ / "al.TextGrid");
+  Write(dir_ / "empty.wav", "");
+  Expect("align", "empty file",
+         {(dir_ / "empty.wav").string(), "--text", "two", "-o", (dir_ / "al").string()},
+         "empty.wav", dir_ / "al.TextGrid");
+  Expect("align", "unwritable output",
+         {(kTake / "take.wav").string(), "--text", "two", "-o", (dir_ / "file/al").string()},
+         "file", {});
+  // facemo-pairs.
+  Expect("pairs", "missing file",
+         {(dir_ / "nope").string(), "-o", (dir_ / "pairs").string(), "--blendshapes", "jawOpen"},
+         "nope", dir_ / "pairs");
+  Expect("pairs", "wrong format",
+         {kTake.string(), "-o", (dir_ / "pairs").string(), "--face", (dir_ / "text.glb").string()},
+         "text.glb", dir_ / "pairs");
+  Expect("pairs", "unwritable output",
+         {kTake.string(), "-o", (dir_ / "file/pairs").string(), "--blendshapes", "jawOpen"},
+         "file/pairs", {});
+  // facemo-learn: each model from a folder that is not what it needs.
+  fs::create_directories(dir_ / "nothing");
+  for (const std::string model : {"coart", "expr", "visemes"}) {
+    Expect("learn", "missing file", {model, (dir_ / "nope").string(), "-o", (dir_ / "m").string()},
+           "nope", dir_ / "m");
+    Expect("learn", "empty folder",
+           {model, (dir_ / "nothing").string(), "-o", (dir_ / "m").string()}, "nothing",
+           dir_ / "m");
+  }
+  fs::create_directories(dir_ / "pairs_nocsv");
+  Write(dir_ / "pairs_nocsv/pairs.json", "{\"format\": \"facemo-pairs\", \"version\": 1}");
+  Expect("learn", "wrong format",
+         {"rbf", (dir_ / "pairs_nocsv").string(), "-o", (dir_ / "m").string()}, "pairs.json",
+         dir_ / "m");
+  // facemo-rig: a session it cannot serve.
+  Expect("rig", "missing file", {"--session", (dir_ / "nope").string(), "--once"}, "nope", {});
+  Expect("rig", "empty folder", {"--session", (dir_ / "nothing").string(), "--once"}, "nothing",
+         {});
+  // facemo-fixture.
+  Expect("fixture", "unwritable output",
+         {"-o", (dir_ / "file/session").string(), "--sentences", "1", "--no-video"}, "file/session",
+         {});
+  Expect("fixture", "unwritable output (face)",
+         {"--default-face", (dir_ / "file/face.glb").string()}, "file/face.glb", {});
+  // facemo-info on files of every kind it reads.
+  Expect("info", "wrong format", {(dir_ / "text.glb").string()}, "text.glb", {});
+  Write(dir_ / "bad.json", "{\"format\": \"facemo-coart-model\", \"version\": 1, \"pca\": [1, 2");
+  Expect("info", "truncated file (JSON)", {(dir_ / "bad.json").string()}, "bad.json", {});
+  // facemo-eval: a train take that is not a take.
+  Expect("eval", "empty folder",
+         {"--train", (dir_ / "nothing").string(), "--test", kTake.string(), "--markers", "UL", "-o",
+          (dir_ / "ev").string()},
+         "nothing", dir_ / "ev/summary.json");
 }
 
 // A full disk: the output cannot be written (a file-size limit); no half file remains.
