@@ -23,6 +23,10 @@ bool Usable(const MarkerTrajectories& m, int64_t f, int k) {
 // hemisphere-aligned quaternion components and renormalised (accurate for the small spread in
 // one window).
 void SmoothPoses(std::vector<HeadPose>& poses, double sigma) {
+  // Where the window is one-sided the local line is fitted from half the poses and extrapolated
+  // to its end, which triples its variance: there the kernel widens, up to kWiden times, so that
+  // the ends of the take are as steady as its middle.
+  constexpr double kWiden = 3.0;
   const int64_t half = static_cast<int64_t>(std::ceil(3 * sigma));
   const int64_t n = static_cast<int64_t>(poses.size());
   auto ok = [&](int64_t g) { return poses[static_cast<size_t>(g)].status == PoseStatus::kOk; };
@@ -32,13 +36,20 @@ void SmoothPoses(std::vector<HeadPose>& poses, double sigma) {
     int64_t lo = f, hi = f;
     while (lo > std::max<int64_t>(0, f - half) && ok(lo - 1)) --lo;
     while (hi < std::min<int64_t>(n - 1, f + half) && ok(hi + 1)) ++hi;
+    const double sided = static_cast<double>(std::min(f - lo, hi - f)) / static_cast<double>(half);
+    const double sigma_f = sigma * (1.0 + (kWiden - 1.0) * (1.0 - std::min(1.0, sided)));
+    if (sigma_f > sigma) {
+      const int64_t wide = static_cast<int64_t>(std::ceil(3 * sigma_f));
+      while (lo > std::max<int64_t>(0, f - wide) && ok(lo - 1)) --lo;
+      while (hi < std::min<int64_t>(n - 1, f + wide) && ok(hi + 1)) ++hi;
+    }
     const Eigen::Quaterniond q0(poses[static_cast<size_t>(f)].world_from_head.linear());
     // Weighted sums for the line y = a + b * dt: s0 = sum w, s1 = sum w dt, s2 = sum w dt^2.
     double s0 = 0, s1 = 0, s2 = 0;
     Eigen::Matrix<double, 7, 1> y0 = Eigen::Matrix<double, 7, 1>::Zero(), y1 = y0;
     for (int64_t g = lo; g <= hi; ++g) {
       const double dt = static_cast<double>(g - f);
-      const double w = std::exp(-0.5 * dt * dt / (sigma * sigma));
+      const double w = std::exp(-0.5 * dt * dt / (sigma_f * sigma_f));
       Eigen::Quaterniond q(poses[static_cast<size_t>(g)].world_from_head.linear());
       if (q.dot(q0) < 0) q.coeffs() = -q.coeffs();
       Eigen::Matrix<double, 7, 1> y;

@@ -107,10 +107,12 @@ TEST(NormalizePerformer, RecoversHeadPosesAndTheHeadFreeFace) {
                 p99(mm), *std::max_element(mm.begin(), mm.end()));
     EXPECT_LT(rms(deg), 0.1);
     EXPECT_LT(p99(deg), 0.2);
-    EXPECT_LT(*std::max_element(deg.begin(), deg.end()), 0.3);
+    // Every frame, the ends of the take included (where the pose smoothing widens): the issue's
+    // 0.2 degree; the nose within 0.25 mm, the performer's marker noise per axis.
+    EXPECT_LT(*std::max_element(deg.begin(), deg.end()), 0.2);
     EXPECT_LT(rms(mm), 0.1);
     EXPECT_LT(p99(mm), 0.2);
-    EXPECT_LT(*std::max_element(mm.begin(), mm.end()), 0.4);
+    EXPECT_LT(*std::max_element(mm.begin(), mm.end()), 0.25);
 
     // Normalised markers against the truth's head-free face: clean markers in the truth head
     // frame, carried by the constant transform into the normalised frame.
