@@ -355,8 +355,11 @@ CleanReport Clean(MarkerTrajectories& m, const CleanOptions& o, Progress& progre
       // others; the low-rank fill uses the whole face; the spline only the gap's ends). A later one
       // replaces an earlier one only if clearly better on the hidden frames (by 20 %): between
       // errors that differ by the noise of a few hidden frames the choice would be a coin toss.
+      // With nothing around the gap to hide (a long gap near the take's end, or among other
+      // gaps) the low-rank fill is taken untested: it is the best single method on the performer
+      // (docs/clean.md), and the fallbacks below cover it where it cannot run.
       double best = INFINITY;
-      chosen = FillMethod::kSpline;
+      chosen = FillMethod::kPca;
       bool tested = false;
       for (FillMethod candidate : {FillMethod::kPca, FillMethod::kRigid, FillMethod::kSpline}) {
         const double e = HiddenError(candidate, m, g, rigid, o);

@@ -72,7 +72,7 @@ TEST(CleanPerformer, FillsWithinStatedErrorCloseToTheBestSingleMethod) {
   }
   spikes_false -= spikes_found;
   for (const auto& [name, s] : scores) {
-    std::printf("%-7s RMS %.3f mm per coordinate over %lld filled values, %lld unfilled\n",
+    std::printf("%-7s RMS %.4f mm per coordinate over %lld filled values, %lld unfilled\n",
                 name.c_str(), s.rms(), static_cast<long long>(s.n),
                 static_cast<long long>(s.unfilled));
   }
@@ -82,9 +82,9 @@ TEST(CleanPerformer, FillsWithinStatedErrorCloseToTheBestSingleMethod) {
   // Gaps of 1-60 frames in speech: the stated error is 1.5 mm RMS per coordinate for auto.
   EXPECT_LT(scores["auto"].rms(), 1.5);
   // On this data the low-rank fill is the best single method nearly everywhere; auto's choice on
-  // hidden frames stays within 5 % of it and far ahead of the spline. (It does not beat it: see
+  // hidden frames ties it (within 1 %) and is far ahead of the spline. (It does not beat it: see
   // docs/clean.md.)
-  EXPECT_LE(scores["auto"].rms(), 1.05 * scores["pca"].rms());
+  EXPECT_LE(scores["auto"].rms(), 1.01 * scores["pca"].rms());
   EXPECT_LT(scores["auto"].rms(), 0.5 * scores["spline"].rms());
   EXPECT_GE(spikes_found, spikes_true * 9 / 10);
   EXPECT_LE(spikes_false, spikes_true / 5 + 1);
