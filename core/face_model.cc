@@ -374,26 +374,32 @@ FaceMeshGeometry FaceModel::Geometry(const std::string& mesh_name) const {
   return g;
 }
 
-int AppendFloatAccessor(tinygltf::Model& m, const Eigen::MatrixXf& values, int target) {
+// Appends `bytes` to buffer 0 (4-byte aligned) as a new buffer view; returns the view's index.
+int AppendBufferView(tinygltf::Model& m, const void* bytes, size_t n, int target) {
   if (m.buffers.empty()) m.buffers.emplace_back();
   auto& data = m.buffers[0].data;
   while (data.size() % 4) data.push_back(0);
   tinygltf::BufferView bv;
   bv.buffer = 0;
   bv.byteOffset = data.size();
-  bv.byteLength = static_cast<size_t>(values.size()) * sizeof(float);
+  bv.byteLength = n;
   bv.target = target;
-  const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> rm = values;
-  const auto* p = reinterpret_cast<const unsigned char*>(rm.data());
-  data.insert(data.end(), p, p + bv.byteLength);
+  const auto* p = static_cast<const unsigned char*>(bytes);
+  data.insert(data.end(), p, p + n);
   m.bufferViews.push_back(bv);
+  return static_cast<int>(m.bufferViews.size() - 1);
+}
+
+int AppendFloatAccessor(tinygltf::Model& m, const Eigen::MatrixXf& values, int target) {
+  if (values.cols() != 1 && values.cols() != 3) throw Error("AppendFloatAccessor: 1 or 3 columns");
+  const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> rm = values;
   tinygltf::Accessor a;
-  a.bufferView = static_cast<int>(m.bufferViews.size() - 1);
+  a.bufferView =
+      AppendBufferView(m, rm.data(), static_cast<size_t>(values.size()) * sizeof(float), target);
   a.byteOffset = 0;
   a.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
   a.count = static_cast<size_t>(values.rows());
   a.type = values.cols() == 3 ? TINYGLTF_TYPE_VEC3 : TINYGLTF_TYPE_SCALAR;
-  if (values.cols() != 1 && values.cols() != 3) throw Error("AppendFloatAccessor: 1 or 3 columns");
   for (Eigen::Index c = 0; c < values.cols(); ++c) {
     a.minValues.push_back(values.rows() ? values.col(c).minCoeff() : 0.0);
     a.maxValues.push_back(values.rows() ? values.col(c).maxCoeff() : 0.0);
@@ -403,26 +409,20 @@ int AppendFloatAccessor(tinygltf::Model& m, const Eigen::MatrixXf& values, int t
 }
 
 int AppendIndexAccessor(tinygltf::Model& m, const std::vector<Eigen::Vector3i>& triangles) {
-  if (m.buffers.empty()) m.buffers.emplace_back();
-  auto& data = m.buffers[0].data;
-  while (data.size() % 4) data.push_back(0);
-  tinygltf::BufferView bv;
-  bv.buffer = 0;
-  bv.byteOffset = data.size();
-  bv.byteLength = triangles.size() * 3 * sizeof(uint32_t);
-  bv.target = TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER;
+  std::vector<uint32_t> indices;
+  indices.reserve(triangles.size() * 3);
   uint32_t lo = UINT32_MAX, hi = 0;
   for (const auto& t : triangles) {
     for (int k = 0; k < 3; ++k) {
       const auto v = static_cast<uint32_t>(t[k]);
       lo = std::min(lo, v), hi = std::max(hi, v);
-      const auto* p = reinterpret_cast<const unsigned char*>(&v);
-      data.insert(data.end(), p, p + 4);
+      indices.push_back(v);
     }
   }
-  m.bufferViews.push_back(bv);
+  const int view = AppendBufferView(m, indices.data(), indices.size() * sizeof(uint32_t),
+                                    TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
   tinygltf::Accessor a;
-  a.bufferView = static_cast<int>(m.bufferViews.size() - 1);
+  a.bufferView = view;
   a.componentType = TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
   a.count = triangles.size() * 3;
   a.type = TINYGLTF_TYPE_SCALAR;
