@@ -6,10 +6,23 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/error.h"
+
 namespace facemo {
 
 // Parses a JSON file; throws facemo::Error "<path>: line L, column C: <what>" on bad JSON.
 nlohmann::json ReadJsonFile(const std::filesystem::path& path);
+
+// Runs `read`; a type or key error of the JSON library inside it (a file of the right syntax but
+// not the expected shape) becomes a facemo::Error naming `path`.
+template <typename Fn>
+auto WithJsonErrors(const std::filesystem::path& path, Fn&& read) -> decltype(read()) {
+  try {
+    return read();
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(path.string() + ": " + e.what());
+  }
+}
 // Pretty-printed (2 spaces), newline-terminated, written atomically.
 void WriteJsonFile(const std::filesystem::path& path, const nlohmann::json& j);
 

@@ -122,7 +122,9 @@ Eigen::VectorXd RbfModel::PredictMarkers(const Eigen::VectorXd& markers_mm) cons
   return PredictCoefficients(pca_components.transpose() * (markers_mm - pca_mean));
 }
 
-PairsData ReadPairs(const std::filesystem::path& folder) {
+namespace {
+
+PairsData ReadPairsUnchecked(const std::filesystem::path& folder) {
   const auto path = folder / "pairs.json";
   const auto j = ReadJsonFile(path);
   JsonFields f(j, path.string());
@@ -214,6 +216,12 @@ PairsData ReadPairs(const std::filesystem::path& folder) {
     p.outputs.row(static_cast<Eigen::Index>(i)) = outputs[i].transpose();
   }
   return p;
+}
+
+}  // namespace
+
+PairsData ReadPairs(const std::filesystem::path& folder) {
+  return WithJsonErrors(folder / "pairs.json", [&] { return ReadPairsUnchecked(folder); });
 }
 
 void RbfModel::Write(const std::filesystem::path& path) const {
