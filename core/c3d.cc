@@ -250,6 +250,13 @@ C3dParameters ParseParameters(const std::vector<uint8_t>& section, C3dProcessor 
       }
       p += ndims;
       const size_t data_bytes = count * prm.element_size();
+      // The quirk below pads a short entry; never beyond what a parameter section can hold (a
+      // fuzzed 255^7-element declaration asked for 42 GB here).
+      if (data_bytes > entry_end - p && data_bytes > section.size()) {
+        throw Error(path + ": parameter '" + prm.name + "': dimensions: declare " +
+                    std::to_string(data_bytes) + " data bytes, more than the whole parameter " +
+                    "section (" + std::to_string(section.size()) + " bytes)");
+      }
       prm.bytes.assign(data_bytes, prm.type == C3dType::kChar ? ' ' : 0);
       // Quirk (BTK's badParameterOffset.c3d: ANALOG:UNITS declares 4 x 32 characters in a
       // 10-byte entry): the offsets chain the entries, so trust the offset and keep the bytes
