@@ -138,12 +138,7 @@ TakeManifest ManifestFromJson(const nlohmann::json& j, const std::string& source
 }
 
 TakeManifest ReadManifest(const std::filesystem::path& path) {
-  // Type and key errors of the JSON library become errors naming the file.
-  try {
-    return ManifestFromJson(ReadJsonFile(path), path.string());
-  } catch (const nlohmann::json::exception& e) {
-    throw Error(path.string() + ": " + e.what());
-  }
+  return WithJsonErrors(path, [&] { return ManifestFromJson(ReadJsonFile(path), path.string()); });
 }
 
 void WriteManifest(const std::filesystem::path& path, const TakeManifest& m) {

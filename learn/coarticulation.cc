@@ -542,8 +542,7 @@ void CoarticulationModel::Write(const std::filesystem::path& path) const {
 }
 
 CoarticulationModel CoarticulationModel::Read(const std::filesystem::path& path) {
-  // Type and key errors of the JSON library become errors naming the file.
-  try {
+  return WithJsonErrors(path, [&] {
     const auto j = ReadJsonFile(path);
     JsonFields f(j, path.string());
     f.CheckVersion("facemo-coart-model", 1);
@@ -602,9 +601,7 @@ CoarticulationModel CoarticulationModel::Read(const std::filesystem::path& path)
       models("triphones", 3, m.triphones);
       return m;
     });
-  } catch (const nlohmann::json::exception& e) {
-    throw Error(path.string() + ": " + e.what());
-  }
+  });
 }
 
 }  // namespace facemo::learn

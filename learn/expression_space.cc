@@ -308,8 +308,7 @@ void ExpressionSpace::Write(const std::filesystem::path& path) const {
 }
 
 ExpressionSpace ExpressionSpace::Read(const std::filesystem::path& path) {
-  // Type and key errors of the JSON library become errors naming the file.
-  try {
+  return WithJsonErrors(path, [&] {
     const auto j = ReadJsonFile(path);
     JsonFields f(j, path.string());
     f.CheckVersion("facemo-expression-space", 1);
@@ -345,9 +344,7 @@ ExpressionSpace ExpressionSpace::Read(const std::filesystem::path& path) {
       }
       return s;
     });
-  } catch (const nlohmann::json::exception& e) {
-    throw Error(path.string() + ": " + e.what());
-  }
+  });
 }
 
 }  // namespace facemo::learn

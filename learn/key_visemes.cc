@@ -122,8 +122,7 @@ void KeyVisemes::Write(const std::filesystem::path& path) const {
 }
 
 KeyVisemes KeyVisemes::Read(const std::filesystem::path& path) {
-  // Type and key errors of the JSON library become errors naming the file.
-  try {
+  return WithJsonErrors(path, [&] {
     const auto j = ReadJsonFile(path);
     JsonFields f(j, path.string());
     f.CheckVersion("facemo-key-visemes", 1);
@@ -173,9 +172,7 @@ KeyVisemes KeyVisemes::Read(const std::filesystem::path& path) {
       }
     }
     return kv;
-  } catch (const nlohmann::json::exception& e) {
-    throw Error(path.string() + ": " + e.what());
-  }
+  });
 }
 
 }  // namespace facemo::learn

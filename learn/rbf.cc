@@ -258,8 +258,7 @@ void RbfModel::Write(const std::filesystem::path& path) const {
 }
 
 RbfModel RbfModel::Read(const std::filesystem::path& path) {
-  // Type and key errors of the JSON library become errors naming the file.
-  try {
+  return WithJsonErrors(path, [&] {
     const auto j = ReadJsonFile(path);
     JsonFields f(j, path.string());
     f.CheckVersion("facemo-rbf-model", 1);
@@ -309,9 +308,7 @@ RbfModel RbfModel::Read(const std::filesystem::path& path) {
       }
       return m;
     });
-  } catch (const nlohmann::json::exception& e) {
-    throw Error(path.string() + ": " + e.what());
-  }
+  });
 }
 
 }  // namespace facemo::learn

@@ -11,8 +11,7 @@
 namespace facemo::synth {
 
 MarkerVertices ReadMarkerVertices(const std::filesystem::path& path) {
-  // Type and key errors of the JSON library become errors naming the file.
-  try {
+  return WithJsonErrors(path, [&] {
     const nlohmann::json j = ReadJsonFile(path);
     const JsonFields f(j, path.string());
     if (f.String("format") != "facemo-marker-vertices")
@@ -34,9 +33,7 @@ MarkerVertices ReadMarkerVertices(const std::filesystem::path& path) {
       }
     }
     return m;
-  } catch (const nlohmann::json::exception& e) {
-    throw Error(path.string() + ": " + e.what());
-  }
+  });
 }
 
 FaceFit PrepareFaceFit(const FaceMeshGeometry& mesh, const MarkerVertices& map,
