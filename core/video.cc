@@ -37,6 +37,7 @@ void WriteMp4(const std::filesystem::path& path, const VideoSpec& spec, int64_t 
     if (with_audio) argv.insert(argv.end(), {"-i", wav.string(), "-map", "0:v", "-map", "1:a"});
     argv.insert(argv.end(), {"-c:v", "libx264", "-preset", "veryfast", "-crf",
                              std::to_string(spec.crf), "-pix_fmt", "yuv420p", "-threads", "1"});
+    if (!spec.timecode.empty()) argv.insert(argv.end(), {"-timecode", spec.timecode});
     if (with_audio)
       argv.insert(argv.end(), {"-c:a", "aac", "-b:a", "96k", "-flags:a", "+bitexact"});
     argv.insert(argv.end(), {"-fflags", "+bitexact", "-flags:v", "+bitexact", "-map_metadata", "-1",

@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <string>
 
 #include "core/wav.h"
 
@@ -18,6 +19,10 @@ struct VideoSpec {
   int rate_num = 30000;  // frames per second as a fraction (29.97 = 30000/1001)
   int rate_den = 1001;
   int crf = 28;  // x264 quality: lower is better
+  // SMPTE timecode of the first frame, "HH:MM:SS:FF" (";" before the frames for drop-frame),
+  // written as the container's timecode track (MP4/MOV tmcd) as a camera jammed to a clock
+  // does; empty: none.
+  std::string timecode;
 };
 
 // Frame k (0 <= k < frame_count) is drawn by draw(k, bgr) into width x height x 3 bytes. audio

@@ -5,15 +5,19 @@ extern "C" {
 #include <libavformat/avformat.h>
 #include <libavutil/channel_layout.h>
 #include <libavutil/opt.h>
+#include <libavutil/timecode.h>
 #include <libswresample/swresample.h>
 }
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <memory>
 
 #include "core/cli.h"
 #include "core/error.h"
 #include "core/numbers.h"
+#include "core/wav.h"
 
 namespace facemo::preprocess {
 namespace {
@@ -122,6 +126,82 @@ DecodedAudio DecodeAudio(const std::filesystem::path& path, int rate_hz, bool ke
                FormatFixed(static_cast<double>(first) / rate_hz, 3) + " s");
   }
   return out;
+}
+
+std::optional<MediaTimecode> ReadMediaTimecode(const std::filesystem::path& path) {
+  std::string ext = path.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return std::tolower(c); });
+  if (ext == ".wav" || ext == ".bwf") {
+    AudioInfo info;
+    try {
+      info = ReadAudioInfo(path);
+    } catch (const Error&) {
+      return std::nullopt;  // not a WAV libsndfile reads: FFmpeg may still, and says why not
+    }
+    if (!info.bext || info.bext->time_reference == 0 || info.sample_rate_hz <= 0)
+      return std::nullopt;
+    MediaTimecode tc;
+    tc.source = "bext";
+    tc.audio_start_s = static_cast<double>(info.bext->time_reference) / info.sample_rate_hz;
+    return tc;
+  }
+  av_log_set_level(AV_LOG_ERROR);
+  AVFormatContext* fmt_raw = nullptr;
+  Check(avformat_open_input(&fmt_raw, path.c_str(), nullptr, nullptr), path, "cannot open");
+  std::unique_ptr<AVFormatContext, void (*)(AVFormatContext*)> fmt(
+      fmt_raw, [](AVFormatContext* f) { avformat_close_input(&f); });
+  Check(avformat_find_stream_info(fmt.get(), nullptr), path, "cannot read stream info");
+  const int video = av_find_best_stream(fmt.get(), AVMEDIA_TYPE_VIDEO, -1, -1, nullptr, 0);
+  const int audio = av_find_best_stream(fmt.get(), AVMEDIA_TYPE_AUDIO, -1, -1, nullptr, 0);
+  if (audio < 0) return std::nullopt;  // DecodeAudio says what is missing
+  // The tag: on the video stream (MOV/MP4 copy the tmcd track's label there), on a tmcd data
+  // stream, or on the container (MXF, MKV).
+  const AVDictionaryEntry* tag = nullptr;
+  const AVStream* rate_stream = video >= 0 ? fmt->streams[video] : nullptr;
+  if (video >= 0) tag = av_dict_get(fmt->streams[video]->metadata, "timecode", nullptr, 0);
+  for (unsigned i = 0; !tag && i < fmt->nb_streams; ++i) {
+    tag = av_dict_get(fmt->streams[i]->metadata, "timecode", nullptr, 0);
+    if (tag && !rate_stream) rate_stream = fmt->streams[i];
+  }
+  if (!tag) tag = av_dict_get(fmt->metadata, "timecode", nullptr, 0);
+  if (!tag) return std::nullopt;
+  AVRational rate = {0, 1};
+  if (rate_stream) {
+    rate = rate_stream->avg_frame_rate.num > 0 ? rate_stream->avg_frame_rate
+                                               : rate_stream->r_frame_rate;
+  }
+  // A tag that is not a timecode at the stream's rate is said and ignored: the sound still syncs.
+  const std::string ignored = "; ignored (placed by sound alone)";
+  if (rate.num <= 0 || rate.den <= 0) {
+    LogWarning(path.string() + ": timecode \"" + tag->value +
+               "\": expected a video stream whose frame rate it counts, found none" + ignored);
+    return std::nullopt;
+  }
+  AVTimecode avtc;
+  const int rc = av_timecode_init_from_string(&avtc, rate, tag->value, nullptr);
+  if (rc < 0) {
+    LogWarning(path.string() + ": timecode \"" + tag->value + "\": expected HH:MM:SS:FF at " +
+               FormatFixed(av_q2d(rate), 3) + " fps (" + AvError(rc) + ")" + ignored);
+    return std::nullopt;
+  }
+  auto start_of = [&](const AVStream* st) {
+    return st && st->start_time != AV_NOPTS_VALUE
+               ? static_cast<double>(st->start_time) * av_q2d(st->time_base)
+               : 0.0;
+  };
+  MediaTimecode tc;
+  tc.source = "container";
+  tc.label = tag->value;
+  tc.frame_rate = av_q2d(rate);
+  // The label names the first video frame; the sound starts where its stream starts beside it.
+  tc.audio_start_s =
+      static_cast<double>(avtc.start) / tc.frame_rate +
+      (start_of(fmt->streams[audio]) - start_of(video >= 0 ? fmt->streams[video] : nullptr));
+  // A camera jammed to a clock labels each frame by the frame it falls in, and its sound can
+  // lead or lag its picture by a little: the audio is placed to within one frame, plus 5 ms.
+  tc.tolerance_s = 1.0 / tc.frame_rate + 0.005;
+  return tc;
 }
 
 }  // namespace facemo::preprocess

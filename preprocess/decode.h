@@ -3,6 +3,7 @@
 #pragma once
 
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -22,5 +23,23 @@ struct DecodedAudio {
 // without gapless information would; shows the codec delay that sync then measures.
 DecodedAudio DecodeAudio(const std::filesystem::path& path, int rate_hz,
                          bool keep_codec_delay = false);
+
+// The time of day a recording says its audio starts at: a Broadcast WAV's bext time reference
+// (samples since midnight: exact), or a container's SMPTE timecode (MOV/MP4 tmcd track, MXF or
+// MKV `timecode` tag), which labels the first video frame and so places the audio to within a
+// frame. Timecode labels are read by FFmpeg (av_timecode_init_from_string, drop-frame honoured)
+// at the video stream's frame rate; frame n of 29.97 fps timecode sits at n * 1001 / 30000 s.
+struct MediaTimecode {
+  std::string source;          // "bext" or "container"
+  std::string label;           // "HH:MM:SS:FF" as the container says it, or "" for bext
+  double frame_rate = 0.0;     // of the timecode (container only)
+  double audio_start_s = 0.0;  // seconds since midnight of the first audio sample
+  double tolerance_s = 0.0;    // how far the audio can truly be from audio_start_s (0: exact)
+};
+
+// nullopt when the file carries no time reference (or a zero one), or a timecode tag that is not
+// a timecode at the video's rate (then a warning names the file and the tag). Throws
+// facemo::Error naming the file when it cannot be opened.
+std::optional<MediaTimecode> ReadMediaTimecode(const std::filesystem::path& path);
 
 }  // namespace facemo::preprocess

@@ -7,8 +7,10 @@
 
 #include <opencv2/core.hpp>
 
+#include "core/cli.h"
 #include "core/error.h"
 #include "core/json_io.h"
+#include "core/numbers.h"
 #include "core/wav.h"
 #include "preprocess/decode.h"
 
@@ -163,6 +165,9 @@ void SyncOptions::Check() const {
     fail("max_windows", std::to_string(max_windows), "1..100000");
   if (!(max_drift_ppm >= 0 && max_drift_ppm <= 10000))
     fail("max_drift_ppm", std::to_string(max_drift_ppm), "0..10000");
+  if (std::isinf(near_s)) fail("near_s", std::to_string(near_s), "a finite offset in s, or NaN");
+  if (std::isfinite(near_s) && !(near_radius_s > 0 && near_radius_s <= 1e6))
+    fail("near_radius_s", std::to_string(near_radius_s), "> 0 s");
 }
 
 SyncResult SyncSignals(const std::vector<float>& ref, const std::vector<float>& other, int rate,
@@ -185,10 +190,21 @@ SyncResult SyncSignals(const std::vector<float>& ref, const std::vector<float>& 
     factor *= 2;
   progress.Begin("sync: coarse", 1);
   const std::vector<float> rc = Decimate(ref, factor), oc = Decimate(other, factor);
+  int64_t coarse_min = -static_cast<int64_t>(oc.size()) + 1;
+  int64_t coarse_max = static_cast<int64_t>(rc.size()) - 1;
+  if (std::isfinite(o.near_s)) {  // a prior: only lags near it (two coarse samples of slack)
+    const double scale = static_cast<double>(rate) / factor;
+    coarse_min = std::max(
+        coarse_min, static_cast<int64_t>(std::floor((o.near_s - o.near_radius_s) * scale)) - 2);
+    coarse_max = std::min(
+        coarse_max, static_cast<int64_t>(std::ceil((o.near_s + o.near_radius_s) * scale)) + 2);
+    if (coarse_min > coarse_max) {
+      throw Error("sync: the searched offsets " + FormatFixed(o.near_s, 3) + " +- " +
+                  FormatFixed(o.near_radius_s, 3) + " s leave no overlap of the two recordings");
+    }
+  }
   const std::vector<float> coarse =
-      GccPhat(rc.data(), rc.size(), oc.data(), oc.size(), -static_cast<int64_t>(oc.size()) + 1,
-              static_cast<int64_t>(rc.size()) - 1);
-  const int64_t coarse_min = -static_cast<int64_t>(oc.size()) + 1;
+      GccPhat(rc.data(), rc.size(), oc.data(), oc.size(), coarse_min, coarse_max);
   const int64_t separation =
       std::max<int64_t>(2, static_cast<int64_t>(0.005 * rate / factor));  // 5 ms
   const std::vector<Peak> peaks = Peaks(coarse, separation, 4);
@@ -303,30 +319,34 @@ SyncResult SyncSignals(const std::vector<float>& ref, const std::vector<float>& 
 }
 
 SyncResult SyncFiles(const std::filesystem::path& ref, const std::filesystem::path& other,
-                     const SyncOptions& o, Progress& progress) {
-  o.Check();
-  // Two Broadcast WAVs that both carry a time reference: the rig's clock says it exactly.
+                     const SyncOptions& options, Progress& progress) {
+  options.Check();
+  SyncOptions o = options;
+  std::optional<MediaTimecode> ref_tc, other_tc;
   if (o.use_timecode) {
-    auto bext_of = [](const std::filesystem::path& p) -> std::optional<std::pair<uint64_t, int>> {
-      const std::string ext = p.extension().string();
-      if (ext != ".wav" && ext != ".WAV" && ext != ".bwf") return std::nullopt;
-      const AudioInfo info = ReadAudioInfo(p);
-      if (!info.bext || info.bext->time_reference == 0) return std::nullopt;
-      return std::make_pair(info.bext->time_reference, info.sample_rate_hz);
-    };
-    const auto a = bext_of(ref), b = bext_of(other);
-    if (a && b) {
-      SyncResult r;
-      r.method = "timecode";
-      r.rate_hz = a->second;
-      r.offset_s =
-          static_cast<double>(b->first) / b->second - static_cast<double>(a->first) / a->second;
-      r.offset_samples = r.offset_s * r.rate_hz;
-      r.confidence = 1e9;
-      r.ref_duration_s = static_cast<double>(ReadAudioInfo(ref).frame_count) / a->second;
-      r.other_duration_s = static_cast<double>(ReadAudioInfo(other).frame_count) / b->second;
-      return r;
-    }
+    ref_tc = WithContext("reading REF", [&] { return ReadMediaTimecode(ref); });
+    other_tc = WithContext("reading OTHER", [&] { return ReadMediaTimecode(other); });
+  }
+  std::optional<double> tc_offset;
+  if (ref_tc && other_tc) tc_offset = other_tc->audio_start_s - ref_tc->audio_start_s;
+  auto with_timecodes = [&](SyncResult r) {
+    r.ref_timecode = ref_tc;
+    r.other_timecode = other_tc;
+    r.timecode_offset_s = tc_offset;
+    return r;
+  };
+  // Two Broadcast WAVs that both carry a time reference: the rig's clock says it exactly.
+  if (tc_offset && ref_tc->tolerance_s == 0 && other_tc->tolerance_s == 0) {
+    const AudioInfo a = ReadAudioInfo(ref), b = ReadAudioInfo(other);
+    SyncResult r;
+    r.method = "timecode";
+    r.rate_hz = a.sample_rate_hz;
+    r.offset_s = *tc_offset;
+    r.offset_samples = r.offset_s * r.rate_hz;
+    r.confidence = 1e9;
+    r.ref_duration_s = static_cast<double>(a.frame_count) / a.sample_rate_hz;
+    r.other_duration_s = static_cast<double>(b.frame_count) / b.sample_rate_hz;
+    return with_timecodes(r);
   }
   progress.Begin("decode", 2);
   const DecodedAudio a =
@@ -335,10 +355,49 @@ SyncResult SyncFiles(const std::filesystem::path& ref, const std::filesystem::pa
   const DecodedAudio b = WithContext(
       "decoding OTHER", [&] { return DecodeAudio(other, o.rate_hz, o.keep_codec_delay); });
   progress.End();
-  SyncResult r = SyncSignals(a.samples, b.samples, o.rate_hz, o, progress);
-  r.ref_start_time_s = a.start_time_s;
-  r.other_start_time_s = b.start_time_s;
-  return r;
+  auto finish = [&](SyncResult r) {
+    r.ref_start_time_s = a.start_time_s;
+    r.other_start_time_s = b.start_time_s;
+    return with_timecodes(r);
+  };
+  if (!tc_offset) return finish(SyncSignals(a.samples, b.samples, o.rate_hz, o, progress));
+
+  // A container timecode places OTHER to within a frame: the correlation searches only there
+  // (a repeated line or a slate elsewhere in REF cannot win) and places it to a fraction of a
+  // sample. When the sound does not confirm the timecode, the timecode alone is the answer.
+  o.near_s = *tc_offset;
+  o.near_radius_s = ref_tc->tolerance_s + other_tc->tolerance_s;
+  const double ref_s = static_cast<double>(a.samples.size()) / o.rate_hz;
+  const double other_s = static_cast<double>(b.samples.size()) / o.rate_hz;
+  std::string why;
+  if (*tc_offset - o.near_radius_s >= ref_s || *tc_offset + o.near_radius_s + other_s <= 0) {
+    why = "the timecodes leave no overlap of the two recordings";
+  } else {
+    try {
+      SyncResult r = SyncSignals(a.samples, b.samples, o.rate_hz, o, progress);
+      const size_t used = static_cast<size_t>(std::count_if(
+          r.windows.begin(), r.windows.end(), [](const SyncWindow& w) { return w.used; }));
+      if (used > 0 && r.confidence >= 1.5) {
+        r.method = "timecode+gcc-phat";
+        return finish(r);
+      }
+      why = "the sound does not confirm it (confidence " + FormatFixed(r.confidence, 2) + ", " +
+            std::to_string(used) + " windows)";
+    } catch (const Error& e) {
+      why = e.what();
+    }
+  }
+  LogWarning(other.string() + ": placed by timecode alone, to within " +
+             FormatFixed(o.near_radius_s * 1000.0, 1) + " ms: " + why);
+  SyncResult r;
+  r.method = "timecode";
+  r.rate_hz = o.rate_hz;
+  r.offset_s = *tc_offset;
+  r.offset_samples = r.offset_s * r.rate_hz;
+  r.confidence = 0.0;
+  r.ref_duration_s = ref_s;
+  r.other_duration_s = other_s;
+  return finish(r);
 }
 
 nlohmann::json SyncToJson(const SyncResult& r, const std::filesystem::path& ref,
@@ -352,6 +411,18 @@ nlohmann::json SyncToJson(const SyncResult& r, const std::filesystem::path& ref,
                        {"score", w.score},
                        {"used", w.used}});
   }
+  auto tc_json = [](const std::optional<MediaTimecode>& t) -> nlohmann::json {
+    if (!t) return nullptr;
+    return {{"source", t->source},
+            {"label", t->label},
+            {"frame_rate", t->frame_rate},
+            {"audio_start_s", t->audio_start_s},
+            {"tolerance_s", t->tolerance_s}};
+  };
+  nlohmann::json timecode = {{"ref", tc_json(r.ref_timecode)},
+                             {"other", tc_json(r.other_timecode)},
+                             {"offset_s", nullptr}};
+  if (r.timecode_offset_s) timecode["offset_s"] = *r.timecode_offset_s;
   return {{"format", "facemo-sync"},
           {"version", 1},
           {"ref", ref.string()},
@@ -370,7 +441,8 @@ nlohmann::json SyncToJson(const SyncResult& r, const std::filesystem::path& ref,
           {"ref_duration_s", r.ref_duration_s},
           {"ref_start_time_s", r.ref_start_time_s},
           {"other_start_time_s", r.other_start_time_s},
-          {"other_duration_s", r.other_duration_s}};
+          {"other_duration_s", r.other_duration_s},
+          {"timecode", timecode}};
 }
 
 SyncResult SyncFromJson(const nlohmann::json& j, const std::string& source) {
@@ -387,6 +459,21 @@ SyncResult SyncFromJson(const nlohmann::json& j, const std::string& source) {
   r.confidence = f.Number("confidence", 0.0);
   r.ref_duration_s = f.Number("ref_duration_s", 0.0);
   r.other_duration_s = f.Number("other_duration_s", 0.0);
+  if (f.Has("timecode")) {
+    const JsonFields tc = f.Object("timecode");
+    if (tc.Has("offset_s")) r.timecode_offset_s = tc.Number("offset_s");
+    for (const char* side : {"ref", "other"}) {
+      if (!tc.Has(side)) continue;
+      const JsonFields t = tc.Object(side);
+      MediaTimecode m;
+      m.source = t.String("source");
+      m.label = t.String("label", "");
+      m.frame_rate = t.Number("frame_rate", 0.0);
+      m.audio_start_s = t.Number("audio_start_s");
+      m.tolerance_s = t.Number("tolerance_s", 0.0);
+      (std::string(side) == "ref" ? r.ref_timecode : r.other_timecode) = m;
+    }
+  }
   return r;
 }
 

@@ -8,12 +8,15 @@
 #pragma once
 
 #include <filesystem>
+#include <limits>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
 #include "core/progress.h"
+#include "preprocess/decode.h"
 
 namespace facemo::preprocess {
 
@@ -22,9 +25,12 @@ struct SyncOptions {
   double window_s = 0.25;         // fine-stage window along OTHER (short: drift smears long ones)
   int max_windows = 64;           // at most this many windows, spread evenly along OTHER
   double max_drift_ppm = 300.0;   // search margin of the fine stage grows with this
-  bool use_timecode = true;       // two Broadcast WAVs with bext time references: use those
+  bool use_timecode = true;       // files that both carry a time of day (BWF, container timecode)
   bool keep_codec_delay = false;  // decode without dropping encoder delay (to measure it)
-  void Check() const;             // throws facemo::UsageError naming the field
+  // Search only offsets within near_radius_s of near_s (a prior, e.g. from timecode); NaN: all.
+  double near_s = std::numeric_limits<double>::quiet_NaN();
+  double near_radius_s = 0.05;
+  void Check() const;  // throws facemo::UsageError naming the field
 };
 
 struct SyncCandidate {
@@ -40,7 +46,10 @@ struct SyncWindow {
 };
 
 struct SyncResult {
-  std::string method;           // "gcc-phat" or "timecode"
+  // "gcc-phat"; "timecode" (two Broadcast WAV time references: exact, nothing correlated);
+  // "timecode+gcc-phat" (a container timecode placed OTHER to within a frame, the correlation
+  // searched only there and refined to a fraction of a sample).
+  std::string method;
   double offset_s = 0.0;        // time in REF at which OTHER's first sample sits (> 0: OTHER later)
   double offset_samples = 0.0;  // the same at rate_hz
   int rate_hz = 0;
@@ -55,6 +64,9 @@ struct SyncResult {
   // Stream start times the containers declare (e.g. an MP3's encoder delay), for information:
   // FFmpeg already drops the delay it knows of unless keep_codec_delay.
   double ref_start_time_s = 0.0, other_start_time_s = 0.0;
+  // The time references read (method timecode*), and the offset they alone give.
+  std::optional<MediaTimecode> ref_timecode, other_timecode;
+  std::optional<double> timecode_offset_s;
 };
 
 // Sync of two mono signals at the same rate.

@@ -30,7 +30,12 @@ int main(int argc, char** argv) {
   app.add_flag("--keep-codec-delay", o.keep_codec_delay,
                "decode without dropping encoder delay (to measure it)");
   app.add_flag("--no-timecode", no_timecode,
-               "correlate even when both are Broadcast WAVs with time references");
+               "ignore time references (Broadcast WAV bext, MOV/MP4 timecode tracks) and "
+               "correlate the whole of both");
+  app.add_option("--near", o.near_s,
+                 "search only offsets near this one, s (e.g. from a slate or a log)");
+  app.add_option("--within", o.near_radius_s, "how far from --near to search, s")
+      ->capture_default_str();
   return cli.Run(argc, argv, [&] {
     o.use_timecode = !no_timecode;
     const auto r = facemo::preprocess::SyncFiles(ref, other, o, cli.progress());
@@ -39,8 +44,9 @@ int main(int argc, char** argv) {
     if (json || out.empty()) std::cout << j.dump(2) << "\n";
     char line[256];
     std::snprintf(line, sizeof line,
-                  "offset %.6f s (%.2f samples at %d Hz), drift %+.1f ppm%s, confidence %.1f%s",
-                  r.offset_s, r.offset_samples, r.rate_hz, r.drift_ppm,
+                  "%s: offset %.6f s (%.2f samples at %d Hz), drift %+.1f ppm%s, confidence "
+                  "%.1f%s",
+                  r.method.c_str(), r.offset_s, r.offset_samples, r.rate_hz, r.drift_ppm,
                   r.drift_measured ? "" : " (not measured)", r.confidence,
                   r.confidence < 1.5 ? " AMBIGUOUS: see candidates" : "");
     facemo::LogInfo(line);

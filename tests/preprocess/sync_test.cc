@@ -3,6 +3,7 @@
 #include "preprocess/sync.h"
 
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <random>
 
@@ -10,6 +11,8 @@
 #include "core/json_io.h"
 #include "core/subprocess.h"
 #include "core/take.h"
+#include "core/timecode.h"
+#include "core/video.h"
 #include "core/wav.h"
 #include "preprocess/decode.h"
 #include "tests/support/testing.h"
@@ -182,6 +185,145 @@ TEST(Sync, UsesBroadcastWavTimeReferences) {
   const SyncResult r = SyncFiles(scratch / "a.wav", scratch / "b.wav");
   EXPECT_EQ(r.method, "timecode");
   EXPECT_NEAR(r.offset_samples, 12345.0, 1e-6);
+}
+
+// A camera jammed to the rig's clock: the video's MOV/MP4 timecode track labels its first frame,
+// REF is a Broadcast WAV whose time reference is the rig's. The line the video hears is said twice
+// in REF, five seconds apart, so the sound alone cannot tell which; the timecode can, and the
+// correlation then places it to a fraction of a sample.
+struct TimecodedVideo {
+  std::filesystem::path ref, video;
+  double true_offset_s = 0.0;
+  std::string label;     // the video's first-frame timecode
+  double label_s = 0.0;  // its instant, seconds since midnight, by facemo's own timecode code
+};
+
+TimecodedVideo MakeTimecodedVideo(const ScratchDir& scratch, bool same_sound) {
+  const int fs = 48000;
+  const std::vector<float> line = SpeechLike(fs * 3, 21);
+  std::vector<float> ref(fs * 12);
+  std::mt19937 g(22);
+  std::normal_distribution<float> floor_noise(0.0f, 1e-4f);
+  for (float& v : ref) v = floor_noise(g);
+  for (size_t k = 0; k < line.size(); ++k) ref[fs * 1 + k] += line[k], ref[fs * 6 + k] += line[k];
+  Audio a;
+  a.sample_rate_hz = fs;
+  a.encoding = SampleEncoding::kPcm24;
+  a.samples = ref;
+  a.bext = BroadcastInfo{};
+  a.bext->time_reference = 36000ull * fs;  // 10:00:00.000
+  TimecodedVideo t;
+  t.ref = scratch / "take.wav";
+  t.video = scratch / "camera.mov";
+  WriteWav(t.ref, a);
+
+  t.true_offset_s = 6.25 + 0.37 / fs;  // inside the second saying, off the sample grid
+  Audio v;
+  v.sample_rate_hz = fs;
+  v.samples =
+      same_sound ? Place(ref, fs, t.true_offset_s, 0.0, fs * 5 / 2) : SpeechLike(fs * 5 / 2, 23);
+  std::normal_distribution<float> hum(0.0f, 0.002f);
+  for (float& x : v.samples) x = 0.6f * x + hum(g);
+  // The frame the video starts in, at 29.97 drop-frame: the label is up to a frame early.
+  const int64_t frame =
+      static_cast<int64_t>(std::floor((36000.0 + t.true_offset_s) * 30000 / 1001));
+  const Timecode tc = Timecode::FromFrameNumber(frame, TimecodeStandard::k2997Drop);
+  t.label = tc.ToString();
+  t.label_s = tc.ToSeconds();
+  VideoSpec spec;
+  spec.width = 64;
+  spec.height = 48;
+  spec.timecode = t.label;
+  WriteMp4(
+      t.video, spec, 75,
+      [](int64_t k, unsigned char* bgr) { std::fill(bgr, bgr + 64 * 48 * 3, k); }, v);
+  return t;
+}
+
+TEST(SyncTimecode, ReadsTheContainerTimecodeAsFacemoCountsIt) {
+  ScratchDir scratch;
+  const TimecodedVideo t = MakeTimecodedVideo(scratch, true);
+  const auto tc = ReadMediaTimecode(t.video);
+  ASSERT_TRUE(tc.has_value());
+  EXPECT_EQ(tc->source, "container");
+  EXPECT_EQ(tc->label, t.label);
+  EXPECT_NE(t.label.find(';'), std::string::npos) << "drop-frame label expected: " << t.label;
+  EXPECT_NEAR(tc->frame_rate, 30000.0 / 1001.0, 1e-9);
+  EXPECT_NEAR(tc->audio_start_s, t.label_s, 1e-9);  // FFmpeg's count and facemo's agree
+  const auto bwf = ReadMediaTimecode(t.ref);
+  ASSERT_TRUE(bwf.has_value());
+  EXPECT_EQ(bwf->source, "bext");
+  EXPECT_DOUBLE_EQ(bwf->audio_start_s, 36000.0);
+  EXPECT_EQ(bwf->tolerance_s, 0.0);
+}
+
+TEST(SyncTimecode, TimecodePicksTheSayingAndGccPhatPlacesItToASample) {
+  ScratchDir scratch;
+  const TimecodedVideo t = MakeTimecodedVideo(scratch, true);
+  SyncOptions no_tc;
+  no_tc.use_timecode = false;
+  const SyncResult blind = SyncFiles(t.ref, t.video, no_tc);
+  EXPECT_EQ(blind.method, "gcc-phat");
+  EXPECT_LT(blind.confidence, 1.5) << "the line is said twice: the sound alone is ambiguous";
+  bool both = false;
+  for (const auto& c : blind.candidates)
+    both = both || std::fabs(c.offset_s - (t.true_offset_s - 5.0)) < 1e-3;
+  EXPECT_TRUE(both) << "the first saying should be a candidate";
+
+  const SyncResult r = SyncFiles(t.ref, t.video);
+  EXPECT_EQ(r.method, "timecode+gcc-phat");
+  ASSERT_TRUE(r.timecode_offset_s.has_value());
+  EXPECT_NEAR(*r.timecode_offset_s, t.label_s - 36000.0, 1e-9);
+  EXPECT_LE(*r.timecode_offset_s, t.true_offset_s);  // a frame label is the frame's start
+  EXPECT_GT(*r.timecode_offset_s, t.true_offset_s - 1001.0 / 30000.0);
+  EXPECT_NEAR(r.offset_samples, t.true_offset_s * 48000, 1.0);
+  EXPECT_GT(r.confidence, 2.0);
+  std::printf(
+      "timecode %.3f ms early; timecode+gcc-phat error %.3f samples, confidence %.1f; "
+      "sound alone: confidence %.2f\n",
+      (t.true_offset_s - *r.timecode_offset_s) * 1e3, r.offset_samples - t.true_offset_s * 48000,
+      r.confidence, blind.confidence);
+
+  // The same from the command line, and the timecodes are in sync.json.
+  const auto cli = facemo::testing::RunFacemo(
+      "sync", {t.ref.string(), t.video.string(), "-o", (scratch / "sync.json").string()});
+  ASSERT_EQ(cli.exit_code, 0) << cli.err;
+  const nlohmann::json j = ReadJsonFile(scratch / "sync.json");
+  EXPECT_EQ(j["method"], "timecode+gcc-phat");
+  EXPECT_EQ(j["timecode"]["other"]["label"], t.label);
+  EXPECT_EQ(j["timecode"]["ref"]["source"], "bext");
+  const SyncResult back = SyncFromJson(j, "sync.json");
+  ASSERT_TRUE(back.other_timecode.has_value());
+  EXPECT_EQ(back.other_timecode->label, t.label);
+  EXPECT_DOUBLE_EQ(*back.timecode_offset_s, *r.timecode_offset_s);
+}
+
+TEST(SyncTimecode, UnconfirmedBySoundTheTimecodeAloneIsTheAnswerAndSaysSo) {
+  ScratchDir scratch;
+  const TimecodedVideo t = MakeTimecodedVideo(scratch, false);  // the camera heard other sound
+  const auto cli = facemo::testing::RunFacemo(
+      "sync", {t.ref.string(), t.video.string(), "-o", (scratch / "sync.json").string()});
+  ASSERT_EQ(cli.exit_code, 0) << cli.err;
+  EXPECT_NE(cli.err.find("timecode alone"), std::string::npos) << cli.err;
+  const nlohmann::json j = ReadJsonFile(scratch / "sync.json");
+  EXPECT_EQ(j["method"], "timecode");
+  EXPECT_NEAR(j["offset_s"].get<double>(), t.label_s - 36000.0, 1e-9);
+  EXPECT_TRUE(j["ambiguous"].get<bool>());
+}
+
+TEST(SyncTimecode, NearRestrictsTheSearch) {
+  ScratchDir scratch;
+  const TimecodedVideo t = MakeTimecodedVideo(scratch, true);
+  SyncOptions o;
+  o.use_timecode = false;
+  o.near_s = t.true_offset_s - 5.0 + 0.01;  // "it was the first take of the line"
+  o.near_radius_s = 0.05;
+  const SyncResult r = SyncFiles(t.ref, t.video, o);
+  EXPECT_NEAR(r.offset_samples, (t.true_offset_s - 5.0) * 48000, 1.0);
+  o.near_s = 100.0;
+  EXPECT_THROW(SyncFiles(t.ref, t.video, o), Error);
+  o.near_radius_s = 0.0;
+  EXPECT_THROW(o.Check(), UsageError);
 }
 
 }  // namespace

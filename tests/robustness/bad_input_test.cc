@@ -18,6 +18,7 @@
 
 #include "core/c3d.h"
 #include "core/json_io.h"
+#include "core/subprocess.h"
 #include "core/take.h"
 #include "core/trc.h"
 #include "tests/support/testing.h"
@@ -289,6 +290,35 @@ TEST_F(BadInput, NonFiniteValues) {
                "nan.wav", "non-finite");
   const auto sync = ReadJsonFile(dir_ / "s.json");
   EXPECT_NEAR(sync.at("offset_s").get<double>(), 0.0, 1.0 / 48000);
+
+  // A video whose timecode tag is not a timecode: said and ignored, the sound still syncs.
+  RunProcessChecked({"ffmpeg",
+                     "-hide_banner",
+                     "-loglevel",
+                     "error",
+                     "-nostdin",
+                     "-y",
+                     "-f",
+                     "lavfi",
+                     "-i",
+                     "color=size=64x48:rate=25",
+                     "-i",
+                     (kTake / "take.wav").string(),
+                     "-shortest",
+                     "-c:v",
+                     "mpeg4",
+                     "-c:a",
+                     "pcm_s16le",
+                     "-metadata",
+                     "timecode=noon",
+                     (dir_ / "tc.mkv").string()});
+  ExpectWarned("sync", "a timecode tag that is not a timecode",
+               {(kTake / "take.wav").string(), (dir_ / "tc.mkv").string(), "-o",
+                (dir_ / "s2.json").string(), "-q"},
+               "tc.mkv", "timecode \"noon\"");
+  const auto sync2 = ReadJsonFile(dir_ / "s2.json");
+  EXPECT_EQ(sync2.at("method"), "gcc-phat");
+  EXPECT_NEAR(sync2.at("offset_s").get<double>(), 0.0, 1.0 / 48000);
 
   // Non-finite values where no gap can stand for them: errors.
   Write(dir_ / "inf.lab", "0 0.1 sil\n0.1 inf AA\n");
