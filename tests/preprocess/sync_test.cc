@@ -107,10 +107,21 @@ TEST(SyncPerformer, RecoversEveryVideoOffsetAndDrift) {
   for (const auto& take : ListTakeFolders(session)) {
     SCOPED_TRACE(take.filename().string());
     const nlohmann::json truth = ReadJsonFile(take / "truth" / "video_sync.json");
+    // The camera's timecode track places the video to within a frame, the sound to a sample;
+    // the sound alone finds the same.
     const SyncResult r = SyncFiles(take / "take.wav", take / "video.mp4");
+    EXPECT_EQ(r.method, "timecode+gcc-phat");
+    ASSERT_TRUE(r.other_timecode.has_value());
+    EXPECT_EQ(r.other_timecode->label, truth["video_timecode"].get<std::string>());
     EXPECT_NEAR(r.offset_s, truth["offset_s"].get<double>(), 1.0 / 48000);
     ASSERT_TRUE(r.drift_measured);
     EXPECT_NEAR(r.drift_ppm, truth["drift_ppm"].get<double>(), 5.0);
+    SyncOptions blind;
+    blind.use_timecode = false;
+    const SyncResult s = SyncFiles(take / "take.wav", take / "video.mp4", blind);
+    EXPECT_EQ(s.method, "gcc-phat");
+    EXPECT_NEAR(s.offset_s, truth["offset_s"].get<double>(), 1.0 / 48000);
+    EXPECT_NEAR(s.drift_ppm, truth["drift_ppm"].get<double>(), 5.0);
     ++takes;
   }
   EXPECT_EQ(takes, 8);
