@@ -323,7 +323,7 @@ SyncResult SyncFiles(const std::filesystem::path& ref, const std::filesystem::pa
   options.Check();
   SyncOptions o = options;
   std::optional<MediaTimecode> ref_tc, other_tc;
-  if (o.use_timecode) {
+  if (o.use_timecode && !std::isfinite(o.near_s)) {  // a prior given by hand wins
     ref_tc = WithContext("reading REF", [&] { return ReadMediaTimecode(ref); });
     other_tc = WithContext("reading OTHER", [&] { return ReadMediaTimecode(other); });
   }

@@ -33,7 +33,8 @@ int main(int argc, char** argv) {
                "ignore time references (Broadcast WAV bext, MOV/MP4 timecode tracks) and "
                "correlate the whole of both");
   app.add_option("--near", o.near_s,
-                 "search only offsets near this one, s (e.g. from a slate or a log)");
+                 "search only offsets near this one, s (e.g. from a slate or a log; "
+                 "time references are then not read)");
   app.add_option("--within", o.near_radius_s, "how far from --near to search, s")
       ->capture_default_str();
   return cli.Run(argc, argv, [&] {
