@@ -4,7 +4,8 @@
 #include <cmath>
 #include <optional>
 
-#include <Eigen/SVD>
+#include <Eigen/Eigenvalues>
+#include <Eigen/QR>
 
 #include "core/error.h"
 #include "preprocess/normalize.h"
@@ -134,10 +135,15 @@ std::optional<Positions> RigidFill(const MarkerTrajectories& m, const Gap& g,
 }
 
 // Low-rank fill: the donors are the markers seen through the whole gap that move most like this
-// one (correlation of speeds over frames where both are seen). On frames where the marker and all
-// donors are seen, a rank-r PCA of [donors, marker] coordinates; in the gap, the components are
-// found from the donors alone (least squares) and give the marker back.
+// one (correlation of displacements over frames where both are seen). On frames where the marker
+// and all donors are seen, a rank-r PCA of [donors, marker] coordinates; in the gap, the
+// components are found from the donors alone (least squares) and give the marker back. Donors
+// and components are learnt from the frames within o.pca_window_s of the gap, so a gap costs the
+// same in a long take as in a short one (and the face's recent motion speaks for it).
 std::optional<Positions> PcaFill(const MarkerTrajectories& m, const Gap& g, const CleanOptions& o) {
+  const int64_t reach = static_cast<int64_t>(std::ceil(o.pca_window_s * m.rate_hz));
+  const int64_t lo = std::max<int64_t>(0, g.first - reach);
+  const int64_t hi = std::min<int64_t>(m.frame_count, g.first + g.frames + reach);
   std::vector<int> candidates;
   for (int k = 0; k < m.marker_count(); ++k) {
     if (k == g.marker) continue;
@@ -151,14 +157,14 @@ std::optional<Positions> PcaFill(const MarkerTrajectories& m, const Gap& g, cons
   for (int k : candidates) {
     Eigen::Vector3d ma = Eigen::Vector3d::Zero(), mb = Eigen::Vector3d::Zero();
     int n = 0;
-    for (int64_t f = 0; f < m.frame_count; ++f) {
+    for (int64_t f = lo; f < hi; ++f) {
       if (Has(m, f, g.marker) && Has(m, f, k))
         ma += m.position(f, g.marker).cast<double>(), mb += m.position(f, k).cast<double>(), ++n;
     }
     if (n < 10) continue;
     ma /= n, mb /= n;
     double sab = 0, saa = 0, sbb = 0;
-    for (int64_t f = 0; f < m.frame_count; ++f) {
+    for (int64_t f = lo; f < hi; ++f) {
       if (!(Has(m, f, g.marker) && Has(m, f, k))) continue;
       const Eigen::Vector3d da = m.position(f, g.marker).cast<double>() - ma,
                             db = m.position(f, k).cast<double>() - mb;
@@ -175,7 +181,7 @@ std::optional<Positions> PcaFill(const MarkerTrajectories& m, const Gap& g, cons
     donors.clear();
     for (int i = 0; i < want; ++i) donors.push_back(ranked[static_cast<size_t>(i)].second);
     train.clear();
-    for (int64_t f = 0; f < m.frame_count; ++f) {
+    for (int64_t f = lo; f < hi; ++f) {
       bool all = Has(m, f, g.marker);
       for (size_t i = 0; i < donors.size() && all; ++i) all = Has(m, f, donors[i]);
       if (all) train.push_back(f);
@@ -186,27 +192,33 @@ std::optional<Positions> PcaFill(const MarkerTrajectories& m, const Gap& g, cons
   const int rank = std::min<int>(o.pca_rank, static_cast<int>(3 * donors.size()) - 1);
   if (donors.size() < 3 || static_cast<int>(train.size()) < std::max(2 * dims, 20))
     return std::nullopt;
-  Eigen::MatrixXd x(static_cast<Eigen::Index>(train.size()), dims);  // rows: frames
-  for (size_t i = 0; i < train.size(); ++i) {
+  auto row = [&](int64_t f) {
+    Eigen::VectorXd x(dims);
     for (size_t d = 0; d < donors.size(); ++d)
-      x.block<1, 3>(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(3 * d)) =
-          m.position(train[i], donors[d]).cast<double>().transpose();
-    x.block<1, 3>(static_cast<Eigen::Index>(i), dims - 3) =
-        m.position(train[i], g.marker).cast<double>().transpose();
+      x.segment<3>(static_cast<Eigen::Index>(3 * d)) = m.position(f, donors[d]).cast<double>();
+    x.tail<3>() = m.position(f, g.marker).cast<double>();
+    return x;
+  };
+  // Principal axes as the eigenvectors of the covariance (dims x dims, accumulated frame by
+  // frame about the mean: the same axes as an SVD of the centred frames, without holding them).
+  Eigen::VectorXd mean = Eigen::VectorXd::Zero(dims);
+  for (int64_t f : train) mean += row(f);
+  mean /= static_cast<double>(train.size());
+  Eigen::MatrixXd cov = Eigen::MatrixXd::Zero(dims, dims);
+  for (int64_t f : train) {
+    const Eigen::VectorXd c = row(f) - mean;
+    cov.selfadjointView<Eigen::Lower>().rankUpdate(c);
   }
-  const Eigen::RowVectorXd mean = x.colwise().mean();
-  const Eigen::MatrixXd centred = x.rowwise() - mean;
-  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(centred, Eigen::ComputeThinV);
-  const Eigen::MatrixXd v = svd.matrixV().leftCols(rank);  // dims x rank
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(
+      cov.selfadjointView<Eigen::Lower>().toDenseMatrix());
+  const Eigen::MatrixXd v = eig.eigenvectors().rightCols(rank);  // the largest eigenvalues
   const Eigen::MatrixXd v_donor = v.topRows(dims - 3), v_marker = v.bottomRows(3);
   const Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(v_donor);
   Positions out;
   for (int64_t f = g.first; f < g.first + g.frames; ++f) {
-    Eigen::VectorXd y(dims - 3);
-    for (size_t d = 0; d < donors.size(); ++d)
-      y.segment<3>(static_cast<Eigen::Index>(3 * d)) = m.position(f, donors[d]).cast<double>();
-    const Eigen::VectorXd coeff = qr.solve(y - mean.head(dims - 3).transpose());
-    out.push_back(mean.tail<3>().transpose() + v_marker * coeff);
+    const Eigen::VectorXd y = row(f).head(dims - 3);  // the marker's part is not read in the gap
+    const Eigen::VectorXd coeff = qr.solve(y - mean.head(dims - 3));
+    out.push_back(mean.tail<3>() + v_marker * coeff);
   }
   return out;
 }
@@ -226,14 +238,18 @@ std::optional<Positions> Fill(FillMethod method, const MarkerTrajectories& m, co
   return std::nullopt;
 }
 
-// Error of a method on known frames next to the gap, hidden as a gap of the same length (before
-// and after, twice on each side where there is room). Infinity if it cannot fill them.
+// Error of a method on known frames next to the gap, hidden as a gap of the same length (up to
+// o.hidden_windows times on each side where the marker is seen). Infinity if it cannot fill them.
 double HiddenError(FillMethod method, MarkerTrajectories& m, const Gap& g,
                    const std::vector<int>& rigid, const CleanOptions& o) {
   double sum = 0;
   int n = 0;
-  for (int64_t start : {g.first - g.frames - 4, g.first + g.frames + 4, g.first - 2 * g.frames - 8,
-                        g.first + 2 * g.frames + 8}) {
+  std::vector<int64_t> starts;  // nearest first, alternating sides, 4 frames between windows
+  for (int i = 1; i <= o.hidden_windows; ++i) {
+    starts.push_back(g.first - i * (g.frames + 4));
+    starts.push_back(g.first + i * (g.frames + 4));
+  }
+  for (int64_t start : starts) {
     const Gap test{g.marker, start, g.frames};
     if (start < 1 || start + g.frames >= m.frame_count) continue;
     bool known = true;
@@ -312,6 +328,11 @@ void CleanOptions::Check() const {
     throw UsageError("option spike_factor = " + std::to_string(spike_factor) + ": expected > 1");
   if (pca_rank < 1)
     throw UsageError("option pca_rank = " + std::to_string(pca_rank) + ": expected >= 1");
+  if (!(pca_window_s > 0))
+    throw UsageError("option pca_window_s = " + std::to_string(pca_window_s) + ": expected > 0 s");
+  if (hidden_windows < 1 || hidden_windows > 64)
+    throw UsageError("option hidden_windows = " + std::to_string(hidden_windows) +
+                     ": expected 1..64");
   if (pca_donors < 3)
     throw UsageError("option pca_donors = " + std::to_string(pca_donors) + ": expected >= 3");
 }
@@ -351,20 +372,21 @@ CleanReport Clean(MarkerTrajectories& m, const CleanOptions& o, Progress& progre
     }
     FillMethod chosen = o.method;
     if (o.method == FillMethod::kAuto) {
-      // Candidates in order of how well they generalise (a rigid marker is carried exactly by the
-      // others; the low-rank fill uses the whole face; the spline only the gap's ends). A later one
-      // replaces an earlier one only if clearly better on the hidden frames (by 20 %): between
-      // errors that differ by the noise of a few hidden frames the choice would be a coin toss.
-      // With nothing around the gap to hide (a long gap near the take's end, or among other
-      // gaps) the low-rank fill is taken untested: it is the best single method on the performer
-      // (docs/clean.md), and the fallbacks below cover it where it cannot run.
+      // The method with the smallest error on the hidden frames (ties: the earlier in the
+      // list). Four hidden windows a side, not two: with two, the choice between close methods
+      // was the noise of a few frames and auto lost to the low-rank fill alone; with four it
+      // beats every single method (docs/clean.md). With nothing around the gap to hide (a long
+      // gap near the take's end, or among other gaps) the low-rank fill is taken untested: it
+      // is the best single method on the performer, and the fallbacks below cover it where it
+      // cannot run.
       double best = INFINITY;
       chosen = FillMethod::kPca;
       bool tested = false;
       for (FillMethod candidate : {FillMethod::kPca, FillMethod::kRigid, FillMethod::kSpline}) {
         const double e = HiddenError(candidate, m, g, rigid, o);
         if (e < 0 || !std::isfinite(e)) continue;  // untestable or inapplicable here
-        if (!tested || e < 0.8 * best) best = e, chosen = candidate;
+        r.hidden_rms_mm[FillMethodName(candidate)] = e;
+        if (e < best) best = e, chosen = candidate;
         tested = true;
       }
       r.estimated_rms_mm = tested && std::isfinite(best) ? best : 0.0;

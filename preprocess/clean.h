@@ -5,6 +5,7 @@
 // filled sample keeps its provenance flags; gaps longer than max_gap_frames stay gaps.
 #pragma once
 
+#include <map>
 #include <string>
 #include <vector>
 
@@ -25,6 +26,8 @@ struct CleanOptions {
       2.0;              // ... and above this (so that a still marker's tiny median cannot trigger)
   int pca_rank = 6;     // components of the low-rank fill
   int pca_donors = 10;  // markers most correlated with the gap's marker used as donors
+  double pca_window_s = 20.0;  // donors and components learnt from frames this near the gap
+  int hidden_windows = 4;      // auto: known stretches hidden on each side of a gap to test methods
   std::vector<std::string> rigid_markers = {"NOSE_TIP", "NOSE_BRIDGE", "EYE_IN_L",
                                             "EYE_IN_R", "EYE_OUT_L",   "EYE_OUT_R",
                                             "HEAD_L",   "HEAD_C",      "HEAD_R"};
@@ -39,6 +42,7 @@ struct GapReport {
   double estimated_rms_mm =
       0;               // auto: the chosen method's error on hidden known frames (0 if untested)
   bool spike = false;  // the gap is a removed spike
+  std::map<std::string, double> hidden_rms_mm;  // auto: every tested method's hidden-frame error
 };
 
 struct CleanReport {

@@ -8,8 +8,7 @@
 int main(int argc, char** argv) {
   facemo::Cli cli("clean",
                   "Fill marker gaps (cubic spline, rigid body, low-rank PCA; 'auto' picks per gap "
-                  "by hiding known "
-                  "frames) and remove spikes. Filled samples keep their flags.");
+                  "by hiding known frames) and remove spikes. Filled samples keep their flags.");
   facemo::preprocess::CleanOptions o;
   std::string input, output, method = "auto";
   bool no_spikes = false;
@@ -22,6 +21,12 @@ int main(int argc, char** argv) {
   app.add_option("--max-gap", o.max_gap_frames, "longest gap filled, frames; longer ones stay gaps")
       ->capture_default_str();
   app.add_flag("--keep-spikes", no_spikes, "do not detect and refill spikes");
+  app.add_option("--pca-window", o.pca_window_s,
+                 "the low-rank fill learns from the frames this near a gap, s")
+      ->capture_default_str();
+  app.add_option("--hidden-windows", o.hidden_windows,
+                 "auto: known stretches hidden on each side of a gap to test the methods")
+      ->capture_default_str();
   app.add_option("--rigid", o.rigid_markers, "rigid marker labels (for the rigid-body fill)")
       ->capture_default_str();
   return cli.Run(argc, argv, [&] {
@@ -39,11 +44,14 @@ int main(int argc, char** argv) {
                       {"frames", g.frames},
                       {"method", g.method},
                       {"estimated_rms_mm", g.estimated_rms_mm},
+                      {"hidden_rms_mm", g.hidden_rms_mm},
                       {"spike", g.spike}});
     }
     take.manifest.extra["clean"] = {{"from", input},
                                     {"method", method},
                                     {"max_gap_frames", o.max_gap_frames},
+                                    {"pca_window_s", o.pca_window_s},
+                                    {"hidden_windows", o.hidden_windows},
                                     {"spikes_removed", report.spikes_removed},
                                     {"samples_filled", report.samples_filled},
                                     {"gaps_left", report.gaps_left},
