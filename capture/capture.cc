@@ -377,17 +377,44 @@ CaptureStats Capture(MarkerSource& source, const CaptureOptions& o, const std::a
     int64_t last_frame = std::numeric_limits<int64_t>::min(), drops = 0;
     bool have_hello = false, have_describe = false;
     double rate_hz = 0;
+    // The source is read with `halt`, which a watchdog sets when `stop` is set or, with a silence
+    // timeout, when no frame has come for that long since the last one.
+    std::atomic<bool> halt{false}, timed_out{false}, done{false};
+    std::atomic<double> last_frame_at{0.0};
+    std::thread watchdog([&] {
+      while (!done) {
+        if (stop) halt = true;
+        const double last = last_frame_at;
+        if (o.silence_timeout_s > 0 && last > 0 && WallSeconds() - last > o.silence_timeout_s) {
+          timed_out = true;
+          halt = true;
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      }
+    });
+    struct JoinAtExit {
+      std::atomic<bool>& done;
+      std::thread& t;
+      ~JoinAtExit() {
+        done = true;
+        t.join();
+      }
+    } join_watchdog{done, watchdog};
+    auto halted_by = [&]() -> std::string {
+      if (stop)
+        return o.stopped_by_broadcast && *o.stopped_by_broadcast ? "capture stop broadcast"
+                                                                 : "signal";
+      return "silence timeout";
+    };
     try {
       for (;;) {
-        const char* stop_reason =
-            o.stopped_by_broadcast && *o.stopped_by_broadcast ? "capture stop broadcast" : "signal";
-        if (stop) {
-          stats.stopped_by = stop_reason;
+        if (stop || timed_out) {
+          stats.stopped_by = halted_by();
           break;
         }
-        std::optional<DecodedMessage> d = source.Next(stop);
+        std::optional<DecodedMessage> d = source.Next(halt);
         if (!d) {
-          stats.stopped_by = stop                   ? stop_reason
+          stats.stopped_by = halt                   ? halted_by()
                              : source.notes.empty() ? "end of stream"
                                                     : "disconnect";
           break;
@@ -437,6 +464,7 @@ CaptureStats Capture(MarkerSource& source, const CaptureOptions& o, const std::a
             if (silence_notes.size() < 20) silence_notes.push_back(line);
           }
           last_receive = f->receive_time_s;
+          last_frame_at = WallSeconds();
           if (o.duration_s > 0 && f->receive_time_s - first_receive >= o.duration_s) {
             stats.stopped_by = "duration";
             break;
@@ -484,6 +512,14 @@ CaptureStats Capture(MarkerSource& source, const CaptureOptions& o, const std::a
   }
   stats.reconnects = source.reconnects();
   std::vector<std::string> notes = source.notes;
+  if (stats.stopped_by == "silence timeout") {
+    char line[160];
+    std::snprintf(line, sizeof line,
+                  "the take ended when the source had sent no frame for %.2f s (silence timeout)",
+                  o.silence_timeout_s);
+    LogWarning(source.name() + ": " + line);
+    notes.push_back(line);
+  }
   notes.insert(notes.end(), silence_notes.begin(), silence_notes.end());
   if (stats.source_silences > static_cast<int>(silence_notes.size()))
     notes.push_back(std::to_string(stats.source_silences - silence_notes.size()) +

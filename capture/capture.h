@@ -37,7 +37,10 @@ class ExternalEvents {
 struct CaptureOptions {
   std::filesystem::path session;
   std::string take;
-  double duration_s = 0;          // 0: until the source ends the take
+  double duration_s = 0;  // 0: until the source ends the take
+  // End the take when no frame has come for this long after the last one (a rig that hung);
+  // 0: wait for the source without limit (a silence is then noted when frames resume).
+  double silence_timeout_s = 0;
   double sync_interval_s = 0.25;  // journal fsync period: at most this much is lost on power loss
   bool status = true;             // a status line on stderr every second
   std::filesystem::path video;    // a reference video recorded beside (copied into the take)
@@ -58,8 +61,9 @@ struct CaptureStats {
   double latency_p50_ms = 0, latency_p99_ms = 0, latency_max_ms = 0;  // rig send -> our buffer
   double clock_offset_ms = 0;  // host minus rig clock, estimated by the minimum of receive - send
   double labelled_share = 0;   // of labelled marker samples that were not occluded
-  std::string stopped_by;  // "end", "take stop", "duration", "signal", "disconnect", "error: ..."
-  size_t max_queue = 0;    // most messages waiting for the journal writer at once
+  // "end", "take stop", "duration", "signal", "silence timeout", "disconnect", "error: ..."
+  std::string stopped_by;
+  size_t max_queue = 0;  // most messages waiting for the journal writer at once
   // Silences of the source: a frame arriving more than max(0.5 s, 20 frame periods) after the
   // one before (a stalled rig or network; the frames may all come, late). Each is a note too.
   int source_silences = 0;

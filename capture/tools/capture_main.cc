@@ -48,6 +48,10 @@ int main(int argc, char** argv) {
   app.add_option("--take", take, "take name: the folder SESSION/TAKE");
   app.add_option("--duration", o.duration_s, "stop after this many seconds (0: at the take's end)")
       ->capture_default_str();
+  app.add_option("--silence-timeout", o.silence_timeout_s,
+                 "end the take when the source sends no frame for this long, s (0: wait)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   app.add_option("--pace", pace, "replay pace: realtime | fast")->capture_default_str();
   app.add_option("--reconnect", reconnect_s, "seconds to keep reconnecting after a disconnect")
       ->capture_default_str();

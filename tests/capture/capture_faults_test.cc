@@ -154,6 +154,38 @@ TEST(CaptureFaults, AStalledRigIsWaitedForAndNoted) {
   EXPECT_TRUE(noted) << cap.dump();
 }
 
+// The same stall with --silence-timeout 0.5: the take ends half a second into the silence, with
+// every frame that came before it, and says why.
+TEST(CaptureFaults, ASilenceTimeoutEndsTheTakeWithWhatCame) {
+  ScratchDir dir;
+  Rig rig({"--pace", "realtime", "--stall-at", "120", "--stall-ms", "3000"}, dir.path());
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto r =
+      facemo::testing::RunFacemo("capture", {"--source", rig.uri, "--session", (dir / "s").string(),
+                                             "--take", "t", "-q", "--silence-timeout", "0.5"});
+  const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("silence timeout"), std::string::npos) << r.err;
+  const Take source = ReadTakeFolder(kTake);
+  const Take got = ReadTakeFolder(dir / "s/t");
+  EXPECT_GE(got.markers.frame_count, 119);  // the stall starts at frame 120 (1 s at 120 Hz)
+  EXPECT_LE(got.markers.frame_count, 121);
+  ExpectPrefixOfSource(got, source);
+  const auto& cap = got.manifest.extra["capture"];
+  EXPECT_EQ(cap["stopped_by"], "silence timeout");
+  EXPECT_TRUE(got.manifest.dropped_frames.empty());
+  bool noted = false;
+  for (const auto& n : cap["notes"])
+    noted |= n.get<std::string>().find("silence timeout") != std::string::npos;
+  EXPECT_TRUE(noted) << cap.dump();
+  EXPECT_LT(took, 1.0 + 0.5 + 1.5);  // the take's first second, the timeout, start and finalise
+  const auto bad =
+      facemo::testing::RunFacemo("capture", {"--source", rig.uri, "--session", (dir / "s").string(),
+                                             "--take", "u", "-q", "--silence-timeout", "-1"});
+  EXPECT_EQ(bad.exit_code, 2) << bad.err;
+  EXPECT_NE(bad.err.find("--silence-timeout"), std::string::npos) << bad.err;
+}
+
 // A peer written here, on a free loopback port: it accepts `connections` clients in turn, sends
 // each the bytes `serve` returns and closes it, then stops listening (a reconnect finds nobody).
 class RawPeer {
