@@ -133,9 +133,12 @@ BoundaryCorrections BoundaryCorrections::Read(const std::filesystem::path& path)
     const bool ok = ParseNumber(offset, ms_value) && ParseNumber(count, n_value);
     const double* ms = &ms_value;
     const double* n = &n_value;
-    if (!ok || !std::isfinite(*ms) || std::abs(*ms) > 1000 || !(*n >= 0) || *n > 1e12) {
+    // The count is held as an int: a whole number of boundaries up to 10^9.
+    if (!ok || !std::isfinite(*ms) || std::abs(*ms) > 1000 || !(*n >= 0) || *n > 1e9 ||
+        *n != std::floor(*n)) {
       ThrowFieldError(path.string(), "line " + std::to_string(line_no),
-                      "an offset in ms (|offset| <= 1000) and a count", offset + ", " + count);
+                      "an offset in ms (|offset| <= 1000) and a count (a whole number up to 1e9)",
+                      offset + ", " + count);
     }
     if (level == "global") {
       c.global_s_ = *ms / 1000;

@@ -143,6 +143,18 @@ TEST(BoundaryCorrections, LearnsClassBiasesAndRoundTrips) {
   }
   std::ofstream(dir.path() / "bad.tsv") << "# facemo-boundary-corrections 1\nclass\tvowel\n";
   EXPECT_THROW(BoundaryCorrections::Read(dir.path() / "bad.tsv"), Error);
+  // A count beyond what an int holds (a fuzz finding: it was cast regardless) or not whole.
+  for (const char* count : {"6750800000", "2.5", "-1", "nan"}) {
+    std::ofstream(dir.path() / "big.tsv")
+        << "# facemo-boundary-corrections 1\nclass\tvowel\tstop\t5.0\t" << count << "\n";
+    try {
+      BoundaryCorrections::Read(dir.path() / "big.tsv");
+      ADD_FAILURE() << count << " was read";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("big.tsv"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("a whole number"), std::string::npos) << e.what();
+    }
+  }
 }
 
 // Held-out Festival sentences (performer sentences 51-58, not among the 1-20 the shipped
