@@ -33,15 +33,22 @@ void Check(int rc, const std::filesystem::path& path, const char* what) {
   if (rc < 0) throw Error(path.string() + ": " + what + ": " + AvError(rc));
 }
 
+using FormatContext = std::unique_ptr<AVFormatContext, void (*)(AVFormatContext*)>;
+
+// The container opened and its streams probed.
+FormatContext OpenMedia(const std::filesystem::path& path) {
+  av_log_set_level(AV_LOG_ERROR);  // FFmpeg's notices would mix with our stderr
+  AVFormatContext* raw = nullptr;
+  Check(avformat_open_input(&raw, path.c_str(), nullptr, nullptr), path, "cannot open");
+  FormatContext fmt(raw, [](AVFormatContext* f) { avformat_close_input(&f); });
+  Check(avformat_find_stream_info(fmt.get(), nullptr), path, "cannot read stream info");
+  return fmt;
+}
+
 }  // namespace
 
 DecodedAudio DecodeAudio(const std::filesystem::path& path, int rate_hz, bool keep_codec_delay) {
-  av_log_set_level(AV_LOG_ERROR);  // FFmpeg's notices would mix with our stderr
-  AVFormatContext* fmt_raw = nullptr;
-  Check(avformat_open_input(&fmt_raw, path.c_str(), nullptr, nullptr), path, "cannot open");
-  std::unique_ptr<AVFormatContext, void (*)(AVFormatContext*)> fmt(
-      fmt_raw, [](AVFormatContext* f) { avformat_close_input(&f); });
-  Check(avformat_find_stream_info(fmt.get(), nullptr), path, "cannot read stream info");
+  const FormatContext fmt = OpenMedia(path);
   const AVCodec* codec = nullptr;
   const int stream_idx = av_find_best_stream(fmt.get(), AVMEDIA_TYPE_AUDIO, -1, -1, &codec, 0);
   if (stream_idx < 0) throw Error(path.string() + ": audio stream: expected one, found none");
@@ -146,12 +153,7 @@ std::optional<MediaTimecode> ReadMediaTimecode(const std::filesystem::path& path
     tc.audio_start_s = static_cast<double>(info.bext->time_reference) / info.sample_rate_hz;
     return tc;
   }
-  av_log_set_level(AV_LOG_ERROR);
-  AVFormatContext* fmt_raw = nullptr;
-  Check(avformat_open_input(&fmt_raw, path.c_str(), nullptr, nullptr), path, "cannot open");
-  std::unique_ptr<AVFormatContext, void (*)(AVFormatContext*)> fmt(
-      fmt_raw, [](AVFormatContext* f) { avformat_close_input(&f); });
-  Check(avformat_find_stream_info(fmt.get(), nullptr), path, "cannot read stream info");
+  const FormatContext fmt = OpenMedia(path);
   const int video = av_find_best_stream(fmt.get(), AVMEDIA_TYPE_VIDEO, -1, -1, nullptr, 0);
   const int audio = av_find_best_stream(fmt.get(), AVMEDIA_TYPE_AUDIO, -1, -1, nullptr, 0);
   if (audio < 0) return std::nullopt;  // DecodeAudio says what is missing
