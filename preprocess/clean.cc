@@ -141,7 +141,8 @@ std::optional<Positions> RigidFill(const MarkerTrajectories& m, const Gap& g,
 // and components are learnt from the frames within o.pca_window_s of the gap, so a gap costs the
 // same in a long take as in a short one (and the face's recent motion speaks for it).
 std::optional<Positions> PcaFill(const MarkerTrajectories& m, const Gap& g, const CleanOptions& o) {
-  const int64_t reach = static_cast<int64_t>(std::ceil(o.pca_window_s * m.rate_hz));
+  const int64_t reach = static_cast<int64_t>(
+      std::ceil(std::min(o.pca_window_s * m.rate_hz, static_cast<double>(m.frame_count))));
   const int64_t lo = std::max<int64_t>(0, g.first - reach);
   const int64_t hi = std::min<int64_t>(m.frame_count, g.first + g.frames + reach);
   std::vector<int> candidates;
@@ -216,7 +217,7 @@ std::optional<Positions> PcaFill(const MarkerTrajectories& m, const Gap& g, cons
   const Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(v_donor);
   Positions out;
   for (int64_t f = g.first; f < g.first + g.frames; ++f) {
-    const Eigen::VectorXd y = row(f).head(dims - 3);  // the marker's part is not read in the gap
+    const Eigen::VectorXd y = row(f).head(dims - 3);  // the marker's own slot is not used here
     const Eigen::VectorXd coeff = qr.solve(y - mean.head(dims - 3));
     out.push_back(mean.tail<3>() + v_marker * coeff);
   }
@@ -328,8 +329,9 @@ void CleanOptions::Check() const {
     throw UsageError("option spike_factor = " + std::to_string(spike_factor) + ": expected > 1");
   if (pca_rank < 1)
     throw UsageError("option pca_rank = " + std::to_string(pca_rank) + ": expected >= 1");
-  if (!(pca_window_s > 0))
-    throw UsageError("option pca_window_s = " + std::to_string(pca_window_s) + ": expected > 0 s");
+  if (!(pca_window_s > 0 && pca_window_s <= 1e6))
+    throw UsageError("option pca_window_s = " + std::to_string(pca_window_s) +
+                     ": expected 0 < s <= 1e6");
   if (hidden_windows < 1 || hidden_windows > 64)
     throw UsageError("option hidden_windows = " + std::to_string(hidden_windows) +
                      ": expected 1..64");
