@@ -335,18 +335,24 @@ SyncResult SyncFiles(const std::filesystem::path& ref, const std::filesystem::pa
     r.timecode_offset_s = tc_offset;
     return r;
   };
+  // The offset the time references alone give (nothing correlated).
+  auto by_timecode = [&](int rate_hz, double confidence, double ref_s, double other_s) {
+    SyncResult r;
+    r.method = "timecode";
+    r.rate_hz = rate_hz;
+    r.offset_s = *tc_offset;
+    r.offset_samples = r.offset_s * rate_hz;
+    r.confidence = confidence;
+    r.ref_duration_s = ref_s;
+    r.other_duration_s = other_s;
+    return r;
+  };
   // Two Broadcast WAVs that both carry a time reference: the rig's clock says it exactly.
   if (tc_offset && ref_tc->tolerance_s == 0 && other_tc->tolerance_s == 0) {
     const AudioInfo a = ReadAudioInfo(ref), b = ReadAudioInfo(other);
-    SyncResult r;
-    r.method = "timecode";
-    r.rate_hz = a.sample_rate_hz;
-    r.offset_s = *tc_offset;
-    r.offset_samples = r.offset_s * r.rate_hz;
-    r.confidence = 1e9;
-    r.ref_duration_s = static_cast<double>(a.frame_count) / a.sample_rate_hz;
-    r.other_duration_s = static_cast<double>(b.frame_count) / b.sample_rate_hz;
-    return with_timecodes(r);
+    return with_timecodes(by_timecode(a.sample_rate_hz, 1e9,
+                                      static_cast<double>(a.frame_count) / a.sample_rate_hz,
+                                      static_cast<double>(b.frame_count) / b.sample_rate_hz));
   }
   progress.Begin("decode", 2);
   const DecodedAudio a =
@@ -377,7 +383,7 @@ SyncResult SyncFiles(const std::filesystem::path& ref, const std::filesystem::pa
       SyncResult r = SyncSignals(a.samples, b.samples, o.rate_hz, o, progress);
       const size_t used = static_cast<size_t>(std::count_if(
           r.windows.begin(), r.windows.end(), [](const SyncWindow& w) { return w.used; }));
-      if (used > 0 && r.confidence >= 1.5) {
+      if (used > 0 && !r.ambiguous()) {
         r.method = "timecode+gcc-phat";
         return finish(r);
       }
@@ -389,15 +395,7 @@ SyncResult SyncFiles(const std::filesystem::path& ref, const std::filesystem::pa
   }
   LogWarning(other.string() + ": placed by timecode alone, to within " +
              FormatFixed(o.near_radius_s * 1000.0, 1) + " ms: " + why);
-  SyncResult r;
-  r.method = "timecode";
-  r.rate_hz = o.rate_hz;
-  r.offset_s = *tc_offset;
-  r.offset_samples = r.offset_s * r.rate_hz;
-  r.confidence = 0.0;
-  r.ref_duration_s = ref_s;
-  r.other_duration_s = other_s;
-  return finish(r);
+  return finish(by_timecode(o.rate_hz, 0.0, ref_s, other_s));
 }
 
 nlohmann::json SyncToJson(const SyncResult& r, const std::filesystem::path& ref,
@@ -435,7 +433,7 @@ nlohmann::json SyncToJson(const SyncResult& r, const std::filesystem::path& ref,
           {"drift_measured", r.drift_measured},
           {"drift_sd_ppm", r.drift_sd_ppm},
           {"confidence", r.confidence},
-          {"ambiguous", r.confidence < 1.5},
+          {"ambiguous", r.ambiguous()},
           {"candidates", candidates},
           {"windows", windows},
           {"ref_duration_s", r.ref_duration_s},

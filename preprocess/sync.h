@@ -58,7 +58,8 @@ struct SyncResult {
   bool drift_measured = false;  // false when OTHER is too short or too quiet to fit a line
   double drift_sd_ppm = 0.0;    // standard error of drift_ppm from the scatter of the windows
   double confidence = 0.0;      // coarse peak over the next-best peak (> 2: unambiguous)
-  std::vector<SyncCandidate> candidates;  // the best coarse peaks, best first
+  bool ambiguous() const { return confidence < 1.5; }  // then check the candidates
+  std::vector<SyncCandidate> candidates;               // the best coarse peaks, best first
   std::vector<SyncWindow> windows;
   double ref_duration_s = 0.0, other_duration_s = 0.0;
   // Stream start times the containers declare (e.g. an MP3's encoder delay), for information:

@@ -49,7 +49,7 @@ int main(int argc, char** argv) {
                   "%.1f%s",
                   r.method.c_str(), r.offset_s, r.offset_samples, r.rate_hz, r.drift_ppm,
                   r.drift_measured ? "" : " (not measured)", r.confidence,
-                  r.confidence < 1.5 ? " AMBIGUOUS: see candidates" : "");
+                  r.ambiguous() ? " AMBIGUOUS: see candidates" : "");
     facemo::LogInfo(line);
   });
 }
