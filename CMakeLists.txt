@@ -25,13 +25,25 @@ pkg_check_modules(SNDFILE REQUIRED IMPORTED_TARGET sndfile)
 pkg_check_modules(AVUTIL REQUIRED IMPORTED_TARGET libavutil)
 pkg_check_modules(SWRESAMPLE REQUIRED IMPORTED_TARGET libswresample)
 
-# Robustness builds (docs/robustness.md): ASan + UBSan over everything, or libFuzzer targets.
+# Robustness builds (docs/robustness.md, docs/testing.md): one clang build serves both. With
+# FACEMO_SANITIZE everything is built with AddressSanitizer and UndefinedBehaviorSanitizer; with
+# FACEMO_FUZZ as well, the libraries also get libFuzzer's coverage instrumentation
+# (-fsanitize=fuzzer-no-link) and tests/fuzz/ adds the libFuzzer targets beside the tests.
 option(FACEMO_SANITIZE "build everything with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
-option(FACEMO_FUZZ "build the libFuzzer targets (clang); everything else gets coverage" OFF)
-if(FACEMO_SANITIZE OR FACEMO_FUZZ)
+option(FACEMO_FUZZ "also build the libFuzzer targets (clang, implies FACEMO_SANITIZE)" OFF)
+if(FACEMO_FUZZ)
+  set(FACEMO_SANITIZE ON)
+endif()
+if(FACEMO_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined
-                      -fno-omit-frame-pointer -g)
+                      -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    # Line tables are all a sanitizer report needs; full debug info doubles the build.
+    add_compile_options(-gline-tables-only)
+  else()
+    add_compile_options(-g1)
+  endif()
 endif()
 if(FACEMO_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
@@ -52,9 +64,10 @@ add_subdirectory(preprocess)
 add_subdirectory(learn)
 add_subdirectory(synth)
 add_subdirectory(eval)
+add_subdirectory(tests)
 if(FACEMO_FUZZ)
   add_subdirectory(tests/fuzz)
-else()
-  add_subdirectory(tests)
+endif()
+if(NOT FACEMO_SANITIZE)
   add_subdirectory(bench)
 endif()

@@ -6,6 +6,7 @@
 #include <cstring>
 #include <limits>
 #include <memory>
+#include <span>
 
 #include "core/atomic_file.h"
 #include "core/error.h"
@@ -113,6 +114,8 @@ std::string TrimRight(std::string s) {
 
 // ---- File access with every read bounded by the file size -----------------------------------
 
+// A file, or bytes already in memory (ReadC3dBytes: the fuzz target, a network buffer), read
+// through one interface whose every read is checked against the size.
 class InFile {
  public:
   explicit InFile(const std::filesystem::path& path) : path_(path.string()) {
@@ -122,7 +125,11 @@ class InFile {
     size_ = static_cast<uint64_t>(std::ftell(file_));
     std::fseek(file_, 0, SEEK_SET);
   }
-  ~InFile() { std::fclose(file_); }
+  InFile(std::span<const uint8_t> bytes, std::string name)
+      : path_(std::move(name)), memory_(bytes.data()), size_(bytes.size()) {}
+  ~InFile() {
+    if (file_) std::fclose(file_);
+  }
   InFile(const InFile&) = delete;
   InFile& operator=(const InFile&) = delete;
 
@@ -135,22 +142,30 @@ class InFile {
                   " bytes at offset " + std::to_string(offset) + ", but the file has " +
                   std::to_string(size_) + " bytes");
     }
-    if (std::fseek(file_, static_cast<long>(offset), SEEK_SET) != 0 ||
-        std::fread(out, 1, bytes, file_) != bytes) {
-      throw Error(path_ + ": " + what + ": read failed");
-    }
+    Seek(offset);
+    ReadNext(out, bytes, what);
   }
   // Sequential read after a ReadAt/Seek.
-  void Seek(uint64_t offset) { std::fseek(file_, static_cast<long>(offset), SEEK_SET); }
+  void Seek(uint64_t offset) {
+    position_ = std::min(offset, size_);
+    if (file_) std::fseek(file_, static_cast<long>(position_), SEEK_SET);
+  }
   void ReadNext(void* out, size_t bytes, const char* what) {
-    if (std::fread(out, 1, bytes, file_) != bytes)
+    if (bytes > size_ - position_) throw Error(path_ + ": " + what + ": read failed");
+    if (memory_) {
+      if (bytes) std::memcpy(out, memory_ + position_, bytes);
+    } else if (std::fread(out, 1, bytes, file_) != bytes) {
       throw Error(path_ + ": " + what + ": read failed");
+    }
+    position_ += bytes;
   }
 
  private:
   std::string path_;
   std::FILE* file_ = nullptr;
+  const uint8_t* memory_ = nullptr;
   uint64_t size_ = 0;
+  uint64_t position_ = 0;
 };
 
 // ---- Parameter section ----------------------------------------------------------------------
@@ -772,8 +787,23 @@ void C3dParameters::Remove(const std::string& group, const std::string& paramete
 
 // ---- Reading --------------------------------------------------------------------------------
 
+namespace {
+C3dFile ReadC3dFrom(InFile& in, const C3dReadOptions& options);
+}  // namespace
+
 C3dFile ReadC3d(const std::filesystem::path& path, const C3dReadOptions& options) {
   InFile in(path);
+  return ReadC3dFrom(in, options);
+}
+
+C3dFile ReadC3dBytes(std::span<const uint8_t> bytes, const std::string& name,
+                     const C3dReadOptions& options) {
+  InFile in(bytes, name);
+  return ReadC3dFrom(in, options);
+}
+
+namespace {
+C3dFile ReadC3dFrom(InFile& in, const C3dReadOptions& options) {
   const std::string& name = in.path();
   C3dFile out;
   if (in.size() < kBlock) {
@@ -992,6 +1022,7 @@ C3dFile ReadC3d(const std::filesystem::path& path, const C3dReadOptions& options
   }
   return out;
 }
+}  // namespace
 
 AnalogChannels DecodeAnalog(const C3dFile& file) {
   AnalogChannels a;

@@ -10,6 +10,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -111,6 +112,9 @@ struct C3dWriteOptions {
 };
 
 C3dFile ReadC3d(const std::filesystem::path& path, const C3dReadOptions& options = {});
+// The same from bytes in memory; `name` stands for the file in messages.
+C3dFile ReadC3dBytes(std::span<const uint8_t> bytes, const std::string& name,
+                     const C3dReadOptions& options = {});
 
 // Writes atomically (temporary name, then rename). Regenerates POINT:USED/FRAMES/SCALE/RATE/
 // DATA_START/LABELS, ANALOG:USED/RATE, TRIAL:ACTUAL_START_FIELD/END_FIELD, EVENT:*; keeps all else.

@@ -5,6 +5,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cstring>
+#include <limits>
 #include <set>
 
 #include "core/atomic_file.h"
@@ -221,6 +222,22 @@ FaceModel FaceModel::Load(const std::filesystem::path& path) {
   const bool ok = binary ? loader.LoadBinaryFromFile(face.model_.get(), &err, &warn, path.string())
                          : loader.LoadASCIIFromFile(face.model_.get(), &err, &warn, path.string());
   if (!ok) throw Error(path.string() + ": cannot read glTF: " + (err.empty() ? warn : err));
+  face.Index();
+  return face;
+}
+
+FaceModel FaceModel::LoadBinary(std::span<const uint8_t> glb, const std::filesystem::path& name) {
+  FaceModel face;
+  face.path_ = name;
+  tinygltf::TinyGLTF loader;
+  loader.SetImageLoader(&KeepImageAsIs, nullptr);
+  std::string err, warn;
+  if (glb.size() > std::numeric_limits<unsigned int>::max())
+    throw Error(name.string() + ": cannot read glTF: larger than 4 GiB");
+  if (!loader.LoadBinaryFromMemory(face.model_.get(), &err, &warn, glb.data(),
+                                   static_cast<unsigned int>(glb.size()))) {
+    throw Error(name.string() + ": cannot read glTF: " + (err.empty() ? warn : err));
+  }
   face.Index();
   return face;
 }

@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <map>
 #include <memory>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -34,6 +35,8 @@ class FaceModel {
   // Throws facemo::Error naming the file and what is wrong (no morph targets, names that differ
   // between the primitives of a mesh, accessors outside their buffers, ...).
   static FaceModel Load(const std::filesystem::path& path);
+  // A binary glTF (.glb) already in memory; `name` stands for the file in messages.
+  static FaceModel LoadBinary(std::span<const uint8_t> glb, const std::filesystem::path& name);
   FaceModel(FaceModel&&) noexcept;
   FaceModel& operator=(FaceModel&&) noexcept;
   ~FaceModel();

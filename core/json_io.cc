@@ -13,14 +13,18 @@ nlohmann::json ReadJsonFile(const std::filesystem::path& path) {
   if (!in) throw Error(path.string() + ": cannot open");
   std::ostringstream text;
   text << in.rdbuf();
+  return ParseJson(text.str(), path.string());
+}
+
+nlohmann::json ParseJson(std::string_view text, const std::string& source) {
   try {
-    return nlohmann::json::parse(text.str());
+    return nlohmann::json::parse(text.begin(), text.end());
   } catch (const nlohmann::json::parse_error& e) {
     // e.what() carries "line L, column C" when the parser knows it.
-    throw Error(path.string() + ": not valid JSON: " + e.what());
+    throw Error(source + ": not valid JSON: " + e.what());
   } catch (const nlohmann::json::exception& e) {
     // e.g. a number beyond double ("1e999"): out_of_range 406.
-    throw Error(path.string() + ": not a JSON file facemo can hold: " + e.what());
+    throw Error(source + ": not a JSON file facemo can hold: " + e.what());
   }
 }
 

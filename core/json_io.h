@@ -3,6 +3,7 @@
 
 #include <filesystem>
 #include <string>
+#include <string_view>
 
 #include <nlohmann/json.hpp>
 
@@ -12,6 +13,8 @@ namespace facemo {
 
 // Parses a JSON file; throws facemo::Error "<path>: line L, column C: <what>" on bad JSON.
 nlohmann::json ReadJsonFile(const std::filesystem::path& path);
+// The same for text in memory; `source` names it in messages.
+nlohmann::json ParseJson(std::string_view text, const std::string& source);
 
 // Runs `read`; a type or key error of the JSON library inside it (a file of the right syntax but
 // not the expected shape) becomes a facemo::Error naming `path`.

@@ -9,9 +9,20 @@
 
 namespace facemo {
 
-std::vector<TimedLabel> ReadLabelFile(const std::filesystem::path& path) {
-  std::ifstream in(path);
+namespace {
+std::ifstream Open(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
   if (!in) throw Error(path.string() + ": cannot open");
+  return in;
+}
+}  // namespace
+
+std::vector<TimedLabel> ReadLabelFile(const std::filesystem::path& path) {
+  std::ifstream in = Open(path);
+  return ReadLabelFile(in, path.string());
+}
+
+std::vector<TimedLabel> ReadLabelFile(std::istream& in, const std::string& name) {
   std::vector<TimedLabel> out;
   std::string line;
   int line_no = 0;
@@ -25,11 +36,9 @@ std::vector<TimedLabel> ReadLabelFile(const std::filesystem::path& path) {
     const std::string where = "line " + std::to_string(line_no);
     if (w.size() < 3 || !ParseNumber(w[0], l.start_s) || !ParseNumber(w[1], l.end_s) ||
         !std::isfinite(l.start_s) || !std::isfinite(l.end_s)) {
-      ThrowFieldError(path.string(), where, "'start end label' in seconds",
-                      "'" + line.substr(0, 40) + "'");
+      ThrowFieldError(name, where, "'start end label' in seconds", "'" + line.substr(0, 40) + "'");
     }
-    if (l.end_s < l.start_s)
-      ThrowFieldError(path.string(), where, "end >= start", line.substr(0, 40));
+    if (l.end_s < l.start_s) ThrowFieldError(name, where, "end >= start", line.substr(0, 40));
     l.label = w[2];
     for (size_t i = 3; i < w.size(); ++i) l.label += " " + w[i];
     out.push_back(l);
@@ -45,7 +54,12 @@ std::string FormatLabelFile(const std::vector<TimedLabel>& labels) {
 }
 
 std::vector<TimedLabel> ReadHtkLabels(const std::filesystem::path& path) {
-  std::vector<TimedLabel> labels = ReadLabelFile(path);
+  std::ifstream in = Open(path);
+  return ReadHtkLabels(in, path.string());
+}
+
+std::vector<TimedLabel> ReadHtkLabels(std::istream& in, const std::string& name) {
+  std::vector<TimedLabel> labels = ReadLabelFile(in, name);
   for (auto& l : labels) {
     l.start_s *= 1e-7;
     l.end_s *= 1e-7;
@@ -63,8 +77,11 @@ std::string FormatHtkLabels(const std::vector<TimedLabel>& labels) {
 }
 
 std::vector<TimedLabel> ReadFestivalSegs(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  if (!in) throw Error(path.string() + ": cannot open");
+  std::ifstream in = Open(path);
+  return ReadFestivalSegs(in, path.string());
+}
+
+std::vector<TimedLabel> ReadFestivalSegs(std::istream& in, const std::string& name) {
   std::vector<TimedLabel> out;
   std::string line;
   int line_no = 0;
@@ -81,18 +98,17 @@ std::vector<TimedLabel> ReadFestivalSegs(const std::filesystem::path& path) {
     if (!(w >> end)) continue;
     TimedLabel l;
     if (!(w >> colour >> label) || !ParseNumber(end, l.end_s) || !std::isfinite(l.end_s)) {
-      ThrowFieldError(path.string(), "line " + std::to_string(line_no), "'end_time colour label'",
+      ThrowFieldError(name, "line " + std::to_string(line_no), "'end_time colour label'",
                       "'" + line.substr(0, 40) + "'");
     }
     if (l.end_s < previous_end)
-      ThrowFieldError(path.string(), "line " + std::to_string(line_no), "increasing end times",
-                      end);
+      ThrowFieldError(name, "line " + std::to_string(line_no), "increasing end times", end);
     l.start_s = previous_end;
     l.label = label;
     previous_end = l.end_s;
     out.push_back(l);
   }
-  if (!body) throw Error(path.string() + ": expected Festival's '#' line before the segments");
+  if (!body) throw Error(name + ": expected Festival's '#' line before the segments");
   return out;
 }
 

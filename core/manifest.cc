@@ -141,6 +141,10 @@ TakeManifest ReadManifest(const std::filesystem::path& path) {
   return WithJsonErrors(path, [&] { return ManifestFromJson(ReadJsonFile(path), path.string()); });
 }
 
+TakeManifest ParseManifest(std::string_view text, const std::string& name) {
+  return WithJsonErrors(name, [&] { return ManifestFromJson(ParseJson(text, name), name); });
+}
+
 void WriteManifest(const std::filesystem::path& path, const TakeManifest& m) {
   WriteJsonFile(path, ManifestToJson(m));
 }

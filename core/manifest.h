@@ -7,6 +7,7 @@
 #include <map>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -57,6 +58,8 @@ struct TakeManifest {
 nlohmann::json ManifestToJson(const TakeManifest& m);
 // Throws facemo::Error naming `source`, the field and what was expected.
 TakeManifest ManifestFromJson(const nlohmann::json& j, const std::string& source);
+// take.json's text in memory; `name` stands for the file in messages.
+TakeManifest ParseManifest(std::string_view text, const std::string& name);
 
 TakeManifest ReadManifest(const std::filesystem::path& path);
 void WriteManifest(const std::filesystem::path& path, const TakeManifest& m);  // atomic

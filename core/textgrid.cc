@@ -169,11 +169,20 @@ TextGrid ReadTextGrid(const std::filesystem::path& path) {
   if (!in) throw Error(path.string() + ": cannot open");
   std::ostringstream raw;
   raw << in.rdbuf();
-  Reader r(Tokenize(ToUtf8(raw.str())), path.string());
+  return ParseTextGrid(raw.str(), path.string());
+}
+
+TextGrid ReadTextGridBytes(std::span<const uint8_t> bytes, const std::string& name) {
+  return ParseTextGrid(std::string(reinterpret_cast<const char*>(bytes.data()), bytes.size()),
+                       name);
+}
+
+TextGrid ParseTextGrid(const std::string& text, const std::string& name) {
+  Reader r(Tokenize(ToUtf8(text)), name);
   if (r.String("File type = \"ooTextFile\"") != "ooTextFile")
-    throw Error(path.string() + ": expected a Praat text file (ooTextFile)");
+    throw Error(name + ": expected a Praat text file (ooTextFile)");
   if (r.String("Object class = \"TextGrid\"") != "TextGrid")
-    throw Error(path.string() + ": expected Object class \"TextGrid\"");
+    throw Error(name + ": expected Object class \"TextGrid\"");
   TextGrid g;
   g.xmin_s = r.Number("xmin");
   g.xmax_s = r.Number("xmax");
@@ -184,7 +193,7 @@ TextGrid ReadTextGrid(const std::filesystem::path& path) {
     TextGridTier t;
     const std::string cls = r.String("a tier class (\"IntervalTier\" or \"TextTier\")");
     if (cls != "IntervalTier" && cls != "TextTier")
-      throw Error(path.string() + ": tier " + std::to_string(k + 1) +
+      throw Error(name + ": tier " + std::to_string(k + 1) +
                   ": expected IntervalTier or TextTier, found " + cls);
     t.interval = cls == "IntervalTier";
     t.name = r.String("a tier name");
@@ -198,7 +207,7 @@ TextGrid ReadTextGrid(const std::filesystem::path& path) {
       l.end_s = t.interval ? r.Number("an interval's xmax") : l.start_s;
       l.label = r.String(t.interval ? "an interval's text" : "a point's mark");
       if (l.end_s < l.start_s)
-        throw Error(path.string() + ": tier '" + t.name + "' item " + std::to_string(i + 1) +
+        throw Error(name + ": tier '" + t.name + "' item " + std::to_string(i + 1) +
                     ": expected xmax >= xmin");
       t.items.push_back(l);
     }

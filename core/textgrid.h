@@ -3,7 +3,9 @@
 // UTF-16 with a byte-order mark), written in the long layout.
 #pragma once
 
+#include <cstdint>
 #include <filesystem>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -26,6 +28,9 @@ struct TextGrid {
 
 // Throws facemo::Error naming the file and what was expected where.
 TextGrid ReadTextGrid(const std::filesystem::path& path);
+// The same from bytes in memory, or from the text itself; `name` stands for the file in messages.
+TextGrid ReadTextGridBytes(std::span<const uint8_t> bytes, const std::string& name);
+TextGrid ParseTextGrid(const std::string& text, const std::string& name);
 void WriteTextGrid(const std::filesystem::path& path, const TextGrid& grid);  // atomic, UTF-8
 
 }  // namespace facemo

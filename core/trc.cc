@@ -9,6 +9,7 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/memory_input.h"
 #include "core/numbers.h"
 
 namespace facemo {
@@ -42,11 +43,21 @@ bool ParseInt(const std::string& text, int64_t& value) {
 }  // namespace
 
 MarkerTrajectories ReadTrc(const std::filesystem::path& path, const TrcReadOptions& options) {
-  const std::string name = path.string();
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error(name + ": cannot open");
+  if (!in) throw Error(path.string() + ": cannot open");
   std::error_code ec;
   const uintmax_t file_bytes = std::filesystem::file_size(path, ec);
+  return ReadTrc(in, file_bytes, path.string(), options);
+}
+
+MarkerTrajectories ReadTrcBytes(std::span<const uint8_t> bytes, const std::string& name,
+                                const TrcReadOptions& options) {
+  MemoryInput in(bytes);
+  return ReadTrc(in, bytes.size(), name, options);
+}
+
+MarkerTrajectories ReadTrc(std::istream& in, uintmax_t file_bytes, const std::string& name,
+                           const TrcReadOptions& options) {
   std::string line;
   int line_no = 0;
   auto next_line = [&](const char* what) {

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <span>
 
 #include "core/atomic_file.h"
 #include "core/cli.h"
@@ -102,16 +103,50 @@ AudioInfo ReadAudioInfo(const std::filesystem::path& path) {
   return a;
 }
 
-Audio ReadAudio(const std::filesystem::path& path) {
-  SF_INFO info;
-  SndFile f{OpenForRead(path, info)};
+namespace {
+
+// Bytes in memory as libsndfile's virtual file.
+struct MemoryFile {
+  std::span<const uint8_t> bytes;
+  sf_count_t position = 0;
+};
+SF_VIRTUAL_IO MemoryIo() {
+  SF_VIRTUAL_IO io{};
+  io.get_filelen = [](void* user) -> sf_count_t {
+    return static_cast<sf_count_t>(static_cast<MemoryFile*>(user)->bytes.size());
+  };
+  io.seek = [](sf_count_t offset, int whence, void* user) -> sf_count_t {
+    auto* m = static_cast<MemoryFile*>(user);
+    const sf_count_t size = static_cast<sf_count_t>(m->bytes.size());
+    const sf_count_t base = whence == SEEK_CUR ? m->position : whence == SEEK_END ? size : 0;
+    if (offset < -base || offset > size - base) return -1;
+    m->position = base + offset;
+    return m->position;
+  };
+  io.read = [](void* out, sf_count_t count, void* user) -> sf_count_t {
+    auto* m = static_cast<MemoryFile*>(user);
+    const sf_count_t size = static_cast<sf_count_t>(m->bytes.size());
+    const sf_count_t n =
+        std::clamp<sf_count_t>(size - m->position, 0, std::max<sf_count_t>(count, 0));
+    if (n > 0) std::memcpy(out, m->bytes.data() + m->position, static_cast<size_t>(n));
+    m->position += n;
+    return n;
+  };
+  io.write = [](const void*, sf_count_t, void*) -> sf_count_t { return 0; };
+  io.tell = [](void* user) -> sf_count_t { return static_cast<MemoryFile*>(user)->position; };
+  return io;
+}
+
+// The samples of an open file, `name` standing for it in messages.
+Audio ReadOpened(SNDFILE* handle, const SF_INFO& info, const std::string& name) {
+  SndFile f{handle};
   Audio a;
   a.sample_rate_hz = info.samplerate;
   a.channels = info.channels;
   a.encoding = EncodingOf(info.format).value_or(SampleEncoding::kFloat32);
   a.bext = ReadBext(f.handle);
   if (info.channels <= 0 || info.channels > 1024) {
-    ThrowFieldError(path.string(), "channels", "1..1024", std::to_string(info.channels));
+    ThrowFieldError(name, "channels", "1..1024", std::to_string(info.channels));
   }
   // The header's frame count is not trusted for the allocation: samples are appended chunk by
   // chunk as they decode, so memory is bounded by what the file really holds.
@@ -119,8 +154,10 @@ Audio ReadAudio(const std::filesystem::path& path) {
   const size_t ch = static_cast<size_t>(info.channels);
   constexpr sf_count_t kChunk = 65536;
   const bool integer_pcm = a.encoding != SampleEncoding::kFloat32;
-  std::vector<int> ibuf(integer_pcm ? kChunk * ch : 0);
-  std::vector<float> fbuf(integer_pcm ? 0 : kChunk * ch);
+  // Buffers no larger than the header's count (a short file does not pay for a long chunk).
+  const size_t chunk_values = static_cast<size_t>(std::clamp<int64_t>(frames, 0, kChunk)) * ch;
+  std::vector<int> ibuf(integer_pcm ? chunk_values : 0);
+  std::vector<float> fbuf(integer_pcm ? 0 : chunk_values);
   int64_t got = 0;
   size_t nonfinite = 0, first_nonfinite = 0;
   while (got < frames) {
@@ -147,15 +184,32 @@ Audio ReadAudio(const std::filesystem::path& path) {
     got += n;
   }
   if (nonfinite > 0) {
-    LogWarning(path.string() + ": " + std::to_string(nonfinite) +
+    LogWarning(name + ": " + std::to_string(nonfinite) +
                " non-finite (NaN or infinite) samples read as silence, the first in frame " +
                std::to_string(first_nonfinite));
   }
   if (got < frames) {
-    throw Error(path.string() + ": audio data: expected " + std::to_string(frames) +
+    throw Error(name + ": audio data: expected " + std::to_string(frames) +
                 " sample frames, read " + std::to_string(got) + " (file truncated?)");
   }
   return a;
+}
+
+}  // namespace
+
+Audio ReadAudio(const std::filesystem::path& path) {
+  SF_INFO info;
+  return ReadOpened(OpenForRead(path, info), info, path.string());
+}
+
+Audio ReadAudioBytes(std::span<const uint8_t> bytes, const std::string& name) {
+  SF_INFO info;
+  std::memset(&info, 0, sizeof info);
+  MemoryFile file{bytes, 0};
+  SF_VIRTUAL_IO io = MemoryIo();
+  SNDFILE* handle = sf_open_virtual(&io, SFM_READ, &info, &file);
+  if (handle == nullptr) throw Error(name + ": cannot read audio: " + sf_strerror(nullptr));
+  return ReadOpened(handle, info, name);
 }
 
 void WriteWav(const std::filesystem::path& path, const Audio& audio) {

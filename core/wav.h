@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -53,6 +54,8 @@ struct AudioInfo {
 
 // Any file libsndfile opens (WAV, BWF, FLAC, AIFF, ...). Throws facemo::Error naming the file.
 Audio ReadAudio(const std::filesystem::path& path);
+// The same from bytes in memory (libsndfile's virtual I/O); `name` stands for the file.
+Audio ReadAudioBytes(std::span<const uint8_t> bytes, const std::string& name);
 AudioInfo ReadAudioInfo(const std::filesystem::path& path);
 
 // WAV (with a bext chunk when audio.bext is set), written atomically.

@@ -44,8 +44,10 @@ void KnownPhones(const learn::LipTake& take, const KeyShapes& keys, UnseenPolicy
 
 const char* MethodName(Method m) {
   switch (m) {
-    case Method::kLearned:
-      return "learned";
+    case Method::kDeng2006:
+      return "deng2006";
+    case Method::kTrajectory:
+      return "trajectory";
     case Method::kLinear:
       return "linear";
     case Method::kCosine:
@@ -90,8 +92,18 @@ learn::LipTake Slice(const learn::LipTake& take, double t0, double t1) {
 }
 
 Eigen::MatrixXd SynthesizeTake(Method method, const learn::LipTake& take, const KeyShapes& keys,
-                               const learn::CoarticulationModel* coart, const DominanceModel* dom,
-                               learn::SynthesisStats* stats, UnseenPolicy unseen) {
+                               const TrainedModels& models, learn::SynthesisStats* stats,
+                               UnseenPolicy unseen) {
+  const learn::CoarticulationModel* coart = models.deng2006;
+  const DominanceModel* dom = models.dominance;
+  if (method == Method::kTrajectory) {
+    // Its own targets, every phone of the take (unseen ones back off through their classes).
+    if (models.trajectory == nullptr) throw Error("evaluation: no trajectory model");
+    std::vector<double> times(static_cast<size_t>(take.frames.cols()));
+    for (size_t f = 0; f < times.size(); ++f) times[f] = static_cast<double>(f) / take.rate_hz;
+    return models.trajectory->Synthesize(take.phones, times);
+  }
+  if (method == Method::kDominance && dom == nullptr) throw Error("evaluation: no dominance model");
   std::vector<TimedLabel> phones;
   std::vector<Eigen::VectorXd> shapes;
   KnownPhones(take, keys, unseen, &phones, &shapes);
@@ -100,7 +112,7 @@ Eigen::MatrixXd SynthesizeTake(Method method, const learn::LipTake& take, const 
   if (phones.empty()) return out;
   std::vector<double> mid;
   for (const auto& p : phones) mid.push_back(Middle(p));
-  if (method == Method::kLearned) {
+  if (method == Method::kDeng2006) {
     if (coart == nullptr) throw Error("evaluation: no learned model");
     std::vector<Eigen::VectorXd> offsets;
     for (const auto& s : shapes) offsets.push_back(s - coart->pca.mean);
@@ -215,7 +227,7 @@ double TrainError(const std::vector<learn::LipTake>& train, const KeyShapes& key
                   const DominanceModel& m) {
   double sq = 0, n = 0;
   for (const auto& t : train) {
-    const Score s = ScoreTake(t, SynthesizeTake(Method::kDominance, t, keys, nullptr, &m));
+    const Score s = ScoreTake(t, SynthesizeTake(Method::kDominance, t, keys, {.dominance = &m}));
     sq += s.rmse_mm * s.rmse_mm * s.frames;
     n += s.frames;
   }
@@ -251,6 +263,56 @@ DominanceModel FitDominance(const std::vector<learn::LipTake>& train, const KeyS
   return best;
 }
 
+Method SelectLearnedModel(const std::vector<learn::LipTake>& train,
+                          const learn::CoartOptions& options, int min_diphone, int min_triphone,
+                          SettingResult* r) {
+  // Folds over the train takes only.
+  std::vector<std::pair<std::vector<learn::LipTake>, std::vector<learn::LipTake>>> folds;
+  if (train.size() >= 2) {
+    const size_t k = std::min<size_t>(5, train.size());
+    for (size_t fold = 0; fold < k; ++fold) {
+      std::vector<learn::LipTake> tr, te;
+      for (size_t i = 0; i < train.size(); ++i) (i % k == fold ? te : tr).push_back(train[i]);
+      folds.emplace_back(std::move(tr), std::move(te));
+    }
+    r->selection_folds = std::to_string(k) + " folds by take over the " +
+                         std::to_string(train.size()) + " train takes";
+  } else {
+    const auto& t = train.front();
+    if (t.phones.size() < 8) return Method::kDeng2006;
+    const double mid = t.phones[t.phones.size() / 2].start_s;
+    folds.push_back({{Slice(t, 0, mid)}, {Slice(t, mid, 1e9)}});
+    folds.push_back({{Slice(t, mid, 1e9)}, {Slice(t, 0, mid)}});
+    r->selection_folds = "2 folds by time over the one train take (its halves)";
+  }
+  std::map<Method, std::pair<double, double>> sq;  // method -> (squared error, frames)
+  for (const auto& [tr, te] : folds) {
+    const KeyShapes keys = PhoneMiddleKeyShapes(tr);
+    learn::CoarticulationModel coart = learn::LearnCoarticulation(tr, options);
+    coart.min_instances_diphone = min_diphone;
+    coart.min_instances_triphone = min_triphone;
+    const learn::TrajectoryModel trajectory =
+        learn::LearnTrajectoryModel(tr, learn::TrajectoryOptions{});
+    const TrainedModels models{&coart, &trajectory, nullptr};
+    for (const auto& t : te) {
+      for (Method m : {Method::kDeng2006, Method::kTrajectory}) {
+        const Score s = ScoreTake(t, SynthesizeTake(m, t, keys, models));
+        sq[m].first += s.rmse_mm * s.rmse_mm * s.frames;
+        sq[m].second += s.frames;
+      }
+    }
+  }
+  Method best = Method::kDeng2006;
+  double best_rmse = 1e300;
+  for (const auto& [m, e] : sq) {
+    const double rmse = e.second > 0 ? std::sqrt(e.first / e.second) : 1e300;
+    r->selection_rmse_mm[MethodName(m)] = rmse;
+    if (rmse < best_rmse) best_rmse = rmse, best = m;
+  }
+  r->learned = MethodName(best);
+  return best;
+}
+
 SettingResult Evaluate(const std::string& name, const std::vector<learn::LipTake>& train,
                        const std::vector<learn::LipTake>& test, const learn::CoartOptions& options,
                        int min_diphone, int min_triphone, UnseenPolicy unseen_policy) {
@@ -261,7 +323,11 @@ SettingResult Evaluate(const std::string& name, const std::vector<learn::LipTake
   learn::CoarticulationModel coart = learn::LearnCoarticulation(train, options);
   coart.min_instances_diphone = min_diphone;
   coart.min_instances_triphone = min_triphone;
+  const learn::TrajectoryModel trajectory =
+      learn::LearnTrajectoryModel(train, learn::TrajectoryOptions{});
   r.dominance = FitDominance(train, keys);
+  const Method learned = SelectLearnedModel(train, options, min_diphone, min_triphone, &r);
+  const TrainedModels models{&coart, &trajectory, &r.dominance};
   const UnseenPolicy policy = unseen_policy;
   int unseen = 0;
   for (const auto& t : test)
@@ -281,10 +347,11 @@ SettingResult Evaluate(const std::string& name, const std::vector<learn::LipTake
   };
   std::map<std::string, Acc> acc;
   for (const auto& t : test) {
-    for (Method m : {Method::kLearned, Method::kLinear, Method::kCosine, Method::kDominance}) {
+    for (Method m : {Method::kDeng2006, Method::kTrajectory, Method::kLinear, Method::kCosine,
+                     Method::kDominance}) {
       learn::SynthesisStats st;
-      const Eigen::MatrixXd y = SynthesizeTake(m, t, keys, &coart, &r.dominance, &st, policy);
-      if (m == Method::kLearned) {
+      const Eigen::MatrixXd y = SynthesizeTake(m, t, keys, models, &st, policy);
+      if (m == Method::kDeng2006) {
         r.learned_stats.triphones += st.triphones;
         r.learned_stats.diphones += st.diphones;
         r.learned_stats.cosine += st.cosine;
@@ -318,10 +385,12 @@ SettingResult Evaluate(const std::string& name, const std::vector<learn::LipTake
     s.worst_phones = a.phones;
     r.scores[method] = s;
   }
+  r.scores["learned"] = r.scores.at(MethodName(learned));
+  r.curves["learned"] = r.curves.at(MethodName(learned));
   if (r.learned_stats.diphones + r.learned_stats.triphones == 0)
     r.notes.push_back(
-        "no learned diphone or triphone model applied to the test phones: the "
-        "learned method fell back to cosine joins throughout");
+        "no learned diphone or triphone model applied to the test phones: deng2006 fell back "
+        "to cosine joins throughout");
   return r;
 }
 

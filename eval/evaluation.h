@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "learn/coarticulation.h"
+#include "learn/trajectory.h"
 
 namespace facemo::eval {
 
@@ -34,16 +35,24 @@ struct DominanceModel {
 // position RMSE over the train takes' own spans.
 DominanceModel FitDominance(const std::vector<learn::LipTake>& train, const KeyShapes& keys);
 
-enum class Method { kLearned, kLinear, kCosine, kDominance };
+// kDeng2006: the paper's diphone/triphone weight curves over the key shapes (Algorithm 1);
+// kTrajectory: the context-dependent trajectory model (learn/trajectory.h), which learns its own
+// targets and ignores the key shapes; the rest are the baselines.
+enum class Method { kDeng2006, kTrajectory, kLinear, kCosine, kDominance };
 // A test phone whose label no training phone had: left out of the key sequence (the methods
 // interpolate across it), or given the mean of the key shapes, or the pause's ("sp"/"sil").
 enum class UnseenPolicy { kSkip, kMeanKey, kPauseKey };
 const char* MethodName(Method m);
 
 // Trajectories (rows of the take's frames) of `take`'s phones at its frame times.
+// The trained models a method may need (those it does not need may be null).
+struct TrainedModels {
+  const learn::CoarticulationModel* deng2006 = nullptr;
+  const learn::TrajectoryModel* trajectory = nullptr;
+  const DominanceModel* dominance = nullptr;
+};
 Eigen::MatrixXd SynthesizeTake(Method method, const learn::LipTake& take, const KeyShapes& keys,
-                               const learn::CoarticulationModel* coart, const DominanceModel* dom,
-                               learn::SynthesisStats* stats = nullptr,
+                               const TrainedModels& models, learn::SynthesisStats* stats = nullptr,
                                UnseenPolicy unseen = UnseenPolicy::kSkip);
 
 struct Score {
@@ -60,7 +69,12 @@ Score ScoreTake(const learn::LipTake& truth, const Eigen::MatrixXd& synthesized)
 struct SettingResult {
   std::string name, description;
   std::vector<std::string> sensors;
-  std::map<std::string, Score> scores;  // by method name
+  std::map<std::string, Score> scores;  // by method name; "learned" = the selected model's
+  // The learned model chosen by cross-validation on the train takes only (never the test):
+  // its method name, and each candidate's pooled held-out position RMSE (mm).
+  std::string learned;
+  std::map<std::string, double> selection_rmse_mm;
+  std::string selection_folds;          // how the train takes were split
   learn::SynthesisStats learned_stats;  // triphone / diphone / cosine joins of the learned model
   DominanceModel dominance;
   std::vector<std::string> notes;
@@ -68,6 +82,13 @@ struct SettingResult {
   learn::LipTake test;
   std::map<std::string, Eigen::MatrixXd> curves;
 };
+
+// The learned model of a setting: deng2006 or trajectory, whichever has the lower position RMSE
+// when cross-validated over the train takes (k folds by take, up to 5; a single take is split in
+// two halves by time). Fills r's learned, selection_rmse_mm and selection_folds.
+Method SelectLearnedModel(const std::vector<learn::LipTake>& train,
+                          const learn::CoartOptions& options, int min_diphone, int min_triphone,
+                          SettingResult* r);
 
 // Learns on `train`, scores on each of `test` (scores pooled over the test takes).
 SettingResult Evaluate(const std::string& name, const std::vector<learn::LipTake>& train,

@@ -1,6 +1,7 @@
 # learn: the models of the paper (README.md). One executable, facemo-learn, with a subcommand per
 # model.
 facemo_add_library(learn
-  SOURCES coarticulation.cc em_pca.cc expression_space.cc key_visemes.cc model_json.cc nnls.cc rbf.cc
+  SOURCES coarticulation.cc em_pca.cc expression_space.cc key_visemes.cc lip_take.cc model_json.cc
+    nnls.cc rbf.cc trajectory.cc
   DEPS facemo::core)
 facemo_add_executable(learn SOURCES tools/learn_main.cc DEPS facemo::learn)

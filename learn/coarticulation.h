@@ -11,35 +11,16 @@
 #include <Eigen/Core>
 #include <filesystem>
 #include <map>
+#include <nlohmann/json_fwd.hpp>
 #include <string>
 #include <vector>
 
 #include "core/labels.h"
 #include "core/take.h"
 #include "learn/em_pca.h"
+#include "learn/lip_take.h"
 
 namespace facemo::learn {
-
-// The lip markers of one take, with its phones.
-struct LipTake {
-  std::string name;
-  std::string sentence;
-  std::string expression;
-  double rate_hz = 0.0;
-  Eigen::MatrixXd frames;          // (3 x markers) x frames, mm, head frame
-  std::vector<bool> valid;         // every lip marker has a position in that frame
-  std::vector<TimedLabel> phones;  // ARPAbet and "sil", in take time (frame k at k / rate_hz)
-};
-
-// The paper's ten lip-area markers in the performer's layout (docs/performer.md).
-std::vector<std::string> DefaultLipMarkers();
-
-// Reads a preprocessed take folder: take.c3d and its "phones" attachment (facemo-align's
-// phones.lab). Throws facemo::Error naming the take and what is missing.
-LipTake ReadLipTake(const std::filesystem::path& take, const std::vector<std::string>& markers);
-// The same from a take already read from `folder` (its phones file is read from there).
-LipTake LipTakeFromTake(const Take& take, const std::filesystem::path& folder,
-                        const std::vector<std::string>& markers);
 
 struct CoartOptions {
   int dimensions = 5;
@@ -113,6 +94,8 @@ class CoarticulationModel {
 
   void Write(const std::filesystem::path& path) const;  // JSON, atomic
   static CoarticulationModel Read(const std::filesystem::path& path);
+  // The same from JSON already parsed; `source` names the file in messages.
+  static CoarticulationModel FromJson(const nlohmann::json& j, const std::string& source);
 };
 
 CoarticulationModel LearnCoarticulation(const std::vector<LipTake>& neutral_takes,

@@ -308,8 +308,12 @@ void ExpressionSpace::Write(const std::filesystem::path& path) const {
 }
 
 ExpressionSpace ExpressionSpace::Read(const std::filesystem::path& path) {
+  return FromJson(ReadJsonFile(path), path.string());
+}
+
+ExpressionSpace ExpressionSpace::FromJson(const nlohmann::json& j, const std::string& source) {
+  const std::filesystem::path path = source;
   return WithJsonErrors(path, [&] {
-    const auto j = ReadJsonFile(path);
     JsonFields f(j, path.string());
     f.CheckVersion("facemo-expression-space", 1);
     return WithContext(path.string(), [&] {

@@ -9,6 +9,7 @@
 #include <Eigen/Core>
 #include <filesystem>
 #include <map>
+#include <nlohmann/json_fwd.hpp>
 #include <string>
 #include <vector>
 
@@ -75,6 +76,8 @@ class ExpressionSpace {
 
   void Write(const std::filesystem::path& path) const;  // JSON, atomic
   static ExpressionSpace Read(const std::filesystem::path& path);
+  // The same from JSON already parsed; `source` names the file in messages.
+  static ExpressionSpace FromJson(const nlohmann::json& j, const std::string& source);
 };
 
 struct ExpressionOptions {

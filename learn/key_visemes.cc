@@ -122,8 +122,12 @@ void KeyVisemes::Write(const std::filesystem::path& path) const {
 }
 
 KeyVisemes KeyVisemes::Read(const std::filesystem::path& path) {
+  return FromJson(ReadJsonFile(path), path.string());
+}
+
+KeyVisemes KeyVisemes::FromJson(const nlohmann::json& j, const std::string& source) {
+  const std::filesystem::path path = source;
   return WithJsonErrors(path, [&] {
-    const auto j = ReadJsonFile(path);
     JsonFields f(j, path.string());
     f.CheckVersion("facemo-key-visemes", 1);
     KeyVisemes kv;

@@ -8,6 +8,7 @@
 #include <Eigen/Core>
 #include <filesystem>
 #include <map>
+#include <nlohmann/json_fwd.hpp>
 #include <string>
 #include <vector>
 
@@ -45,6 +46,8 @@ struct KeyVisemes {
   const KeyViseme* ForPhone(const std::string& phone) const;
   void Write(const std::filesystem::path& path) const;  // JSON, atomic
   static KeyVisemes Read(const std::filesystem::path& path);
+  // The same from JSON already parsed; `source` names the file in messages.
+  static KeyVisemes FromJson(const nlohmann::json& j, const std::string& source);
 };
 
 // takes: neutral takes with every marker (ReadFaceTake with nothing excluded).

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -124,9 +125,11 @@ Eigen::VectorXd RbfModel::PredictMarkers(const Eigen::VectorXd& markers_mm) cons
 
 namespace {
 
-PairsData ReadPairsUnchecked(const std::filesystem::path& folder) {
+// `weights` gives weights.csv's stream once pairs.json has been checked (so that its errors come
+// first, as a user fixes them in that order).
+PairsData PairsUnchecked(const nlohmann::json& j, const std::function<std::istream&()>& weights,
+                         const std::filesystem::path& folder) {
   const auto path = folder / "pairs.json";
-  const auto j = ReadJsonFile(path);
   JsonFields f(j, path.string());
   f.CheckVersion("facemo-pairs", 1);
   PairsData p;
@@ -160,8 +163,7 @@ PairsData ReadPairsUnchecked(const std::filesystem::path& folder) {
   }
   // weights.csv: pair_id,image,<blendshape>...
   const auto csv = folder / "weights.csv";
-  std::ifstream in(csv);
-  if (!in) throw Error(csv.string() + ": cannot open the artist's weights");
+  std::istream& in = weights();
   std::string line;
   std::getline(in, line);
   std::vector<std::string> header;
@@ -221,7 +223,22 @@ PairsData ReadPairsUnchecked(const std::filesystem::path& folder) {
 }  // namespace
 
 PairsData ReadPairs(const std::filesystem::path& folder) {
-  return WithJsonErrors(folder / "pairs.json", [&] { return ReadPairsUnchecked(folder); });
+  const auto j = ReadJsonFile(folder / "pairs.json");
+  std::ifstream in;
+  auto open = [&]() -> std::istream& {
+    const auto csv = folder / "weights.csv";
+    in.open(csv, std::ios::binary);
+    if (!in) throw Error(csv.string() + ": cannot open the artist's weights");
+    return in;
+  };
+  return WithJsonErrors(folder / "pairs.json", [&] { return PairsUnchecked(j, open, folder); });
+}
+
+PairsData ReadPairs(const nlohmann::json& pairs_json, std::istream& weights_csv,
+                    const std::filesystem::path& folder) {
+  auto given = [&]() -> std::istream& { return weights_csv; };
+  return WithJsonErrors(folder / "pairs.json",
+                        [&] { return PairsUnchecked(pairs_json, given, folder); });
 }
 
 void RbfModel::Write(const std::filesystem::path& path) const {
@@ -258,8 +275,12 @@ void RbfModel::Write(const std::filesystem::path& path) const {
 }
 
 RbfModel RbfModel::Read(const std::filesystem::path& path) {
+  return FromJson(ReadJsonFile(path), path.string());
+}
+
+RbfModel RbfModel::FromJson(const nlohmann::json& j, const std::string& source) {
+  const std::filesystem::path path = source;
   return WithJsonErrors(path, [&] {
-    const auto j = ReadJsonFile(path);
     JsonFields f(j, path.string());
     f.CheckVersion("facemo-rbf-model", 1);
     return WithContext(path.string(), [&] {

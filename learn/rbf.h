@@ -8,6 +8,8 @@
 
 #include <Eigen/Core>
 #include <filesystem>
+#include <istream>
+#include <nlohmann/json_fwd.hpp>
 #include <string>
 #include <vector>
 
@@ -42,6 +44,8 @@ struct RbfModel {
 
   void Write(const std::filesystem::path& path) const;
   static RbfModel Read(const std::filesystem::path& path);
+  // The same from JSON already parsed; `source` names the file in messages.
+  static RbfModel FromJson(const nlohmann::json& j, const std::string& source);
 };
 
 // inputs: k x n PCA coefficients; outputs: n x m weights in [0, 1].
@@ -57,5 +61,8 @@ struct PairsData {
   Eigen::MatrixXd outputs;  // n x m
 };
 PairsData ReadPairs(const std::filesystem::path& folder);
+// The same from pairs.json already parsed and weights.csv as a stream (`folder` names them).
+PairsData ReadPairs(const nlohmann::json& pairs_json, std::istream& weights_csv,
+                    const std::filesystem::path& folder);
 
 }  // namespace facemo::learn

@@ -104,8 +104,12 @@ void BoundaryCorrections::Write(const std::filesystem::path& path,
 }
 
 BoundaryCorrections BoundaryCorrections::Read(const std::filesystem::path& path) {
-  std::ifstream in(path);
+  std::ifstream in(path, std::ios::binary);
   if (!in) throw Error(path.string() + ": cannot open the boundary corrections");
+  return Read(in, path);
+}
+
+BoundaryCorrections BoundaryCorrections::Read(std::istream& in, const std::filesystem::path& path) {
   BoundaryCorrections c;
   std::string line;
   size_t line_no = 0;

@@ -8,6 +8,7 @@
 #pragma once
 
 #include <filesystem>
+#include <istream>
 #include <map>
 #include <string>
 #include <vector>
@@ -23,6 +24,8 @@ class BoundaryCorrections {
                                    double shrinkage = 5.0);
   // Throws facemo::Error naming the file, the line and what was expected.
   static BoundaryCorrections Read(const std::filesystem::path& path);
+  // The same from a stream (the file's bytes in memory); `path` names it in messages.
+  static BoundaryCorrections Read(std::istream& in, const std::filesystem::path& path);
   void Write(const std::filesystem::path& path, const std::string& provenance) const;  // atomic
   // The table shipped with facemo, learned on the synthetic performer's Festival (kal_diphone)
   // speech: for the performer's takes only. On real speech it makes boundaries worse (measured in

@@ -39,7 +39,11 @@ Lexicon Lexicon::Read(const std::filesystem::path& path) {
   if (!in) throw Error(path.string() + ": cannot open the pronunciation dictionary");
   std::ostringstream buffer;
   buffer << in.rdbuf();
-  auto text = std::make_shared<std::string>(buffer.str());
+  return Parse(buffer.str(), path);
+}
+
+Lexicon Lexicon::Parse(std::string text_in, const std::filesystem::path& path) {
+  auto text = std::make_shared<std::string>(std::move(text_in));
   Lexicon lex;
   lex.source_ = path;
   std::string& t = *text;

@@ -22,6 +22,8 @@ class Lexicon {
   // not parsed: a line's phones are checked when its word is looked up, and a bad entry then
   // throws facemo::Error naming the file and the line.
   static Lexicon Read(const std::filesystem::path& path);
+  // The same from the dictionary's text; `path` names it in messages.
+  static Lexicon Parse(std::string text, const std::filesystem::path& path);
   // pocketsphinx's en-us dictionary (/usr/share/pocketsphinx/model/en-us/cmudict-en-us.dict).
   static std::filesystem::path DefaultPath();
 

@@ -11,8 +11,12 @@
 namespace facemo::synth {
 
 MarkerVertices ReadMarkerVertices(const std::filesystem::path& path) {
+  return MarkerVerticesFromJson(ReadJsonFile(path), path.string());
+}
+
+MarkerVertices MarkerVerticesFromJson(const nlohmann::json& j, const std::string& source) {
+  const std::filesystem::path path = source;
   return WithJsonErrors(path, [&] {
-    const nlohmann::json j = ReadJsonFile(path);
     const JsonFields f(j, path.string());
     if (f.String("format") != "facemo-marker-vertices")
       f.Fail("format", "\"facemo-marker-vertices\"");

@@ -8,6 +8,7 @@
 #include <Eigen/Core>
 #include <filesystem>
 #include <map>
+#include <nlohmann/json_fwd.hpp>
 #include <string>
 #include <vector>
 
@@ -22,6 +23,8 @@ struct MarkerVertices {
   std::vector<std::string> targets;     // the targets to fit; empty: every target of the mesh
 };
 MarkerVertices ReadMarkerVertices(const std::filesystem::path& path);
+// The same from JSON already parsed; `source` names the file in messages.
+MarkerVertices MarkerVerticesFromJson(const nlohmann::json& j, const std::string& source);
 
 struct FitOptions {
   double ridge = 1e-5;  // relative to the mean squared column norm of the basis

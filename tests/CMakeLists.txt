@@ -1,4 +1,7 @@
-# Test support shared by every module's tests, then one test binary per module.
+# Test support shared by every module's tests, then the test binaries of each module. The label
+# `sanitize` marks the tests of code that reads untrusted bytes or talks to peers and devices (core
+# readers, the glTF reader, the model readers, drivers, capture, USB): CI runs those again under
+# ASan + UBSan (docs/testing.md); ./facemo sanitize runs everything so.
 add_library(facemo_testing STATIC support/testing.cc)
 add_library(facemo::testing ALIAS facemo_testing)
 target_include_directories(facemo_testing PUBLIC ${CMAKE_SOURCE_DIR})
@@ -12,15 +15,15 @@ facemo_add_test(core
     core/c3d_test.cc core/trc_test.cc core/wav_test.cc core/take_test.cc core/timecode_test.cc
     core/cli_test.cc core/atomic_file_test.cc core/textgrid_test.cc core/labels_test.cc
     core/phonesets_test.cc
-
-  DEPS facemo::core)
+  DEPS facemo::core
+  LABELS sanitize)
 add_dependencies(test_core facemo-info)
 
 # One synthetic session shared by the performer tests, made once per ctest run.
 set(FACEMO_TEST_SESSION ${CMAKE_BINARY_DIR}/test-data/performer-session)
 add_test(NAME performer_session_setup
          COMMAND sh -c "rm -rf '${FACEMO_TEST_SESSION}' && '$<TARGET_FILE:facemo-fixture>' --quiet --out '${FACEMO_TEST_SESSION}' --sentences 2 --seed 11")
-set_tests_properties(performer_session_setup PROPERTIES FIXTURES_SETUP performer_session)
+set_tests_properties(performer_session_setup PROPERTIES FIXTURES_SETUP performer_session TIMEOUT 300)
 facemo_add_test(fixtures
   SOURCES fixtures/performer_test.cc fixtures/import_test.cc
   DEPS facemo::fixtures
@@ -34,7 +37,7 @@ set(FACEMO_ALIGN_HELDOUT ${CMAKE_BINARY_DIR}/test-data/align-heldout)
 add_test(NAME align_heldout_setup
          COMMAND sh -c "rm -rf '${FACEMO_ALIGN_HELDOUT}' && '$<TARGET_FILE:facemo-fixture>' --quiet --out '${FACEMO_ALIGN_HELDOUT}' --sentences 8 --first-sentence 50 --seed 13 --no-video")
 # A second setup test of the same fixture (gtest_discover_tests takes one fixture name per test).
-set_tests_properties(align_heldout_setup PROPERTIES FIXTURES_SETUP performer_session)
+set_tests_properties(align_heldout_setup PROPERTIES FIXTURES_SETUP performer_session TIMEOUT 300)
 
 facemo_add_test(preprocess
   SOURCES preprocess/sync_test.cc preprocess/normalize_test.cc preprocess/clean_test.cc
@@ -50,16 +53,28 @@ add_dependencies(test_preprocess facemo-sync facemo-normalize facemo-clean facem
 set(FACEMO_LEARN_SESSION ${CMAKE_BINARY_DIR}/test-data/learn-session)
 add_test(NAME learn_session_setup
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/learn/make_session.sh ${CMAKE_BINARY_DIR}/bin ${FACEMO_LEARN_SESSION})
-set_tests_properties(learn_session_setup PROPERTIES FIXTURES_SETUP learn_session)
+set_tests_properties(learn_session_setup PROPERTIES FIXTURES_SETUP learn_session TIMEOUT 600)
 facemo_add_test(learn
   SOURCES learn/learn_test.cc
   DEPS facemo::learn facemo::fixtures
+  LABELS sanitize)
+facemo_add_test(learn_session
+  SOURCES learn/learn_session_test.cc
+  DEPS facemo::learn facemo::fixtures
   PROPERTIES FIXTURES_REQUIRED learn_session)
-target_compile_definitions(test_learn PRIVATE FACEMO_LEARN_SESSION="${FACEMO_LEARN_SESSION}")
-add_dependencies(test_learn facemo-learn facemo-fixture facemo-clean facemo-normalize facemo-align)
+target_compile_definitions(test_learn_session PRIVATE FACEMO_LEARN_SESSION="${FACEMO_LEARN_SESSION}")
+add_dependencies(test_learn_session facemo-learn facemo-fixture facemo-clean facemo-normalize
+  facemo-align)
+
+# The face: the glTF reader and writer, the morph-target fit, the preview (no session needed).
+facemo_add_test(face
+  SOURCES synth/face_test.cc
+  DEPS facemo::synth facemo::fixtures
+  LABELS sanitize)
+target_compile_definitions(test_face PRIVATE FACEMO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 facemo_add_test(synth
-  SOURCES synth/synth_test.cc synth/face_test.cc
+  SOURCES synth/synth_test.cc
   DEPS facemo::synth facemo::fixtures
   PROPERTIES FIXTURES_REQUIRED learn_session)
 target_compile_definitions(test_synth PRIVATE FACEMO_LEARN_SESSION="${FACEMO_LEARN_SESSION}"
@@ -68,14 +83,16 @@ add_dependencies(test_synth facemo-synth facemo-learn facemo-align)
 
 facemo_add_test(capture
   SOURCES capture/capture_test.cc
-  DEPS facemo::capture)
+  DEPS facemo::capture
+  LABELS sanitize)
 target_compile_definitions(test_capture PRIVATE FACEMO_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
   FACEMO_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
 add_dependencies(test_capture facemo-rig facemo-capture)
 
 facemo_add_test(capture_faults
   SOURCES capture/capture_faults_test.cc
-  DEPS facemo::capture)
+  DEPS facemo::capture
+  LABELS sanitize)
 target_compile_definitions(test_capture_faults PRIVATE FACEMO_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
   FACEMO_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
 add_dependencies(test_capture_faults facemo-rig facemo-capture)
@@ -92,7 +109,8 @@ if(UMOCKDEV_FOUND AND UMOCKDEV_WRAPPER)
     FACEMO_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
   add_dependencies(test_usb facemo-capture)
   add_test(NAME usb_devices_under_umockdev COMMAND ${UMOCKDEV_WRAPPER} $<TARGET_FILE:test_usb>)
-  set_tests_properties(usb_devices_under_umockdev PROPERTIES TIMEOUT 120)
+  set_tests_properties(usb_devices_under_umockdev PROPERTIES TIMEOUT 120 LABELS sanitize)
+  set_property(GLOBAL APPEND PROPERTY FACEMO_SANITIZE_TESTS test_usb)
   if(FACEMO_SANITIZE)
     # umockdev's preload library comes before the ASan runtime: allow that order.
     set_tests_properties(usb_devices_under_umockdev PROPERTIES
@@ -116,3 +134,7 @@ target_compile_definitions(test_robustness PRIVATE FACEMO_SOURCE_DIR="${CMAKE_SO
 add_dependencies(test_robustness facemo-info facemo-clean facemo-normalize facemo-import facemo-sync
   facemo-align facemo-synth facemo-learn facemo-capture facemo-eval facemo-pairs facemo-rig
   facemo-fixture)
+
+# Everything the `sanitize` tests need, built by `./facemo sanitize --subset` (CI).
+get_property(sanitize_tests GLOBAL PROPERTY FACEMO_SANITIZE_TESTS)
+add_custom_target(facemo_sanitize_tests DEPENDS ${sanitize_tests})

@@ -38,13 +38,13 @@ TEST(Baselines, LinearAndCosineReproduceTheirOwnTrajectoriesExactly) {
   const KeyShapes keys = PhoneMiddleKeyShapes({lin});
   ASSERT_EQ(keys.size(), 2u);
   EXPECT_NEAR(keys.at("B")(1), 10.0, 1e-12);
-  const Score a = ScoreTake(lin, SynthesizeTake(Method::kLinear, lin, keys, nullptr, nullptr));
+  const Score a = ScoreTake(lin, SynthesizeTake(Method::kLinear, lin, keys, {}));
   EXPECT_LT(a.rmse_mm, 1e-9);
   EXPECT_GT(a.correlation, 0.999999);
-  const Score b = ScoreTake(cos, SynthesizeTake(Method::kCosine, cos, keys, nullptr, nullptr));
+  const Score b = ScoreTake(cos, SynthesizeTake(Method::kCosine, cos, keys, {}));
   EXPECT_LT(b.rmse_mm, 1e-9);
   // Linear on the cosine trajectory: the known gap between the two curves.
-  const Score c = ScoreTake(cos, SynthesizeTake(Method::kLinear, cos, keys, nullptr, nullptr));
+  const Score c = ScoreTake(cos, SynthesizeTake(Method::kLinear, cos, keys, {}));
   double sq = 0;
   int n = 0;
   for (double u = 0; u < 1; u += 0.05, ++n)
@@ -61,11 +61,12 @@ TEST(Baselines, DominanceFitRecoversTheParametersThatMadeItsData) {
   const KeyShapes keys = {{"A", Eigen::Vector3d(0, 0, 0)}, {"B", Eigen::Vector3d(0, 10, 0)}};
   DominanceModel truth;
   truth.theta = 25, truth.c = 1.0;
-  take.frames = SynthesizeTake(Method::kDominance, take, keys, nullptr, &truth);
+  take.frames = SynthesizeTake(Method::kDominance, take, keys, {.dominance = &truth});
   const DominanceModel fit = FitDominance({take}, keys);
   EXPECT_DOUBLE_EQ(fit.theta, 25.0);
   EXPECT_DOUBLE_EQ(fit.c, 1.0);
-  const Score s = ScoreTake(take, SynthesizeTake(Method::kDominance, take, keys, nullptr, &fit));
+  const Score s =
+      ScoreTake(take, SynthesizeTake(Method::kDominance, take, keys, {.dominance = &fit}));
   EXPECT_LT(s.rmse_mm, 1e-6);
 }
 
@@ -73,9 +74,9 @@ TEST(Baselines, UnseenPhonesFollowThePolicyAndSlicesKeepTime) {
   auto take = Alternating(6, [](double u) { return u; });
   take.phones[2].label = "C";  // never in training
   const KeyShapes keys = {{"A", Eigen::Vector3d(0, 0, 0)}, {"B", Eigen::Vector3d(0, 10, 0)}};
-  const Eigen::MatrixXd skip = SynthesizeTake(Method::kLinear, take, keys, nullptr, nullptr);
-  const Eigen::MatrixXd mean = SynthesizeTake(Method::kLinear, take, keys, nullptr, nullptr,
-                                              nullptr, UnseenPolicy::kMeanKey);
+  const Eigen::MatrixXd skip = SynthesizeTake(Method::kLinear, take, keys, {});
+  const Eigen::MatrixXd mean =
+      SynthesizeTake(Method::kLinear, take, keys, {}, nullptr, UnseenPolicy::kMeanKey);
   // At C's middle (0.5 s = frame 50): skipping interpolates B (0.3 s) to B (0.7 s) = 10; the
   // mean key is 5.
   EXPECT_NEAR(skip(1, 50), 10.0, 1e-9);

@@ -3,9 +3,8 @@
 #include "core/face_model.h"
 #include "tests/fuzz/fuzz_util.h"
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  const auto path = facemo::fuzz::InputFile(data, size, ".glb");
   facemo::fuzz::ExpectErrorOrSuccess([&] {
-    const auto face = facemo::FaceModel::Load(path);
+    const auto face = facemo::FaceModel::LoadBinary(facemo::fuzz::Bytes(data, size), "fuzz.glb");
     for (const auto& m : face.morph_meshes()) face.Geometry(m);
   });
   return 0;

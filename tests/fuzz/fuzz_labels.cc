@@ -1,12 +1,22 @@
-// TextGrid, .lab, HTK labels, Festival .segs: one input, every label reader.
 #include "core/labels.h"
+#include "core/memory_input.h"
 #include "core/textgrid.h"
 #include "tests/fuzz/fuzz_util.h"
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  const auto path = facemo::fuzz::InputFile(data, size, ".txt");
-  facemo::fuzz::ExpectErrorOrSuccess([&] { facemo::ReadTextGrid(path); });
-  facemo::fuzz::ExpectErrorOrSuccess([&] { facemo::ReadLabelFile(path); });
-  facemo::fuzz::ExpectErrorOrSuccess([&] { facemo::ReadHtkLabels(path); });
-  facemo::fuzz::ExpectErrorOrSuccess([&] { facemo::ReadFestivalSegs(path); });
+  using namespace facemo;
+  const auto bytes = fuzz::Bytes(data, size);
+  fuzz::ExpectErrorOrSuccess([&] { ReadTextGridBytes(bytes, "fuzz.TextGrid"); });
+  fuzz::ExpectErrorOrSuccess([&] {
+    MemoryInput in(bytes);
+    ReadLabelFile(in, "fuzz.lab");
+  });
+  fuzz::ExpectErrorOrSuccess([&] {
+    MemoryInput in(bytes);
+    ReadHtkLabels(in, "fuzz.lab");
+  });
+  fuzz::ExpectErrorOrSuccess([&] {
+    MemoryInput in(bytes);
+    ReadFestivalSegs(in, "fuzz.segs");
+  });
   return 0;
 }

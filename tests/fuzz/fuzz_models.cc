@@ -1,5 +1,8 @@
 // The learned model files (coart.json, key-visemes.json, expression-space.json, rbf.json), the
 // marker-vertices file and the viseme table: one input, every reader.
+#include <nlohmann/json.hpp>
+
+#include "core/json_io.h"
 #include "core/visemes.h"
 #include "learn/coarticulation.h"
 #include "learn/expression_space.h"
@@ -9,12 +12,16 @@
 #include "tests/fuzz/fuzz_util.h"
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace facemo;
-  const auto path = fuzz::InputFile(data, size, ".json");
-  fuzz::ExpectErrorOrSuccess([&] { learn::CoarticulationModel::Read(path); });
-  fuzz::ExpectErrorOrSuccess([&] { learn::KeyVisemes::Read(path); });
-  fuzz::ExpectErrorOrSuccess([&] { learn::ExpressionSpace::Read(path); });
-  fuzz::ExpectErrorOrSuccess([&] { learn::RbfModel::Read(path); });
-  fuzz::ExpectErrorOrSuccess([&] { synth::ReadMarkerVertices(path); });
-  fuzz::ExpectErrorOrSuccess([&] { ReadVisemeTable(path); });
+  const std::string name = "fuzz.json";
+  // Parsed once, as each Read would (ReadJsonFile = the file's text through ParseJson).
+  fuzz::ExpectErrorOrSuccess([&] {
+    const nlohmann::json j = ParseJson(fuzz::Text(data, size), name);
+    fuzz::ExpectErrorOrSuccess([&] { learn::CoarticulationModel::FromJson(j, name); });
+    fuzz::ExpectErrorOrSuccess([&] { learn::KeyVisemes::FromJson(j, name); });
+    fuzz::ExpectErrorOrSuccess([&] { learn::ExpressionSpace::FromJson(j, name); });
+    fuzz::ExpectErrorOrSuccess([&] { learn::RbfModel::FromJson(j, name); });
+    fuzz::ExpectErrorOrSuccess([&] { synth::MarkerVerticesFromJson(j, name); });
+  });
+  fuzz::ExpectErrorOrSuccess([&] { ParseVisemeTable(std::string(fuzz::Text(data, size)), name); });
   return 0;
 }

@@ -1,29 +1,20 @@
-// Shared by the fuzz targets (libFuzzer, ./facemo fuzz): the input as a file for the readers that
-// take a path, and the rule every target follows: a facemo::Error is the expected answer to bad
-// input; anything else escaping (another exception, a crash, a sanitizer report) is a finding.
+// Shared by the fuzz targets (libFuzzer, ./facemo fuzz): every reader is given the input in memory
+// (its in-memory entry point parses exactly what the file reader would), and the rule every target
+// follows: a facemo::Error is the expected answer to bad input; anything else escaping (another
+// exception, a crash, a sanitizer report) is a finding.
 #pragma once
 
-#include <unistd.h>
-
 #include <cstdint>
-#include <cstdio>
-#include <filesystem>
-#include <fstream>
-#include <string>
+#include <span>
+#include <string_view>
 
 #include "core/error.h"
 
 namespace facemo::fuzz {
 
-// A file holding the input, named with `extension`, in /dev/shm when there is one.
-inline std::filesystem::path InputFile(const uint8_t* data, size_t size,
-                                       const std::string& extension) {
-  static const std::filesystem::path dir =
-      std::filesystem::exists("/dev/shm") ? "/dev/shm" : std::filesystem::temp_directory_path();
-  const auto path = dir / ("facemo-fuzz-" + std::to_string(getpid()) + extension);
-  std::ofstream(path, std::ios::binary)
-      .write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(size));
-  return path;
+inline std::span<const uint8_t> Bytes(const uint8_t* data, size_t size) { return {data, size}; }
+inline std::string_view Text(const uint8_t* data, size_t size) {
+  return {reinterpret_cast<const char*>(data), size};
 }
 
 template <typename Fn>

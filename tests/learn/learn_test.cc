@@ -1,6 +1,7 @@
 // learn: EM-PCA against Eigen's SVD, NNLS against exhaustive active sets, recovery of known
-// co-articulation curves from constructed data, and the learned model on the performer's held-out
-// sentences against linear and cosine interpolation.
+// co-articulation curves from constructed data, the model files' round trips and bad files, real
+// EMA recordings, the RBF mapping and the pairs folder. Needs no session
+// (tests/learn/learn_session_test.cc has the performer's).
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
@@ -19,6 +20,7 @@
 #include "learn/key_visemes.h"
 #include "learn/nnls.h"
 #include "learn/rbf.h"
+#include "learn/trajectory.h"
 #include "tests/support/testing.h"
 
 namespace facemo::learn {
@@ -267,30 +269,6 @@ TEST(Coarticulation, ModelFileRoundTripsAndBadFilesNameTheField) {
   }
 }
 
-// The performer: 30 neutral sentences through clean, normalize and align (make_session.sh); the
-// last five held out.
-TEST(Coarticulation, PerformerHeldOutSentencesBeatInterpolation) {
-  const std::filesystem::path session = FACEMO_LEARN_SESSION;
-  ASSERT_TRUE(std::filesystem::exists(session)) << "made by the learn_session_setup test";
-  std::vector<LipTake> takes;
-  for (const auto& f : ListTakeFolders(session))
-    takes.push_back(ReadLipTake(f, DefaultLipMarkers()));
-  ASSERT_EQ(takes.size(), 30u);
-  std::vector<LipTake> held(takes.end() - 5, takes.end());
-  takes.resize(25);
-  const CoarticulationModel m = LearnCoarticulation(takes, CoartOptions{});
-  // Measured: 94.2 % kept by 5 components, degree 3 chosen, held out 1.776 (learned) vs 1.999
-  // (linear) and 2.026 (cosine) in coefficients, 0.938 / 0.982 / 0.988 mm in positions.
-  EXPECT_GT(m.pca.explained(), 0.90);
-  EXPECT_GT(m.diphones.size(), 250u);
-  const auto e = EvaluateReconstruction(m, held);
-  EXPECT_GT(e.frames, 1000);
-  EXPECT_LT(e.learned_coeff, 0.95 * e.linear_coeff);
-  EXPECT_LT(e.learned_coeff, 0.95 * e.cosine_coeff);
-  EXPECT_LT(e.learned_mm, e.linear_mm);
-  EXPECT_LT(e.learned_mm, 1.2);
-}
-
 // Real motion: lip sensors of EMA recordings as the lip markers (one take each).
 TEST(Coarticulation, RealEmaRecordingsGiveModels) {
   FACEMO_REQUIRE_SHARED(haskins, "ema/haskins-f01/F01_B01_S01_R01_N.ema.csv");
@@ -342,77 +320,121 @@ TEST(ExpressionSpace, WarpFollowsThePhonesAndSkipsAVariant) {
   EXPECT_THROW(WarpTimes(n, {{0, 0.5, "S"}, {0.5, 1.0, "T"}}, 100, 51, 0.5, 1.0), Error);
 }
 
-// The performer's 12 sentences x 4 expressions (make_session.sh).
-TEST(ExpressionSpace, PerformerExpressionsOccupyDistinctRegions) {
-  const std::filesystem::path session = std::string(FACEMO_LEARN_SESSION) + "-expressions";
-  ASSERT_TRUE(std::filesystem::exists(session)) << "made by the learn_session_setup test";
-  std::vector<FaceTake> takes;
-  for (const auto& f : ListTakeFolders(session)) {
-    takes.push_back(ReadFaceTake(f, DefaultExcludedMarkers()));
-  }
-  ASSERT_EQ(takes.size(), 48u);
-  for (const auto& m : takes[0].markers) EXPECT_EQ(m.rfind("LID_", 0), std::string::npos) << m;
-  const ExpressionSpace s = LearnExpressionSpace(takes);
-  // Measured: 84.5 % kept (the paper: 86.5 %), 95.7 % of held-out frames classified right,
-  // Fisher ratio 5.5; every take matched.
-  EXPECT_GT(s.pca.explained(), 0.75);
-  EXPECT_GT(s.separation.frame_accuracy, 0.9);
-  EXPECT_GT(s.separation.fisher_ratio, 3.0);
-  EXPECT_TRUE(s.skipped.empty()) << s.skipped.front();
-  ASSERT_EQ(s.expressions.size(), 3u);
-  for (const auto& [name, curves] : s.expressions) EXPECT_EQ(curves.size(), 12u) << name;
-  // The three means are far apart compared to the spread of the frames.
-  const auto& m = s.separation.means;
-  EXPECT_GT((m.at("happy") - m.at("sad")).norm(), 5.0);
-  EXPECT_GT((m.at("happy") - m.at("angry")).norm(), 5.0);
-  EXPECT_GT((m.at("angry") - m.at("sad")).norm(), 5.0);
-  // Round trip through the file.
-  ScratchDir dir;
-  s.Write(dir.path() / "e.json");
-  const ExpressionSpace r = ExpressionSpace::Read(dir.path() / "e.json");
-  EXPECT_EQ(r.markers, s.markers);
-  ASSERT_EQ(r.expressions.at("sad").size(), 12u);
-  const auto& a = s.expressions.at("sad")[3].coefficients;
-  const auto& b = r.expressions.at("sad")[3].coefficients;
-  ASSERT_EQ(a.cols(), b.cols());
-  for (Eigen::Index f = 0; f < a.cols(); ++f) {
-    if (a.col(f).allFinite()) {
-      EXPECT_TRUE(a.col(f).isApprox(b.col(f), 1e-12)) << f;
+// A constructed articulator of two coordinates: coordinate 0 is closed (0 mm) at P and B with
+// 0.1 mm spread and wanders freely (2 mm spread around 4 mm) elsewhere; coordinate 1 is held at
+// 6 mm for IY and wanders around 0 elsewhere. The trajectory is the targets smoothed by a
+// second-order critically damped response (the articulators' inertia), sampled at 100 Hz.
+std::vector<LipTake> CriticalTakes(int count, uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> g;
+  const std::vector<std::string> phones = {"P", "AA", "S", "IY", "B", "T"};
+  std::uniform_int_distribution<size_t> pick(0, phones.size() - 1);
+  std::uniform_real_distribution<double> dur(0.06, 0.16);
+  std::vector<LipTake> takes;
+  for (int k = 0; k < count; ++k) {
+    LipTake t;
+    t.name = "c" + std::to_string(k);
+    t.rate_hz = 100;
+    double time = 0;
+    std::vector<Eigen::Vector2d> targets;
+    t.phones.push_back({0, 0.2, "sil"});
+    targets.push_back({4, 0});
+    time = 0.2;
+    for (int i = 0; i < 14; ++i) {
+      std::string p = phones[pick(rng)];
+      while (t.phones.back().label == p) p = phones[pick(rng)];
+      const double d = dur(rng);
+      t.phones.push_back({time, time + d, p});
+      time += d;
+      const bool closed = p == "P" || p == "B";
+      targets.push_back(
+          {closed ? 0.1 * g(rng) : 4 + 2 * g(rng), p == "IY" ? 6 + 0.1 * g(rng) : 2 * g(rng)});
     }
+    t.phones.push_back({time, time + 0.2, "sil"});
+    targets.push_back({4, 0});
+    time += 0.2;
+    const int frames = static_cast<int>(time * 100);
+    t.frames.resize(2, frames);
+    t.valid.assign(static_cast<size_t>(frames), true);
+    Eigen::Vector2d x = targets.front(), v = Eigen::Vector2d::Zero();
+    const double omega = 60, h = 1e-3;  // rad/s; 1 ms integration steps
+    size_t i = 0;
+    for (int f = 0; f < frames; ++f) {
+      for (int step = 0; step < 10; ++step) {
+        const double tt = f / 100.0 + step * h;
+        while (i + 1 < t.phones.size() && tt >= t.phones[i].end_s) ++i;
+        const Eigen::Vector2d a = omega * omega * (targets[i] - x) - 2 * omega * v;
+        v += h * a;
+        x += h * v;
+      }
+      t.frames.col(f) = x;
+    }
+    takes.push_back(std::move(t));
   }
-  EXPECT_TRUE(
-      r.Displacement(Eigen::Vector3d(1, 2, 3)).isApprox(s.Displacement(Eigen::Vector3d(1, 2, 3))));
+  return takes;
 }
 
-TEST(KeyVisemes, PerformerShapesShowTheirArticulation) {
-  const std::filesystem::path session = FACEMO_LEARN_SESSION;
-  std::vector<FaceTake> takes;
-  for (const auto& f : ListTakeFolders(session)) takes.push_back(ReadFaceTake(f, {}));
-  const KeyVisemes kv = ExtractKeyVisemes(takes, DefaultVisemeTable());
-  EXPECT_TRUE(kv.unseen.empty());
-  ASSERT_EQ(kv.visemes.size(), 13u);
-  // Normalised takes are in the rig's frame of the reference take: z up, the face towards -y.
-  auto gap = [&](const std::string& cls) {  // lip aperture: UL above LL
-    const auto& m = kv.visemes.at(cls).mean_mm;
-    const auto ul = std::find(kv.markers.begin(), kv.markers.end(), "UL") - kv.markers.begin();
-    const auto ll = std::find(kv.markers.begin(), kv.markers.end(), "LL") - kv.markers.begin();
-    return m(3 * ul + 2) - m(3 * ll + 2);
+TEST(Trajectory, HoldsCriticalCoordinatesLetsTheOthersFloatAndRoundTrips) {
+  const auto train = CriticalTakes(40, 21), test = CriticalTakes(8, 22);
+  const TrajectoryModel m = LearnTrajectoryModel(train, TrajectoryOptions{});
+  // The classical answer on the same data: each phone's mean frame at its middle, joined linearly.
+  std::map<std::string, std::pair<Eigen::Vector2d, int>> keys;
+  for (const auto& t : train) {
+    for (const auto& p : t.phones) {
+      auto& k = keys[p.label];
+      if (k.second++ == 0) k.first.setZero();
+      k.first += t.frames.col(std::lround((p.start_s + p.end_s) / 2 * t.rate_hz));
+    }
+  }
+  auto key = [&](const std::string& label) {
+    return Eigen::Vector2d(keys[label].first / keys[label].second);
   };
-  auto width = [&](const std::string& cls) {
-    const auto& m = kv.visemes.at(cls).mean_mm;
-    const auto l = std::find(kv.markers.begin(), kv.markers.end(), "LCL") - kv.markers.begin();
-    const auto r = std::find(kv.markers.begin(), kv.markers.end(), "LCR") - kv.markers.begin();
-    return (m.segment<3>(3 * l) - m.segment<3>(3 * r)).norm();
-  };
-  // The performer closes the lips on P B M and opens them on AA; rounding narrows the mouth.
-  EXPECT_LT(gap("bilabial") + 2.0, gap("open"));
-  EXPECT_LT(gap("bilabial"), gap("spread"));
-  EXPECT_LT(width("rounded") + 1.0, width("spread"));
-  ScratchDir dir;
-  kv.Write(dir.path() / "kv.json");
-  const KeyVisemes r = KeyVisemes::Read(dir.path() / "kv.json");
-  EXPECT_EQ(r.table.classes, kv.table.classes);
-  EXPECT_TRUE(r.ForPhone("M")->mean_mm.isApprox(kv.visemes.at("bilabial").mean_mm));
+  double sq_model = 0, sq_linear = 0, frames = 0, closure_model = 0, closure_rec = 0, closures = 0;
+  for (const auto& t : test) {
+    std::vector<double> times, mid;
+    for (Eigen::Index f = 0; f < t.frames.cols(); ++f) times.push_back(f / t.rate_hz);
+    for (const auto& p : t.phones) mid.push_back((p.start_s + p.end_s) / 2);
+    const Eigen::MatrixXd y = m.Synthesize(t.phones, times);
+    ASSERT_EQ(y.cols(), t.frames.cols());
+    for (Eigen::Index f = 0; f < y.cols(); ++f) {
+      if (times[f] < mid.front() || times[f] > mid.back()) continue;
+      const size_t i = std::min<size_t>(
+          std::upper_bound(mid.begin(), mid.end(), times[f]) - mid.begin() - 1, mid.size() - 2);
+      const double u = (times[f] - mid[i]) / (mid[i + 1] - mid[i]);
+      const Eigen::Vector2d linear =
+          (1 - u) * key(t.phones[i].label) + u * key(t.phones[i + 1].label);
+      sq_model += (y.col(f) - t.frames.col(f)).squaredNorm();
+      sq_linear += (linear - t.frames.col(f)).squaredNorm();
+      ++frames;
+    }
+    for (size_t i = 0; i < t.phones.size(); ++i) {
+      if (t.phones[i].label != "P" && t.phones[i].label != "B") continue;
+      const auto f = static_cast<Eigen::Index>(std::llround(mid[i] * t.rate_hz));
+      closure_model += y(0, f) * y(0, f);
+      closure_rec += t.frames(0, f) * t.frames(0, f);
+      ++closures;
+    }
+  }
+  ASSERT_GT(closures, 10);
+  // Measured: RMS aperture at the P/B middles 0.41 mm (the recording 0.47: inertia keeps short
+  // closures from reaching 0); whole trajectory 2.18 mm against 2.32 for the linear join (most of
+  // either is the floating coordinates' random targets, which no model can predict).
+  EXPECT_LT(std::sqrt(closure_model / closures), std::sqrt(closure_rec / closures) + 0.2);
+  EXPECT_LT(std::sqrt(sq_model / frames), 0.97 * std::sqrt(sq_linear / frames));
+  // The file keeps every statistic.
+  const TrajectoryModel back = TrajectoryModel::FromJson(m.ToJson(), "t.json");
+  std::vector<double> times;
+  for (int f = 0; f < 100; ++f) times.push_back(f / 100.0);
+  EXPECT_TRUE(
+      back.Synthesize(test[0].phones, times).isApprox(m.Synthesize(test[0].phones, times), 1e-12));
+  nlohmann::json bad = m.ToJson();
+  bad["states"] = 0;
+  try {
+    TrajectoryModel::FromJson(bad, "bad.json");
+    FAIL() << "states 0 accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(FormatErrorChain(e).find("states"), std::string::npos) << FormatErrorChain(e);
+  }
 }
 
 TEST(Rbf, LearnsASmoothMappingAndReadsThePairsFolder) {
@@ -495,34 +517,6 @@ TEST(Rbf, LearnsASmoothMappingAndReadsThePairsFolder) {
   EXPECT_NE(r.err.find("row 2 column mouthClose"), std::string::npos) << r.err;
   EXPECT_FALSE(std::filesystem::exists(dir.path() / "m2"));
   EXPECT_FALSE(std::filesystem::exists(dir.path() / "m2.partial"));
-}
-
-TEST(LearnTool, WritesModelCardAndPlots) {
-  const std::filesystem::path session = FACEMO_LEARN_SESSION;
-  ScratchDir dir;
-  const auto out = dir.path() / "model";
-  auto r = facemo::testing::RunFacemo(
-      "learn", {"coart", session.string(), "-o", out.string(), "--holdout", "5", "-q"});
-  ASSERT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_TRUE(std::filesystem::exists(out / "coart.json"));
-  const std::string card = facemo::testing::ReadFileBytes(out / "coart-card.md");
-  EXPECT_NE(card.find("Degree selection"), std::string::npos);
-  EXPECT_NE(card.find("learned curves (Algorithm 1)"), std::string::npos);
-  if (ProgramAvailable("gnuplot")) {
-    EXPECT_TRUE(std::filesystem::exists(out / "plots/coart_degree_cost.png"));
-  }
-  EXPECT_FALSE(std::filesystem::exists(out.string() + ".partial"));
-  r = facemo::testing::RunFacemo("learn", {"coart", session.string(), "-o", out.string()});
-  EXPECT_EQ(r.exit_code, 2) << "an existing model is never overwritten";
-  const auto expr = dir.path() / "expr";
-  r = facemo::testing::RunFacemo(
-      "learn", {"expr", session.string() + "-expressions", "-o", expr.string(), "-q"});
-  ASSERT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_NE(facemo::testing::ReadFileBytes(expr / "expr-card.md").find("Separation"),
-            std::string::npos);
-  r = facemo::testing::RunFacemo("info", {(expr / "expression-space.json").string()});
-  EXPECT_EQ(r.exit_code, 0);
-  EXPECT_NE(r.out.find("facemo-expression-space"), std::string::npos);
 }
 
 }  // namespace

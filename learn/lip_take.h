@@ -1,0 +1,37 @@
+// The lip (or articulator) markers of one take with its phones: what the co-articulation models
+// learn from and are scored against. Read from preprocessed take folders (facemo-align's phones) or
+// made from imported EMA recordings.
+#pragma once
+
+#include <Eigen/Core>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "core/labels.h"
+#include "core/take.h"
+
+namespace facemo::learn {
+
+// The lip markers of one take, with its phones.
+struct LipTake {
+  std::string name;
+  std::string sentence;
+  std::string expression;
+  double rate_hz = 0.0;
+  Eigen::MatrixXd frames;          // (3 x markers) x frames, mm, head frame
+  std::vector<bool> valid;         // every lip marker has a position in that frame
+  std::vector<TimedLabel> phones;  // ARPAbet and "sil", in take time (frame k at k / rate_hz)
+};
+
+// The paper's ten lip-area markers in the performer's layout (docs/performer.md).
+std::vector<std::string> DefaultLipMarkers();
+
+// Reads a preprocessed take folder: take.c3d and its "phones" attachment (facemo-align's
+// phones.lab). Throws facemo::Error naming the take and what is missing.
+LipTake ReadLipTake(const std::filesystem::path& take, const std::vector<std::string>& markers);
+// The same from a take already read from `folder` (its phones file is read from there).
+LipTake LipTakeFromTake(const Take& take, const std::filesystem::path& folder,
+                        const std::vector<std::string>& markers);
+
+}  // namespace facemo::learn

@@ -1,0 +1,148 @@
+// learn on the performer's session (made once per ctest run by learn_session_setup): the learned
+// co-articulation model on held-out sentences against linear and cosine interpolation, the
+// expression space, the key visemes, and facemo-learn itself.
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <filesystem>
+
+#include "core/subprocess.h"
+#include "core/take.h"
+#include "learn/coarticulation.h"
+#include "learn/expression_space.h"
+#include "learn/key_visemes.h"
+#include "tests/support/testing.h"
+
+namespace facemo::learn {
+namespace {
+
+using facemo::testing::ScratchDir;
+
+// The performer: 30 neutral sentences through clean, normalize and align (make_session.sh); the
+// last five held out.
+TEST(Coarticulation, PerformerHeldOutSentencesBeatInterpolation) {
+  const std::filesystem::path session = FACEMO_LEARN_SESSION;
+  ASSERT_TRUE(std::filesystem::exists(session)) << "made by the learn_session_setup test";
+  std::vector<LipTake> takes;
+  for (const auto& f : ListTakeFolders(session))
+    takes.push_back(ReadLipTake(f, DefaultLipMarkers()));
+  ASSERT_EQ(takes.size(), 30u);
+  std::vector<LipTake> held(takes.end() - 5, takes.end());
+  takes.resize(25);
+  const CoarticulationModel m = LearnCoarticulation(takes, CoartOptions{});
+  // Measured: 94.2 % kept by 5 components, degree 3 chosen, held out 1.776 (learned) vs 1.999
+  // (linear) and 2.026 (cosine) in coefficients, 0.938 / 0.982 / 0.988 mm in positions.
+  EXPECT_GT(m.pca.explained(), 0.90);
+  EXPECT_GT(m.diphones.size(), 250u);
+  const auto e = EvaluateReconstruction(m, held);
+  EXPECT_GT(e.frames, 1000);
+  EXPECT_LT(e.learned_coeff, 0.95 * e.linear_coeff);
+  EXPECT_LT(e.learned_coeff, 0.95 * e.cosine_coeff);
+  EXPECT_LT(e.learned_mm, e.linear_mm);
+  EXPECT_LT(e.learned_mm, 1.2);
+}
+
+// The performer's 12 sentences x 4 expressions (make_session.sh).
+TEST(ExpressionSpace, PerformerExpressionsOccupyDistinctRegions) {
+  const std::filesystem::path session = std::string(FACEMO_LEARN_SESSION) + "-expressions";
+  ASSERT_TRUE(std::filesystem::exists(session)) << "made by the learn_session_setup test";
+  std::vector<FaceTake> takes;
+  for (const auto& f : ListTakeFolders(session)) {
+    takes.push_back(ReadFaceTake(f, DefaultExcludedMarkers()));
+  }
+  ASSERT_EQ(takes.size(), 48u);
+  for (const auto& m : takes[0].markers) EXPECT_EQ(m.rfind("LID_", 0), std::string::npos) << m;
+  const ExpressionSpace s = LearnExpressionSpace(takes);
+  // Measured: 84.5 % kept (the paper: 86.5 %), 95.7 % of held-out frames classified right,
+  // Fisher ratio 5.5; every take matched.
+  EXPECT_GT(s.pca.explained(), 0.75);
+  EXPECT_GT(s.separation.frame_accuracy, 0.9);
+  EXPECT_GT(s.separation.fisher_ratio, 3.0);
+  EXPECT_TRUE(s.skipped.empty()) << s.skipped.front();
+  ASSERT_EQ(s.expressions.size(), 3u);
+  for (const auto& [name, curves] : s.expressions) EXPECT_EQ(curves.size(), 12u) << name;
+  // The three means are far apart compared to the spread of the frames.
+  const auto& m = s.separation.means;
+  EXPECT_GT((m.at("happy") - m.at("sad")).norm(), 5.0);
+  EXPECT_GT((m.at("happy") - m.at("angry")).norm(), 5.0);
+  EXPECT_GT((m.at("angry") - m.at("sad")).norm(), 5.0);
+  // Round trip through the file.
+  ScratchDir dir;
+  s.Write(dir.path() / "e.json");
+  const ExpressionSpace r = ExpressionSpace::Read(dir.path() / "e.json");
+  EXPECT_EQ(r.markers, s.markers);
+  ASSERT_EQ(r.expressions.at("sad").size(), 12u);
+  const auto& a = s.expressions.at("sad")[3].coefficients;
+  const auto& b = r.expressions.at("sad")[3].coefficients;
+  ASSERT_EQ(a.cols(), b.cols());
+  for (Eigen::Index f = 0; f < a.cols(); ++f) {
+    if (a.col(f).allFinite()) {
+      EXPECT_TRUE(a.col(f).isApprox(b.col(f), 1e-12)) << f;
+    }
+  }
+  EXPECT_TRUE(
+      r.Displacement(Eigen::Vector3d(1, 2, 3)).isApprox(s.Displacement(Eigen::Vector3d(1, 2, 3))));
+}
+
+TEST(KeyVisemes, PerformerShapesShowTheirArticulation) {
+  const std::filesystem::path session = FACEMO_LEARN_SESSION;
+  std::vector<FaceTake> takes;
+  for (const auto& f : ListTakeFolders(session)) takes.push_back(ReadFaceTake(f, {}));
+  const KeyVisemes kv = ExtractKeyVisemes(takes, DefaultVisemeTable());
+  EXPECT_TRUE(kv.unseen.empty());
+  ASSERT_EQ(kv.visemes.size(), 13u);
+  // Normalised takes are in the rig's frame of the reference take: z up, the face towards -y.
+  auto gap = [&](const std::string& cls) {  // lip aperture: UL above LL
+    const auto& m = kv.visemes.at(cls).mean_mm;
+    const auto ul = std::find(kv.markers.begin(), kv.markers.end(), "UL") - kv.markers.begin();
+    const auto ll = std::find(kv.markers.begin(), kv.markers.end(), "LL") - kv.markers.begin();
+    return m(3 * ul + 2) - m(3 * ll + 2);
+  };
+  auto width = [&](const std::string& cls) {
+    const auto& m = kv.visemes.at(cls).mean_mm;
+    const auto l = std::find(kv.markers.begin(), kv.markers.end(), "LCL") - kv.markers.begin();
+    const auto r = std::find(kv.markers.begin(), kv.markers.end(), "LCR") - kv.markers.begin();
+    return (m.segment<3>(3 * l) - m.segment<3>(3 * r)).norm();
+  };
+  // The performer closes the lips on P B M and opens them on AA; rounding narrows the mouth.
+  EXPECT_LT(gap("bilabial") + 2.0, gap("open"));
+  EXPECT_LT(gap("bilabial"), gap("spread"));
+  EXPECT_LT(width("rounded") + 1.0, width("spread"));
+  ScratchDir dir;
+  kv.Write(dir.path() / "kv.json");
+  const KeyVisemes r = KeyVisemes::Read(dir.path() / "kv.json");
+  EXPECT_EQ(r.table.classes, kv.table.classes);
+  EXPECT_TRUE(r.ForPhone("M")->mean_mm.isApprox(kv.visemes.at("bilabial").mean_mm));
+}
+
+TEST(LearnTool, WritesModelCardAndPlots) {
+  const std::filesystem::path session = FACEMO_LEARN_SESSION;
+  ScratchDir dir;
+  const auto out = dir.path() / "model";
+  auto r = facemo::testing::RunFacemo(
+      "learn", {"coart", session.string(), "-o", out.string(), "--holdout", "5", "-q"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(std::filesystem::exists(out / "coart.json"));
+  const std::string card = facemo::testing::ReadFileBytes(out / "coart-card.md");
+  EXPECT_NE(card.find("Degree selection"), std::string::npos);
+  EXPECT_NE(card.find("learned curves (Algorithm 1)"), std::string::npos);
+  if (ProgramAvailable("gnuplot")) {
+    EXPECT_TRUE(std::filesystem::exists(out / "plots/coart_degree_cost.png"));
+  }
+  EXPECT_FALSE(std::filesystem::exists(out.string() + ".partial"));
+  r = facemo::testing::RunFacemo("learn", {"coart", session.string(), "-o", out.string()});
+  EXPECT_EQ(r.exit_code, 2) << "an existing model is never overwritten";
+  const auto expr = dir.path() / "expr";
+  r = facemo::testing::RunFacemo(
+      "learn", {"expr", session.string() + "-expressions", "-o", expr.string(), "-q"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(facemo::testing::ReadFileBytes(expr / "expr-card.md").find("Separation"),
+            std::string::npos);
+  r = facemo::testing::RunFacemo("info", {(expr / "expression-space.json").string()});
+  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_NE(r.out.find("facemo-expression-space"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace facemo::learn
