@@ -58,6 +58,7 @@ facemo_add_test(learn
   SOURCES learn/learn_test.cc
   DEPS facemo::learn facemo::fixtures
   LABELS sanitize)
+add_dependencies(test_learn facemo-learn)
 facemo_add_test(learn_session
   SOURCES learn/learn_session_test.cc
   DEPS facemo::learn facemo::fixtures
