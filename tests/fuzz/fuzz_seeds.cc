@@ -1,7 +1,10 @@
-// fuzz_seeds DIR: writes the streams target's seeds with facemo's own encoders, one file per
-// protocol (an mks1 stream, a QTM RT exchange, a QTM data body, the QTM parameters XML, a Vicon
-// capture broadcast, USB-MIDI time code, boot-keyboard reports), so the fuzzer starts from
-// well-formed messages of every kind the target decodes.
+// fuzz_seeds DIR [FILES_DIR]: writes the streams target's seeds with facemo's own encoders, one
+// file per protocol (an mks1 stream, a QTM RT exchange, a QTM data body, the QTM parameters XML, a
+// Vicon capture broadcast, USB-MIDI time code, boot-keyboard reports), so the fuzzer starts from
+// well-formed messages of every kind the target decodes; with FILES_DIR also small C3D files in
+// every processor encoding (integer and float), a small TRC and small WAVs (16-bit, 24-bit, float,
+// a BWF): inputs of a few kilobytes that reach the data decoding at thousands of executions a
+// second, where the real files (up to 2 MB) are read whole on every execution.
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
@@ -9,6 +12,9 @@
 #include <iostream>
 #include <string>
 
+#include "core/c3d.h"
+#include "core/trc.h"
+#include "core/wav.h"
 #include "drivers/mks1.h"
 #include "drivers/qtm.h"
 #include "drivers/vicon_broadcast.h"
@@ -20,14 +26,58 @@ void Write(const std::filesystem::path& path, const std::string& bytes) {
       .write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
 }
 
+// Small files of the formats the reader targets take, written by facemo's own writers.
+void WriteFileSeeds(const std::filesystem::path& dir) {
+  std::filesystem::create_directories(dir);
+  facemo::MarkerTrajectories m;
+  m.labels = {"UL", "LL", "LCL", "JAW"};
+  m.rate_hz = 120;
+  m.Resize(12);
+  for (int64_t f = 0; f < 12; ++f) {
+    for (int k = 0; k < 4; ++k) {
+      if (f == 5 && k == 2) continue;  // one occluded sample
+      m.set_position(f, k, Eigen::Vector3f(10.0f * k, 0.5f * f, -3.25f + k));
+    }
+  }
+  facemo::C3dFile c3d;
+  c3d.points = m;
+  c3d.events.push_back({facemo::EventKind::kMark, 0.05, "take start", "General", "", ""});
+  const std::pair<facemo::C3dProcessor, const char*> processors[] = {
+      {facemo::C3dProcessor::kIntel, "intel"},
+      {facemo::C3dProcessor::kDec, "dec"},
+      {facemo::C3dProcessor::kMips, "mips"}};
+  for (const auto& [processor, name] : processors) {
+    for (bool float_data : {true, false}) {
+      facemo::WriteC3d(
+          dir / (std::string("small-") + name + (float_data ? "-float" : "-int") + ".c3d"), c3d,
+          {processor, float_data});
+    }
+  }
+  facemo::WriteTrc(dir / "small.trc", m);
+  facemo::Audio audio;
+  audio.sample_rate_hz = 8000;
+  for (int i = 0; i < 400; ++i) audio.samples.push_back(0.5f * std::sin(0.05f * i));
+  for (auto [encoding, name] : {std::pair{facemo::SampleEncoding::kPcm16, "pcm16"},
+                                {facemo::SampleEncoding::kPcm24, "pcm24"},
+                                {facemo::SampleEncoding::kFloat32, "float"}}) {
+    audio.encoding = encoding;
+    facemo::WriteWav(dir / (std::string("small-") + name + ".wav"), audio);
+  }
+  audio.encoding = facemo::SampleEncoding::kPcm16;
+  audio.bext = facemo::BroadcastInfo{};
+  audio.bext->time_reference = 8000ull * 36000;
+  facemo::WriteWav(dir / "small-bwf.wav", audio);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   using namespace facemo::drivers;
-  if (argc != 2) {
-    std::cerr << "usage: fuzz_seeds DIR\n";
+  if (argc != 2 && argc != 3) {
+    std::cerr << "usage: fuzz_seeds DIR [FILES_DIR]\n";
     return 2;
   }
+  if (argc == 3) WriteFileSeeds(argv[2]);
   const std::filesystem::path dir = argv[1];
   std::filesystem::create_directories(dir);
   const std::vector<std::string> labels = {"nose", "lip_upper", "lip_lower"};
