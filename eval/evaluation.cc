@@ -279,12 +279,26 @@ Method SelectLearnedModel(const std::vector<learn::LipTake>& train,
     r->selection_folds = std::to_string(k) + " folds by take over the " +
                          std::to_string(train.size()) + " train takes";
   } else {
+    // One take: up to 5 contiguous stretches of its phones, each held out in turn and the rest
+    // (the parts before and after it) learned (for XRMB's repetitions, about one each).
     const auto& t = train.front();
-    if (t.phones.size() < 8) return Method::kDeng2006;
-    const double mid = t.phones[t.phones.size() / 2].start_s;
-    folds.push_back({{Slice(t, 0, mid)}, {Slice(t, mid, 1e9)}});
-    folds.push_back({{Slice(t, mid, 1e9)}, {Slice(t, 0, mid)}});
-    r->selection_folds = "2 folds by time over the one train take (its halves)";
+    const size_t k = std::min<size_t>(5, t.phones.size() / 2);
+    if (k < 2) {
+      r->learned = MethodName(Method::kDeng2006);
+      r->selection_folds = "none: the one train take has fewer than 4 phones";
+      return Method::kDeng2006;
+    }
+    for (size_t fold = 0; fold < k; ++fold) {
+      const double t0 = fold == 0 ? 0.0 : t.phones[fold * t.phones.size() / k].start_s;
+      const double t1 = fold + 1 == k ? 1e9 : t.phones[(fold + 1) * t.phones.size() / k].start_s;
+      std::vector<learn::LipTake> tr;
+      if (fold > 0) tr.push_back(Slice(t, 0, t0));
+      if (fold + 1 < k) tr.push_back(Slice(t, t1, 1e9));
+      folds.push_back({std::move(tr), {Slice(t, t0, t1)}});
+    }
+    r->selection_folds = std::to_string(k) +
+                         " folds by time over the one train take (contiguous "
+                         "stretches of its phones, each held out in turn)";
   }
   // The shrinkage is tuned only where folds by take exist (5 or more train takes): the two halves
   // of one take share too few contexts to rank it (measured: they chose 4 on Haskins, where the

@@ -86,7 +86,8 @@ struct SettingResult {
 // The learned model of a setting: deng2006 or the trajectory model (with its shrinkage, one of
 // kTrajectoryShrinkages when there are 5 or more train takes, else the default), whichever has the
 // lowest position RMSE when cross-validated over the train takes (k folds by take, up to 5; a
-// single take is split in two halves by time). Fills r's learned, selection_rmse_mm ("deng2006",
+// single take: up to 5 contiguous stretches of its phones, each held out in turn). Fills r's
+// learned, selection_rmse_mm ("deng2006",
 // "trajectory(shrinkage S)") and selection_folds; `trajectory` receives the options of the best
 // trajectory variant.
 inline constexpr double kTrajectoryShrinkages[] = {0.25, 1.0, 4.0};
