@@ -87,9 +87,8 @@ struct SettingResult {
 // kTrajectoryShrinkages when there are 5 or more train takes, else the default), whichever has the
 // lowest position RMSE when cross-validated over the train takes (k folds by take, up to 5; a
 // single take: up to 5 contiguous stretches of its phones, each held out in turn). Fills r's
-// learned, selection_rmse_mm ("deng2006",
-// "trajectory(shrinkage S)") and selection_folds; `trajectory` receives the options of the best
-// trajectory variant.
+// learned, selection_rmse_mm ("deng2006", "trajectory(shrinkage S)") and selection_folds;
+// `trajectory` receives the options of the best trajectory variant.
 inline constexpr double kTrajectoryShrinkages[] = {0.25, 1.0, 4.0};
 Method SelectLearnedModel(const std::vector<learn::LipTake>& train,
                           const learn::CoartOptions& options, int min_diphone, int min_triphone,
