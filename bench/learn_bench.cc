@@ -1,7 +1,10 @@
 // Learning speed: facemo-bench-learn SESSION learns the co-articulation model, the expression
 // space and the key visemes from an aligned session and prints one JSON line per step with its
 // time and the process's peak RSS; the baseline is the same PCA by a full SVD (Eigen's BDCSVD)
-// beside the EM-PCA the paper uses, on the pooled expression signals (the largest matrix).
+// beside the EM-PCA the paper uses, on the pooled expression signals (the largest matrix). The
+// trajectory model (learn/trajectory.h) is learned from the same neutral takes, and both
+// co-articulation models synthesise every neutral take's lip trajectories from its phones (real
+// time factor = seconds of speech per second of synthesis).
 
 #include <chrono>
 #include <cstdio>
@@ -13,6 +16,7 @@
 #include "learn/coarticulation.h"
 #include "learn/expression_space.h"
 #include "learn/key_visemes.h"
+#include "learn/trajectory.h"
 
 using facemo::bench::Seconds;
 
@@ -33,6 +37,36 @@ int main(int argc, char** argv) {
   });
   CoarticulationModel coart;
   const double coart_s = Seconds([&] { coart = LearnCoarticulation(lips, CoartOptions{}); });
+  TrajectoryModel trajectory;
+  const double trajectory_s =
+      Seconds([&] { trajectory = LearnTrajectoryModel(lips, TrajectoryOptions{}); });
+  // Synthesis of every neutral take from its phones at its frame times, by both models (the
+  // paper's over its own phone samples as key shapes).
+  double speech_s = 0;
+  int64_t synth_frames = 0;
+  for (const auto& t : lips)
+    speech_s += t.frames.cols() / t.rate_hz, synth_frames += t.frames.cols();
+  auto times_of = [](const LipTake& t) {
+    std::vector<double> times(static_cast<size_t>(t.frames.cols()));
+    for (size_t f = 0; f < times.size(); ++f) times[f] = static_cast<double>(f) / t.rate_hz;
+    return times;
+  };
+  double checksum = 0;
+  const double deng_synth_s = Seconds([&] {
+    for (const auto& t : lips) {
+      std::vector<Eigen::VectorXd> keys;
+      for (const auto& p : t.phones) {
+        const auto it = coart.samples.find(p.label);
+        keys.push_back(it != coart.samples.end()
+                           ? it->second.mean
+                           : Eigen::VectorXd::Zero(coart.pca.components.cols()));
+      }
+      checksum += coart.Synthesize(t.phones, keys, times_of(t)).sum();
+    }
+  });
+  const double trajectory_synth_s = Seconds([&] {
+    for (const auto& t : lips) checksum += trajectory.Synthesize(t.phones, times_of(t)).sum();
+  });
   ExpressionSpace expr;
   const double expr_s = Seconds([&] { expr = LearnExpressionSpace(faces); });
   std::vector<FaceTake> neutral_all;  // key visemes: neutral takes (eyelids excluded here)
@@ -69,6 +103,15 @@ int main(int argc, char** argv) {
       {"frames", frames},
       {"read_s", read_s},
       {"coart_s", coart_s},
+      {"trajectory_learn_s", trajectory_s},
+      {"trajectory_contexts", trajectory.contexts.size()},
+      {"synth_speech_s", speech_s},
+      {"synth_frames", synth_frames},
+      {"deng2006_synth_s", deng_synth_s},
+      {"deng2006_realtime_x", speech_s / std::max(deng_synth_s, 1e-9)},
+      {"trajectory_synth_s", trajectory_synth_s},
+      {"trajectory_realtime_x", speech_s / std::max(trajectory_synth_s, 1e-9)},
+      {"synth_checksum", checksum},
       {"expr_s", expr_s},
       {"visemes_s", vis_s},
       {"learn_total_s", coart_s + expr_s + vis_s},
