@@ -17,7 +17,7 @@ target_link_libraries(fuzz_streams PRIVATE facemo::drivers)
 target_link_libraries(fuzz_gltf PRIVATE facemo::core)
 target_link_libraries(fuzz_sync PRIVATE facemo::preprocess)
 target_link_libraries(fuzz_pairs PRIVATE facemo::learn)
-# Seeds for the streams target, written with facemo's own encoders (an ordinary program).
+# Seeds written with facemo's own encoders and writers (an ordinary program).
 add_executable(fuzz_seeds fuzz_seeds.cc)
 target_include_directories(fuzz_seeds PRIVATE ${CMAKE_SOURCE_DIR})
-target_link_libraries(fuzz_seeds PRIVATE facemo::drivers)
+target_link_libraries(fuzz_seeds PRIVATE facemo::drivers facemo::learn)

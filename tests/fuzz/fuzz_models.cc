@@ -1,5 +1,6 @@
-// The learned model files (coart.json, key-visemes.json, expression-space.json, rbf.json), the
-// marker-vertices file and the viseme table: one input, every reader.
+// The learned model files (coart.json, key-visemes.json, expression-space.json, rbf.json, a
+// trajectory model's JSON), the marker-vertices file and the viseme table: one input, every
+// reader (a trajectory model that reads also synthesises two phones).
 #include <nlohmann/json.hpp>
 
 #include "core/json_io.h"
@@ -8,6 +9,7 @@
 #include "learn/expression_space.h"
 #include "learn/key_visemes.h"
 #include "learn/rbf.h"
+#include "learn/trajectory.h"
 #include "synth/face_fit.h"
 #include "tests/fuzz/fuzz_util.h"
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
@@ -20,6 +22,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     fuzz::ExpectErrorOrSuccess([&] { learn::KeyVisemes::FromJson(j, name); });
     fuzz::ExpectErrorOrSuccess([&] { learn::ExpressionSpace::FromJson(j, name); });
     fuzz::ExpectErrorOrSuccess([&] { learn::RbfModel::FromJson(j, name); });
+    fuzz::ExpectErrorOrSuccess([&] {
+      const auto m = learn::TrajectoryModel::FromJson(j, name);
+      m.Synthesize({{0.0, 0.1, "AA"}, {0.1, 0.2, "P"}}, {0.0, 0.05, 0.1, 0.15});
+    });
     fuzz::ExpectErrorOrSuccess([&] { synth::MarkerVerticesFromJson(j, name); });
   });
   fuzz::ExpectErrorOrSuccess([&] { ParseVisemeTable(std::string(fuzz::Text(data, size)), name); });

@@ -3,8 +3,9 @@
 // Vicon capture broadcast, USB-MIDI time code, boot-keyboard reports), so the fuzzer starts from
 // well-formed messages of every kind the target decodes; with FILES_DIR also small C3D files in
 // every processor encoding (integer and float), a small TRC and small WAVs (16-bit, 24-bit, float,
-// a BWF): inputs of a few kilobytes that reach the data decoding at thousands of executions a
-// second, where the real files (up to 2 MB) are read whole on every execution.
+// a BWF) and a small trajectory model (learn/trajectory.h): inputs of a few kilobytes that reach
+// the data decoding at thousands of executions a second, where the real files (up to 2 MB) are read
+// whole on every execution.
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
@@ -18,6 +19,7 @@
 #include "drivers/mks1.h"
 #include "drivers/qtm.h"
 #include "drivers/vicon_broadcast.h"
+#include "learn/trajectory.h"
 
 namespace {
 
@@ -54,6 +56,16 @@ void WriteFileSeeds(const std::filesystem::path& dir) {
     }
   }
   facemo::WriteTrc(dir / "small.trc", m);
+  // A trajectory model of two phones and three coordinates.
+  facemo::learn::LipTake lips;
+  lips.name = "seed";
+  lips.rate_hz = 100;
+  for (int i = 0; i < 8; ++i) lips.phones.push_back({0.1 * i, 0.1 * (i + 1), i % 2 ? "P" : "AA"});
+  lips.frames.resize(3, 80);
+  lips.valid.assign(80, true);
+  for (int f = 0; f < 80; ++f) lips.frames.col(f) << ((f / 10) % 2 ? 0.0 : 5.0), 0.1 * f, 1.0;
+  std::ofstream(dir / "trajectory.json")
+      << facemo::learn::LearnTrajectoryModel({lips}, {}).ToJson().dump() << "\n";
   facemo::Audio audio;
   audio.sample_rate_hz = 8000;
   for (int i = 0; i < 400; ++i) audio.samples.push_back(0.5f * std::sin(0.05f * i));
