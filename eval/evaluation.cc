@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <random>
 
 #include "core/error.h"
 #include "core/numbers.h"
@@ -264,6 +265,38 @@ DominanceModel FitDominance(const std::vector<learn::LipTake>& train, const KeyS
   return best;
 }
 
+RatioInterval BootstrapRmseRatio(const std::vector<std::pair<double, double>>& a,
+                                 const std::vector<std::pair<double, double>>& b, int resamples,
+                                 uint64_t seed) {
+  RatioInterval r;
+  r.units = static_cast<int>(std::min(a.size(), b.size()));
+  if (r.units == 0) return r;
+  auto ratio = [&](const std::vector<size_t>& pick) {
+    double sa = 0, fa = 0, sb = 0, fb = 0;
+    for (size_t i : pick) sa += a[i].first, fa += a[i].second, sb += b[i].first, fb += b[i].second;
+    return fa > 0 && fb > 0 && sb > 0 ? std::sqrt((sa / fa) / (sb / fb)) : std::nan("");
+  };
+  std::vector<size_t> all(static_cast<size_t>(r.units));
+  for (size_t i = 0; i < all.size(); ++i) all[i] = i;
+  r.ratio = ratio(all);
+  std::mt19937_64 rng(seed);
+  std::uniform_int_distribution<size_t> unit(0, all.size() - 1);
+  std::vector<double> ratios;
+  std::vector<size_t> pick(all.size());
+  for (int k = 0; k < resamples; ++k) {
+    for (auto& p : pick) p = unit(rng);
+    const double v = ratio(pick);
+    if (std::isfinite(v)) ratios.push_back(v);
+  }
+  if (ratios.empty()) return r;
+  std::sort(ratios.begin(), ratios.end());
+  auto at = [&](double q) {
+    return ratios[std::min(ratios.size() - 1, static_cast<size_t>(q * ratios.size()))];
+  };
+  r.low = at(0.025), r.high = at(0.975);
+  return r;
+}
+
 Method SelectLearnedModel(const std::vector<learn::LipTake>& train,
                           const learn::CoartOptions& options, int min_diphone, int min_triphone,
                           SettingResult* r, learn::TrajectoryOptions* trajectory) {
@@ -409,6 +442,7 @@ SettingResult Evaluate(const std::string& name, const std::vector<learn::LipTake
         a.sensor_sq[k] += s.sensor_rmse_mm[k] * s.sensor_rmse_mm[k] * s.frames;
       a.phones.insert(a.phones.end(), s.worst_phones.begin(), s.worst_phones.end());
       r.curves[MethodName(m)] = y;
+      r.units[MethodName(m)].push_back({s.rmse_mm * s.rmse_mm * s.frames, double(s.frames)});
     }
     r.test = t;
   }
@@ -428,6 +462,7 @@ SettingResult Evaluate(const std::string& name, const std::vector<learn::LipTake
     r.scores[method] = s;
   }
   r.scores["learned"] = r.scores.at(MethodName(learned));
+  r.units["learned"] = r.units.at(MethodName(learned));
   r.curves["learned"] = r.curves.at(MethodName(learned));
   if (r.learned_stats.diphones + r.learned_stats.triphones == 0)
     r.notes.push_back(

@@ -7,6 +7,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cmath>
 #include <map>
 #include <string>
 #include <vector>
@@ -74,7 +75,10 @@ struct SettingResult {
   // its method name, and each candidate's pooled held-out position RMSE (mm).
   std::string learned;
   std::map<std::string, double> selection_rmse_mm;
-  std::string selection_folds;          // how the train takes were split
+  std::string selection_folds;  // how the train takes were split
+  // Per method, per test unit (take): squared position error summed over frames and sensors
+  // averaged (rmse^2 * frames), and frames; for the paired intervals.
+  std::map<std::string, std::vector<std::pair<double, double>>> units;
   learn::SynthesisStats learned_stats;  // triphone / diphone / cosine joins of the learned model
   DominanceModel dominance;
   std::vector<std::string> notes;
@@ -93,6 +97,16 @@ inline constexpr double kTrajectoryShrinkages[] = {0.25, 1.0, 4.0};
 Method SelectLearnedModel(const std::vector<learn::LipTake>& train,
                           const learn::CoartOptions& options, int min_diphone, int min_triphone,
                           SettingResult* r, learn::TrajectoryOptions* trajectory);
+
+// RMSE(a) / RMSE(b) over paired test units (rmse^2 * frames, frames each) with a percentile
+// bootstrap 95 % interval over the units (`resamples` draws with replacement, fixed seed).
+struct RatioInterval {
+  double ratio = std::nan(""), low = std::nan(""), high = std::nan("");
+  int units = 0;
+};
+RatioInterval BootstrapRmseRatio(const std::vector<std::pair<double, double>>& a,
+                                 const std::vector<std::pair<double, double>>& b,
+                                 int resamples = 2000, uint64_t seed = 1);
 
 // Learns on `train`, scores on each of `test` (scores pooled over the test takes).
 SettingResult Evaluate(const std::string& name, const std::vector<learn::LipTake>& train,

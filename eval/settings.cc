@@ -199,6 +199,7 @@ EvalSummary RunEval(const EvalOptions& o, Progress& progress) {
       a.notes.push_back(
           "the learned model chosen on each half's training data differs: " + a.learned +
           " (first half scored second) and " + b.learned + " (the reverse); 'learned' pools both");
+    for (const auto& [m, u] : b.units) a.units[m].insert(a.units[m].end(), u.begin(), u.end());
     for (const auto& [m, e] : b.selection_rmse_mm) {
       const double ea = a.selection_rmse_mm[m];
       a.selection_rmse_mm[m] = std::sqrt((ea * ea + e * e) / 2);
@@ -242,6 +243,14 @@ void WriteEvalOutputs(const EvalSummary& summary_in, const fs::path& out) {
     nlohmann::ordered_json sel = nlohmann::ordered_json::object();
     for (const auto& [m, e] : r.selection_rmse_mm) sel[m] = e;
     s["learned_model"] = {{"method", r.learned}, {"folds", r.selection_folds}, {"cv_rmse_mm", sel}};
+    // learned / each baseline over the paired test units, with a bootstrap 95 % interval.
+    nlohmann::ordered_json ratios = nlohmann::ordered_json::object();
+    for (const char* base : {"linear", "cosine", "dominance", "deng2006"}) {
+      if (!r.units.count("learned") || !r.units.count(base)) continue;
+      const RatioInterval ri = BootstrapRmseRatio(r.units.at("learned"), r.units.at(base));
+      ratios[base] = {{"ratio", ri.ratio}, {"ci95", {ri.low, ri.high}}, {"units", ri.units}};
+    }
+    s["learned_ratio"] = ratios;
     s["learned_joins"] = {{"triphones", r.learned_stats.triphones},
                           {"diphones", r.learned_stats.diphones},
                           {"cosine", r.learned_stats.cosine}};
