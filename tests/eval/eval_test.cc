@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include <random>
+
 #include <cmath>
 
 #include "tests/support/testing.h"
@@ -120,6 +122,29 @@ TEST(RealRecordings, BaselinesReproduceTheReferenceNumbers) {
   const auto h2 = Evaluate("haskins", {n}, {f}, learn::CoartOptions{}, 1, 1);
   EXPECT_GT(h2.scores.at("linear").rmse_mm, 2.2);
   EXPECT_LT(h2.scores.at("linear").rmse_mm, 2.7);
+}
+
+TEST(Baselines, BootstrapRatioOfPairedUnits) {
+  // Errors a quarter of the baseline's in every unit: RMSE ratio 0.5, and so every resample.
+  std::vector<std::pair<double, double>> base, half;
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> e(1, 10);
+  for (int i = 0; i < 8; ++i) {
+    const double sq = e(rng), frames = 100 + 10 * i;
+    base.push_back({sq * frames, frames});
+    half.push_back({0.25 * sq * frames, frames});
+  }
+  const RatioInterval r = BootstrapRmseRatio(half, base);
+  EXPECT_NEAR(r.ratio, 0.5, 1e-12);
+  EXPECT_NEAR(r.low, 0.5, 1e-12);
+  EXPECT_NEAR(r.high, 0.5, 1e-12);
+  EXPECT_EQ(r.units, 8);
+  // Unit-to-unit variation widens the interval around the pooled ratio.
+  for (size_t i = 0; i < half.size(); ++i) half[i].first *= i % 2 ? 0.5 : 1.5;
+  const RatioInterval w = BootstrapRmseRatio(half, base);
+  EXPECT_LT(w.low, w.ratio);
+  EXPECT_GT(w.high, w.ratio);
+  EXPECT_TRUE(std::isnan(BootstrapRmseRatio({}, base).ratio));
 }
 
 }  // namespace
