@@ -68,10 +68,6 @@ size_t PhoneAt(const std::vector<TimedLabel>& phones, double t) {
   return static_cast<size_t>(it - phones.begin());
 }
 
-nlohmann::json VectorJson(const Eigen::VectorXd& v) {
-  return std::vector<double>(v.data(), v.data() + v.size());
-}
-
 }  // namespace
 
 std::string TrajectoryPhone(const std::string& label) {
@@ -268,16 +264,17 @@ nlohmann::json TrajectoryModel::ToJson() const {
   for (const auto& [key, sts] : contexts) {
     nlohmann::json a = nlohmann::json::array();
     for (const auto& s : sts)
-      a.push_back({{"n", s.n}, {"sum", VectorJson(s.sum)}, {"sum_sq", VectorJson(s.sum_sq)}});
+      a.push_back({{"n", s.n}, {"sum", VectorToJson(s.sum)}, {"sum_sq", VectorToJson(s.sum_sq)}});
     ctx[key] = a;
   }
   nlohmann::json basis_j = nlohmann::json::array();
-  for (Eigen::Index c = 0; c < basis.cols(); ++c) basis_j.push_back(VectorJson(basis.col(c)));
+  for (Eigen::Index c = 0; c < basis.cols(); ++c)
+    basis_j.push_back(nlohmann::json(VectorToJson(basis.col(c))));
   return {{"states", options.states},
           {"shrinkage", options.shrinkage},
           {"variance_floor", options.variance_floor},
           {"dimensions", dimensions},
-          {"mean_mm", VectorJson(mean)},
+          {"mean_mm", VectorToJson(mean)},
           {"basis", basis_j},
           {"takes", takes},
           {"frames", frames},
