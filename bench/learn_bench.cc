@@ -2,9 +2,9 @@
 // space and the key visemes from an aligned session and prints one JSON line per step with its
 // time and the process's peak RSS; the baseline is the same PCA by a full SVD (Eigen's BDCSVD)
 // beside the EM-PCA the paper uses, on the pooled expression signals (the largest matrix). The
-// trajectory model (learn/trajectory.h) is learned from the same neutral takes, and both
-// co-articulation models synthesise every neutral take's lip trajectories from its phones (real
-// time factor = seconds of speech per second of synthesis).
+// trajectory model (learn/trajectory.h) and the window model (learn/window.h) are learned from
+// the same neutral takes, and the three co-articulation models synthesise every neutral take's lip
+// trajectories from its phones (real time factor = seconds of speech per second of synthesis).
 
 #include <chrono>
 #include <cstdio>
@@ -17,6 +17,7 @@
 #include "learn/expression_space.h"
 #include "learn/key_visemes.h"
 #include "learn/trajectory.h"
+#include "learn/window.h"
 
 using facemo::bench::Seconds;
 
@@ -40,6 +41,8 @@ int main(int argc, char** argv) {
   TrajectoryModel trajectory;
   const double trajectory_s =
       Seconds([&] { trajectory = LearnTrajectoryModel(lips, TrajectoryOptions{}); });
+  WindowModel window;
+  const double window_s = Seconds([&] { window = LearnWindowModel(lips, WindowOptions{}); });
   // Synthesis of every neutral take from its phones at its frame times, by both models (the
   // paper's over its own phone samples as key shapes).
   double speech_s = 0;
@@ -66,6 +69,9 @@ int main(int argc, char** argv) {
   });
   const double trajectory_synth_s = Seconds([&] {
     for (const auto& t : lips) checksum += trajectory.Synthesize(t.phones, times_of(t)).sum();
+  });
+  const double window_synth_s = Seconds([&] {
+    for (const auto& t : lips) checksum += window.Synthesize(t.phones, times_of(t)).sum();
   });
   ExpressionSpace expr;
   const double expr_s = Seconds([&] { expr = LearnExpressionSpace(faces); });
@@ -111,6 +117,10 @@ int main(int argc, char** argv) {
       {"deng2006_realtime_x", speech_s / std::max(deng_synth_s, 1e-9)},
       {"trajectory_synth_s", trajectory_synth_s},
       {"trajectory_realtime_x", speech_s / std::max(trajectory_synth_s, 1e-9)},
+      {"window_learn_s", window_s},
+      {"window_weights", window.weights.size()},
+      {"window_synth_s", window_synth_s},
+      {"window_realtime_x", speech_s / std::max(window_synth_s, 1e-9)},
       {"synth_checksum", checksum},
       {"expr_s", expr_s},
       {"visemes_s", vis_s},

@@ -1,8 +1,11 @@
 #include "eval/evaluation.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <exception>
 #include <random>
+#include <thread>
 
 #include "core/error.h"
 #include "core/numbers.h"
@@ -50,6 +53,8 @@ const char* MethodName(Method m) {
       return "deng2006";
     case Method::kTrajectory:
       return "trajectory";
+    case Method::kWindow:
+      return "window";
     case Method::kLinear:
       return "linear";
     case Method::kCosine:
@@ -93,16 +98,30 @@ learn::LipTake Slice(const learn::LipTake& take, double t0, double t1) {
   return out;
 }
 
+learn::LipTake Mask(const learn::LipTake& take, double t0, double t1) {
+  learn::LipTake out = take;
+  for (Eigen::Index f = 0; f < take.frames.cols(); ++f) {
+    const double t = f / take.rate_hz;
+    if (t < t0 || t >= t1) out.valid[static_cast<size_t>(f)] = false;
+  }
+  out.name = take.name + "[" + FormatFixed(t0, 3) + "," + FormatFixed(std::min(t1, 1e6), 3) + ")";
+  return out;
+}
+
 Eigen::MatrixXd SynthesizeTake(Method method, const learn::LipTake& take, const KeyShapes& keys,
                                const TrainedModels& models, learn::SynthesisStats* stats,
                                UnseenPolicy unseen) {
   const learn::CoarticulationModel* coart = models.deng2006;
   const DominanceModel* dom = models.dominance;
-  if (method == Method::kTrajectory) {
-    // Its own targets, every phone of the take (unseen ones back off through their classes).
-    if (models.trajectory == nullptr) throw Error("evaluation: no trajectory model");
+  if (method == Method::kTrajectory || method == Method::kWindow) {
+    // Their own targets, every phone of the take (unseen ones back off through their classes).
     std::vector<double> times(static_cast<size_t>(take.frames.cols()));
     for (size_t f = 0; f < times.size(); ++f) times[f] = static_cast<double>(f) / take.rate_hz;
+    if (method == Method::kWindow) {
+      if (models.window == nullptr) throw Error("evaluation: no window model");
+      return models.window->Synthesize(take.phones, times);
+    }
+    if (models.trajectory == nullptr) throw Error("evaluation: no trajectory model");
     return models.trajectory->Synthesize(take.phones, times);
   }
   if (method == Method::kDominance && dom == nullptr) throw Error("evaluation: no dominance model");
@@ -157,7 +176,56 @@ Eigen::MatrixXd SynthesizeTake(Method method, const learn::LipTake& take, const 
   return out;
 }
 
-Score ScoreTake(const learn::LipTake& truth, const Eigen::MatrixXd& synth) {
+LipFrame LipFrame::Of(const std::vector<std::string>& sensors, int vertical_axis, int forward_axis,
+                      PhoneSet phone_set) {
+  LipFrame f;
+  auto index = [&](const char* name) {
+    const auto it = std::find(sensors.begin(), sensors.end(), name);
+    return it == sensors.end() ? -1 : static_cast<int>(it - sensors.begin());
+  };
+  f.upper = index("UL"), f.lower = index("LL");
+  f.left_corner = index("LCL"), f.right_corner = index("LCR");
+  f.vertical_axis = vertical_axis, f.forward_axis = forward_axis;
+  f.phone_set = phone_set;
+  return f;
+}
+
+const std::vector<std::string>& PhoneClassNames() {
+  static const std::vector<std::string> names = {"bilabial_aperture", "rounded_protrusion",
+                                                 "open_aperture", "spread_width"};
+  return names;
+}
+
+namespace {
+
+// The class (index into PhoneClassNames) of a phone, or -1.
+int PhoneClassOf(const std::string& label, PhoneSet set) {
+  const std::string p = ToArpabet(set, label).value_or("");
+  if (p == "P" || p == "B" || p == "M") return 0;
+  if (p == "UW" || p == "W") return 1;
+  if (p == "AA" || p == "AE" || p == "AH" || p == "AO" || p == "AW" || p == "AY") return 2;
+  if (p == "IY") return 3;
+  return -1;
+}
+
+// The measure of class `c` in frame column `x` (NaN when the setting lacks its sensors).
+double ClassMeasure(int c, const LipFrame& lips, const Eigen::Ref<const Eigen::VectorXd>& x) {
+  auto at = [&](int sensor) { return x.segment<3>(3 * sensor); };
+  if (c == 0 || c == 2) {
+    if (lips.upper < 0 || lips.lower < 0) return std::nan("");
+    return (at(lips.upper) - at(lips.lower)).norm();
+  }
+  if (c == 1) {
+    if (lips.upper < 0 || lips.lower < 0) return std::nan("");
+    return 0.5 * (at(lips.upper)(lips.forward_axis) + at(lips.lower)(lips.forward_axis));
+  }
+  if (lips.left_corner < 0 || lips.right_corner < 0) return std::nan("");
+  return (at(lips.left_corner) - at(lips.right_corner)).norm();
+}
+
+}  // namespace
+
+Score ScoreTake(const learn::LipTake& truth, const Eigen::MatrixXd& synth, const LipFrame* lips) {
   Score s;
   if (truth.phones.empty()) return s;
   const double t0 = Middle(truth.phones.front()), t1 = Middle(truth.phones.back());
@@ -220,7 +288,111 @@ Score ScoreTake(const learn::LipTake& truth, const Eigen::MatrixXd& synth) {
   }
   std::sort(s.worst_phones.begin(), s.worst_phones.end(),
             [](const auto& a, const auto& b) { return a.second > b.second; });
+  if (lips == nullptr) return s;
+  for (const auto& p : truth.phones) {
+    const int c = PhoneClassOf(p.label, lips->phone_set);
+    if (c < 0) continue;
+    const int64_t f = NearestFrame(truth, Middle(p));
+    if (!truth.valid[static_cast<size_t>(f)]) continue;
+    const double r = ClassMeasure(c, *lips, truth.frames.col(f));
+    const double y = ClassMeasure(c, *lips, synth.col(f));
+    if (!std::isfinite(r) || !std::isfinite(y)) continue;
+    ClassError& e = s.classes[PhoneClassNames()[static_cast<size_t>(c)]];
+    e.abs_sum += std::abs(y - r), e.signed_sum += y - r, e.recorded_sum += r;
+    ++e.count;
+  }
   return s;
+}
+
+Score PoolScores(const std::vector<Score>& scores) {
+  Score out;
+  double sq = 0, vsq = 0, corr = 0;
+  std::vector<double> sensor_sq;
+  for (const Score& s : scores) {
+    sq += s.rmse_mm * s.rmse_mm * s.frames;
+    vsq += s.velocity_rmse_mm_s * s.velocity_rmse_mm_s * s.frames;
+    corr += s.correlation * s.frames;
+    out.frames += s.frames;
+    sensor_sq.resize(std::max(sensor_sq.size(), s.sensor_rmse_mm.size()), 0.0);
+    for (size_t k = 0; k < s.sensor_rmse_mm.size(); ++k)
+      sensor_sq[k] += s.sensor_rmse_mm[k] * s.sensor_rmse_mm[k] * s.frames;
+    out.worst_phones.insert(out.worst_phones.end(), s.worst_phones.begin(), s.worst_phones.end());
+    for (const auto& [name, e] : s.classes) out.classes[name].Add(e);
+  }
+  if (out.frames) {
+    out.rmse_mm = std::sqrt(sq / out.frames);
+    out.velocity_rmse_mm_s = std::sqrt(vsq / out.frames);
+    out.correlation = corr / out.frames;
+    for (double v : sensor_sq) out.sensor_rmse_mm.push_back(std::sqrt(v / out.frames));
+  }
+  std::stable_sort(out.worst_phones.begin(), out.worst_phones.end(),
+                   [](const auto& x, const auto& y) { return x.second > y.second; });
+  out.worst_phones.resize(std::min<size_t>(5, out.worst_phones.size()));
+  return out;
+}
+
+double DurationModel::Predict(const std::string& label, PhoneSet set) const {
+  const auto p = phone_s.find(label);
+  if (p != phone_s.end()) return p->second;
+  const auto c = class_s.find(ArpabetClass(ToArpabet(set, label).value_or("")));
+  return c != class_s.end() ? c->second : all_s;
+}
+
+DurationModel LearnDurations(const std::vector<learn::LipTake>& train, PhoneSet set) {
+  std::map<std::string, std::pair<double, int>> phone, cls;
+  double all = 0;
+  int n = 0;
+  for (const auto& t : train) {
+    for (const auto& p : t.phones) {
+      const double d = p.end_s - p.start_s;
+      if (!(d > 0)) continue;
+      auto& a = phone[p.label];
+      a.first += d, ++a.second;
+      auto& b = cls[ArpabetClass(ToArpabet(set, p.label).value_or(""))];
+      b.first += d, ++b.second;
+      all += d, ++n;
+    }
+  }
+  DurationModel m;
+  for (const auto& [k, v] : phone) m.phone_s[k] = v.first / v.second;
+  for (const auto& [k, v] : cls) m.class_s[k] = v.first / v.second;
+  if (n) m.all_s = all / n;
+  return m;
+}
+
+learn::LipTake RetimeTake(const learn::LipTake& take, const DurationModel& model, PhoneSet set) {
+  learn::LipTake out;
+  out.name = take.name + " (predicted durations)";
+  out.sentence = take.sentence, out.expression = take.expression, out.rate_hz = take.rate_hz;
+  double t = take.phones.empty() ? 0.0 : take.phones.front().start_s;
+  for (const auto& p : take.phones) {
+    TimedLabel q = p;
+    q.start_s = t;
+    q.end_s = t += model.Predict(p.label, set);
+    out.phones.push_back(q);
+  }
+  const auto n = static_cast<Eigen::Index>(std::ceil(t * take.rate_hz)) + 2;
+  out.frames = Eigen::MatrixXd::Constant(take.frames.rows(), n, std::nan(""));
+  out.valid.assign(static_cast<size_t>(n), true);
+  return out;
+}
+
+Eigen::MatrixXd StretchOnto(const learn::LipTake& truth, const learn::LipTake& retimed,
+                            const Eigen::MatrixXd& y) {
+  Eigen::MatrixXd out =
+      Eigen::MatrixXd::Constant(truth.frames.rows(), truth.frames.cols(), std::nan(""));
+  if (truth.phones.empty() || retimed.phones.empty() || y.cols() < 2) return out;
+  const double t0 = Middle(truth.phones.front()), t1 = Middle(truth.phones.back());
+  const double p0 = Middle(retimed.phones.front()), p1 = Middle(retimed.phones.back());
+  const double scale = t1 > t0 ? (p1 - p0) / (t1 - t0) : 1.0;
+  for (Eigen::Index f = 0; f < truth.frames.cols(); ++f) {
+    const double x = (p0 + (f / truth.rate_hz - t0) * scale) * retimed.rate_hz;
+    const double k = std::clamp(std::floor(x), 0.0, static_cast<double>(y.cols() - 2));
+    const double u = std::clamp(x - k, 0.0, 1.0);
+    const auto i = static_cast<Eigen::Index>(k);
+    out.col(f) = (1 - u) * y.col(i) + u * y.col(i + 1);
+  }
+  return out;
 }
 
 namespace {
@@ -299,7 +471,8 @@ RatioInterval BootstrapRmseRatio(const std::vector<std::pair<double, double>>& a
 
 Method SelectLearnedModel(const std::vector<learn::LipTake>& train,
                           const learn::CoartOptions& options, int min_diphone, int min_triphone,
-                          SettingResult* r, learn::TrajectoryOptions* trajectory) {
+                          SettingResult* r, learn::TrajectoryOptions* trajectory,
+                          learn::WindowOptions* window) {
   // Folds over the train takes only.
   std::vector<std::pair<std::vector<learn::LipTake>, std::vector<learn::LipTake>>> folds;
   if (train.size() >= 2) {
@@ -344,6 +517,7 @@ Method SelectLearnedModel(const std::vector<learn::LipTake>& train,
   auto variant = [](double shrinkage) {
     return "trajectory(shrinkage " + FormatFixed(shrinkage, 2) + ")";
   };
+  auto window_variant = [](double ridge) { return "window(ridge " + FormatFixed(ridge, 0) + ")"; };
   auto add = [&](const std::string& name, const Score& s) {
     if (!std::isfinite(s.rmse_mm) || s.frames == 0) return;
     sq[name].first += s.rmse_mm * s.rmse_mm * s.frames;
@@ -365,6 +539,12 @@ Method SelectLearnedModel(const std::vector<learn::LipTake>& train,
         add(variant(shrinkage),
             ScoreTake(t, SynthesizeTake(Method::kTrajectory, t, keys, {.trajectory = &m})));
     }
+    const auto windows = learn::LearnWindowModels(
+        tr, *window, std::vector<double>(std::begin(kWindowRidges), std::end(kWindowRidges)));
+    for (const auto& w : windows)
+      for (const auto& t : te)
+        add(window_variant(w.options.ridge),
+            ScoreTake(t, SynthesizeTake(Method::kWindow, t, keys, {.window = &w})));
   }
   auto rmse = [&](const std::string& name) {
     const auto it = sq.find(name);
@@ -379,31 +559,67 @@ Method SelectLearnedModel(const std::vector<learn::LipTake>& train,
       trajectory->shrinkage = shrinkage;
     }
   }
+  double best_window = 1e300;
+  for (double ridge : kWindowRidges) {
+    if (rmse(window_variant(ridge)) < best_window) {
+      best_window = rmse(window_variant(ridge));
+      window->ridge = ridge;
+    }
+  }
   for (const auto& [name, e] : sq) r->selection_rmse_mm[name] = rmse(name);
-  const Method best = best_trajectory < rmse("deng2006") ? Method::kTrajectory : Method::kDeng2006;
+  Method best = Method::kDeng2006;
+  double best_e = rmse("deng2006");
+  if (best_trajectory < best_e) best = Method::kTrajectory, best_e = best_trajectory;
+  if (best_window < best_e) best = Method::kWindow, best_e = best_window;
   r->learned = MethodName(best);
   return best;
 }
 
-SettingResult Evaluate(const std::string& name, const std::vector<learn::LipTake>& train,
-                       const std::vector<learn::LipTake>& test, const learn::CoartOptions& options,
-                       int min_diphone, int min_triphone, UnseenPolicy unseen_policy) {
-  if (train.empty() || test.empty()) throw Error(name + ": needs train and test takes");
-  SettingResult r;
-  r.name = name;
+namespace {
+
+constexpr Method kMethods[] = {Method::kDeng2006, Method::kTrajectory, Method::kWindow,
+                               Method::kLinear,   Method::kCosine,     Method::kDominance};
+
+// One fold learned and scored: every method's score per test take, natural and predicted timing.
+struct FoldResult {
+  std::map<std::string, std::vector<Score>> natural, predicted;
+  std::string learned, selection_folds;
+  std::map<std::string, double> selection_rmse_mm;
+  learn::SynthesisStats learned_stats;
+  DominanceModel dominance;
+  std::vector<std::string> notes;
+  learn::LipTake test;
+  std::vector<std::string> tests;
+  std::map<std::string, Eigen::MatrixXd> curves;
+};
+
+FoldResult EvaluateFold(const Setting& setting, const Fold& fold,
+                        const learn::CoartOptions& options) {
+  const auto& train = fold.train;
+  const auto& test = fold.test;
+  if (train.empty() || test.empty()) throw Error(setting.name + ": needs train and test takes");
+  FoldResult r;
   const KeyShapes keys = PhoneMiddleKeyShapes(train);
   learn::CoarticulationModel coart = learn::LearnCoarticulation(train, options);
-  coart.min_instances_diphone = min_diphone;
-  coart.min_instances_triphone = min_triphone;
+  coart.min_instances_diphone = setting.min_diphone;
+  coart.min_instances_triphone = setting.min_triphone;
   r.dominance = FitDominance(train, keys);
   learn::TrajectoryOptions trajectory_options;
+  learn::WindowOptions window_options;
+  SettingResult selection;
   const Method learned =
-      SelectLearnedModel(train, options, min_diphone, min_triphone, &r, &trajectory_options);
+      SelectLearnedModel(train, options, setting.min_diphone, setting.min_triphone, &selection,
+                         &trajectory_options, &window_options);
+  r.learned = selection.learned;
+  r.selection_folds = selection.selection_folds;
+  r.selection_rmse_mm = selection.selection_rmse_mm;
   const learn::TrajectoryModel trajectory = learn::LearnTrajectoryModel(train, trajectory_options);
+  const learn::WindowModel window = learn::LearnWindowModel(train, window_options);
   r.notes.push_back("trajectory: shrinkage " + FormatFixed(trajectory_options.shrinkage, 2) +
-                    " chosen by the same cross-validation on the train takes");
-  const TrainedModels models{&coart, &trajectory, &r.dominance};
-  const UnseenPolicy policy = unseen_policy;
+                    ", window: ridge " + FormatFixed(window_options.ridge, 0) +
+                    ", chosen by the same cross-validation on the train takes");
+  const TrainedModels models{&coart, &trajectory, &r.dominance, &window};
+  const UnseenPolicy policy = setting.unseen;
   int unseen = 0;
   for (const auto& t : test)
     for (const auto& p : t.phones) unseen += keys.count(p.label) == 0;
@@ -414,16 +630,10 @@ SettingResult Evaluate(const std::string& name, const std::vector<learn::LipTake
                            ? "left out of every method's key sequence (interpolated across)"
                        : policy == UnseenPolicy::kMeanKey ? "given the mean key shape"
                                                           : "given the pause key shape"));
-  struct Acc {
-    double sq = 0, vsq = 0, corr = 0;
-    int frames = 0;
-    std::vector<double> sensor_sq;
-    std::vector<std::pair<std::string, double>> phones;
-  };
-  std::map<std::string, Acc> acc;
+  const DurationModel durations = LearnDurations(train, setting.lips.phone_set);
   for (const auto& t : test) {
-    for (Method m : {Method::kDeng2006, Method::kTrajectory, Method::kLinear, Method::kCosine,
-                     Method::kDominance}) {
+    const learn::LipTake retimed = RetimeTake(t, durations, setting.lips.phone_set);
+    for (Method m : kMethods) {
       learn::SynthesisStats st;
       const Eigen::MatrixXd y = SynthesizeTake(m, t, keys, models, &st, policy);
       if (m == Method::kDeng2006) {
@@ -431,44 +641,122 @@ SettingResult Evaluate(const std::string& name, const std::vector<learn::LipTake
         r.learned_stats.diphones += st.diphones;
         r.learned_stats.cosine += st.cosine;
       }
-      const Score s = ScoreTake(t, y);
-      Acc& a = acc[MethodName(m)];
-      a.sq += s.rmse_mm * s.rmse_mm * s.frames;
-      a.vsq += s.velocity_rmse_mm_s * s.velocity_rmse_mm_s * s.frames;
-      a.corr += s.correlation * s.frames;
-      a.frames += s.frames;
-      a.sensor_sq.resize(s.sensor_rmse_mm.size(), 0.0);
-      for (size_t k = 0; k < s.sensor_rmse_mm.size(); ++k)
-        a.sensor_sq[k] += s.sensor_rmse_mm[k] * s.sensor_rmse_mm[k] * s.frames;
-      a.phones.insert(a.phones.end(), s.worst_phones.begin(), s.worst_phones.end());
+      r.natural[MethodName(m)].push_back(ScoreTake(t, y, &setting.lips));
       r.curves[MethodName(m)] = y;
-      r.units[MethodName(m)].push_back({s.rmse_mm * s.rmse_mm * s.frames, double(s.frames)});
+      const Eigen::MatrixXd yp = SynthesizeTake(m, retimed, keys, models, nullptr, policy);
+      r.predicted[MethodName(m)].push_back(
+          ScoreTake(t, StretchOnto(t, retimed, yp), &setting.lips));
     }
     r.test = t;
+    r.tests.push_back(t.name);
   }
-  for (auto& [method, a] : acc) {
-    Score s;
-    s.frames = a.frames;
-    if (a.frames) {
-      s.rmse_mm = std::sqrt(a.sq / a.frames);
-      s.velocity_rmse_mm_s = std::sqrt(a.vsq / a.frames);
-      s.correlation = a.corr / a.frames;
-      for (double v : a.sensor_sq) s.sensor_rmse_mm.push_back(std::sqrt(v / a.frames));
-    }
-    std::sort(a.phones.begin(), a.phones.end(),
-              [](const auto& x, const auto& y) { return x.second > y.second; });
-    a.phones.resize(std::min<size_t>(5, a.phones.size()));
-    s.worst_phones = a.phones;
-    r.scores[method] = s;
-  }
-  r.scores["learned"] = r.scores.at(MethodName(learned));
-  r.units["learned"] = r.units.at(MethodName(learned));
+  r.natural["learned"] = r.natural.at(MethodName(learned));
+  r.predicted["learned"] = r.predicted.at(MethodName(learned));
   r.curves["learned"] = r.curves.at(MethodName(learned));
+  return r;
+}
+
+}  // namespace
+
+SettingResult EvaluateSetting(const Setting& setting, const learn::CoartOptions& options,
+                              int threads) {
+  if (setting.folds.empty()) throw Error(setting.name + ": no folds to evaluate");
+  std::vector<FoldResult> folds(setting.folds.size());
+  std::vector<std::exception_ptr> errors(folds.size());
+  const unsigned workers =
+      std::max(1u, std::min<unsigned>(threads > 0 ? static_cast<unsigned>(threads)
+                                                  : std::thread::hardware_concurrency(),
+                                      static_cast<unsigned>(folds.size())));
+  std::atomic<size_t> next{0};
+  auto work = [&] {
+    for (size_t k; (k = next++) < folds.size();) {
+      try {
+        folds[k] = EvaluateFold(setting, setting.folds[k], options);
+      } catch (...) {
+        errors[k] = std::current_exception();
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (unsigned w = 1; w < workers; ++w) pool.emplace_back(work);
+  work();
+  for (auto& t : pool) t.join();
+  for (const auto& e : errors)
+    if (e) std::rethrow_exception(e);
+
+  SettingResult r;
+  r.name = setting.name;
+  r.description = setting.description;
+  r.sensors = setting.sensors;
+  r.lips = setting.lips;
+  r.folds = setting.folds_description;
+  std::map<std::string, std::vector<Score>> natural, predicted;
+  std::map<std::string, int> chosen;
+  std::map<std::string, std::pair<double, int>> selection;
+  for (const FoldResult& f : folds) {
+    for (const auto& [m, v] : f.natural) {
+      natural[m].insert(natural[m].end(), v.begin(), v.end());
+      for (const Score& s : v)
+        r.units[m].push_back({s.rmse_mm * s.rmse_mm * s.frames, double(s.frames)});
+    }
+    for (const auto& [m, v] : f.predicted) {
+      predicted[m].insert(predicted[m].end(), v.begin(), v.end());
+      for (const Score& s : v)
+        r.predicted_units[m].push_back({s.rmse_mm * s.rmse_mm * s.frames, double(s.frames)});
+    }
+    for (const auto& t : f.tests) r.unit_names.push_back(t);
+    r.learned_per_fold.push_back(f.learned);
+    ++chosen[f.learned];
+    if (r.selection_folds.empty()) r.selection_folds = f.selection_folds;
+    for (const auto& [m, e] : f.selection_rmse_mm) {
+      selection[m].first += e * e;
+      ++selection[m].second;
+    }
+    r.learned_stats.triphones += f.learned_stats.triphones;
+    r.learned_stats.diphones += f.learned_stats.diphones;
+    r.learned_stats.cosine += f.learned_stats.cosine;
+    for (const auto& n : f.notes)
+      if (std::find(r.notes.begin(), r.notes.end(), n) == r.notes.end()) r.notes.push_back(n);
+  }
+  for (const auto& [m, v] : natural) r.scores[m] = PoolScores(v);
+  for (const auto& [m, v] : predicted) r.predicted[m] = PoolScores(v);
+  for (const auto& [m, e] : selection) r.selection_rmse_mm[m] = std::sqrt(e.first / e.second);
+  r.learned = std::max_element(chosen.begin(), chosen.end(), [](const auto& a, const auto& b) {
+                return a.second < b.second;
+              })->first;
+  if (chosen.size() > 1) {
+    std::string list;
+    for (const auto& [m, n] : chosen)
+      list += (list.empty() ? "" : ", ") + m + " in " + std::to_string(n) + " folds";
+    r.notes.push_back("the cross-validation on each fold's train takes chose " + list +
+                      "; 'learned' scores each fold with its own choice");
+  }
+  if (folds.size() > 1) r.selection_folds = "within each fold: " + r.selection_folds;
+  r.dominance = folds.back().dominance;
+  r.test = folds.back().test;
+  r.curves = folds.back().curves;
   if (r.learned_stats.diphones + r.learned_stats.triphones == 0)
     r.notes.push_back(
         "no learned diphone or triphone model applied to the test phones: deng2006 fell back "
         "to cosine joins throughout");
   return r;
+}
+
+SettingResult Evaluate(const std::string& name, const std::vector<learn::LipTake>& train,
+                       const std::vector<learn::LipTake>& test, const learn::CoartOptions& options,
+                       int min_diphone, int min_triphone, UnseenPolicy unseen_policy) {
+  Setting s;
+  s.name = name;
+  s.folds = {{train, test}};
+  s.folds_description = "one split";
+  s.min_diphone = min_diphone, s.min_triphone = min_triphone;
+  s.unseen = unseen_policy;
+  if (!train.empty() && !test.empty()) {
+    const auto d = static_cast<size_t>(train.front().frames.rows() / 3);
+    std::vector<std::string> none(d);
+    s.lips = LipFrame::Of(none, 2, 1, PhoneSet::kArpabet);
+  }
+  return EvaluateSetting(s, options, 1);
 }
 
 }  // namespace facemo::eval

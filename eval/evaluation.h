@@ -12,8 +12,10 @@
 #include <string>
 #include <vector>
 
+#include "core/phonesets.h"
 #include "learn/coarticulation.h"
 #include "learn/trajectory.h"
+#include "learn/window.h"
 
 namespace facemo::eval {
 
@@ -23,6 +25,11 @@ KeyShapes PhoneMiddleKeyShapes(const std::vector<learn::LipTake>& takes);
 
 // The part of a take from t0 to t1 (s), its phones those whose middle falls inside, times kept.
 learn::LipTake Slice(const learn::LipTake& take, double t0, double t1);
+
+// The take with only its frames from t0 to t1 (s) valid, every phone kept: the recording of that
+// span as the training or test motion, its neighbours' phones still there as context (the text is
+// input, not motion), so that nothing pretends a pause at the cut.
+learn::LipTake Mask(const learn::LipTake& take, double t0, double t1);
 
 // Cohen & Massaro (1993): each phone's target weighted by a dominance
 // D(t) = alpha_phone * exp(-theta |t - middle|^c), the trajectory the dominance-weighted mean of
@@ -38,8 +45,9 @@ DominanceModel FitDominance(const std::vector<learn::LipTake>& train, const KeyS
 
 // kDeng2006: the paper's diphone/triphone weight curves over the key shapes (Algorithm 1);
 // kTrajectory: the context-dependent trajectory model (learn/trajectory.h), which learns its own
-// targets and ignores the key shapes; the rest are the baselines.
-enum class Method { kDeng2006, kTrajectory, kLinear, kCosine, kDominance };
+// targets and ignores the key shapes; kWindow: the sliding-window regression (learn/window.h),
+// which does too; the rest are the baselines.
+enum class Method { kDeng2006, kTrajectory, kWindow, kLinear, kCosine, kDominance };
 // A test phone whose label no training phone had: left out of the key sequence (the methods
 // interpolate across it), or given the mean of the key shapes, or the pause's ("sp"/"sil").
 enum class UnseenPolicy { kSkip, kMeanKey, kPauseKey };
@@ -51,10 +59,40 @@ struct TrainedModels {
   const learn::CoarticulationModel* deng2006 = nullptr;
   const learn::TrajectoryModel* trajectory = nullptr;
   const DominanceModel* dominance = nullptr;
+  const learn::WindowModel* window = nullptr;
 };
 Eigen::MatrixXd SynthesizeTake(Method method, const learn::LipTake& take, const KeyShapes& keys,
                                const TrainedModels& models, learn::SynthesisStats* stats = nullptr,
                                UnseenPolicy unseen = UnseenPolicy::kSkip);
+
+// Where the lips are in a setting's sensors and coordinates, and how its phones are spelt: for
+// the errors by phone class (sensor indices -1 where the setting lacks the sensor).
+struct LipFrame {
+  int upper = -1, lower = -1, left_corner = -1, right_corner = -1;  // UL, LL, LCL, LCR
+  int vertical_axis = 2, forward_axis = 1;
+  PhoneSet phone_set = PhoneSet::kArpabet;
+  static LipFrame Of(const std::vector<std::string>& sensors, int vertical_axis, int forward_axis,
+                     PhoneSet phone_set);
+};
+
+// Errors of one articulatory measure at the middles of one class of phones (recorded - synthesised
+// compared frame by frame at the frame nearest each middle):
+//   "bilabial_aperture"   P B M: lip aperture |UL - LL| (the lips should close)
+//   "rounded_protrusion"  UW W: the lips' mean forward coordinate (they should protrude)
+//   "open_aperture"       AA AE AH AO AW AY: lip aperture (the mouth should open)
+//   "spread_width"        IY: mouth width |LCL - LCR| (the lips should spread)
+struct ClassError {
+  double abs_sum = 0, signed_sum = 0, recorded_sum = 0;  // |s - r|, s - r, r; mm
+  int count = 0;
+  double MeanAbs() const { return count ? abs_sum / count : std::nan(""); }
+  double Bias() const { return count ? signed_sum / count : std::nan(""); }
+  double MeanRecorded() const { return count ? recorded_sum / count : std::nan(""); }
+  void Add(const ClassError& o) {
+    abs_sum += o.abs_sum, signed_sum += o.signed_sum, recorded_sum += o.recorded_sum;
+    count += o.count;
+  }
+};
+const std::vector<std::string>& PhoneClassNames();
 
 struct Score {
   double rmse_mm = 0;             // sqrt(mean over frames and sensors of the squared distance)
@@ -62,23 +100,52 @@ struct Score {
   double correlation = 0;         // Pearson over every coordinate of every scored frame
   std::vector<double> sensor_rmse_mm;
   std::vector<std::pair<std::string, double>> worst_phones;  // phone label, RMSE in its span
+  std::map<std::string, ClassError> classes;                 // by PhoneClassNames()
   int frames = 0;
 };
-// Frames from the first to the last phone middle that are valid in the recording.
-Score ScoreTake(const learn::LipTake& truth, const Eigen::MatrixXd& synthesized);
+// Frames from the first to the last phone middle that are valid in the recording; the class
+// errors when `lips` is given.
+Score ScoreTake(const learn::LipTake& truth, const Eigen::MatrixXd& synthesized,
+                const LipFrame* lips = nullptr);
+// Scores of several takes as one (frame-weighted; worst phones the five worst of all).
+Score PoolScores(const std::vector<Score>& scores);
+
+// Predicted durations (text only): each phone's mean duration in the train takes, backing off to
+// the mean of its ARPAbet class and then of every phone.
+struct DurationModel {
+  std::map<std::string, double> phone_s, class_s;
+  double all_s = 0.1;
+  double Predict(const std::string& label, PhoneSet set) const;
+};
+DurationModel LearnDurations(const std::vector<learn::LipTake>& train, PhoneSet set);
+// The take with its phones retimed by `model` (from its first phone's start), its frames as many
+// as the new timing needs (all valid, not a recording).
+learn::LipTake RetimeTake(const learn::LipTake& take, const DurationModel& model, PhoneSet set);
+// A synthesis on `retimed`'s frames stretched uniformly onto `truth`'s frames, the retimed span
+// from the first to the last phone middle onto the recorded one (linear interpolation in time).
+Eigen::MatrixXd StretchOnto(const learn::LipTake& truth, const learn::LipTake& retimed,
+                            const Eigen::MatrixXd& synthesized);
 
 struct SettingResult {
   std::string name, description;
   std::vector<std::string> sensors;
+  LipFrame lips;
   std::map<std::string, Score> scores;  // by method name; "learned" = the selected model's
+  // The same with the phone durations predicted from the text (DurationModel), not the test's.
+  std::map<std::string, Score> predicted;
   // The learned model chosen by cross-validation on the train takes only (never the test):
-  // its method name, and each candidate's pooled held-out position RMSE (mm).
+  // its method name (the most frequent choice when the setting has several folds, each fold's
+  // in learned_per_fold), and each candidate's held-out position RMSE (mm; RMS over folds).
   std::string learned;
+  std::vector<std::string> learned_per_fold;
   std::map<std::string, double> selection_rmse_mm;
   std::string selection_folds;  // how the train takes were split
+  std::string folds;            // how the setting's takes were split into train and test
   // Per method, per test unit (take): squared position error summed over frames and sensors
   // averaged (rmse^2 * frames), and frames; for the paired intervals.
   std::map<std::string, std::vector<std::pair<double, double>>> units;
+  std::map<std::string, std::vector<std::pair<double, double>>> predicted_units;
+  std::vector<std::string> unit_names;  // the test takes, in the order of units
   learn::SynthesisStats learned_stats;  // triphone / diphone / cosine joins of the learned model
   DominanceModel dominance;
   std::vector<std::string> notes;
@@ -87,16 +154,19 @@ struct SettingResult {
   std::map<std::string, Eigen::MatrixXd> curves;
 };
 
-// The learned model of a setting: deng2006 or the trajectory model (with its shrinkage, one of
-// kTrajectoryShrinkages when there are 5 or more train takes, else the default), whichever has the
-// lowest position RMSE when cross-validated over the train takes (k folds by take, up to 5; a
-// single take: up to 5 contiguous stretches of its phones, each held out in turn). Fills r's
-// learned, selection_rmse_mm ("deng2006", "trajectory(shrinkage S)") and selection_folds;
-// `trajectory` receives the options of the best trajectory variant.
+// The learned model of a setting: deng2006, the trajectory model (with its shrinkage, one of
+// kTrajectoryShrinkages when there are 5 or more train takes, else the default) or the window
+// model (with its ridge, one of kWindowRidges), whichever has the lowest position RMSE when
+// cross-validated over the train takes (k folds by take, up to 5; a single take: up to 5
+// contiguous stretches of its phones, each held out in turn). Fills r's learned,
+// selection_rmse_mm ("deng2006", "trajectory(shrinkage S)", "window(ridge R)") and
+// selection_folds; `trajectory` and `window` receive the options of their best variants.
 inline constexpr double kTrajectoryShrinkages[] = {0.25, 1.0, 4.0};
+inline constexpr double kWindowRidges[] = {10.0, 100.0, 1000.0};
 Method SelectLearnedModel(const std::vector<learn::LipTake>& train,
                           const learn::CoartOptions& options, int min_diphone, int min_triphone,
-                          SettingResult* r, learn::TrajectoryOptions* trajectory);
+                          SettingResult* r, learn::TrajectoryOptions* trajectory,
+                          learn::WindowOptions* window);
 
 // RMSE(a) / RMSE(b) over paired test units (rmse^2 * frames, frames each) with a percentile
 // bootstrap 95 % interval over the units (`resamples` draws with replacement, fixed seed).
@@ -108,7 +178,24 @@ RatioInterval BootstrapRmseRatio(const std::vector<std::pair<double, double>>& a
                                  const std::vector<std::pair<double, double>>& b,
                                  int resamples = 2000, uint64_t seed = 1);
 
-// Learns on `train`, scores on each of `test` (scores pooled over the test takes).
+// A setting: its takes split into folds, each learned on its train takes and scored on its test
+// takes, the scores pooled over every test take of every fold.
+struct Fold {
+  std::vector<learn::LipTake> train, test;
+};
+struct Setting {
+  std::string name, description, folds_description;
+  std::vector<std::string> sensors;
+  std::vector<Fold> folds;
+  int min_diphone = 2, min_triphone = 3;  // deng2006's instances per diphone / triphone model
+  LipFrame lips;
+  UnseenPolicy unseen = UnseenPolicy::kSkip;
+};
+// The folds run in parallel (up to `threads`, 0 = the machine's cores); deterministic.
+SettingResult EvaluateSetting(const Setting& setting, const learn::CoartOptions& options,
+                              int threads = 0);
+
+// One fold: learns on `train`, scores on each of `test`.
 SettingResult Evaluate(const std::string& name, const std::vector<learn::LipTake>& train,
                        const std::vector<learn::LipTake>& test, const learn::CoartOptions& options,
                        int min_diphone_segments, int min_triphone_segments,

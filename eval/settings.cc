@@ -17,6 +17,16 @@ namespace {
 
 namespace fs = std::filesystem;
 
+nlohmann::ordered_json ClassesJson(const Score& s) {
+  nlohmann::ordered_json j = nlohmann::ordered_json::object();
+  for (const auto& [name, e] : s.classes)
+    j[name] = {{"mean_abs_error_mm", e.MeanAbs()},
+               {"bias_mm", e.Bias()},
+               {"recorded_mean_mm", e.MeanRecorded()},
+               {"phones", e.count}};
+  return j;
+}
+
 nlohmann::ordered_json ScoreJson(const Score& s, const std::vector<std::string>& sensors) {
   nlohmann::ordered_json j = {{"rmse_mm", s.rmse_mm},
                               {"velocity_rmse_mm_s", s.velocity_rmse_mm_s},
@@ -29,19 +39,22 @@ nlohmann::ordered_json ScoreJson(const Score& s, const std::vector<std::string>&
   nlohmann::ordered_json worst = nlohmann::ordered_json::array();
   for (const auto& [label, e] : s.worst_phones) worst.push_back({{"phone", label}, {"rmse_mm", e}});
   j["worst_phones"] = worst;
+  j["phone_classes"] = ClassesJson(s);
   return j;
 }
 
 // Fig. 20 of the paper: one sensor's vertical coordinate and its velocity, recorded against
 // each method, on the test take.
-void PlotSetting(const SettingResult& r, const fs::path& out, const std::string& sensor, int axis) {
+void PlotSetting(const SettingResult& r, const fs::path& out, const std::string& sensor, int axis,
+                 const std::vector<std::string>& methods) {
   const auto it = std::find(r.sensors.begin(), r.sensors.end(), sensor);
   if (it == r.sensors.end()) return;
   const Eigen::Index row = 3 * (it - r.sensors.begin()) + axis;
   const auto& t = r.test;
   const double t0 = (t.phones.front().start_s + t.phones.front().end_s) / 2;
   const double t1 = (t.phones.back().start_s + t.phones.back().end_s) / 2;
-  PlotPanel pos{r.name + ": " + sensor + " (vertical), recorded and synthesised",
+  PlotPanel pos{r.name + ": " + sensor + " (vertical), recorded and " +
+                    (methods.size() == 1 ? methods.front() : std::string("synthesised")),
                 "time (s)",
                 "mm",
                 {},
@@ -65,16 +78,43 @@ void PlotSetting(const SettingResult& r, const fs::path& out, const std::string&
     vel.series.push_back(v);
   };
   add("recorded", t.frames, "black", 2.5);
-  const char* colours[] = {"#d62728", "#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b"};
+  const char* colours[] = {"#d62728", "#1f77b4", "#2ca02c", "#17becf",
+                           "#9467bd", "#ff7f0e", "#8c564b"};
   int k = 0;
   for (const std::string& m : EvalMethods()) {
     const auto c = r.curves.find(m);
-    if (c != r.curves.end()) add(m, c->second, colours[k % 6], 1.5);
+    const bool wanted = std::find(methods.begin(), methods.end(), m) != methods.end();
+    if (c != r.curves.end() && wanted) add(m, c->second, colours[k % 7], 1.5);
     ++k;
   }
   for (const auto& p : t.phones) pos.vertical_lines.push_back((p.start_s + p.end_s) / 2);
   Plot plot;
   plot.panels = {pos, vel};
+  try {
+    WritePlot(out, plot);
+  } catch (const std::exception& e) {
+    LogWarning(FormatErrorChain(e));
+  }
+}
+
+// RMSE against training sentences, one line per method.
+void PlotLearningCurve(const std::vector<LearningCurvePoint>& curve, const fs::path& out) {
+  PlotPanel panel{"performer: held-out RMSE against training sentences (last " +
+                      std::to_string(curve.front().test) + " sentences scored)",
+                  "training sentences",
+                  "position RMSE (mm)",
+                  {},
+                  false,
+                  {}};
+  for (const std::string& m : EvalMethods()) {
+    PlotSeries s;
+    s.title = m;
+    s.style = PlotSeries::Style::kLinesPoints;
+    for (const auto& p : curve) s.x.push_back(p.train), s.y.push_back(p.rmse_mm.at(m));
+    panel.series.push_back(s);
+  }
+  Plot plot;
+  plot.panels = {panel};
   try {
     WritePlot(out, plot);
   } catch (const std::exception& e) {
@@ -92,7 +132,7 @@ std::vector<learn::LipTake> ReadTakes(const std::vector<std::string>& folders,
 }  // namespace
 
 const std::vector<std::string>& EvalMethods() {
-  static const std::vector<std::string> methods = {"learned", "deng2006", "trajectory",
+  static const std::vector<std::string> methods = {"learned", "deng2006", "trajectory", "window",
                                                    "linear",  "cosine",   "dominance"};
   return methods;
 }
@@ -105,118 +145,145 @@ void EvalOptions::Check() const {
     throw UsageError("--haskins-normal and --haskins-fast go together");
   if (train.empty() != test.empty() || (!train.empty() && markers.empty()))
     throw UsageError("--train, --test and --markers go together");
-  if (!performer.empty() && performer_test < 1)
-    throw UsageError("--performer-test: expected at least 1 held-out take");
+  if (!performer.empty() && (performer_folds < 2 || performer_folds > 100))
+    throw UsageError("--performer-folds: expected 2..100 folds, got " +
+                     std::to_string(performer_folds));
+  for (int n : learning_curve)
+    if (n < 2) throw UsageError("--learning-curve: expected sizes of 2 or more train sentences");
+  if (!learning_curve.empty() && learning_curve_test < 1)
+    throw UsageError("--learning-curve-test: expected at least 1 held-out sentence");
   if (out.empty()) throw UsageError("-o: expected an output folder");
+}
+
+std::vector<learn::LipTake> XrmbRepetitions(const learn::LipTake& take, const std::string& source) {
+  std::vector<double> ends;
+  for (const auto& p : take.phones)
+    if (p.label == "a") ends.push_back(p.end_s);
+  if (ends.size() != 9)
+    throw Error(source + ": phones.lab: expected nine 'sa' repetitions (nine 'a'), found " +
+                std::to_string(ends.size()));
+  std::vector<learn::LipTake> reps;
+  for (size_t k = 0; k < ends.size(); ++k)
+    reps.push_back(Mask(take, k == 0 ? 0.0 : ends[k - 1], k + 1 == ends.size() ? 1e9 : ends[k]));
+  return reps;
 }
 
 EvalSummary RunEval(const EvalOptions& o, Progress& progress) {
   o.Check();
   EvalSummary summary;
-  std::vector<SettingResult>& results = summary.settings;
-  std::map<std::string, std::string>& plot_of = summary.plot_sensor;
-  const UnseenPolicy policy = o.unseen;
   learn::CoartOptions options;
-  auto run = [&](const std::string& name, const std::string& description,
-                 std::vector<learn::LipTake> tr, std::vector<learn::LipTake> te,
-                 const std::vector<std::string>& sensors, int min_di, int min_tri,
-                 const std::string& plot) {
-    progress.Begin("evaluating " + name, 0);
-    SettingResult r = Evaluate(name, tr, te, options, min_di, min_tri, policy);
-    r.description = description;
-    r.sensors = sensors;
-    results.push_back(std::move(r));
-    plot_of[name] = plot;
+  auto run = [&](Setting s, const std::string& plot) {
+    progress.Begin("evaluating " + s.name + " (" + std::to_string(s.folds.size()) + " folds)", 0);
+    summary.settings.push_back(EvaluateSetting(s, options));
+    summary.plot_sensor[s.name] = plot;
+  };
+  auto setting = [&](const std::string& name, const std::string& description,
+                     const std::vector<std::string>& sensors, int vertical, int forward,
+                     PhoneSet phones) {
+    Setting s;
+    s.name = name, s.description = description, s.sensors = sensors;
+    s.lips = LipFrame::Of(sensors, vertical, forward, phones);
+    s.unseen = o.unseen;
+    return s;
   };
   if (!o.performer.empty()) {
+    // The performer's head frame after normalisation: z up, y backwards (docs/performer.md).
     const auto lips = learn::DefaultLipMarkers();
     std::vector<std::string> folders;
     for (const auto& f : ListTakeFolders(o.performer)) folders.push_back(f.string());
-    if (static_cast<int>(folders.size()) <= o.performer_test)
-      throw UsageError("--performer: needs more than --performer-test takes");
-    auto takes = ReadTakes(folders, lips);
-    std::vector<learn::LipTake> te(takes.end() - o.performer_test, takes.end());
-    takes.resize(takes.size() - static_cast<size_t>(o.performer_test));
-    run("performer",
-        std::to_string(takes.size()) + " neutral sentences learned, " +
-            std::to_string(o.performer_test) + " held out; the ten lip markers",
-        takes, te, lips, 2, 3, "LL");
+    const int n = static_cast<int>(folders.size());
+    if (n < o.performer_folds)
+      throw UsageError("--performer: " + std::to_string(n) +
+                       " takes, fewer than --performer-folds " + std::to_string(o.performer_folds));
+    const auto takes = ReadTakes(folders, lips);
+    Setting s = setting("performer", "", lips, 2, 1, PhoneSet::kArpabet);
+    const int k = o.performer_folds;
+    for (int fold = 0; fold < k; ++fold) {
+      Fold f;
+      for (int i = 0; i < n; ++i) (i * k / n == fold ? f.test : f.train).push_back(takes[i]);
+      s.folds.push_back(std::move(f));
+    }
+    s.description = std::to_string(n) + " neutral sentences in " + std::to_string(k) +
+                    " folds by sentence (each learned on the others); the ten lip markers";
+    s.folds_description = std::to_string(k) + " folds by sentence (contiguous blocks of " +
+                          std::to_string(n / k) + " to " + std::to_string((n + k - 1) / k) +
+                          " sentences)";
+    run(std::move(s), "LL");
+    // The learning curve: the last learning_curve_test sentences held out throughout.
+    for (int size : o.learning_curve) {
+      if (size + o.learning_curve_test > n) continue;
+      progress.Begin("performer learning curve: " + std::to_string(size) + " sentences", 0);
+      Setting c = setting("performer_curve", "", lips, 2, 1, PhoneSet::kArpabet);
+      c.folds = {{std::vector<learn::LipTake>(takes.begin(), takes.begin() + size),
+                  std::vector<learn::LipTake>(takes.end() - o.learning_curve_test, takes.end())}};
+      const SettingResult r = EvaluateSetting(c, options);
+      LearningCurvePoint p;
+      p.train = size, p.test = o.learning_curve_test, p.learned = r.learned;
+      for (const auto& m : EvalMethods()) p.rmse_mm[m] = r.scores.at(m).rmse_mm;
+      summary.learning_curve.push_back(p);
+    }
   }
   if (!o.haskins_normal.empty() && !o.haskins_fast.empty()) {
-    const std::vector<std::string> s = {"UL", "LL", "LCL", "JAW"};
-    const auto n = ReadTakes({o.haskins_normal}, s), f = ReadTakes({o.haskins_fast}, s);
+    // Haskins: x forward, z up (docs/import.md).
+    const std::vector<std::string> sensors = {"UL", "LL", "LCL", "JAW"};
+    const auto n = ReadTakes({o.haskins_normal}, sensors).front();
+    const auto f = ReadTakes({o.haskins_fast}, sensors).front();
     // One training take: every diphone has one recorded segment, so models of one segment are
     // allowed here (the defaults would use none).
-    run("haskins_rate",
-        "Haskins F01: learned at normal rate, scored at fast rate (UL, LL, ML, JAW)", n, f, s, 1, 1,
-        "LL");
-    run("haskins_rate_reverse", "Haskins F01: learned at fast rate, scored at normal rate", f, n, s,
-        1, 1, "LL");
+    Setting a =
+        setting("haskins_rate",
+                "Haskins F01: learned at normal rate, scored at fast rate (UL, LL, ML, JAW)",
+                sensors, 2, 0, PhoneSet::kArpabet);
+    a.min_diphone = a.min_triphone = 1;
+    a.folds = {{{n}, {f}}};
+    a.folds_description = "one split: the normal-rate take learned, the fast-rate take scored";
+    Setting b = a;
+    b.name = "haskins_rate_reverse";
+    b.description = "Haskins F01: learned at fast rate, scored at normal rate";
+    b.folds = {{{f}, {n}}};
+    b.folds_description = "one split: the fast-rate take learned, the normal-rate take scored";
+    run(std::move(a), "LL");
+    run(std::move(b), "LL");
   }
   if (!o.xrmb.empty()) {
-    const std::vector<std::string> s = {"UL", "LL", "JAW"};
-    const auto take = ReadTakes({o.xrmb}, s).front();
-    // Repetitions 1-5 train, 6-9 test: the split is at the end of the fifth "a".
-    int a_count = 0;
-    double split = 0;
-    for (const auto& p : take.phones)
-      if (p.label == "a" && ++a_count == 5) split = p.end_s;
-    if (split == 0) throw Error(o.xrmb + ": expected nine 'sa' repetitions in phones.lab");
-    run("xrmb_sa", "XRMB jw11 tp005: 'sa' repetitions 1-5 learned, 6-9 scored (UL, LL, MNI)",
-        {Slice(take, 0, split)}, {Slice(take, split, 1e9)}, s, 2, 3, "LL");
+    // XRMB: midsagittal, x forward, y up; its labels "s" and "a" read as MOCHA's set.
+    const std::vector<std::string> sensors = {"UL", "LL", "JAW"};
+    const auto reps = XrmbRepetitions(ReadTakes({o.xrmb}, sensors).front(), o.xrmb);
+    Setting s = setting("xrmb_sa",
+                        "XRMB jw11 tp005: nine 'sa' repetitions, each scored after learning the "
+                        "other eight (UL, LL, MNI)",
+                        sensors, 1, 0, PhoneSet::kMocha);
+    for (size_t k = 0; k < reps.size(); ++k) {
+      Fold f;
+      for (size_t i = 0; i < reps.size(); ++i) (i == k ? f.test : f.train).push_back(reps[i]);
+      s.folds.push_back(std::move(f));
+    }
+    s.folds_description = "leave one repetition out (9 folds)";
+    run(std::move(s), "LL");
   }
   if (!o.mocha.empty()) {
-    const std::vector<std::string> s = {"UL", "LL", "JAW"};
-    const auto take = ReadTakes({o.mocha}, s).front();
-    // Two folds by time: each half learned, the other scored.
-    const auto& ph = take.phones;
-    const double mid = (ph[ph.size() / 2].start_s);
-    SettingResult a =
-        Evaluate("mocha", {Slice(take, 0, mid)}, {Slice(take, mid, 1e9)}, options, 1, 1, policy);
-    SettingResult b =
-        Evaluate("mocha", {Slice(take, mid, 1e9)}, {Slice(take, 0, mid)}, options, 1, 1, policy);
-    // Pool the two folds.
-    for (auto& [m, s1] : a.scores) {
-      const Score& s2 = b.scores[m];
-      const double n1 = s1.frames, n2 = s2.frames;
-      s1.rmse_mm =
-          std::sqrt((s1.rmse_mm * s1.rmse_mm * n1 + s2.rmse_mm * s2.rmse_mm * n2) / (n1 + n2));
-      s1.velocity_rmse_mm_s = std::sqrt((s1.velocity_rmse_mm_s * s1.velocity_rmse_mm_s * n1 +
-                                         s2.velocity_rmse_mm_s * s2.velocity_rmse_mm_s * n2) /
-                                        (n1 + n2));
-      s1.correlation = (s1.correlation * n1 + s2.correlation * n2) / (n1 + n2);
-      for (size_t k = 0; k < s1.sensor_rmse_mm.size() && k < s2.sensor_rmse_mm.size(); ++k)
-        s1.sensor_rmse_mm[k] = std::sqrt((s1.sensor_rmse_mm[k] * s1.sensor_rmse_mm[k] * n1 +
-                                          s2.sensor_rmse_mm[k] * s2.sensor_rmse_mm[k] * n2) /
-                                         (n1 + n2));
-      s1.frames += s2.frames;
-    }
-    a.learned_stats.diphones += b.learned_stats.diphones;
-    a.learned_stats.triphones += b.learned_stats.triphones;
-    a.learned_stats.cosine += b.learned_stats.cosine;
-    a.notes.insert(a.notes.end(), b.notes.begin(), b.notes.end());
-    if (a.learned != b.learned)
-      a.notes.push_back(
-          "the learned model chosen on each half's training data differs: " + a.learned +
-          " (first half scored second) and " + b.learned + " (the reverse); 'learned' pools both");
-    for (const auto& [m, u] : b.units) a.units[m].insert(a.units[m].end(), u.begin(), u.end());
-    for (const auto& [m, e] : b.selection_rmse_mm) {
-      const double ea = a.selection_rmse_mm[m];
-      a.selection_rmse_mm[m] = std::sqrt((ea * ea + e * e) / 2);
-    }
-    a.notes.push_back(
-        "two folds by time (first half learned / second scored, and the reverse); "
-        "one sentence shares few diphones between its halves, so the learned model "
-        "mostly falls back to cosine joins");
-    a.description = "MOCHA fsew0_001, cross-validated over its two halves (UL, LL, LI)";
-    a.sensors = s;
-    results.push_back(std::move(a));
-    plot_of["mocha"] = "LL";
+    // MOCHA: midsagittal, x forward, y up.
+    const std::vector<std::string> sensors = {"UL", "LL", "JAW"};
+    const auto take = ReadTakes({o.mocha}, sensors).front();
+    const double mid = take.phones[take.phones.size() / 2].start_s;
+    const auto first = Slice(take, 0, mid), second = Slice(take, mid, 1e9);
+    Setting s =
+        setting("mocha", "MOCHA fsew0_001, cross-validated over its two halves (UL, LL, LI)",
+                sensors, 1, 0, PhoneSet::kMocha);
+    s.min_diphone = s.min_triphone = 1;
+    s.folds = {{{first}, {second}}, {{second}, {first}}};
+    s.folds_description =
+        "two folds by time (first half learned / second scored, and the reverse); one sentence "
+        "shares few diphones between its halves, so deng2006 mostly falls back to cosine joins";
+    run(std::move(s), "LL");
   }
   if (!o.train.empty()) {
     auto tr = ReadTakes(o.train, o.markers);  // train first: its errors first
     auto te = ReadTakes(o.test, o.markers);
-    run("custom", "your setting", std::move(tr), std::move(te), o.markers, 2, 3, o.markers.front());
+    Setting s = setting("custom", "your setting", o.markers, 2, 1, PhoneSet::kArpabet);
+    s.folds = {{std::move(tr), std::move(te)}};
+    s.folds_description = "one split: --train learned, --test scored";
+    run(std::move(s), o.markers.front());
   }
   progress.End();
   return summary;
@@ -240,17 +307,42 @@ void WriteEvalOutputs(const EvalSummary& summary_in, const fs::path& out) {
     nlohmann::ordered_json s;
     for (const std::string& m : EvalMethods()) s[m] = ScoreJson(r.scores.at(m), r.sensors);
     s["description"] = r.description;
+    s["folds"] = r.folds;
     nlohmann::ordered_json sel = nlohmann::ordered_json::object();
     for (const auto& [m, e] : r.selection_rmse_mm) sel[m] = e;
-    s["learned_model"] = {{"method", r.learned}, {"folds", r.selection_folds}, {"cv_rmse_mm", sel}};
-    // learned / each baseline over the paired test units, with a bootstrap 95 % interval.
-    nlohmann::ordered_json ratios = nlohmann::ordered_json::object();
-    for (const char* base : {"linear", "cosine", "dominance", "deng2006"}) {
-      if (!r.units.count("learned") || !r.units.count(base)) continue;
-      const RatioInterval ri = BootstrapRmseRatio(r.units.at("learned"), r.units.at(base));
-      ratios[base] = {{"ratio", ri.ratio}, {"ci95", {ri.low, ri.high}}, {"units", ri.units}};
+    s["learned_model"] = {{"method", r.learned},
+                          {"per_fold", r.learned_per_fold},
+                          {"folds", r.selection_folds},
+                          {"cv_rmse_mm", sel}};
+    // learned / each other method over the paired test units, with a bootstrap 95 % interval.
+    auto ratios_of = [](const std::map<std::string, std::vector<std::pair<double, double>>>& u) {
+      nlohmann::ordered_json ratios = nlohmann::ordered_json::object();
+      for (const char* base :
+           {"linear", "cosine", "dominance", "deng2006", "trajectory", "window"}) {
+        if (!u.count("learned") || !u.count(base)) continue;
+        const RatioInterval ri = BootstrapRmseRatio(u.at("learned"), u.at(base));
+        ratios[base] = {{"ratio", ri.ratio}, {"ci95", {ri.low, ri.high}}, {"units", ri.units}};
+      }
+      return ratios;
+    };
+    s["learned_ratio"] = ratios_of(r.units);
+    nlohmann::ordered_json units = {{"names", r.unit_names}};
+    for (const std::string& m : EvalMethods()) {
+      std::vector<double> e;
+      for (const auto& [sq, n] : r.units.at(m)) e.push_back(n > 0 ? std::sqrt(sq / n) : NAN);
+      units[m] = e;
     }
-    s["learned_ratio"] = ratios;
+    s["unit_rmse_mm"] = units;
+    nlohmann::ordered_json predicted = nlohmann::ordered_json::object();
+    for (const std::string& m : EvalMethods()) {
+      const Score& sc = r.predicted.at(m);
+      predicted[m] = {{"rmse_mm", sc.rmse_mm},
+                      {"velocity_rmse_mm_s", sc.velocity_rmse_mm_s},
+                      {"correlation", sc.correlation},
+                      {"phone_classes", ClassesJson(sc)}};
+    }
+    predicted["learned_ratio"] = ratios_of(r.predicted_units);
+    s["predicted_durations"] = predicted;
     s["learned_joins"] = {{"triphones", r.learned_stats.triphones},
                           {"diphones", r.learned_stats.diphones},
                           {"cosine", r.learned_stats.cosine}};
@@ -273,6 +365,7 @@ void WriteEvalOutputs(const EvalSummary& summary_in, const fs::path& out) {
            << FormatFixed(sc.worst_phones[k].second, 2);
       md << " |\n";
     }
+    md << "\nFolds: " << r.folds << ".\n";
     md << "\nlearned = " << r.learned << ", chosen by cross-validation on the train takes only ("
        << r.selection_folds << "; held-out RMSE";
     for (const auto& [m, e] : r.selection_rmse_mm) md << " " << m << " " << FormatFixed(e, 3);
@@ -280,15 +373,82 @@ void WriteEvalOutputs(const EvalSummary& summary_in, const fs::path& out) {
        << r.learned_stats.diphones << " diphones, " << r.learned_stats.cosine
        << " cosine. Dominance fit: theta " << FormatFixed(r.dominance.theta, 1) << ", c "
        << FormatFixed(r.dominance.c, 2) << ".\n";
+    // Ratios with intervals, natural and predicted durations.
+    md << "\n\n| learned / | natural durations | predicted durations |\n|---|---|---|\n";
+    for (const char* base : {"dominance", "linear", "cosine", "deng2006", "trajectory", "window"}) {
+      auto cell = [&](const std::map<std::string, std::vector<std::pair<double, double>>>& u) {
+        if (!u.count("learned") || !u.count(base)) return std::string("-");
+        const RatioInterval ri = BootstrapRmseRatio(u.at("learned"), u.at(base));
+        return FormatFixed(ri.ratio, 3) + " [" + FormatFixed(ri.low, 3) + ", " +
+               FormatFixed(ri.high, 3) + "] over " + std::to_string(ri.units);
+      };
+      md << "| " << base << " | " << cell(r.units) << " | " << cell(r.predicted_units) << " |\n";
+    }
+    // Errors by phone class.
+    md << "\n| method | RMSE, predicted durations mm |";
+    for (const auto& c : PhoneClassNames()) md << " " << c << " mm |";
+    md << "\n|---|---|";
+    for (size_t k = 0; k < PhoneClassNames().size(); ++k) md << "---|";
+    md << "\n";
+    for (const std::string& m : EvalMethods()) {
+      md << "| " << m << " | " << FormatFixed(r.predicted.at(m).rmse_mm, 3) << " |";
+      const Score& sc = r.scores.at(m);
+      for (const auto& c : PhoneClassNames()) {
+        const auto it = sc.classes.find(c);
+        md << " "
+           << (it == sc.classes.end() ? std::string("-")
+                                      : FormatFixed(it->second.MeanAbs(), 2) + " (bias " +
+                                            FormatFixed(it->second.Bias(), 2) + ", n " +
+                                            std::to_string(it->second.count) + ")")
+           << " |";
+      }
+      md << "\n";
+    }
+    md << "\nPhone classes: the mean absolute error (natural durations) of lip aperture at the "
+          "middles of P B M and of open vowels, of lip protrusion at UW W, of mouth width at IY; "
+          "bias = synthesised - recorded.\n";
     for (const auto& n : r.notes) md << "\n- " << n;
     const std::string png = "plots/" + r.name + ".png";
-    if (r.name != "mocha" || !r.test.phones.empty()) {
-      PlotSetting(r, dir / png, plot_of.at(r.name), r.name.rfind("haskins", 0) == 0 ? 2 : 1);
+    if (!r.test.phones.empty()) {
+      const int axis = r.lips.vertical_axis;
+      PlotSetting(r, dir / png, plot_of.at(r.name), axis, EvalMethods());
       if (fs::exists(dir / png)) md << "\n\n![" << r.name << "](" << png << ")\n";
+      md << "\nEach method alone:";
+      for (const std::string& m : EvalMethods()) {
+        const std::string one = "plots/" + r.name + "_" + m + ".png";
+        PlotSetting(r, dir / one, plot_of.at(r.name), axis, {m});
+        if (fs::exists(dir / one)) md << " [" << m << "](" << one << ")";
+      }
+      md << "\n";
     }
     md << "\n\n";
   }
   summary["settings"] = settings;
+  if (!summary_in.learning_curve.empty()) {
+    nlohmann::ordered_json curve = nlohmann::ordered_json::array();
+    md << "## performer learning curve\n\n| train sentences | learned model |";
+    for (const auto& m : EvalMethods()) md << " " << m << " |";
+    md << "\n|---|---|";
+    for (size_t k = 0; k < EvalMethods().size(); ++k) md << "---|";
+    md << "\n";
+    for (const auto& p : summary_in.learning_curve) {
+      nlohmann::ordered_json rm = nlohmann::ordered_json::object();
+      md << "| " << p.train << " | " << p.learned << " |";
+      for (const auto& m : EvalMethods()) {
+        rm[m] = p.rmse_mm.at(m);
+        md << " " << FormatFixed(p.rmse_mm.at(m), 3) << " |";
+      }
+      md << "\n";
+      curve.push_back({{"train_sentences", p.train},
+                       {"test_sentences", p.test},
+                       {"learned_model", p.learned},
+                       {"rmse_mm", rm}});
+    }
+    summary["learning_curve"] = curve;
+    PlotLearningCurve(summary_in.learning_curve, dir / "plots/learning_curve.png");
+    if (fs::exists(dir / "plots/learning_curve.png"))
+      md << "\n![learning curve](plots/learning_curve.png)\n";
+  }
   WriteTextFileAtomically(dir / "summary.json", summary.dump(2) + "\n");
   WriteTextFileAtomically(dir / "report.md", md.str());
 }

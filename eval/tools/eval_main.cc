@@ -34,9 +34,15 @@ int main(int argc, char** argv) {
   std::string train, test, markers, out;
   auto& app = cli.app();
   app.add_option("--performer", o.performer,
-                 "an aligned session of neutral performer takes (the last --performer-test held "
-                 "out)");
-  app.add_option("--performer-test", o.performer_test, "held-out takes")->capture_default_str();
+                 "an aligned session of neutral performer takes (cross-validated by sentence)");
+  app.add_option("--performer-folds", o.performer_folds, "folds by sentence")
+      ->capture_default_str();
+  app.add_option("--learning-curve", o.learning_curve,
+                 "train sizes of the performer's learning curve (none: --learning-curve 0 -> off)")
+      ->capture_default_str();
+  app.add_option("--learning-curve-test", o.learning_curve_test,
+                 "sentences the learning curve holds out (the session's last)")
+      ->capture_default_str();
   app.add_option("--haskins-normal", o.haskins_normal, "imported Haskins F01 normal-rate take");
   app.add_option("--haskins-fast", o.haskins_fast, "imported Haskins F01 fast-rate take");
   app.add_option("--xrmb", o.xrmb, "imported XRMB jw11 tp005 take (9 x 'sa')");
@@ -57,6 +63,7 @@ int main(int argc, char** argv) {
     o.unseen = unseen == "skip"   ? UnseenPolicy::kSkip
                : unseen == "mean" ? UnseenPolicy::kMeanKey
                                   : UnseenPolicy::kPauseKey;
+    std::erase(o.learning_curve, 0);
     o.train = Split(train), o.test = Split(test), o.markers = Split(markers);
     o.out = out;
     const EvalSummary summary = RunEval(o, cli.progress());

@@ -2,6 +2,7 @@
 // dominance fit recovering the parameters that made its data, and the reference numbers an
 // independent implementation measured on the real EMA sets (skipped without ../shared/data).
 #include "eval/evaluation.h"
+#include "eval/settings.h"
 
 #include <gtest/gtest.h>
 
@@ -90,6 +91,91 @@ TEST(Baselines, UnseenPhonesFollowThePolicyAndSlicesKeepTime) {
   EXPECT_TRUE(s.valid[50]);
 }
 
+TEST(Scoring, PhoneClassErrorsMeasureApertureAtClosuresAndProtrusionAtRounding) {
+  // Two sensors, UL and LL, 100 Hz; phones sil M AA UW sil of 0.2 s. Recorded: the lips 10 mm
+  // apart everywhere, protruded 0. Synthesised: 2 mm wider apart at M's middle (frame 30), 1 mm
+  // more forward (y) at UW's middle (frame 70).
+  learn::LipTake t;
+  t.rate_hz = 100;
+  t.frames = Eigen::MatrixXd::Zero(6, 100);
+  t.frames.row(5).setConstant(-10);  // LL 10 mm below UL (z up)
+  t.valid.assign(100, true);
+  const char* labels[] = {"sil", "M", "AA1", "UW", "sil"};
+  for (int i = 0; i < 5; ++i) t.phones.push_back({0.2 * i, 0.2 * (i + 1), labels[i]});
+  Eigen::MatrixXd y = t.frames;
+  y(5, 30) = -12;
+  y(1, 70) = y(4, 70) = 1;
+  const LipFrame lips = LipFrame::Of({"UL", "LL"}, 2, 1, PhoneSet::kArpabet);
+  const Score s = ScoreTake(t, y, &lips);
+  ASSERT_EQ(s.classes.count("bilabial_aperture"), 1u);
+  EXPECT_NEAR(s.classes.at("bilabial_aperture").MeanAbs(), 2.0, 1e-12);
+  EXPECT_NEAR(s.classes.at("bilabial_aperture").Bias(), 2.0, 1e-12);
+  EXPECT_NEAR(s.classes.at("bilabial_aperture").MeanRecorded(), 10.0, 1e-12);
+  EXPECT_NEAR(s.classes.at("rounded_protrusion").Bias(), 1.0, 1e-12);
+  EXPECT_NEAR(s.classes.at("open_aperture").MeanAbs(), 0.0, 1e-12);  // AA1: stress dropped
+  EXPECT_EQ(s.classes.count("spread_width"), 0u);                    // no corners, no IY
+  // Without the lip frame, no classes; pooled scores add the class counts.
+  EXPECT_TRUE(ScoreTake(t, y).classes.empty());
+  const Score pooled = PoolScores({s, s});
+  EXPECT_EQ(pooled.classes.at("bilabial_aperture").count, 2);
+  EXPECT_NEAR(pooled.rmse_mm, s.rmse_mm, 1e-12);
+  EXPECT_EQ(pooled.frames, 2 * s.frames);
+}
+
+TEST(Scoring, PredictedDurationsOfATakeLikeItsTrainingReproduceItsTiming) {
+  // Every A and B lasts 0.2 s in training, so the predicted timing is the take's own and the
+  // stretched synthesis of the take's own trajectory is the take.
+  const auto take = Alternating(10, [](double u) { return u; });
+  const DurationModel d = LearnDurations({take}, PhoneSet::kArpabet);
+  EXPECT_NEAR(d.Predict("A", PhoneSet::kArpabet), 0.2, 1e-12);
+  EXPECT_NEAR(d.Predict("ZZZ", PhoneSet::kArpabet), 0.2, 1e-12);  // every phone's mean
+  const learn::LipTake re = RetimeTake(take, d, PhoneSet::kArpabet);
+  ASSERT_EQ(re.phones.size(), take.phones.size());
+  EXPECT_NEAR(re.phones.back().end_s, take.phones.back().end_s, 1e-9);
+  Eigen::MatrixXd own = Eigen::MatrixXd::Zero(3, re.frames.cols());
+  own.leftCols(take.frames.cols()) = take.frames;
+  EXPECT_LT(ScoreTake(take, StretchOnto(take, re, own)).rmse_mm, 1e-9);
+  // Twice as slow a prediction, stretched back, still lands on the recording's phone middles.
+  DurationModel slow = d;
+  slow.phone_s = {{"A", 0.4}, {"B", 0.4}};
+  const learn::LipTake re2 = RetimeTake(take, slow, PhoneSet::kArpabet);
+  const KeyShapes keys = PhoneMiddleKeyShapes({take});
+  const Eigen::MatrixXd y2 = SynthesizeTake(Method::kLinear, re2, keys, {});
+  EXPECT_LT(ScoreTake(take, StretchOnto(take, re2, y2)).rmse_mm, 0.05);
+}
+
+TEST(Settings, FoldsPoolEveryTestTakeAndRunTheSameInParallel) {
+  std::vector<learn::LipTake> takes;
+  for (int k = 0; k < 6; ++k) {
+    auto t = Alternating(10 + k, [k](double u) { return std::pow(u, 1.0 + 0.1 * k); });
+    t.name = "t" + std::to_string(k);
+    takes.push_back(t);
+  }
+  Setting s;
+  s.name = "toy";
+  for (int fold = 0; fold < 3; ++fold) {
+    Fold f;
+    for (int i = 0; i < 6; ++i) (i / 2 == fold ? f.test : f.train).push_back(takes[i]);
+    s.folds.push_back(f);
+  }
+  learn::CoartOptions options;
+  options.dimensions = 2;  // of the toy's 3 coordinates
+  const SettingResult one = EvaluateSetting(s, options, 1);
+  const SettingResult two = EvaluateSetting(s, options, 2);
+  ASSERT_EQ(one.unit_names.size(), 6u);
+  EXPECT_EQ(one.unit_names, two.unit_names);
+  EXPECT_EQ(one.learned_per_fold.size(), 3u);
+  for (const char* m :
+       {"learned", "deng2006", "trajectory", "window", "linear", "cosine", "dominance"}) {
+    EXPECT_EQ(one.scores.at(m).rmse_mm, two.scores.at(m).rmse_mm) << m;
+    ASSERT_EQ(one.units.at(m).size(), 6u);
+    double sq = 0, n = 0;
+    for (const auto& [e, f] : one.units.at(m)) sq += e, n += f;
+    EXPECT_NEAR(one.scores.at(m).rmse_mm, std::sqrt(sq / n), 1e-9) << m;
+    EXPECT_TRUE(std::isfinite(one.predicted.at(m).rmse_mm)) << m;
+  }
+}
+
 // The reference numbers of issue #10 (an independent implementation, same setup).
 TEST(RealRecordings, BaselinesReproduceTheReferenceNumbers) {
   FACEMO_REQUIRE_SHARED(xrmb, "ema/xrmb-jw11/jw11_tp005.txy");
@@ -109,6 +195,22 @@ TEST(RealRecordings, BaselinesReproduceTheReferenceNumbers) {
     if (p.label == "a" && ++a == 5) split = p.end_s;
   const auto x = Evaluate("xrmb", {Slice(take, 0, split)}, {Slice(take, split, 1e9)},
                           learn::CoartOptions{}, 2, 3);
+  // The repetitions of the leave-one-out setting: nine, the fifth ending at that split.
+  const auto reps = XrmbRepetitions(take, "jw11_tp005");
+  ASSERT_EQ(reps.size(), 9u);
+  size_t valid = 0;
+  for (const auto& r : reps) {
+    EXPECT_EQ(r.phones.size(), take.phones.size());  // the text stays, the motion is masked
+    valid += static_cast<size_t>(std::count(r.valid.begin(), r.valid.end(), true));
+  }
+  EXPECT_EQ(valid, static_cast<size_t>(std::count(take.valid.begin(), take.valid.end(), true)));
+  const auto last_valid = [](const learn::LipTake& r) {
+    for (size_t f = r.valid.size(); f-- > 0;)
+      if (r.valid[f]) return f / r.rate_hz;
+    return -1.0;
+  };
+  EXPECT_LT(last_valid(reps[4]), split);
+  EXPECT_GT(last_valid(reps[4]), split - 2 / take.rate_hz);
   EXPECT_NEAR(x.scores.at("linear").rmse_mm, 2.542, 0.02);
   EXPECT_NEAR(x.scores.at("cosine").rmse_mm, 1.923, 0.02);
   EXPECT_NEAR(x.scores.at("dominance").rmse_mm, 1.675, 0.02);

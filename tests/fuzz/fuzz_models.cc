@@ -1,6 +1,6 @@
 // The learned model files (coart.json, key-visemes.json, expression-space.json, rbf.json, a
-// trajectory model's JSON), the marker-vertices file and the viseme table: one input, every
-// reader (a trajectory model that reads also synthesises two phones).
+// trajectory and a window model's JSON), the marker-vertices file and the viseme table: one input,
+// every reader (a trajectory or window model that reads also synthesises two phones).
 #include <nlohmann/json.hpp>
 
 #include "core/json_io.h"
@@ -10,6 +10,7 @@
 #include "learn/key_visemes.h"
 #include "learn/rbf.h"
 #include "learn/trajectory.h"
+#include "learn/window.h"
 #include "synth/face_fit.h"
 #include "tests/fuzz/fuzz_util.h"
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
@@ -24,6 +25,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     fuzz::ExpectErrorOrSuccess([&] { learn::RbfModel::FromJson(j, name); });
     fuzz::ExpectErrorOrSuccess([&] {
       const auto m = learn::TrajectoryModel::FromJson(j, name);
+      m.Synthesize({{0.0, 0.1, "AA"}, {0.1, 0.2, "P"}}, {0.0, 0.05, 0.1, 0.15});
+    });
+    fuzz::ExpectErrorOrSuccess([&] {
+      const auto m = learn::WindowModel::FromJson(j, name);
       m.Synthesize({{0.0, 0.1, "AA"}, {0.1, 0.2, "P"}}, {0.0, 0.05, 0.1, 0.15});
     });
     fuzz::ExpectErrorOrSuccess([&] { synth::MarkerVerticesFromJson(j, name); });

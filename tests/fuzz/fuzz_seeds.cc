@@ -3,9 +3,9 @@
 // Vicon capture broadcast, USB-MIDI time code, boot-keyboard reports), so the fuzzer starts from
 // well-formed messages of every kind the target decodes; with FILES_DIR also small C3D files in
 // every processor encoding (integer and float), a small TRC and small WAVs (16-bit, 24-bit, float,
-// a BWF) and a small trajectory model (learn/trajectory.h): inputs of a few kilobytes that reach
-// the data decoding at thousands of executions a second, where the real files (up to 2 MB) are read
-// whole on every execution.
+// a BWF) and a small trajectory and window model (learn/trajectory.h, learn/window.h): inputs of a
+// few kilobytes that reach the data decoding at thousands of executions a second, where the real
+// files (up to 2 MB) are read whole on every execution.
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
@@ -20,6 +20,7 @@
 #include "drivers/qtm.h"
 #include "drivers/vicon_broadcast.h"
 #include "learn/trajectory.h"
+#include "learn/window.h"
 
 namespace {
 
@@ -66,6 +67,10 @@ void WriteFileSeeds(const std::filesystem::path& dir) {
   for (int f = 0; f < 80; ++f) lips.frames.col(f) << ((f / 10) % 2 ? 0.0 : 5.0), 0.1 * f, 1.0;
   std::ofstream(dir / "trajectory.json")
       << facemo::learn::LearnTrajectoryModel({lips}, {}).ToJson().dump() << "\n";
+  facemo::learn::WindowOptions small_window;
+  small_window.half_width = 1;  // a seed of a few kB
+  std::ofstream(dir / "window.json")
+      << facemo::learn::LearnWindowModel({lips}, small_window).ToJson().dump() << "\n";
   facemo::Audio audio;
   audio.sample_rate_hz = 8000;
   for (int i = 0; i < 400; ++i) audio.samples.push_back(0.5f * std::sin(0.05f * i));

@@ -21,6 +21,7 @@
 #include "learn/nnls.h"
 #include "learn/rbf.h"
 #include "learn/trajectory.h"
+#include "learn/window.h"
 #include "tests/support/testing.h"
 
 namespace facemo::learn {
@@ -434,6 +435,80 @@ TEST(Trajectory, HoldsCriticalCoordinatesLetsTheOthersFloatAndRoundTrips) {
     FAIL() << "states 0 accepted";
   } catch (const Error& e) {
     EXPECT_NE(FormatErrorChain(e).find("states"), std::string::npos) << FormatErrorChain(e);
+  }
+}
+
+TEST(Window, RecoversTheWindowThatMadeItsDataAndBeatsTheLinearJoin) {
+  // 1. Ground truth of its own family: trajectories made by a window model with random weights
+  // are linear in the features, so a lightly penalised fit predicts held-out takes exactly.
+  auto train = CriticalTakes(30, 31), test = CriticalTakes(5, 32);
+  WindowModel truth = LearnWindowModel(train, WindowOptions{});  // for its vocabulary and sizes
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> g(0, 1);
+  for (Eigen::Index i = 0; i < truth.weights.size(); ++i) truth.weights.data()[i] = g(rng);
+  auto remake = [&](std::vector<LipTake>& takes) {
+    for (auto& t : takes) {
+      std::vector<double> times;
+      for (Eigen::Index f = 0; f < t.frames.cols(); ++f) times.push_back(f / t.rate_hz);
+      t.frames = truth.Synthesize(t.phones, times);
+    }
+  };
+  auto made_train = train, made_test = test;
+  remake(made_train), remake(made_test);
+  WindowOptions light;
+  light.ridge = 1e-6;
+  const WindowModel fit = LearnWindowModel(made_train, light);
+  double worst = 0;
+  for (const auto& t : made_test) {
+    std::vector<double> times;
+    for (Eigen::Index f = 0; f < t.frames.cols(); ++f) times.push_back(f / t.rate_hz);
+    worst = std::max(worst, (fit.Synthesize(t.phones, times) - t.frames).cwiseAbs().maxCoeff());
+  }
+  EXPECT_LT(worst, 1e-3);  // of trajectories of several units
+  // 2. On task-dynamics data (not its family), better than the linear join of phone-middle means.
+  const WindowModel m = LearnWindowModel(train, WindowOptions{});
+  std::map<std::string, std::pair<Eigen::Vector2d, int>> keys;
+  for (const auto& t : train) {
+    for (const auto& p : t.phones) {
+      auto& k = keys[p.label];
+      if (k.second++ == 0) k.first.setZero();
+      k.first += t.frames.col(std::lround((p.start_s + p.end_s) / 2 * t.rate_hz));
+    }
+  }
+  double sq_model = 0, sq_linear = 0;
+  for (const auto& t : test) {
+    std::vector<double> times, mid;
+    for (Eigen::Index f = 0; f < t.frames.cols(); ++f) times.push_back(f / t.rate_hz);
+    for (const auto& p : t.phones) mid.push_back((p.start_s + p.end_s) / 2);
+    const Eigen::MatrixXd y = m.Synthesize(t.phones, times);
+    for (Eigen::Index f = 0; f < y.cols(); ++f) {
+      if (times[f] < mid.front() || times[f] > mid.back()) continue;
+      const size_t i = std::min<size_t>(
+          std::upper_bound(mid.begin(), mid.end(), times[f]) - mid.begin() - 1, mid.size() - 2);
+      const double u = (times[f] - mid[i]) / (mid[i + 1] - mid[i]);
+      const auto& a = keys[t.phones[i].label];
+      const auto& b = keys[t.phones[i + 1].label];
+      const Eigen::Vector2d linear = (1 - u) * a.first / a.second + u * b.first / b.second;
+      sq_model += (y.col(f) - t.frames.col(f)).squaredNorm();
+      sq_linear += (linear - t.frames.col(f)).squaredNorm();
+    }
+  }
+  EXPECT_LT(sq_model, 0.9 * sq_linear);
+  // 3. Several ridges from one pass equal separate fits; the file round-trips; bad fields named.
+  const auto both = LearnWindowModels(train, WindowOptions{}, {10.0, 100.0});
+  EXPECT_TRUE(both[1].weights.isApprox(m.weights, 1e-9));
+  const WindowModel back = WindowModel::FromJson(m.ToJson(), "w.json");
+  std::vector<double> times;
+  for (int f = 0; f < 100; ++f) times.push_back(f / 100.0);
+  EXPECT_TRUE(
+      back.Synthesize(test[0].phones, times).isApprox(m.Synthesize(test[0].phones, times), 1e-12));
+  nlohmann::json bad = m.ToJson();
+  bad["weights"].erase(0);
+  try {
+    WindowModel::FromJson(bad, "bad.json");
+    FAIL() << "a short weights table accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(FormatErrorChain(e).find("weights"), std::string::npos) << FormatErrorChain(e);
   }
 }
 
