@@ -56,6 +56,19 @@ class Featurizer {
       }
       if (covered < 1 - 1e-9) Add(base, silence_, 1 - covered, out);
     }
+    // The phone at t, by which part of it t is in.
+    if (o_.phone_parts > 0) {
+      auto it = std::upper_bound(ph.begin(), ph.end(), t,
+                                 [](double v, const TimedLabel& p) { return v < p.end_s; });
+      const int slots = 2 * o_.half_width + 1;
+      if (it == ph.end() || it->start_s > t) {
+        Add(slots * size_, silence_, 1.0, out);
+      } else {
+        const double u = (t - it->start_s) / std::max(it->end_s - it->start_s, 1e-9);
+        const int part = std::clamp(static_cast<int>(u * o_.phone_parts), 0, o_.phone_parts - 1);
+        Add((slots + part) * size_, ids_[static_cast<size_t>(it - ph.begin())], 1.0, out);
+      }
+    }
   }
 
  private:
@@ -83,6 +96,8 @@ void WindowOptions::Check() const {
     ThrowFieldError("window options", "step_s", "0.001..1 s", std::to_string(step_s));
   if (half_width < 0 || half_width > 100)
     ThrowFieldError("window options", "half_width", "0..100 slots", std::to_string(half_width));
+  if (phone_parts < 0 || phone_parts > 10)
+    ThrowFieldError("window options", "phone_parts", "0..10", std::to_string(phone_parts));
   if (!(ridge > 0 && ridge <= 1e9))
     ThrowFieldError("window options", "ridge", "in (0, 1e9]", std::to_string(ridge));
 }
@@ -117,8 +132,7 @@ std::vector<WindowModel> LearnWindowModels(const std::vector<LipTake>& takes,
       if (t.valid[static_cast<size_t>(f)]) sum += t.frames.col(f), ++count;
   if (count < 1) throw Error("window model: no valid frames to learn from");
   m.mean = sum / count;
-  const Eigen::Index features =
-      static_cast<Eigen::Index>(m.vocabulary.size()) * (2 * options.half_width + 1);
+  const Eigen::Index features = static_cast<Eigen::Index>(m.vocabulary.size()) * m.Blocks();
   const Eigen::Index n = features + 1;
   Eigen::MatrixXd a = Eigen::MatrixXd::Zero(n, n), b = Eigen::MatrixXd::Zero(n, d);
   Featurizer features_of(m.vocabulary, m.options);
@@ -193,6 +207,7 @@ nlohmann::json WindowModel::ToJson() const {
     w.push_back(nlohmann::json(VectorToJson(weights.row(r).transpose())));
   return {{"step_s", options.step_s},
           {"half_width", options.half_width},
+          {"phone_parts", options.phone_parts},
           {"ridge", options.ridge},
           {"dimensions", dimensions},
           {"mean_mm", VectorToJson(mean)},
@@ -208,6 +223,7 @@ WindowModel WindowModel::FromJson(const nlohmann::json& j, const std::string& so
     WindowModel m;
     m.options.step_s = f.Number("step_s");
     m.options.half_width = static_cast<int>(f.Integer("half_width"));
+    m.options.phone_parts = static_cast<int>(f.Integer("phone_parts"));
     m.options.ridge = f.Number("ridge");
     WithContext(source, [&] { m.options.Check(); });
     m.dimensions = static_cast<int>(f.Integer("dimensions"));
@@ -223,7 +239,7 @@ WindowModel WindowModel::FromJson(const nlohmann::json& j, const std::string& so
       m.vocabulary.push_back(v.get<std::string>());
     }
     const auto& w = f.Array("weights");
-    const size_t rows = m.vocabulary.size() * static_cast<size_t>(m.Slots());
+    const size_t rows = m.vocabulary.size() * static_cast<size_t>(m.Blocks());
     if (w.size() != rows)
       ThrowFieldError(source, "weights", std::to_string(rows) + " rows (slots x vocabulary)",
                       std::to_string(w.size()));

@@ -24,6 +24,7 @@ namespace facemo::learn {
 struct WindowOptions {
   double step_s = 0.02;  // slot spacing and width, s
   int half_width = 6;    // slots each side of the frame (6 x 0.02 s: +-130 ms)
+  int phone_parts = 3;   // and the phone at the frame by the part of it the frame is in (0: no)
   double ridge = 100.0;  // penalty on the weights (frame-share units)
   // Throws facemo::Error naming the option and its allowed range.
   void Check() const;
@@ -43,11 +44,11 @@ class WindowModel {
   Eigen::MatrixXd Synthesize(const std::vector<TimedLabel>& phones,
                              const std::vector<double>& times) const;
 
+  // Feature blocks of `vocabulary` rows each: the slots, then the parts of the phone at the frame.
+  int Blocks() const { return 2 * options.half_width + 1 + options.phone_parts; }
+
   nlohmann::json ToJson() const;
   static WindowModel FromJson(const nlohmann::json& j, const std::string& source);
-
- private:
-  int Slots() const { return 2 * options.half_width + 1; }
 };
 
 // One model per ridge value of `ridges` (the normal equations are built once); the options'
