@@ -65,49 +65,6 @@ const char* MethodName(Method m) {
   return "?";
 }
 
-KeyShapes PhoneMiddleKeyShapes(const std::vector<learn::LipTake>& takes) {
-  std::map<std::string, std::pair<Eigen::VectorXd, int>> sum;
-  for (const auto& t : takes) {
-    for (const auto& p : t.phones) {
-      const int64_t f = NearestFrame(t, Middle(p));
-      if (!t.valid[static_cast<size_t>(f)]) continue;
-      auto& s = sum[p.label];
-      if (s.second == 0) s.first = Eigen::VectorXd::Zero(t.frames.rows());
-      s.first += t.frames.col(f);
-      ++s.second;
-    }
-  }
-  KeyShapes keys;
-  for (const auto& [label, s] : sum) keys[label] = s.first / s.second;
-  return keys;
-}
-
-learn::LipTake Slice(const learn::LipTake& take, double t0, double t1) {
-  learn::LipTake out = take;
-  out.phones.clear();
-  for (const auto& p : take.phones) {
-    const double m = Middle(p);
-    if (m >= t0 && m < t1) out.phones.push_back(p);
-  }
-  // Frames outside the span are not valid for this slice (times are kept).
-  for (Eigen::Index f = 0; f < take.frames.cols(); ++f) {
-    const double t = f / take.rate_hz;
-    if (t < t0 || t >= t1) out.valid[static_cast<size_t>(f)] = false;
-  }
-  out.name = take.name + "[" + std::to_string(t0) + "," + std::to_string(t1) + ")";
-  return out;
-}
-
-learn::LipTake Mask(const learn::LipTake& take, double t0, double t1) {
-  learn::LipTake out = take;
-  for (Eigen::Index f = 0; f < take.frames.cols(); ++f) {
-    const double t = f / take.rate_hz;
-    if (t < t0 || t >= t1) out.valid[static_cast<size_t>(f)] = false;
-  }
-  out.name = take.name + "[" + FormatFixed(t0, 3) + "," + FormatFixed(std::min(t1, 1e6), 3) + ")";
-  return out;
-}
-
 Eigen::MatrixXd SynthesizeTake(Method method, const learn::LipTake& take, const KeyShapes& keys,
                                const TrainedModels& models, learn::SynthesisStats* stats,
                                UnseenPolicy unseen) {
@@ -469,112 +426,6 @@ RatioInterval BootstrapRmseRatio(const std::vector<std::pair<double, double>>& a
   return r;
 }
 
-Method SelectLearnedModel(const std::vector<learn::LipTake>& train,
-                          const learn::CoartOptions& options, int min_diphone, int min_triphone,
-                          SettingResult* r, learn::TrajectoryOptions* trajectory,
-                          learn::WindowOptions* window) {
-  // Folds over the train takes only.
-  std::vector<std::pair<std::vector<learn::LipTake>, std::vector<learn::LipTake>>> folds;
-  if (train.size() >= 2) {
-    const size_t k = std::min<size_t>(5, train.size());
-    for (size_t fold = 0; fold < k; ++fold) {
-      std::vector<learn::LipTake> tr, te;
-      for (size_t i = 0; i < train.size(); ++i) (i % k == fold ? te : tr).push_back(train[i]);
-      folds.emplace_back(std::move(tr), std::move(te));
-    }
-    r->selection_folds = std::to_string(k) + " folds by take over the " +
-                         std::to_string(train.size()) + " train takes";
-  } else {
-    // One take: up to 5 contiguous stretches of its phones, each held out in turn and the rest
-    // (the parts before and after it) learned (for XRMB's repetitions, about one each).
-    const auto& t = train.front();
-    const size_t k = std::min<size_t>(5, t.phones.size() / 2);
-    if (k < 2) {
-      r->learned = MethodName(Method::kDeng2006);
-      r->selection_folds = "none: the one train take has fewer than 4 phones";
-      return Method::kDeng2006;
-    }
-    for (size_t fold = 0; fold < k; ++fold) {
-      const double t0 = fold == 0 ? 0.0 : t.phones[fold * t.phones.size() / k].start_s;
-      const double t1 = fold + 1 == k ? 1e9 : t.phones[(fold + 1) * t.phones.size() / k].start_s;
-      std::vector<learn::LipTake> tr;
-      if (fold > 0) tr.push_back(Slice(t, 0, t0));
-      if (fold + 1 < k) tr.push_back(Slice(t, t1, 1e9));
-      folds.push_back({std::move(tr), {Slice(t, t0, t1)}});
-    }
-    r->selection_folds = std::to_string(k) +
-                         " folds by time over the one train take (contiguous "
-                         "stretches of its phones, each held out in turn)";
-  }
-  // The shrinkage is tuned only where folds by take exist (5 or more train takes): the two halves
-  // of one take share too few contexts to rank it (measured: they chose 4 on Haskins, where the
-  // default is better on both held-out directions).
-  std::vector<double> shrinkages = {trajectory->shrinkage};
-  if (train.size() >= 5)
-    shrinkages.assign(std::begin(kTrajectoryShrinkages), std::end(kTrajectoryShrinkages));
-  // Candidate name -> (squared error, frames); the trajectory variants by shrinkage.
-  std::map<std::string, std::pair<double, double>> sq;
-  auto variant = [](double shrinkage) {
-    return "trajectory(shrinkage " + FormatFixed(shrinkage, 2) + ")";
-  };
-  auto window_variant = [](double ridge) { return "window(ridge " + FormatFixed(ridge, 0) + ")"; };
-  auto add = [&](const std::string& name, const Score& s) {
-    if (!std::isfinite(s.rmse_mm) || s.frames == 0) return;
-    sq[name].first += s.rmse_mm * s.rmse_mm * s.frames;
-    sq[name].second += s.frames;
-  };
-  for (const auto& [tr, te] : folds) {
-    const KeyShapes keys = PhoneMiddleKeyShapes(tr);
-    learn::CoarticulationModel coart = learn::LearnCoarticulation(tr, options);
-    coart.min_instances_diphone = min_diphone;
-    coart.min_instances_triphone = min_triphone;
-    for (const auto& t : te)
-      add("deng2006",
-          ScoreTake(t, SynthesizeTake(Method::kDeng2006, t, keys, {.deng2006 = &coart})));
-    for (double shrinkage : shrinkages) {
-      learn::TrajectoryOptions o = *trajectory;
-      o.shrinkage = shrinkage;
-      const learn::TrajectoryModel m = learn::LearnTrajectoryModel(tr, o);
-      for (const auto& t : te)
-        add(variant(shrinkage),
-            ScoreTake(t, SynthesizeTake(Method::kTrajectory, t, keys, {.trajectory = &m})));
-    }
-    const auto windows = learn::LearnWindowModels(
-        tr, *window, std::vector<double>(std::begin(kWindowRidges), std::end(kWindowRidges)));
-    for (const auto& w : windows)
-      for (const auto& t : te)
-        add(window_variant(w.options.ridge),
-            ScoreTake(t, SynthesizeTake(Method::kWindow, t, keys, {.window = &w})));
-  }
-  auto rmse = [&](const std::string& name) {
-    const auto it = sq.find(name);
-    return it == sq.end() || it->second.second == 0
-               ? 1e300
-               : std::sqrt(it->second.first / it->second.second);
-  };
-  double best_trajectory = 1e300;
-  for (double shrinkage : shrinkages) {
-    if (rmse(variant(shrinkage)) < best_trajectory) {
-      best_trajectory = rmse(variant(shrinkage));
-      trajectory->shrinkage = shrinkage;
-    }
-  }
-  double best_window = 1e300;
-  for (double ridge : kWindowRidges) {
-    if (rmse(window_variant(ridge)) < best_window) {
-      best_window = rmse(window_variant(ridge));
-      window->ridge = ridge;
-    }
-  }
-  for (const auto& [name, e] : sq) r->selection_rmse_mm[name] = rmse(name);
-  Method best = Method::kDeng2006;
-  double best_e = rmse("deng2006");
-  if (best_trajectory < best_e) best = Method::kTrajectory, best_e = best_trajectory;
-  if (best_window < best_e) best = Method::kWindow, best_e = best_window;
-  r->learned = MethodName(best);
-  return best;
-}
-
 namespace {
 
 constexpr Method kMethods[] = {Method::kDeng2006, Method::kTrajectory, Method::kWindow,
@@ -604,15 +455,16 @@ FoldResult EvaluateFold(const Setting& setting, const Fold& fold,
   coart.min_instances_diphone = setting.min_diphone;
   coart.min_instances_triphone = setting.min_triphone;
   r.dominance = FitDominance(train, keys);
-  learn::TrajectoryOptions trajectory_options;
-  learn::WindowOptions window_options;
-  SettingResult selection;
-  const Method learned =
-      SelectLearnedModel(train, options, setting.min_diphone, setting.min_triphone, &selection,
-                         &trajectory_options, &window_options);
-  r.learned = selection.learned;
-  r.selection_folds = selection.selection_folds;
-  r.selection_rmse_mm = selection.selection_rmse_mm;
+  const learn::CoartSelection selection =
+      learn::SelectCoartModel(train, options, setting.min_diphone, setting.min_triphone);
+  const learn::TrajectoryOptions& trajectory_options = selection.trajectory;
+  const learn::WindowOptions& window_options = selection.window;
+  const Method learned = selection.kind == learn::CoartKind::kTrajectory ? Method::kTrajectory
+                         : selection.kind == learn::CoartKind::kWindow   ? Method::kWindow
+                                                                         : Method::kDeng2006;
+  r.learned = learn::CoartKindName(selection.kind);
+  r.selection_folds = selection.folds;
+  r.selection_rmse_mm = selection.cv_rmse_mm;
   const learn::TrajectoryModel trajectory = learn::LearnTrajectoryModel(train, trajectory_options);
   const learn::WindowModel window = learn::LearnWindowModel(train, window_options);
   r.notes.push_back("trajectory: shrinkage " + FormatFixed(trajectory_options.shrinkage, 2) +

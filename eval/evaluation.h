@@ -13,23 +13,18 @@
 #include <vector>
 
 #include "core/phonesets.h"
+#include "learn/coart_select.h"
 #include "learn/coarticulation.h"
 #include "learn/trajectory.h"
 #include "learn/window.h"
 
 namespace facemo::eval {
 
-// Key shapes: per phone label, the mean of the frames nearest the middles of its phones.
-using KeyShapes = std::map<std::string, Eigen::VectorXd>;
-KeyShapes PhoneMiddleKeyShapes(const std::vector<learn::LipTake>& takes);
-
-// The part of a take from t0 to t1 (s), its phones those whose middle falls inside, times kept.
-learn::LipTake Slice(const learn::LipTake& take, double t0, double t1);
-
-// The take with only its frames from t0 to t1 (s) valid, every phone kept: the recording of that
-// span as the training or test motion, its neighbours' phones still there as context (the text is
-// input, not motion), so that nothing pretends a pause at the cut.
-learn::LipTake Mask(const learn::LipTake& take, double t0, double t1);
+// Key shapes, slices and masks of takes: learn/lip_take.h.
+using learn::KeyShapes;
+using learn::Mask;
+using learn::PhoneMiddleKeyShapes;
+using learn::Slice;
 
 // Cohen & Massaro (1993): each phone's target weighted by a dominance
 // D(t) = alpha_phone * exp(-theta |t - middle|^c), the trajectory the dominance-weighted mean of
@@ -153,20 +148,6 @@ struct SettingResult {
   learn::LipTake test;
   std::map<std::string, Eigen::MatrixXd> curves;
 };
-
-// The learned model of a setting: deng2006, the trajectory model (with its shrinkage, one of
-// kTrajectoryShrinkages when there are 5 or more train takes, else the default) or the window
-// model (with its ridge, one of kWindowRidges), whichever has the lowest position RMSE when
-// cross-validated over the train takes (k folds by take, up to 5; a single take: up to 5
-// contiguous stretches of its phones, each held out in turn). Fills r's learned,
-// selection_rmse_mm ("deng2006", "trajectory(shrinkage S)", "window(ridge R)") and
-// selection_folds; `trajectory` and `window` receive the options of their best variants.
-inline constexpr double kTrajectoryShrinkages[] = {0.25, 1.0, 4.0};
-inline constexpr double kWindowRidges[] = {10.0, 100.0, 1000.0};
-Method SelectLearnedModel(const std::vector<learn::LipTake>& train,
-                          const learn::CoartOptions& options, int min_diphone, int min_triphone,
-                          SettingResult* r, learn::TrajectoryOptions* trajectory,
-                          learn::WindowOptions* window);
 
 // RMSE(a) / RMSE(b) over paired test units (rmse^2 * frames, frames each) with a percentile
 // bootstrap 95 % interval over the units (`resamples` draws with replacement, fixed seed).

@@ -1,6 +1,10 @@
 #include "learn/lip_take.h"
 
+#include <algorithm>
+#include <cmath>
+
 #include "core/error.h"
+#include "core/numbers.h"
 
 namespace facemo::learn {
 
@@ -53,6 +57,59 @@ LipTake LipTakeFromTake(const Take& take, const std::filesystem::path& folder,
     }
     return t;
   });
+}
+
+namespace {
+
+double Middle(const TimedLabel& p) { return 0.5 * (p.start_s + p.end_s); }
+
+int64_t NearestFrame(const LipTake& t, double time) {
+  return std::clamp<int64_t>(std::llround(time * t.rate_hz), 0, t.frames.cols() - 1);
+}
+
+}  // namespace
+
+KeyShapes PhoneMiddleKeyShapes(const std::vector<LipTake>& takes) {
+  std::map<std::string, std::pair<Eigen::VectorXd, int>> sum;
+  for (const auto& t : takes) {
+    for (const auto& p : t.phones) {
+      const int64_t f = NearestFrame(t, Middle(p));
+      if (!t.valid[static_cast<size_t>(f)]) continue;
+      auto& s = sum[p.label];
+      if (s.second == 0) s.first = Eigen::VectorXd::Zero(t.frames.rows());
+      s.first += t.frames.col(f);
+      ++s.second;
+    }
+  }
+  KeyShapes keys;
+  for (const auto& [label, s] : sum) keys[label] = s.first / s.second;
+  return keys;
+}
+
+LipTake Slice(const LipTake& take, double t0, double t1) {
+  LipTake out = take;
+  out.phones.clear();
+  for (const auto& p : take.phones) {
+    const double m = Middle(p);
+    if (m >= t0 && m < t1) out.phones.push_back(p);
+  }
+  // Frames outside the span are not valid for this slice (times are kept).
+  for (Eigen::Index f = 0; f < take.frames.cols(); ++f) {
+    const double t = f / take.rate_hz;
+    if (t < t0 || t >= t1) out.valid[static_cast<size_t>(f)] = false;
+  }
+  out.name = take.name + "[" + std::to_string(t0) + "," + std::to_string(t1) + ")";
+  return out;
+}
+
+LipTake Mask(const LipTake& take, double t0, double t1) {
+  LipTake out = take;
+  for (Eigen::Index f = 0; f < take.frames.cols(); ++f) {
+    const double t = f / take.rate_hz;
+    if (t < t0 || t >= t1) out.valid[static_cast<size_t>(f)] = false;
+  }
+  out.name = take.name + "[" + FormatFixed(t0, 3) + "," + FormatFixed(std::min(t1, 1e6), 3) + ")";
+  return out;
 }
 
 }  // namespace facemo::learn

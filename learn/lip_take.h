@@ -5,6 +5,7 @@
 
 #include <Eigen/Core>
 #include <filesystem>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -33,5 +34,17 @@ LipTake ReadLipTake(const std::filesystem::path& take, const std::vector<std::st
 // The same from a take already read from `folder` (its phones file is read from there).
 LipTake LipTakeFromTake(const Take& take, const std::filesystem::path& folder,
                         const std::vector<std::string>& markers);
+
+// Key shapes: per phone label, the mean of the frames nearest the middles of its phones.
+using KeyShapes = std::map<std::string, Eigen::VectorXd>;
+KeyShapes PhoneMiddleKeyShapes(const std::vector<LipTake>& takes);
+
+// The part of a take from t0 to t1 (s), its phones those whose middle falls inside, times kept.
+LipTake Slice(const LipTake& take, double t0, double t1);
+
+// The take with only its frames from t0 to t1 (s) valid, every phone kept: the recording of that
+// span as the training or test motion, its neighbours' phones still there as context (the text is
+// input, not motion), so that nothing pretends a pause at the cut.
+LipTake Mask(const LipTake& take, double t0, double t1);
 
 }  // namespace facemo::learn

@@ -1,0 +1,167 @@
+#include "learn/coart_select.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "core/numbers.h"
+
+namespace facemo::learn {
+namespace {
+
+double Middle(const TimedLabel& p) { return 0.5 * (p.start_s + p.end_s); }
+
+std::vector<double> FrameTimes(const LipTake& t) {
+  std::vector<double> times(static_cast<size_t>(t.frames.cols()));
+  for (size_t f = 0; f < times.size(); ++f) times[f] = static_cast<double>(f) / t.rate_hz;
+  return times;
+}
+
+}  // namespace
+
+const char* CoartKindName(CoartKind kind) {
+  switch (kind) {
+    case CoartKind::kDeng2006:
+      return "deng2006";
+    case CoartKind::kTrajectory:
+      return "trajectory";
+    case CoartKind::kWindow:
+      return "window";
+  }
+  return "?";
+}
+
+std::optional<CoartKind> CoartKindFromName(const std::string& name) {
+  for (CoartKind k : {CoartKind::kDeng2006, CoartKind::kTrajectory, CoartKind::kWindow})
+    if (name == CoartKindName(k)) return k;
+  return std::nullopt;
+}
+
+Eigen::MatrixXd SynthesizeOverKeyShapes(const CoarticulationModel& model,
+                                        const std::vector<TimedLabel>& phones,
+                                        const KeyShapes& keys, const std::vector<double>& times,
+                                        SynthesisStats* stats) {
+  std::vector<TimedLabel> known;
+  std::vector<Eigen::VectorXd> offsets;
+  for (const auto& p : phones) {
+    const auto it = keys.find(p.label);
+    if (it == keys.end()) continue;
+    known.push_back(p);
+    offsets.push_back(it->second - model.pca.mean);
+  }
+  if (known.empty())
+    return Eigen::MatrixXd::Constant(model.pca.mean.size(), static_cast<Eigen::Index>(times.size()),
+                                     std::nan(""));
+  Eigen::MatrixXd out = model.Synthesize(known, offsets, times, stats);
+  out.colwise() += model.pca.mean;
+  return out;
+}
+
+std::pair<double, double> SpanSquaredError(const LipTake& truth, const Eigen::MatrixXd& y) {
+  if (truth.phones.empty()) return {0, 0};
+  const double t0 = Middle(truth.phones.front()), t1 = Middle(truth.phones.back());
+  const double sensors = static_cast<double>(truth.frames.rows() / 3);
+  double sq = 0, frames = 0;
+  for (Eigen::Index f = 0; f < truth.frames.cols() && f < y.cols(); ++f) {
+    const double t = f / truth.rate_hz;
+    if (t < t0 - 1e-9 || t > t1 + 1e-9 || !truth.valid[static_cast<size_t>(f)] ||
+        !y.col(f).allFinite())
+      continue;
+    sq += (y.col(f) - truth.frames.col(f)).squaredNorm() / sensors;
+    ++frames;
+  }
+  return {sq, frames};
+}
+
+CoartSelection SelectCoartModel(const std::vector<LipTake>& takes, const CoartOptions& options,
+                                int min_diphone, int min_triphone) {
+  CoartSelection r;
+  std::vector<std::pair<std::vector<LipTake>, std::vector<LipTake>>> folds;
+  if (takes.size() >= 2) {
+    const size_t k = std::min<size_t>(5, takes.size());
+    for (size_t fold = 0; fold < k; ++fold) {
+      std::vector<LipTake> tr, te;
+      for (size_t i = 0; i < takes.size(); ++i) (i % k == fold ? te : tr).push_back(takes[i]);
+      folds.emplace_back(std::move(tr), std::move(te));
+    }
+    r.folds = std::to_string(k) + " folds by take over the " + std::to_string(takes.size()) +
+              " train takes";
+  } else if (!takes.empty()) {
+    // One take: up to 5 contiguous stretches of its phones, each held out in turn and the rest
+    // (the parts before and after it) learned.
+    const auto& t = takes.front();
+    const size_t k = std::min<size_t>(5, t.phones.size() / 2);
+    if (k < 2) {
+      r.folds = "none: the one train take has fewer than 4 phones";
+      return r;
+    }
+    for (size_t fold = 0; fold < k; ++fold) {
+      const double t0 = fold == 0 ? 0.0 : t.phones[fold * t.phones.size() / k].start_s;
+      const double t1 = fold + 1 == k ? 1e9 : t.phones[(fold + 1) * t.phones.size() / k].start_s;
+      std::vector<LipTake> tr;
+      if (fold > 0) tr.push_back(Slice(t, 0, t0));
+      if (fold + 1 < k) tr.push_back(Slice(t, t1, 1e9));
+      folds.push_back({std::move(tr), {Slice(t, t0, t1)}});
+    }
+    r.folds = std::to_string(k) +
+              " folds by time over the one train take (contiguous stretches of its phones, each "
+              "held out in turn)";
+  } else {
+    r.folds = "none: no takes";
+    return r;
+  }
+  // The shrinkage is tuned only where folds by take exist (5 or more train takes): the two halves
+  // of one take share too few contexts to rank it (measured: they chose 4 on Haskins, where the
+  // default is better on both held-out directions).
+  std::vector<double> shrinkages = {r.trajectory.shrinkage};
+  if (takes.size() >= 5)
+    shrinkages.assign(std::begin(kTrajectoryShrinkages), std::end(kTrajectoryShrinkages));
+  const std::vector<double> ridges(std::begin(kWindowRidges), std::end(kWindowRidges));
+  auto trajectory_name = [](double s) { return "trajectory(shrinkage " + FormatFixed(s, 2) + ")"; };
+  auto window_name = [](double ridge) { return "window(ridge " + FormatFixed(ridge, 0) + ")"; };
+  // Candidate name -> (squared error, frames).
+  std::map<std::string, std::pair<double, double>> sq;
+  auto add = [&](const std::string& name, const LipTake& t, const Eigen::MatrixXd& y) {
+    const auto [e, n] = SpanSquaredError(t, y);
+    if (n == 0 || !std::isfinite(e)) return;
+    sq[name].first += e;
+    sq[name].second += n;
+  };
+  for (const auto& [tr, te] : folds) {
+    const KeyShapes keys = PhoneMiddleKeyShapes(tr);
+    CoarticulationModel coart = LearnCoarticulation(tr, options);
+    coart.min_instances_diphone = min_diphone;
+    coart.min_instances_triphone = min_triphone;
+    for (const auto& t : te)
+      add("deng2006", t, SynthesizeOverKeyShapes(coart, t.phones, keys, FrameTimes(t)));
+    for (double shrinkage : shrinkages) {
+      TrajectoryOptions o = r.trajectory;
+      o.shrinkage = shrinkage;
+      const TrajectoryModel m = LearnTrajectoryModel(tr, o);
+      for (const auto& t : te)
+        add(trajectory_name(shrinkage), t, m.Synthesize(t.phones, FrameTimes(t)));
+    }
+    for (const auto& w : LearnWindowModels(tr, r.window, ridges))
+      for (const auto& t : te)
+        add(window_name(w.options.ridge), t, w.Synthesize(t.phones, FrameTimes(t)));
+  }
+  auto rmse = [&](const std::string& name) {
+    const auto it = sq.find(name);
+    return it == sq.end() || it->second.second == 0
+               ? 1e300
+               : std::sqrt(it->second.first / it->second.second);
+  };
+  double best_trajectory = 1e300, best_window = 1e300;
+  for (double s : shrinkages)
+    if (rmse(trajectory_name(s)) < best_trajectory)
+      best_trajectory = rmse(trajectory_name(s)), r.trajectory.shrinkage = s;
+  for (double ridge : ridges)
+    if (rmse(window_name(ridge)) < best_window)
+      best_window = rmse(window_name(ridge)), r.window.ridge = ridge;
+  for (const auto& [name, e] : sq) r.cv_rmse_mm[name] = rmse(name);
+  double best = rmse("deng2006");
+  if (best_trajectory < best) r.kind = CoartKind::kTrajectory, best = best_trajectory;
+  if (best_window < best) r.kind = CoartKind::kWindow, best = best_window;
+  return r;
+}
+
+}  // namespace facemo::learn

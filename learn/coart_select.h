@@ -1,0 +1,61 @@
+// Which co-articulation model a speaker gets (docs/learn.md, "Choosing the model"): the paper's
+// curves (deng2006), the trajectory model or the window model, with the trajectory model's
+// shrinkage and the window model's ridge, whichever predicts held-out training takes best.
+// Selection sees only the takes it is given: `facemo-learn coart` gives it the session's neutral
+// takes, `facemo-eval` each fold's train takes (never the test take).
+#pragma once
+
+#include <Eigen/Core>
+#include <map>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "learn/coarticulation.h"
+#include "learn/lip_take.h"
+#include "learn/trajectory.h"
+#include "learn/window.h"
+
+namespace facemo::learn {
+
+enum class CoartKind { kDeng2006, kTrajectory, kWindow };
+const char* CoartKindName(CoartKind kind);  // "deng2006", "trajectory", "window"
+std::optional<CoartKind> CoartKindFromName(const std::string& name);
+
+// The paper's model (Algorithm 1) over key shapes: the phones of `phones` that have a key shape
+// (the others are left out and interpolated across), trajectories at `times`.
+Eigen::MatrixXd SynthesizeOverKeyShapes(const CoarticulationModel& model,
+                                        const std::vector<TimedLabel>& phones,
+                                        const KeyShapes& keys, const std::vector<double>& times,
+                                        SynthesisStats* stats = nullptr);
+
+// Sum over the take's frames from its first to its last phone middle (valid in the recording,
+// finite in `synthesized`) of the mean over sensors of the squared distance, and those frames:
+// RMSE = sqrt(first / second).
+std::pair<double, double> SpanSquaredError(const LipTake& truth,
+                                           const Eigen::MatrixXd& synthesized);
+
+inline constexpr double kTrajectoryShrinkages[] = {0.25, 1.0, 4.0};
+inline constexpr double kWindowRidges[] = {10.0, 100.0, 1000.0};
+
+struct CoartSelection {
+  CoartKind kind = CoartKind::kDeng2006;
+  TrajectoryOptions trajectory;  // the best trajectory variant's options
+  WindowOptions window;          // the best window variant's
+  // Each candidate's held-out position RMSE (mm): "deng2006", "trajectory(shrinkage S)",
+  // "window(ridge R)".
+  std::map<std::string, double> cv_rmse_mm;
+  std::string folds;  // how the takes were split
+};
+
+// Cross-validation over `takes`: 5 folds by take (fewer when there are fewer takes); a single take
+// is split into up to 5 contiguous stretches of its phones, each held out in turn. The trajectory
+// model's shrinkage is tuned (kTrajectoryShrinkages) only with 5 or more takes (the stretches of
+// one take share too few contexts to rank it), the window model's ridge (kWindowRidges) always.
+// deng2006 is scored over the fold's phone-middle key shapes with `min_diphone` / `min_triphone`
+// instances per model.
+CoartSelection SelectCoartModel(const std::vector<LipTake>& takes, const CoartOptions& options,
+                                int min_diphone, int min_triphone);
+
+}  // namespace facemo::learn
