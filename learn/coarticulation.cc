@@ -449,6 +449,10 @@ ReconstructionError EvaluateReconstruction(const CoarticulationModel& model,
 }
 
 void CoarticulationModel::Write(const std::filesystem::path& path) const {
+  WriteTextFileAtomically(path, ToJson().dump(1) + "\n");
+}
+
+nlohmann::ordered_json CoarticulationModel::ToJson() const {
   nlohmann::ordered_json j;
   j["format"] = "facemo-coart-model";
   j["version"] = 1;
@@ -487,7 +491,7 @@ void CoarticulationModel::Write(const std::filesystem::path& path) const {
                            {"cost", selection.cost},
                            {"cv_error", selection.cv_error},
                            {"rule", selection.rule}};
-  WriteTextFileAtomically(path, j.dump(1) + "\n");
+  return j;
 }
 
 CoarticulationModel CoarticulationModel::Read(const std::filesystem::path& path) {
@@ -499,7 +503,7 @@ CoarticulationModel CoarticulationModel::FromJson(const nlohmann::json& j,
   const std::filesystem::path path = source;
   return WithJsonErrors(path, [&] {
     JsonFields f(j, path.string());
-    f.CheckVersion("facemo-coart-model", 1);
+    f.CheckVersion("facemo-coart-model", 2);  // 2: with the learned model (learn/coart_file.h)
     return WithContext(path.string(), [&] {
       CoarticulationModel m;
       for (const auto& l : f.Array("lip_markers")) m.lip_markers.push_back(l.get<std::string>());

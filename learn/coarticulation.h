@@ -93,6 +93,8 @@ class CoarticulationModel {
                              SynthesisStats* stats = nullptr) const;
 
   void Write(const std::filesystem::path& path) const;  // JSON, atomic
+  nlohmann::ordered_json ToJson() const;                // the file's content, version 1
+  // Reads version 1 and the deng2006 part of version 2 (learn/coart_file.h).
   static CoarticulationModel Read(const std::filesystem::path& path);
   // The same from JSON already parsed; `source` names the file in messages.
   static CoarticulationModel FromJson(const nlohmann::json& j, const std::string& source);

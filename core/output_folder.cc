@@ -1,0 +1,33 @@
+#include "core/output_folder.h"
+
+#include <string>
+#include <system_error>
+
+#include "core/error.h"
+
+namespace facemo {
+
+namespace fs = std::filesystem;
+
+OutputFolder::OutputFolder(const fs::path& path, const std::string& subfolder)
+    : final_(path), partial_(path.string() + ".partial") {
+  if (fs::exists(final_) && !(fs::is_directory(final_) && fs::is_empty(final_)))
+    throw UsageError(final_.string() + ": exists and is not empty (nothing is overwritten)");
+  fs::remove_all(partial_);
+  fs::create_directories(subfolder.empty() ? partial_ : partial_ / subfolder);
+}
+
+OutputFolder::~OutputFolder() {
+  if (!committed_) {
+    std::error_code ec;
+    fs::remove_all(partial_, ec);
+  }
+}
+
+void OutputFolder::Commit() {
+  if (fs::exists(final_)) fs::remove(final_);  // empty
+  fs::rename(partial_, final_);
+  committed_ = true;
+}
+
+}  // namespace facemo

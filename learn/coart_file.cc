@@ -1,0 +1,80 @@
+#include "learn/coart_file.h"
+
+#include "core/atomic_file.h"
+#include "core/error.h"
+#include "core/json_io.h"
+
+namespace facemo::learn {
+
+Eigen::MatrixXd CoartFile::SynthesizeLearned(const std::vector<TimedLabel>& phones,
+                                             const std::vector<double>& times) const {
+  if (kind == CoartKind::kTrajectory && trajectory) return trajectory->Synthesize(phones, times);
+  if (kind == CoartKind::kWindow && window) return window->Synthesize(phones, times);
+  throw Error(std::string("coart.json: no learned model of kind ") + CoartKindName(kind));
+}
+
+void CoartFile::Write(const std::filesystem::path& path) const {
+  nlohmann::ordered_json j = deng2006.ToJson();
+  j["version"] = 2;
+  j["kind"] = CoartKindName(kind);
+  nlohmann::ordered_json sel = nlohmann::ordered_json::object();
+  for (const auto& [name, e] : selection_rmse_mm) sel[name] = e;
+  j["selection"] = {{"folds", selection_folds}, {"cv_rmse_mm", sel}};
+  if (kind != CoartKind::kDeng2006) {
+    j["learned"] = {{"markers", markers},
+                    {"model", kind == CoartKind::kTrajectory ? trajectory.value().ToJson()
+                                                             : window.value().ToJson()}};
+  }
+  WriteTextFileAtomically(path, j.dump(1) + "\n");
+}
+
+CoartFile CoartFile::Read(const std::filesystem::path& path) {
+  return FromJson(ReadJsonFile(path), path.string());
+}
+
+CoartFile CoartFile::FromJson(const nlohmann::json& j, const std::string& source) {
+  CoartFile c;
+  c.deng2006 = CoarticulationModel::FromJson(j, source);
+  return WithJsonErrors(source, [&] {
+    const JsonFields f(j, source);
+    if (f.Integer("version") < 2) return c;  // the paper's model alone
+    const std::string kind = f.String("kind");
+    const auto k = CoartKindFromName(kind);
+    if (!k) ThrowFieldError(source, "kind", "deng2006, trajectory or window", kind);
+    c.kind = *k;
+    if (j.contains("selection")) {
+      const JsonFields s = f.Object("selection");
+      c.selection_folds = s.String("folds", "");
+      if (s.Has("cv_rmse_mm")) {
+        for (const auto& [name, e] : s.Object("cv_rmse_mm").json().items())
+          if (e.is_number()) c.selection_rmse_mm[name] = e.get<double>();
+      }
+    }
+    if (c.kind == CoartKind::kDeng2006) return c;
+    const JsonFields learned = f.Object("learned");
+    for (const auto& m : learned.Array("markers")) {
+      if (!m.is_string()) ThrowFieldError(source, "learned.markers", "marker labels", m.dump());
+      c.markers.push_back(m.get<std::string>());
+    }
+    const nlohmann::json& model = learned.Object("model").json();
+    const std::string inner = source + ": learned.model";
+    if (c.kind == CoartKind::kTrajectory) {
+      c.trajectory = TrajectoryModel::FromJson(model, inner);
+      if (c.trajectory->dimensions != static_cast<int>(3 * c.markers.size()))
+        ThrowFieldError(
+            source, "learned.markers",
+            std::to_string(c.trajectory->dimensions / 3) + " markers (the model's coordinates / 3)",
+            std::to_string(c.markers.size()));
+    } else {
+      c.window = WindowModel::FromJson(model, inner);
+      if (c.window->dimensions != static_cast<int>(3 * c.markers.size()))
+        ThrowFieldError(
+            source, "learned.markers",
+            std::to_string(c.window->dimensions / 3) + " markers (the model's coordinates / 3)",
+            std::to_string(c.markers.size()));
+    }
+    return c;
+  });
+}
+
+}  // namespace facemo::learn

@@ -1,0 +1,43 @@
+// coart.json (docs/formats/coart-model.md), version 2: the paper's co-articulation model
+// (always, the reproduction, and the fallback of markers the learned model lacks) and the model
+// facemo-learn coart chose by cross-validation on the session's neutral takes ("kind": deng2006,
+// trajectory or window), learned on every marker of the takes so that synthesis can drive the
+// whole face with it. Version 1 files hold the paper's model alone and read as kind deng2006.
+#pragma once
+
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "learn/coart_select.h"
+#include "learn/coarticulation.h"
+#include "learn/trajectory.h"
+#include "learn/window.h"
+
+namespace facemo::learn {
+
+struct CoartFile {
+  CoarticulationModel deng2006;
+  CoartKind kind = CoartKind::kDeng2006;
+  // The learned model of `kind` (none for deng2006) and the markers it predicts, in its order.
+  std::optional<TrajectoryModel> trajectory;
+  std::optional<WindowModel> window;
+  std::vector<std::string> markers;
+  // How the kind was chosen: the cross-validation's folds and each candidate's held-out RMSE
+  // (on the lip markers), or "given" when the user chose the kind.
+  std::string selection_folds;
+  std::map<std::string, double> selection_rmse_mm;
+
+  // Marker trajectories (3 x markers) x times of the learned model; throws facemo::Error when
+  // kind is deng2006.
+  Eigen::MatrixXd SynthesizeLearned(const std::vector<TimedLabel>& phones,
+                                    const std::vector<double>& times) const;
+
+  void Write(const std::filesystem::path& path) const;  // atomic
+  static CoartFile Read(const std::filesystem::path& path);
+  static CoartFile FromJson(const nlohmann::json& j, const std::string& source);
+};
+
+}  // namespace facemo::learn
