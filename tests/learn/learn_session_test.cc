@@ -7,11 +7,13 @@
 #include <algorithm>
 #include <filesystem>
 
+#include "core/error.h"
 #include "core/subprocess.h"
 #include "core/take.h"
 #include "learn/coarticulation.h"
 #include "learn/expression_space.h"
 #include "learn/key_visemes.h"
+#include "learn/stages.h"
 #include "tests/support/testing.h"
 
 namespace facemo::learn {
@@ -19,8 +21,8 @@ namespace {
 
 using facemo::testing::ScratchDir;
 
-// The performer: 30 neutral sentences through clean, normalize and align (make_session.sh); the
-// last five held out.
+// The performer: 30 neutral sentences through clean, normalize (onto the first take's head frame)
+// and align (make_session.sh); the last five held out.
 TEST(Coarticulation, PerformerHeldOutSentencesBeatInterpolation) {
   const std::filesystem::path session = FACEMO_LEARN_SESSION;
   ASSERT_TRUE(std::filesystem::exists(session)) << "made by the learn_session_setup test";
@@ -31,8 +33,9 @@ TEST(Coarticulation, PerformerHeldOutSentencesBeatInterpolation) {
   std::vector<LipTake> held(takes.end() - 5, takes.end());
   takes.resize(25);
   const CoarticulationModel m = LearnCoarticulation(takes, CoartOptions{});
-  // Measured: 94.2 % kept by 5 components, degree 3 chosen, held out 1.776 (learned) vs 1.999
-  // (linear) and 2.026 (cosine) in coefficients, 0.938 / 0.982 / 0.988 mm in positions.
+  // Measured (one head frame for the session): 96.0 % kept by 5 components, degree 3 chosen,
+  // held out 1.803 (learned) vs 1.992 (linear) and 2.021 (cosine) in coefficients,
+  // 0.701 / 0.751 / 0.759 mm in positions.
   EXPECT_GT(m.pca.explained(), 0.90);
   EXPECT_GT(m.diphones.size(), 250u);
   const auto e = EvaluateReconstruction(m, held);
@@ -114,6 +117,65 @@ TEST(KeyVisemes, PerformerShapesShowTheirArticulation) {
   const KeyVisemes r = KeyVisemes::Read(dir.path() / "kv.json");
   EXPECT_EQ(r.table.classes, kv.table.classes);
   EXPECT_TRUE(r.ForPhone("M")->mean_mm.isApprox(kv.visemes.at("bilabial").mean_mm));
+}
+
+// facemo-learn coart as a call: the model synthesis uses is the one with the lowest
+// cross-validated RMSE on the training takes, learned on every marker; held-out sentences are
+// predicted by it better than by the paper's model over the training phone-middle shapes.
+TEST(LearnStage, ChoosesTheModelByCrossValidationAndDrivesEveryMarker) {
+  const std::filesystem::path session = FACEMO_LEARN_SESSION;
+  ScratchDir dir;
+  LearnCoartOptions o;
+  o.session = session;
+  o.out = dir.path() / "coart";
+  o.holdout = 5;
+  const LearnCoartSummary s = RunLearnCoart(o, Progress::Silent());
+  ASSERT_EQ(s.train.size(), 25u);
+  ASSERT_NE(s.file.kind, CoartKind::kDeng2006);
+  const std::string best =
+      std::min_element(s.file.selection_rmse_mm.begin(), s.file.selection_rmse_mm.end(),
+                       [](const auto& a, const auto& b) { return a.second < b.second; })
+          ->first;
+  EXPECT_EQ(best.substr(0, best.find('(')), CoartKindName(s.file.kind));
+  // The file reads back whole: the learned model drives every marker of the takes.
+  const CoartFile back = CoartFile::Read(o.out / "coart.json");
+  EXPECT_EQ(back.kind, s.file.kind);
+  ASSERT_EQ(back.markers.size(), 36u);
+  EXPECT_EQ(CoarticulationModel::Read(o.out / "coart.json").diphones.size(),
+            s.file.deng2006.diphones.size());  // the paper's part reads as version 1 did
+  // Held out: the chosen model against deng2006 over the training key shapes, on the lips.
+  std::vector<LipTake> train, held;
+  const auto folders = ListTakeFolders(session);
+  for (size_t i = 0; i < folders.size(); ++i)
+    (i < 25 ? train : held).push_back(ReadLipTake(folders[i], DefaultLipMarkers()));
+  const KeyShapes keys = PhoneMiddleKeyShapes(train);
+  std::vector<size_t> lips;
+  for (const auto& m : DefaultLipMarkers())
+    lips.push_back(std::find(back.markers.begin(), back.markers.end(), m) - back.markers.begin());
+  double sq_learned = 0, sq_deng = 0, frames = 0;
+  for (const auto& t : held) {
+    std::vector<double> times;
+    for (Eigen::Index f = 0; f < t.frames.cols(); ++f) times.push_back(f / t.rate_hz);
+    const Eigen::MatrixXd all = back.SynthesizeLearned(t.phones, times);
+    ASSERT_EQ(all.rows(), 3 * 36);
+    Eigen::MatrixXd y(3 * lips.size(), all.cols());
+    for (size_t k = 0; k < lips.size(); ++k)
+      y.middleRows(3 * k, 3) = all.middleRows(3 * lips[k], 3);
+    const auto [e, n] = SpanSquaredError(t, y);
+    const auto [d, nd] =
+        SpanSquaredError(t, SynthesizeOverKeyShapes(back.deng2006, t.phones, keys, times));
+    sq_learned += e, sq_deng += d, frames += n;
+    EXPECT_EQ(n, nd);
+  }
+  // Measured: 0.788 mm against 1.297.
+  EXPECT_LT(std::sqrt(sq_learned / frames), 0.85 * std::sqrt(sq_deng / frames));
+  // A kind given by the user is written as given; no learned block for deng2006.
+  o.out = dir.path() / "given";
+  o.model = "deng2006";
+  EXPECT_EQ(RunLearnCoart(o, Progress::Silent()).file.selection_folds, "given");
+  EXPECT_EQ(CoartFile::Read(o.out / "coart.json").kind, CoartKind::kDeng2006);
+  o.model = "spline";
+  EXPECT_THROW(o.Check(), UsageError);
 }
 
 TEST(LearnTool, WritesModelCardAndPlots) {

@@ -7,9 +7,12 @@ bin="$1"; out="$2"
 rm -rf "$out" "$out.work"
 "$bin/facemo-fixture" --quiet --out "$out.work/raw" --sentences 30 --seed 21 --no-video --expressions neutral >/dev/null
 for take in "$out.work/raw"/s*_*; do
-  name="$(basename "$take")"
-  "$bin/facemo-clean" --quiet "$take" -o "$out.work/clean/$name" >/dev/null
-  "$bin/facemo-normalize" --quiet "$out.work/clean/$name" -o "$out.work/norm/$name" >/dev/null
+  "$bin/facemo-clean" --quiet "$take" -o "$out.work/clean/$(basename "$take")" >/dev/null
+done
+# One head frame for the session (docs/normalize.md): every take onto the first take's.
+for take in "$out.work/clean"/s*_*; do
+  "$bin/facemo-normalize" --quiet "$take" --reference "$out.work/clean/s001_neutral" \
+    -o "$out.work/norm/$(basename "$take")" >/dev/null
 done
 "$bin/facemo-align" --quiet --session "$out.work/norm" -o "$out" --corrections festival >/dev/null
 rm -rf "$out.work"
