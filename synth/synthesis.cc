@@ -38,6 +38,24 @@ SpeechResult SynthesizeSpeech(const learn::CoarticulationModel& coart,
   return r;
 }
 
+SpeechResult SynthesizeSpeech(const learn::CoartFile& coart, learn::CoartKind kind,
+                              const learn::KeyVisemes& keys, const std::vector<TimedLabel>& phones,
+                              double rate_hz, int64_t frames) {
+  SpeechResult r = SynthesizeSpeech(coart.deng2006, keys, phones, rate_hz, frames);
+  if (kind == learn::CoartKind::kDeng2006) return r;
+  std::vector<double> times(static_cast<size_t>(frames));
+  for (int64_t f = 0; f < frames; ++f) times[static_cast<size_t>(f)] = f / rate_hz;
+  const Eigen::MatrixXd learned = coart.SynthesizeLearned(phones, times);
+  for (size_t k = 0; k < keys.markers.size(); ++k) {
+    const auto it = std::find(coart.markers.begin(), coart.markers.end(), keys.markers[k]);
+    if (it == coart.markers.end()) continue;
+    const auto row = static_cast<Eigen::Index>(3 * (it - coart.markers.begin()));
+    r.markers_mm.middleRows(static_cast<Eigen::Index>(3 * k), 3) = learned.middleRows(row, 3);
+    ++r.learned_markers;
+  }
+  return r;
+}
+
 Eigen::MatrixXd PatchSample(const std::vector<Eigen::MatrixXd>& inputs, int64_t frames,
                             const PatchOptions& o, PatchStats* stats) {
   if (o.patch < 2 || o.boundary < 1 || o.boundary >= o.patch) {

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "core/labels.h"
+#include "learn/coart_file.h"
 #include "learn/coarticulation.h"
 #include "learn/expression_space.h"
 #include "learn/key_visemes.h"
@@ -24,8 +25,14 @@ struct SpeechResult {
   Eigen::MatrixXd markers_mm;
   learn::SynthesisStats stats;
   std::vector<std::string> missing_visemes;  // phones that fell back to the silence key
+  int learned_markers = 0;                   // markers the learned model drove
 };
 SpeechResult SynthesizeSpeech(const learn::CoarticulationModel& coart,
+                              const learn::KeyVisemes& keys, const std::vector<TimedLabel>& phones,
+                              double rate_hz, int64_t frames);
+// The same with the co-articulation model of `kind` from coart.json: a learned model (trajectory,
+// window) drives the markers it was learned on, the paper's model the others.
+SpeechResult SynthesizeSpeech(const learn::CoartFile& coart, learn::CoartKind kind,
                               const learn::KeyVisemes& keys, const std::vector<TimedLabel>& phones,
                               double rate_hz, int64_t frames);
 

@@ -1,0 +1,498 @@
+#include "synth/stage.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <numeric>
+#include <sstream>
+
+#include "core/atomic_file.h"
+#include "core/c3d.h"
+#include "core/cli.h"
+#include "core/error.h"
+#include "core/face_model.h"
+#include "core/labels.h"
+#include "core/numbers.h"
+#include "core/output_folder.h"
+#include "core/phonesets.h"
+#include "core/plot.h"
+#include "core/subprocess.h"
+#include "core/textgrid.h"
+#include "core/wav.h"
+#include "learn/coart_file.h"
+#include "synth/face_fit.h"
+#include "synth/preview.h"
+
+namespace facemo::synth {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::vector<TimedLabel> NormalisePhones(std::vector<TimedLabel> labels, const PhoneSet& set,
+                                        const std::string& source) {
+  for (auto& l : labels) {
+    if (l.label.empty() || l.label == "sp" || l.label == "pau" || l.label == "#") {
+      l.label = "sil";
+      continue;
+    }
+    auto a = ToArpabet(set, l.label);
+    if (a) l.label = *a;
+  }
+  if (labels.empty()) throw Error(source + ": no phones");
+  for (size_t i = 0; i < labels.size(); ++i) {
+    if (!(labels[i].end_s > labels[i].start_s) ||
+        (i && labels[i].start_s < labels[i - 1].start_s)) {
+      ThrowFieldError(source, "phone " + std::to_string(i + 1), "increasing times with end > start",
+                      FormatFixed(labels[i].start_s, 3));
+    }
+  }
+  return labels;
+}
+
+std::vector<TimedLabel> ReadPhoneFile(const fs::path& path, const std::string& tier,
+                                      const std::string& set_name) {
+  auto set = PhoneSetFromName(set_name);
+  if (!set) throw UsageError("--phoneset: unknown phone set '" + set_name + "'");
+  std::vector<TimedLabel> labels;
+  if (path.extension() == ".TextGrid") {
+    const TextGrid g = ReadTextGrid(path);
+    const TextGridTier* t = g.Find(tier);
+    if (t == nullptr) ThrowFieldError(path.string(), "tier", "a tier named " + tier, "none");
+    labels = t->items;
+  } else {
+    labels = ReadLabelFile(path);
+  }
+  return NormalisePhones(labels, *set, path.string());
+}
+
+// A constant, or "time value" lines (linear between them, held at the ends), clamped to 0..1.
+std::vector<double> Intensity(const std::string& spec, double rate_hz, int64_t frames) {
+  std::vector<double> out(static_cast<size_t>(frames));
+  double constant = 0;
+  if (ParseNumber(spec, constant)) {
+    if (!(constant >= 0 && constant <= 1)) {
+      throw UsageError("--intensity: expected 0..1 or a file, found " + spec);
+    }
+    std::fill(out.begin(), out.end(), constant);
+    return out;
+  }
+  std::ifstream in(spec);
+  if (!in) throw UsageError("--intensity: expected 0..1 or a readable file, found '" + spec + "'");
+  std::vector<std::pair<double, double>> points;
+  std::string line;
+  size_t n = 0;
+  while (std::getline(in, line)) {
+    ++n;
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream f(line);
+    std::string a, b;
+    double t = 0, v = 0;
+    if (!(f >> a >> b) || !ParseNumber(a, t) || !ParseNumber(b, v) || !std::isfinite(t) ||
+        !(v >= 0 && v <= 1) || (!points.empty() && t <= points.back().first)) {
+      ThrowFieldError(spec, "line " + std::to_string(n),
+                      "'time value' with increasing times and values in 0..1", line);
+    }
+    points.emplace_back(t, v);
+  }
+  if (points.empty()) throw Error(spec + ": no 'time value' lines");
+  for (int64_t k = 0; k < frames; ++k) {
+    const double t = k / rate_hz;
+    auto it = std::lower_bound(points.begin(), points.end(), std::make_pair(t, -1.0));
+    if (it == points.begin()) {
+      out[k] = points.front().second;
+    } else if (it == points.end()) {
+      out[k] = points.back().second;
+    } else {
+      const auto& [t1, v1] = *it;
+      const auto& [t0, v0] = *(it - 1);
+      out[k] = v0 + (t - t0) / (t1 - t0) * (v1 - v0);
+    }
+  }
+  return out;
+}
+
+// Phones of `text` in `audio`, by facemo-align run as its own stage into `scratch`.
+std::vector<TimedLabel> AlignedPhones(const std::string& text, const std::string& audio,
+                                      const std::string& corrections, const fs::path& scratch) {
+  const fs::path out = scratch / "alignment";
+  RunProcessChecked({SiblingExecutable("facemo-align"), "--quiet", "--progress", "none", audio,
+                     "--text", text, "--corrections", corrections, "-o", out.string()});
+  const TextGrid g = ReadTextGrid(out.string() + ".TextGrid");
+  const TextGridTier* t = g.Find("phones");
+  if (t == nullptr) throw Error(out.string() + ".TextGrid: no phones tier");
+  return NormalisePhones(t->items, PhoneSet::kArpabet, out.string() + ".TextGrid");
+}
+
+// Phones of `text` (facemo-align --pronounce) timed by the learned phone durations, with the
+// learned pause before and after.
+std::vector<TimedLabel> TimedFromText(const std::string& text, const learn::KeyVisemes& keys,
+                                      std::string* note) {
+  if (keys.durations.empty())
+    throw Error(
+        "--text without --audio needs phone durations in key-visemes.json (learn them "
+        "again with this version of facemo-learn visemes)");
+  const std::string listing = RunProcessChecked(
+      {SiblingExecutable("facemo-align"), "--quiet", "--pronounce", "--text", text});
+  double all = 0;
+  int count = 0;
+  for (const auto& [phone, d] : keys.durations)
+    if (phone != "sil") all += d.mean_s * d.count, count += d.count;
+  const double fallback = count ? all / count : 0.08;
+  int unknown = 0;
+  const auto sil = keys.durations.find("sil");
+  const double pause = sil != keys.durations.end() ? std::max(0.15, sil->second.mean_s) : 0.2;
+  std::vector<TimedLabel> phones;
+  double t = 0;
+  auto add = [&](const std::string& label, double d) {
+    phones.push_back({t, t + d, label});
+    t += d;
+  };
+  add("sil", pause);
+  std::istringstream lines(listing);
+  std::string line;
+  while (std::getline(lines, line)) {
+    std::istringstream f(line);
+    std::string word, ph;
+    f >> word;
+    while (f >> ph) {
+      const auto d = keys.durations.find(ph);
+      if (d == keys.durations.end()) ++unknown;
+      add(ph, d == keys.durations.end() ? fallback : d->second.mean_s);
+    }
+  }
+  add("sil", pause);
+  if (phones.size() <= 2) throw Error("--text: no phones for '" + text + "'");
+  *note =
+      "Phones from the text (facemo-align --pronounce), timed by the mean durations learned "
+      "from the neutral takes (" +
+      std::to_string(count) + " phones" +
+      (unknown ? ", " + std::to_string(unknown) + " phones never seen took the overall mean" : "") +
+      ").";
+  return phones;
+}
+
+// Curves (rows x frames at rate) resampled to `out_rate` by linear interpolation.
+Eigen::MatrixXf Resampled(const Eigen::MatrixXd& w, double rate, double out_rate,
+                          std::vector<float>* times) {
+  const double duration = (w.cols() - 1) / rate;
+  const auto n = static_cast<Eigen::Index>(std::floor(duration * out_rate + 1e-9)) + 1;
+  Eigen::MatrixXf out(w.rows(), n);
+  times->clear();
+  for (Eigen::Index k = 0; k < n; ++k) {
+    const double t = k / out_rate;
+    times->push_back(static_cast<float>(t));
+    const double x = std::min(t * rate, static_cast<double>(w.cols() - 1));
+    const auto i0 = static_cast<Eigen::Index>(std::floor(x));
+    const Eigen::Index i1 = std::min<Eigen::Index>(i0 + 1, w.cols() - 1);
+    out.col(k) = (w.col(i0) + (x - i0) * (w.col(i1) - w.col(i0))).cast<float>();
+  }
+  return out;
+}
+
+// The co-articulation model to use: the file's kind unless the user asked for another one the
+// file holds (every file holds deng2006).
+learn::CoartKind ChosenKind(const learn::CoartFile& file, const std::string& asked,
+                            const std::string& path) {
+  if (asked == "file") return file.kind;
+  const learn::CoartKind k = *learn::CoartKindFromName(asked);
+  if (k != learn::CoartKind::kDeng2006 && k != file.kind)
+    throw UsageError(
+        "--coart-model " + asked + ": " + path + " holds the " + learn::CoartKindName(file.kind) +
+        " model and deng2006 (learn it with facemo-learn coart --model " + asked + ")");
+  return k;
+}
+
+std::string SpeechNote(const learn::CoartFile& file, learn::CoartKind kind,
+                       const SpeechResult& speech, size_t markers) {
+  std::ostringstream o;
+  if (kind == learn::CoartKind::kDeng2006) {
+    o << "Neutral speech by the paper's model (deng2006, Algorithm 1): " << speech.stats.triphones
+      << " triphone models, " << speech.stats.diphones << " diphone models, " << speech.stats.cosine
+      << " cosine joins where no model was learned.";
+  } else {
+    o << "Neutral speech by the " << learn::CoartKindName(kind) << " model ("
+      << (file.selection_folds == "given"
+              ? std::string("chosen by the user when learning")
+              : "chosen by cross-validation on the training takes: " + file.selection_folds)
+      << "), " << speech.learned_markers << " of " << markers << " markers.";
+    if (speech.learned_markers < static_cast<int>(markers))
+      o << " The others by the paper's model: " << speech.stats.triphones << " triphone, "
+        << speech.stats.diphones << " diphone models, " << speech.stats.cosine << " cosine joins.";
+  }
+  return o.str();
+}
+
+}  // namespace
+
+void SynthOptions::Check() const {
+  if (!(rate > 0 && rate <= 1000)) throw UsageError("--rate: expected 0 < rate <= 1000");
+  if (!(gltf_rate > 0 && gltf_rate <= 1000))
+    throw UsageError("--gltf-rate: expected 0 < rate <= 1000");
+  if (expression.empty() != expression_space.empty()) {
+    throw UsageError("--expression and --expression-space go together");
+  }
+  if (phones.empty() == text.empty())
+    throw UsageError("give the phones: --phones FILE, or --text (with or without --audio)");
+  if (out.empty()) throw UsageError("-o: expected an output folder");
+  if (coart.empty()) throw UsageError("--coart: expected coart.json (facemo-learn coart)");
+  if (visemes.empty()) throw UsageError("--visemes: expected key-visemes.json");
+  if (coart_model != "file" && !learn::CoartKindFromName(coart_model))
+    throw UsageError("--coart-model: expected file, deng2006, trajectory or window, got '" +
+                     coart_model + "'");
+}
+
+SynthSummary RunSynth(const SynthOptions& o, Progress& progress) {
+  o.Check();
+  const std::string &phones_path = o.phones, &tier = o.tier, &phoneset = o.phoneset, &text = o.text,
+                    &audio_path = o.audio, &corrections = o.corrections, &coart_path = o.coart,
+                    &visemes_path = o.visemes, &expr_path = o.expression_space,
+                    &expression = o.expression, &intensity = o.intensity, &face_path = o.face,
+                    &rbf_path = o.rbf, &marker_vertices_path = o.marker_vertices;
+  const double rate = o.rate, gltf_rate = o.gltf_rate;
+  const PatchOptions& po = o.patch;
+  const bool no_preview = !o.preview;
+  const fs::path& out = o.out;
+  OutputFolder folder(out, "plots");
+  const fs::path& partial = folder.partial();
+  std::string timing_note;
+  std::vector<TimedLabel> phones;
+  if (!phones_path.empty()) {  // the cheapest input first: its errors come before the models'
+    phones = ReadPhoneFile(phones_path, tier, phoneset);
+    timing_note = "Phones with times from " + phones_path + ".";
+  }
+  const learn::CoartFile coart = learn::CoartFile::Read(coart_path);
+  const learn::CoartKind kind = ChosenKind(coart, o.coart_model, coart_path);
+  const auto keys = learn::KeyVisemes::Read(visemes_path);
+  if (phones_path.empty() && !audio_path.empty()) {
+    progress.Begin("aligning the text to " + audio_path + " (facemo-align)", 0);
+    phones = AlignedPhones(text, audio_path, corrections, partial);
+    fs::rename(partial / "alignment.TextGrid", partial / "phones.TextGrid");
+    fs::remove(partial / "alignment.json");
+    timing_note = "Phones aligned to " + audio_path + " by facemo-align (phones.TextGrid).";
+  } else if (phones_path.empty()) {
+    phones = TimedFromText(text, keys, &timing_note);
+  }
+  // The sound of the preview: the speech given (any format facemo-align read; WAV here).
+  Audio audio;
+  if (!audio_path.empty() && !no_preview) {
+    try {
+      audio = ReadAudio(audio_path);
+    } catch (const Error& e) {
+      LogWarning(std::string(e.what()) + ": the preview stays silent");
+    }
+  }
+  const double duration = phones.back().end_s;
+  const int64_t frames = static_cast<int64_t>(std::floor(duration * rate)) + 1;
+  progress.Begin(std::string("neutral speech (") + learn::CoartKindName(kind) + "), " +
+                     std::to_string(frames) + " frames",
+                 0);
+  const SpeechResult speech = SynthesizeSpeech(coart, kind, keys, phones, rate, frames);
+  Eigen::MatrixXd motion = speech.markers_mm;
+  Eigen::MatrixXd curve;
+  PatchStats ps;
+  std::vector<double> level(static_cast<size_t>(frames), 0.0);
+  if (!expression.empty()) {
+    progress.Begin("expression " + expression + " (patch sampling in the PIEES)", 0);
+    const auto space = learn::ExpressionSpace::Read(expr_path);
+    level = Intensity(intensity, rate, frames);
+    const Eigen::MatrixXd d =
+        ExpressionDisplacements(space, expression, keys.markers, frames, po, &ps, &curve);
+    for (int64_t f = 0; f < frames; ++f) motion.col(f) += level[f] * d.col(f);
+  }
+  // synth.c3d: every marker of the key visemes, the rate asked for.
+  C3dFile c3d;
+  c3d.points.labels = keys.markers;
+  c3d.points.rate_hz = rate;
+  c3d.points.Resize(frames);
+  for (int64_t f = 0; f < frames; ++f) {
+    for (int m = 0; m < c3d.points.marker_count(); ++m) {
+      c3d.points.set_position(f, m, motion.block<3, 1>(3 * m, f).cast<float>());
+      const size_t s = c3d.points.sample_index(f, m);
+      c3d.points.flags[s] = 0;
+      c3d.points.residuals_mm[s] = 0.0f;
+    }
+  }
+  WriteC3d(partial / "synth.c3d", c3d);
+  // curves.csv: time, intensity, the PIEES coordinates.
+  std::ostringstream csv;
+  csv << "time_s,intensity" << (curve.size() ? ",piees_1,piees_2,piees_3" : "") << "\n";
+  for (int64_t f = 0; f < frames; ++f) {
+    csv << FormatFixed(f / rate, 6) << "," << FormatFixed(level[f], 4);
+    for (Eigen::Index k = 0; k < std::min<Eigen::Index>(3, curve.rows()); ++k) {
+      csv << "," << FormatFixed(curve(k, f), 5);
+    }
+    csv << "\n";
+  }
+  WriteTextFileAtomically(partial / "curves.csv", csv.str());
+
+  // The face: its weights through the RBF model, or fitted to its morph targets.
+  progress.Begin("mapping to the face " + face_path, 0);
+  FaceModel face = FaceModel::Load(face_path);
+  std::vector<std::string> weight_names;
+  Eigen::MatrixXd weights;
+  int animated = 0;
+  std::string mapping_note;
+  if (!rbf_path.empty()) {
+    const auto rbf = learn::RbfModel::Read(rbf_path);
+    weights = BlendshapeWeights(rbf, keys.markers, motion);
+    weight_names = rbf.blendshapes;
+    mapping_note = "Weights through the RBF model " + rbf_path + " (" +
+                   std::to_string(weight_names.size()) + " blendshapes).";
+  } else {
+    MarkerVertices map;
+    if (!marker_vertices_path.empty()) {
+      map = ReadMarkerVertices(marker_vertices_path);
+    } else {
+      for (const auto& mesh : face.morph_meshes()) {
+        map.vertices = face.MarkerVertices(mesh);
+        if (!map.vertices.empty()) {
+          map.mesh = mesh;
+          break;
+        }
+      }
+      if (map.vertices.empty())
+        throw UsageError(face_path +
+                         ": the face does not say which vertex lies under each marker: give "
+                         "--marker-vertices FILE or --rbf rbf.json");
+    }
+    // The face's rest pose is the face at rest: the silence key shape, else the neutral mean.
+    const auto sil = keys.visemes.find("sil");
+    const Eigen::VectorXd rest =
+        sil != keys.visemes.end() ? sil->second.mean_mm : keys.neutral_mean_mm;
+    const FaceFit fit = PrepareFaceFit(face.Geometry(map.mesh), map, keys.markers, rest);
+    FitStats fs_stats;
+    weights = FitFaceWeights(fit, motion, &fs_stats);
+    weight_names = fit.targets;
+    mapping_note = "Weights fitted to the morph targets of mesh " + map.mesh + " at " +
+                   std::to_string(fit.markers.size()) +
+                   " marked vertices (bounded least squares, weights in [0, 1]): rest "
+                   "alignment " +
+                   FormatFixed(fit.alignment_rms_mm, 2) + " mm RMS, fit residual " +
+                   FormatFixed(fs_stats.rms_residual_mm, 2) + " mm RMS.";
+    if (!fit.unmatched.empty())
+      mapping_note += " Marked but not synthesised: " + std::to_string(fit.unmatched.size()) + ".";
+  }
+  std::ostringstream wc;
+  wc << "time_s";
+  for (const auto& b : weight_names) wc << "," << b;
+  wc << "\n";
+  for (int64_t f = 0; f < frames; ++f) {
+    wc << FormatFixed(f / rate, 6);
+    for (Eigen::Index b = 0; b < weights.rows(); ++b) wc << "," << FormatFixed(weights(b, f), 5);
+    wc << "\n";
+  }
+  WriteTextFileAtomically(partial / "weights.csv", wc.str());
+  std::vector<float> key_times;
+  const Eigen::MatrixXf keyed = Resampled(weights, rate, gltf_rate, &key_times);
+  animated = face.AddWeightsAnimation(expression.empty() ? "speech" : expression, weight_names,
+                                      key_times, keyed);
+  face.WriteGlb(partial / "face.glb");
+  mapping_note += " face.glb animates " + std::to_string(animated) + " of the face's " +
+                  std::to_string(face.target_names().size()) + " targets at " +
+                  FormatFixed(gltf_rate, 0) + " keys/s.";
+  if (!no_preview) {
+    progress.Begin("rendering the preview video", 0);
+    std::vector<FaceMeshGeometry> meshes;
+    for (const auto& m : face.morph_meshes()) meshes.push_back(face.Geometry(m));
+    PreviewOptions vo;
+    vo.caption = expression.empty() ? "neutral speech" : expression + ", intensity " + intensity;
+    WritePreview(partial / "preview.mp4", meshes, weight_names, weights, rate, phones, audio, vo);
+  }
+
+  progress.End();
+  // Plot: lip aperture (UL - LL along the vertical of the head frame) with phone middles.
+  const auto ul = std::find(keys.markers.begin(), keys.markers.end(), "UL");
+  const auto ll = std::find(keys.markers.begin(), keys.markers.end(), "LL");
+  if (ul != keys.markers.end() && ll != keys.markers.end()) {
+    const int u = static_cast<int>(ul - keys.markers.begin());
+    const int l = static_cast<int>(ll - keys.markers.begin());
+    PlotSeries aperture;
+    aperture.title = "UL - LL distance (mm)";
+    for (int64_t f = 0; f < frames; ++f) {
+      aperture.x.push_back(f / rate);
+      aperture.y.push_back((motion.block<3, 1>(3 * u, f) - motion.block<3, 1>(3 * l, f)).norm());
+    }
+    PlotPanel p{"synthesised lip opening" + (expression.empty() ? "" : ", " + expression),
+                "time (s)",
+                "mm",
+                {aperture},
+                false,
+                {}};
+    for (const auto& ph : phones) p.vertical_lines.push_back((ph.start_s + ph.end_s) / 2);
+    Plot plot;
+    plot.panels.push_back(p);
+    if (curve.size()) {
+      PlotPanel e{"expression curve in the PIEES (patch sampling)",
+                  "time (s)",
+                  "coordinate",
+                  {},
+                  false,
+                  {}};
+      for (Eigen::Index k = 0; k < std::min<Eigen::Index>(3, curve.rows()); ++k) {
+        PlotSeries s;
+        s.title = "PC" + std::to_string(k + 1);
+        for (int64_t f = 0; f < frames; ++f) {
+          s.x.push_back(f / rate);
+          s.y.push_back(curve(k, f) * level[f]);
+        }
+        e.series.push_back(s);
+      }
+      plot.panels.push_back(e);
+    }
+    // The five most used weights of the face.
+    std::vector<Eigen::Index> order(static_cast<size_t>(weights.rows()));
+    std::iota(order.begin(), order.end(), 0);
+    std::sort(order.begin(), order.end(), [&](Eigen::Index a, Eigen::Index b) {
+      return weights.row(a).sum() > weights.row(b).sum();
+    });
+    PlotPanel wp{"blendshape weights (the five most used)", "time (s)", "weight", {}, false, {}};
+    for (size_t k = 0; k < std::min<size_t>(5, order.size()); ++k) {
+      PlotSeries s;
+      s.title = weight_names[static_cast<size_t>(order[k])];
+      for (int64_t f = 0; f < frames; ++f) {
+        s.x.push_back(f / rate);
+        s.y.push_back(weights(order[k], f));
+      }
+      wp.series.push_back(s);
+    }
+    plot.panels.push_back(wp);
+    try {
+      WritePlot(partial / "plots/synth.png", plot);
+    } catch (const std::exception& e) {
+      LogWarning(FormatErrorChain(e));
+    }
+  }
+  std::ostringstream report;
+  report << "# Synthesis report\n\n"
+         << phones.size() << " phones, " << FormatFixed(duration, 3) << " s, " << frames
+         << " frames at " << rate << " Hz. " << timing_note << "\n\n"
+         << SpeechNote(coart, kind, speech, keys.markers.size()) << "\n";
+  if (!speech.missing_visemes.empty()) {
+    report << "Phones without a key viseme (the silence shape was used):";
+    for (const auto& m : speech.missing_visemes) report << " " << m;
+    report << "\n";
+  }
+  if (!expression.empty()) {
+    report << "\nExpression " << expression << " at intensity " << intensity << ": " << ps.patches
+           << " patches of " << po.patch << " (boundary " << po.boundary << ", tolerance "
+           << po.tolerance << "), the tolerance relaxed " << ps.relaxations << " times (largest "
+           << FormatFixed(ps.max_tolerance, 3) << "), seed " << po.seed << ".\n";
+  }
+  report << "\nFace " << face_path << ": " << mapping_note << "\n"
+         << "\nFiles: synth.c3d (markers, head frame, mm), curves.csv, weights.csv, face.glb"
+         << (no_preview ? "" : ", preview.mp4") << ", plots/synth.png.\n\n"
+         << "![synthesis](plots/synth.png)\n";
+  WriteTextFileAtomically(partial / "report.md", report.str());
+  folder.Commit();
+  SynthSummary summary;
+  summary.frames = frames;
+  summary.phones = static_cast<int>(phones.size());
+  summary.kind = kind;
+  summary.speech = speech.stats;
+  summary.learned_markers = speech.learned_markers;
+  summary.animated_targets = animated;
+  return summary;
+}
+
+}  // namespace facemo::synth
