@@ -15,7 +15,9 @@
 #include "core/visemes.h"
 #include "learn/coarticulation.h"
 #include "learn/expression_space.h"
+#include "learn/fusion.h"
 #include "learn/key_visemes.h"
+#include "learn/stages.h"
 #include "learn/trajectory.h"
 #include "learn/window.h"
 
@@ -29,11 +31,15 @@ int main(int argc, char** argv) {
     return 2;
   }
   std::vector<FaceTake> faces;
-  std::vector<LipTake> lips;
+  std::vector<LipTake> lips, whole;
   const double read_s = Seconds([&] {
     for (const auto& f : ListTakeFolders(argv[1])) {
-      faces.push_back(ReadFaceTake(f, DefaultExcludedMarkers()));
-      if (faces.back().expression == "neutral") lips.push_back(ReadLipTake(f, DefaultLipMarkers()));
+      const Take take = ReadTakeFolder(f, {.verify_checksums = true, .read_audio = false});
+      faces.push_back(FaceTakeFromTake(take, f, DefaultExcludedMarkers()));
+      if (faces.back().expression == "neutral") {
+        lips.push_back(LipTakeFromTake(take, f, DefaultLipMarkers()));
+        whole.push_back(LipTakeFromTake(take, f, SpeechMarkers(take)));  // what synthesis drives
+      }
     }
   });
   CoarticulationModel coart;
@@ -72,6 +78,13 @@ int main(int argc, char** argv) {
   });
   const double window_synth_s = Seconds([&] {
     for (const auto& t : lips) checksum += window.Synthesize(t.phones, times_of(t)).sum();
+  });
+  // The fusion on every marker the takes have (the model facemo-synth uses on the performer).
+  FusionModel fusion;
+  const double fusion_s =
+      Seconds([&] { fusion = LearnFusionModel(whole, TrajectoryOptions{}, WindowOptions{}, 0.5); });
+  const double fusion_synth_s = Seconds([&] {
+    for (const auto& t : whole) checksum += fusion.Synthesize(t.phones, times_of(t)).sum();
   });
   ExpressionSpace expr;
   const double expr_s = Seconds([&] { expr = LearnExpressionSpace(faces); });
@@ -121,6 +134,10 @@ int main(int argc, char** argv) {
       {"window_weights", window.weights.size()},
       {"window_synth_s", window_synth_s},
       {"window_realtime_x", speech_s / std::max(window_synth_s, 1e-9)},
+      {"fusion_markers", whole.empty() ? 0 : whole.front().frames.rows() / 3},
+      {"fusion_learn_s", fusion_s},
+      {"fusion_synth_s", fusion_synth_s},
+      {"fusion_realtime_x", speech_s / std::max(fusion_synth_s, 1e-9)},
       {"synth_checksum", checksum},
       {"expr_s", expr_s},
       {"visemes_s", vis_s},

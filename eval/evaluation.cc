@@ -55,6 +55,8 @@ const char* MethodName(Method m) {
       return "trajectory";
     case Method::kWindow:
       return "window";
+    case Method::kFusion:
+      return "fusion";
     case Method::kLinear:
       return "linear";
     case Method::kCosine:
@@ -70,13 +72,17 @@ Eigen::MatrixXd SynthesizeTake(Method method, const learn::LipTake& take, const 
                                UnseenPolicy unseen) {
   const learn::CoarticulationModel* coart = models.deng2006;
   const DominanceModel* dom = models.dominance;
-  if (method == Method::kTrajectory || method == Method::kWindow) {
+  if (method == Method::kTrajectory || method == Method::kWindow || method == Method::kFusion) {
     // Their own targets, every phone of the take (unseen ones back off through their classes).
     std::vector<double> times(static_cast<size_t>(take.frames.cols()));
     for (size_t f = 0; f < times.size(); ++f) times[f] = static_cast<double>(f) / take.rate_hz;
     if (method == Method::kWindow) {
       if (models.window == nullptr) throw Error("evaluation: no window model");
       return models.window->Synthesize(take.phones, times);
+    }
+    if (method == Method::kFusion) {
+      if (models.fusion == nullptr) throw Error("evaluation: no fusion model");
+      return models.fusion->Synthesize(take.phones, times);
     }
     if (models.trajectory == nullptr) throw Error("evaluation: no trajectory model");
     return models.trajectory->Synthesize(take.phones, times);
@@ -429,7 +435,8 @@ RatioInterval BootstrapRmseRatio(const std::vector<std::pair<double, double>>& a
 namespace {
 
 constexpr Method kMethods[] = {Method::kDeng2006, Method::kTrajectory, Method::kWindow,
-                               Method::kLinear,   Method::kCosine,     Method::kDominance};
+                               Method::kFusion,   Method::kLinear,     Method::kCosine,
+                               Method::kDominance};
 
 // One fold learned and scored: every method's score per test take, natural and predicted timing.
 struct FoldResult {
@@ -461,16 +468,20 @@ FoldResult EvaluateFold(const Setting& setting, const Fold& fold,
   const learn::WindowOptions& window_options = selection.window;
   const Method learned = selection.kind == learn::CoartKind::kTrajectory ? Method::kTrajectory
                          : selection.kind == learn::CoartKind::kWindow   ? Method::kWindow
+                         : selection.kind == learn::CoartKind::kFusion   ? Method::kFusion
                                                                          : Method::kDeng2006;
   r.learned = learn::CoartKindName(selection.kind);
   r.selection_folds = selection.folds;
   r.selection_rmse_mm = selection.cv_rmse_mm;
   const learn::TrajectoryModel trajectory = learn::LearnTrajectoryModel(train, trajectory_options);
   const learn::WindowModel window = learn::LearnWindowModel(train, window_options);
+  const learn::FusionModel fusion =
+      learn::FuseModels(train, trajectory, window, selection.fusion_kappa);
   r.notes.push_back("trajectory: shrinkage " + FormatFixed(trajectory_options.shrinkage, 2) +
-                    ", window: ridge " + FormatFixed(window_options.ridge, 0) +
+                    ", window: ridge " + FormatFixed(window_options.ridge, 0) + ", fusion: kappa " +
+                    FormatFixed(selection.fusion_kappa, 2) +
                     ", chosen by the same cross-validation on the train takes");
-  const TrainedModels models{&coart, &trajectory, &r.dominance, &window};
+  const TrainedModels models{&coart, &trajectory, &r.dominance, &window, &fusion};
   const UnseenPolicy policy = setting.unseen;
   int unseen = 0;
   for (const auto& t : test)

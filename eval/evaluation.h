@@ -41,8 +41,9 @@ DominanceModel FitDominance(const std::vector<learn::LipTake>& train, const KeyS
 // kDeng2006: the paper's diphone/triphone weight curves over the key shapes (Algorithm 1);
 // kTrajectory: the context-dependent trajectory model (learn/trajectory.h), which learns its own
 // targets and ignores the key shapes; kWindow: the sliding-window regression (learn/window.h),
-// which does too; the rest are the baselines.
-enum class Method { kDeng2006, kTrajectory, kWindow, kLinear, kCosine, kDominance };
+// which does too; kFusion: the two as a product of experts (learn/fusion.h); the rest are the
+// baselines.
+enum class Method { kDeng2006, kTrajectory, kWindow, kFusion, kLinear, kCosine, kDominance };
 // A test phone whose label no training phone had: left out of the key sequence (the methods
 // interpolate across it), or given the mean of the key shapes, or the pause's ("sp"/"sil").
 enum class UnseenPolicy { kSkip, kMeanKey, kPauseKey };
@@ -55,6 +56,7 @@ struct TrainedModels {
   const learn::TrajectoryModel* trajectory = nullptr;
   const DominanceModel* dominance = nullptr;
   const learn::WindowModel* window = nullptr;
+  const learn::FusionModel* fusion = nullptr;
 };
 Eigen::MatrixXd SynthesizeTake(Method method, const learn::LipTake& take, const KeyShapes& keys,
                                const TrainedModels& models, learn::SynthesisStats* stats = nullptr,

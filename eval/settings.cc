@@ -79,12 +79,12 @@ void PlotSetting(const SettingResult& r, const fs::path& out, const std::string&
   };
   add("recorded", t.frames, "black", 2.5);
   const char* colours[] = {"#d62728", "#1f77b4", "#2ca02c", "#17becf",
-                           "#9467bd", "#ff7f0e", "#8c564b"};
+                           "#bcbd22", "#9467bd", "#ff7f0e", "#8c564b"};
   int k = 0;
   for (const std::string& m : EvalMethods()) {
     const auto c = r.curves.find(m);
     const bool wanted = std::find(methods.begin(), methods.end(), m) != methods.end();
-    if (c != r.curves.end() && wanted) add(m, c->second, colours[k % 7], 1.5);
+    if (c != r.curves.end() && wanted) add(m, c->second, colours[k % 8], 1.5);
     ++k;
   }
   for (const auto& p : t.phones) pos.vertical_lines.push_back((p.start_s + p.end_s) / 2);
@@ -132,8 +132,8 @@ std::vector<learn::LipTake> ReadTakes(const std::vector<std::string>& folders,
 }  // namespace
 
 const std::vector<std::string>& EvalMethods() {
-  static const std::vector<std::string> methods = {"learned", "deng2006", "trajectory", "window",
-                                                   "linear",  "cosine",   "dominance"};
+  static const std::vector<std::string> methods = {
+      "learned", "deng2006", "trajectory", "window", "fusion", "linear", "cosine", "dominance"};
   return methods;
 }
 
@@ -318,7 +318,7 @@ void WriteEvalOutputs(const EvalSummary& summary_in, const fs::path& out) {
     auto ratios_of = [](const std::map<std::string, std::vector<std::pair<double, double>>>& u) {
       nlohmann::ordered_json ratios = nlohmann::ordered_json::object();
       for (const char* base :
-           {"linear", "cosine", "dominance", "deng2006", "trajectory", "window"}) {
+           {"linear", "cosine", "dominance", "deng2006", "trajectory", "window", "fusion"}) {
         if (!u.count("learned") || !u.count(base)) continue;
         const RatioInterval ri = BootstrapRmseRatio(u.at("learned"), u.at(base));
         ratios[base] = {{"ratio", ri.ratio}, {"ci95", {ri.low, ri.high}}, {"units", ri.units}};
@@ -375,7 +375,8 @@ void WriteEvalOutputs(const EvalSummary& summary_in, const fs::path& out) {
        << FormatFixed(r.dominance.c, 2) << ".\n";
     // Ratios with intervals, natural and predicted durations.
     md << "\n\n| learned / | natural durations | predicted durations |\n|---|---|---|\n";
-    for (const char* base : {"dominance", "linear", "cosine", "deng2006", "trajectory", "window"}) {
+    for (const char* base :
+         {"dominance", "linear", "cosine", "deng2006", "trajectory", "window", "fusion"}) {
       auto cell = [&](const std::map<std::string, std::vector<std::pair<double, double>>>& u) {
         if (!u.count("learned") || !u.count(base)) return std::string("-");
         const RatioInterval ri = BootstrapRmseRatio(u.at("learned"), u.at(base));

@@ -10,6 +10,7 @@ Eigen::MatrixXd CoartFile::SynthesizeLearned(const std::vector<TimedLabel>& phon
                                              const std::vector<double>& times) const {
   if (kind == CoartKind::kTrajectory && trajectory) return trajectory->Synthesize(phones, times);
   if (kind == CoartKind::kWindow && window) return window->Synthesize(phones, times);
+  if (kind == CoartKind::kFusion && fusion) return fusion->Synthesize(phones, times);
   throw Error(std::string("coart.json: no learned model of kind ") + CoartKindName(kind));
 }
 
@@ -23,7 +24,8 @@ void CoartFile::Write(const std::filesystem::path& path) const {
   if (kind != CoartKind::kDeng2006) {
     j["learned"] = {{"markers", markers},
                     {"model", kind == CoartKind::kTrajectory ? trajectory.value().ToJson()
-                                                             : window.value().ToJson()}};
+                              : kind == CoartKind::kWindow   ? window.value().ToJson()
+                                                             : fusion.value().ToJson()}};
   }
   WriteTextFileAtomically(path, j.dump(1) + "\n");
 }
@@ -40,7 +42,7 @@ CoartFile CoartFile::FromJson(const nlohmann::json& j, const std::string& source
     if (f.Integer("version") < 2) return c;  // the paper's model alone
     const std::string kind = f.String("kind");
     const auto k = CoartKindFromName(kind);
-    if (!k) ThrowFieldError(source, "kind", "deng2006, trajectory or window", kind);
+    if (!k) ThrowFieldError(source, "kind", "deng2006, trajectory, window or fusion", kind);
     c.kind = *k;
     if (j.contains("selection")) {
       const JsonFields s = f.Object("selection");
@@ -65,6 +67,13 @@ CoartFile CoartFile::FromJson(const nlohmann::json& j, const std::string& source
             source, "learned.markers",
             std::to_string(c.trajectory->dimensions / 3) + " markers (the model's coordinates / 3)",
             std::to_string(c.markers.size()));
+    } else if (c.kind == CoartKind::kFusion) {
+      c.fusion = FusionModel::FromJson(model, inner);
+      if (c.fusion->trajectory.dimensions != static_cast<int>(3 * c.markers.size()))
+        ThrowFieldError(source, "learned.markers",
+                        std::to_string(c.fusion->trajectory.dimensions / 3) +
+                            " markers (the model's coordinates / 3)",
+                        std::to_string(c.markers.size()));
     } else {
       c.window = WindowModel::FromJson(model, inner);
       if (c.window->dimensions != static_cast<int>(3 * c.markers.size()))

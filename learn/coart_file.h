@@ -1,8 +1,8 @@
 // coart.json (docs/formats/coart-model.md), version 2: the paper's co-articulation model
 // (always, the reproduction, and the fallback of markers the learned model lacks) and the model
 // facemo-learn coart chose by cross-validation on the session's neutral takes ("kind": deng2006,
-// trajectory or window), learned on every marker of the takes so that synthesis can drive the
-// whole face with it. Version 1 files hold the paper's model alone and read as kind deng2006.
+// trajectory, window or fusion), learned on every marker of the takes so that synthesis can drive
+// the whole face with it. Version 1 files hold the paper's model alone and read as kind deng2006.
 #pragma once
 
 #include <filesystem>
@@ -13,6 +13,7 @@
 
 #include "learn/coart_select.h"
 #include "learn/coarticulation.h"
+#include "learn/fusion.h"
 #include "learn/trajectory.h"
 #include "learn/window.h"
 
@@ -24,6 +25,7 @@ struct CoartFile {
   // The learned model of `kind` (none for deng2006) and the markers it predicts, in its order.
   std::optional<TrajectoryModel> trajectory;
   std::optional<WindowModel> window;
+  std::optional<FusionModel> fusion;
   std::vector<std::string> markers;
   // How the kind was chosen: the cross-validation's folds and each candidate's held-out RMSE
   // (on the lip markers), or "given" when the user chose the kind.

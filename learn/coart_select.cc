@@ -26,12 +26,15 @@ const char* CoartKindName(CoartKind kind) {
       return "trajectory";
     case CoartKind::kWindow:
       return "window";
+    case CoartKind::kFusion:
+      return "fusion";
   }
   return "?";
 }
 
 std::optional<CoartKind> CoartKindFromName(const std::string& name) {
-  for (CoartKind k : {CoartKind::kDeng2006, CoartKind::kTrajectory, CoartKind::kWindow})
+  for (CoartKind k :
+       {CoartKind::kDeng2006, CoartKind::kTrajectory, CoartKind::kWindow, CoartKind::kFusion})
     if (name == CoartKindName(k)) return k;
   return std::nullopt;
 }
@@ -157,10 +160,25 @@ CoartSelection SelectCoartModel(const std::vector<LipTake>& takes, const CoartOp
   for (double ridge : ridges)
     if (rmse(window_name(ridge)) < best_window)
       best_window = rmse(window_name(ridge)), r.window.ridge = ridge;
+  // The fusion of the best two, over the same folds.
+  auto fusion_name = [](double k) { return "fusion(kappa " + FormatFixed(k, 2) + ")"; };
+  for (const auto& [tr, te] : folds) {
+    const TrajectoryModel tm = LearnTrajectoryModel(tr, r.trajectory);
+    const WindowModel wm = LearnWindowModel(tr, r.window);
+    for (double kappa : kFusionKappas) {
+      const FusionModel m = FuseModels(tr, tm, wm, kappa);
+      for (const auto& t : te) add(fusion_name(kappa), t, m.Synthesize(t.phones, FrameTimes(t)));
+    }
+  }
+  double best_fusion = 1e300;
+  for (double kappa : kFusionKappas)
+    if (rmse(fusion_name(kappa)) < best_fusion)
+      best_fusion = rmse(fusion_name(kappa)), r.fusion_kappa = kappa;
   for (const auto& [name, e] : sq) r.cv_rmse_mm[name] = rmse(name);
   double best = rmse("deng2006");
   if (best_trajectory < best) r.kind = CoartKind::kTrajectory, best = best_trajectory;
   if (best_window < best) r.kind = CoartKind::kWindow, best = best_window;
+  if (best_fusion < best) r.kind = CoartKind::kFusion, best = best_fusion;
   return r;
 }
 

@@ -1,6 +1,7 @@
 // Which co-articulation model a speaker gets (docs/learn.md, "Choosing the model"): the paper's
-// curves (deng2006), the trajectory model or the window model, with the trajectory model's
-// shrinkage and the window model's ridge, whichever predicts held-out training takes best.
+// curves (deng2006), the trajectory model, the window model or their fusion, with the trajectory
+// model's shrinkage, the window model's ridge and the fusion's kappa, whichever predicts held-out
+// training takes best.
 // Selection sees only the takes it is given: `facemo-learn coart` gives it the session's neutral
 // takes, `facemo-eval` each fold's train takes (never the test take).
 #pragma once
@@ -13,14 +14,15 @@
 #include <vector>
 
 #include "learn/coarticulation.h"
+#include "learn/fusion.h"
 #include "learn/lip_take.h"
 #include "learn/trajectory.h"
 #include "learn/window.h"
 
 namespace facemo::learn {
 
-enum class CoartKind { kDeng2006, kTrajectory, kWindow };
-const char* CoartKindName(CoartKind kind);  // "deng2006", "trajectory", "window"
+enum class CoartKind { kDeng2006, kTrajectory, kWindow, kFusion };
+const char* CoartKindName(CoartKind kind);  // "deng2006", "trajectory", "window", "fusion"
 std::optional<CoartKind> CoartKindFromName(const std::string& name);
 
 // The paper's model (Algorithm 1) over key shapes: the phones of `phones` that have a key shape
@@ -38,13 +40,15 @@ std::pair<double, double> SpanSquaredError(const LipTake& truth,
 
 inline constexpr double kTrajectoryShrinkages[] = {0.25, 1.0, 4.0};
 inline constexpr double kWindowRidges[] = {10.0, 100.0, 1000.0};
+inline constexpr double kFusionKappas[] = {0.5, 1.0, 2.0};
 
 struct CoartSelection {
   CoartKind kind = CoartKind::kDeng2006;
   TrajectoryOptions trajectory;  // the best trajectory variant's options
   WindowOptions window;          // the best window variant's
+  double fusion_kappa = 1.0;     // the best fusion of those two
   // Each candidate's held-out position RMSE (mm): "deng2006", "trajectory(shrinkage S)",
-  // "window(ridge R)".
+  // "window(ridge R)", "fusion(kappa K)".
   std::map<std::string, double> cv_rmse_mm;
   std::string folds;  // how the takes were split
 };
@@ -52,7 +56,9 @@ struct CoartSelection {
 // Cross-validation over `takes`: 5 folds by take (fewer when there are fewer takes); a single take
 // is split into up to 5 contiguous stretches of its phones, each held out in turn. The trajectory
 // model's shrinkage is tuned (kTrajectoryShrinkages) only with 5 or more takes (the stretches of
-// one take share too few contexts to rank it), the window model's ridge (kWindowRidges) always.
+// one take share too few contexts to rank it), the window model's ridge (kWindowRidges) always;
+// then, in a second pass over the same folds, the fusion of the best trajectory and window
+// variants with each of kFusionKappas.
 // deng2006 is scored over the fold's phone-middle key shapes with `min_diphone` / `min_triphone`
 // instances per model.
 CoartSelection SelectCoartModel(const std::vector<LipTake>& takes, const CoartOptions& options,

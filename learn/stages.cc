@@ -24,6 +24,18 @@ void RequireFolder(const fs::path& p, const char* option) {
 
 }  // namespace
 
+std::vector<std::string> SpeechMarkers(const Take& t) {
+  std::vector<std::string> skip = DefaultExcludedMarkers();
+  const auto n = t.manifest.extra.find("normalize");
+  if (n != t.manifest.extra.end() && n->is_object() && n->contains("template_mm") &&
+      (*n)["template_mm"].is_object())
+    for (const auto& [label, unused] : (*n)["template_mm"].items()) skip.push_back(label);
+  std::vector<std::string> out;
+  for (const auto& m : t.markers.labels)
+    if (std::find(skip.begin(), skip.end(), m) == skip.end()) out.push_back(m);
+  return out;
+}
+
 void LearnCoartOptions::Check() const {
   RequireFolder(session, "session");
   RequireFolder(out, "-o");
@@ -32,7 +44,8 @@ void LearnCoartOptions::Check() const {
   if (min_diphone < 1 || min_triphone < 1)
     throw UsageError("--min-diphone-segments, --min-triphone-segments: expected 1 or more");
   if (model != "auto" && !CoartKindFromName(model))
-    throw UsageError("--model: expected auto, deng2006, trajectory or window, got '" + model + "'");
+    throw UsageError("--model: expected auto, deng2006, trajectory, window or fusion, got '" +
+                     model + "'");
 }
 
 LearnCoartSummary RunLearnCoart(const LearnCoartOptions& o, Progress& progress) {
@@ -47,7 +60,7 @@ LearnCoartSummary RunLearnCoart(const LearnCoartOptions& o, Progress& progress) 
   for (const auto& f : folders) {
     const Take t = ReadTakeFolder(f, {.verify_checksums = true, .read_audio = false});
     if (IsNeutral(t)) {
-      if (all_markers.empty()) all_markers = t.markers.labels;
+      if (all_markers.empty()) all_markers = SpeechMarkers(t);
       neutral.push_back(LipTakeFromTake(t, f, o.lip_markers));
       whole.push_back(LipTakeFromTake(t, f, all_markers));
     }
@@ -89,8 +102,11 @@ LearnCoartSummary RunLearnCoart(const LearnCoartOptions& o, Progress& progress) 
     file.markers = all_markers;
     if (file.kind == CoartKind::kTrajectory)
       file.trajectory = LearnTrajectoryModel(whole, selection.trajectory);
-    else
+    else if (file.kind == CoartKind::kWindow)
       file.window = LearnWindowModel(whole, selection.window);
+    else
+      file.fusion =
+          LearnFusionModel(whole, selection.trajectory, selection.window, selection.fusion_kappa);
   }
   progress.End();
   if (!test.empty()) s.reconstruction = EvaluateReconstruction(file.deng2006, test);

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "core/progress.h"
+#include "core/take.h"
 #include "learn/coart_file.h"
 #include "learn/coarticulation.h"
 #include "learn/expression_space.h"
@@ -18,13 +19,20 @@
 
 namespace facemo::learn {
 
+// The markers that move with speech, which the learned co-articulation model drives: every
+// marker of the take but the rigid ones normalisation fitted the head frame to (take.json
+// normalize.template_mm: still in the head frame) and DefaultExcludedMarkers (the eyelids: blinks
+// are not speech).
+std::vector<std::string> SpeechMarkers(const Take& take);
+
 struct LearnCoartOptions {
   std::filesystem::path session, out;  // aligned takes; the model folder to create
   std::vector<std::string> lip_markers = DefaultLipMarkers();
   int holdout = 0;  // the last N neutral takes held out and scored (deng2006's reconstruction)
   CoartOptions coart;
   int min_diphone = 2, min_triphone = 3;  // deng2006's segments per model used in synthesis
-  // "auto": chosen by cross-validation on the training takes (SelectCoartModel); or the kind.
+  // "auto": chosen by cross-validation on the training takes (SelectCoartModel); or the kind
+  // (deng2006, trajectory, window, fusion).
   std::string model = "auto";
   void Check() const;  // throws facemo::UsageError naming the option
 };

@@ -1,7 +1,6 @@
 #include "learn/trajectory.h"
 
 #include <Eigen/Eigenvalues>
-#include <Eigen/SparseCholesky>
 #include <algorithm>
 #include <cmath>
 #include <nlohmann/json.hpp>
@@ -66,6 +65,30 @@ size_t PhoneAt(const std::vector<TimedLabel>& phones, double t) {
                              [](double v, const TimedLabel& p) { return v < p.end_s; });
   if (it == phones.end()) return phones.size() - 1;
   return static_cast<size_t>(it - phones.begin());
+}
+
+// Solves A x = b for a symmetric positive definite pentadiagonal A given by its diagonal a0 and
+// its sub-diagonals a1 (a1(i) = A(i, i-1)) and a2 (a2(i) = A(i, i-2)), by A = L D L^T with L unit
+// lower triangular of bandwidth 2: O(n). (Eigen has banded storage but no banded factorisation.)
+bool SolvePentadiagonal(const Eigen::VectorXd& a0, const Eigen::VectorXd& a1,
+                        const Eigen::VectorXd& a2, const Eigen::VectorXd& b, Eigen::VectorXd* x) {
+  const Eigen::Index n = a0.size();
+  Eigen::VectorXd dd(n), l1 = Eigen::VectorXd::Zero(n), l2 = Eigen::VectorXd::Zero(n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    if (i >= 2) l2(i) = a2(i) / dd(i - 2);
+    if (i >= 1) l1(i) = (a1(i) - (i >= 2 ? l2(i) * dd(i - 2) * l1(i - 1) : 0.0)) / dd(i - 1);
+    dd(i) = a0(i) - (i >= 1 ? l1(i) * l1(i) * dd(i - 1) : 0.0) -
+            (i >= 2 ? l2(i) * l2(i) * dd(i - 2) : 0.0);
+    if (!(dd(i) > 0)) return false;
+  }
+  Eigen::VectorXd& y = *x;
+  y.resize(n);
+  for (Eigen::Index i = 0; i < n; ++i)
+    y(i) = b(i) - (i >= 1 ? l1(i) * y(i - 1) : 0.0) - (i >= 2 ? l2(i) * y(i - 2) : 0.0);
+  y.array() /= dd.array();
+  for (Eigen::Index i = n - 1; i >= 0; --i)
+    y(i) -= (i + 1 < n ? l1(i + 1) * y(i + 1) : 0.0) + (i + 2 < n ? l2(i + 2) * y(i + 2) : 0.0);
+  return true;
 }
 
 }  // namespace
@@ -194,6 +217,13 @@ void TrajectoryModel::StateGaussian(const std::vector<std::string>& phones, size
 
 Eigen::MatrixXd TrajectoryModel::Synthesize(const std::vector<TimedLabel>& phones,
                                             const std::vector<double>& times) const {
+  return Synthesize(phones, times, nullptr, nullptr);
+}
+
+Eigen::MatrixXd TrajectoryModel::Synthesize(const std::vector<TimedLabel>& phones,
+                                            const std::vector<double>& times,
+                                            const Eigen::MatrixXd* prior,
+                                            const Eigen::VectorXd* prior_variance) const {
   const Eigen::Index d = dimensions, n = static_cast<Eigen::Index>(times.size());
   Eigen::MatrixXd out(d, n);
   if (n == 0) return out;
@@ -219,41 +249,48 @@ Eigen::MatrixXd TrajectoryModel::Synthesize(const std::vector<TimedLabel>& phone
   const double h = n > 1 ? (times.back() - times.front()) / static_cast<double>(n - 1) : 1.0;
   // For each coordinate: (W^T P W) c = W^T P mu, P the precisions; W's rows are the identity, the
   // central difference (c_{t+1} - c_{t-1}) / 2h and (c_{t+1} - 2 c_t + c_{t-1}) / h^2.
-  Eigen::SparseMatrix<double> a(n, n);
-  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver;
   Eigen::MatrixXd z(d, n);
-  std::vector<Eigen::Triplet<double>> trip;
-  trip.reserve(static_cast<size_t>(9 * n));
+  Eigen::MatrixXd zp;  // the prior in PCA coordinates
+  if (prior != nullptr) {
+    if (prior_variance == nullptr || prior->rows() != d || prior->cols() != n ||
+        prior_variance->size() != d)
+      throw Error("trajectory model: a prior of " + std::to_string(prior->rows()) + " x " +
+                  std::to_string(prior->cols()) + " for " + std::to_string(d) + " x " +
+                  std::to_string(n) + " frames");
+    zp = basis.transpose() * (prior->colwise() - mean);
+  }
+  // The system is symmetric pentadiagonal: its diagonal and first two off-diagonals.
+  Eigen::VectorXd a0(n), a1(n), a2(n), b(n), x(n);
+  const double w1[3] = {-1 / (2 * h), 0, 1 / (2 * h)};
+  const double w2[3] = {1 / (h * h), -2 / (h * h), 1 / (h * h)};
   for (Eigen::Index j = 0; j < d; ++j) {
-    trip.clear();
-    Eigen::VectorXd b = Eigen::VectorXd::Zero(n);
+    a0.setZero(), a1.setZero(), a2.setZero(), b.setZero();
+    // One derivative row with coefficients w over the frames f-1, f, f+1: w w^T into the bands.
+    auto add_row = [&](Eigen::Index f, const double w[3], double mean_r, double precision) {
+      for (int u = 0; u < 3; ++u) {
+        b(f - 1 + u) += precision * w[u] * mean_r;
+        a0(f - 1 + u) += precision * w[u] * w[u];
+      }
+      a1(f) += precision * w[1] * w[0], a1(f + 1) += precision * w[2] * w[1];  // (i, i-1)
+      a2(f + 1) += precision * w[2] * w[0];                                    // (i, i-2)
+    };
     for (Eigen::Index f = 0; f < n; ++f) {
       const auto& [mu, var] = *g[static_cast<size_t>(f)];
       const double p0 = 1 / var(j);
-      trip.emplace_back(f, f, p0);
+      a0(f) += p0;
       b(f) += p0 * mu(j);
+      if (prior != nullptr && std::isfinite(zp(j, f))) {
+        const double pp = 1 / (*prior_variance)(j);
+        a0(f) += pp;
+        b(f) += pp * zp(j, f);
+      }
       if (f == 0 || f + 1 == n) continue;
-      // One derivative row r with coefficients w over the frames f-1, f, f+1.
-      auto add_row = [&](const double w[3], double mean_r, double precision) {
-        for (int x = 0; x < 3; ++x) {
-          b(f - 1 + x) += precision * w[x] * mean_r;
-          for (int y = 0; y < 3; ++y) {
-            if (w[x] != 0 && w[y] != 0)
-              trip.emplace_back(f - 1 + x, f - 1 + y, precision * w[x] * w[y]);
-          }
-        }
-      };
-      const double w1[3] = {-1 / (2 * h), 0, 1 / (2 * h)};
-      const double w2[3] = {1 / (h * h), -2 / (h * h), 1 / (h * h)};
-      add_row(w1, mu(d + j), 1 / var(d + j));
-      add_row(w2, mu(2 * d + j), 1 / var(2 * d + j));
+      add_row(f, w1, mu(d + j), 1 / var(d + j));
+      add_row(f, w2, mu(2 * d + j), 1 / var(2 * d + j));
     }
-    a.setFromTriplets(trip.begin(), trip.end());
-    if (j == 0) solver.analyzePattern(a);
-    solver.factorize(a);
-    if (solver.info() != Eigen::Success)
-      throw Error("trajectory model: the generation system is singular");
-    z.row(j) = solver.solve(b).transpose();
+    if (!SolvePentadiagonal(a0, a1, a2, b, &x))
+      throw Error("trajectory model: the generation system is not positive definite");
+    z.row(j) = x.transpose();
   }
   out = (basis * z).colwise() + mean;
   return out;

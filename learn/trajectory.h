@@ -14,8 +14,8 @@
 // one. Synthesis solves, for each coordinate, the banded least-squares problem
 //   minimise sum_t (W c - mu_t)^T Sigma_t^-1 (W c - mu_t)
 // over the whole trajectory c, W stacking the identity, the central first difference and the
-// second difference (Eigen's sparse LDL^T). Small variances hold a coordinate on its target
-// (the lips closed at P B M); large ones let it float between its neighbours, and the
+// second difference (a pentadiagonal LDL^T, O(frames)). Small variances hold a coordinate on its
+// target (the lips closed at P B M); large ones let it float between its neighbours, and the
 // derivative statistics carry the anticipation and carry-over the data showed.
 #pragma once
 
@@ -60,6 +60,13 @@ class TrajectoryModel {
   // times of a take). Phones are ARPAbet (stress digits and pause spellings normalised).
   Eigen::MatrixXd Synthesize(const std::vector<TimedLabel>& phones,
                              const std::vector<double>& times) const;
+  // The same with a second opinion on the static coordinates: `prior` (dims x times.size(), mm,
+  // e.g. the window model's prediction) with `prior_variance` (dims, in the PCA coordinates of
+  // `basis`) enters every frame's static Gaussian as a product of experts, so that where the
+  // model's own variance is small (a closure) it holds its target and elsewhere the prior leads.
+  Eigen::MatrixXd Synthesize(const std::vector<TimedLabel>& phones,
+                             const std::vector<double>& times, const Eigen::MatrixXd* prior,
+                             const Eigen::VectorXd* prior_variance) const;
 
   // The Gaussian of state `s` of phone `index` in `phones`, in PCA coordinates: mean and
   // variance of [static; first; second derivative] after back-off and shrinkage.

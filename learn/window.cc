@@ -190,13 +190,13 @@ Eigen::MatrixXd WindowModel::Synthesize(const std::vector<TimedLabel>& phones,
   Featurizer features_of(vocabulary, options);
   features_of.Prepare(phones);
   std::vector<std::pair<int, double>> x;
+  const Eigen::MatrixXd by_feature = weights.transpose();  // a feature's weights contiguous
   for (size_t f = 0; f < times.size(); ++f) {
-    Eigen::VectorXd v = mean;
-    if (!phones.empty()) {
-      features_of.At(times[f], &x);
-      for (const auto& [i, u] : x) v += u * weights.row(i).transpose();
-    }
-    out.col(static_cast<Eigen::Index>(f)) = v;
+    auto v = out.col(static_cast<Eigen::Index>(f));
+    v = mean;
+    if (phones.empty()) continue;
+    features_of.At(times[f], &x);
+    for (const auto& [i, u] : x) v += u * by_feature.col(i);
   }
   return out;
 }

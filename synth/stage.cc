@@ -238,7 +238,7 @@ void SynthOptions::Check() const {
   if (coart.empty()) throw UsageError("--coart: expected coart.json (facemo-learn coart)");
   if (visemes.empty()) throw UsageError("--visemes: expected key-visemes.json");
   if (coart_model != "file" && !learn::CoartKindFromName(coart_model))
-    throw UsageError("--coart-model: expected file, deng2006, trajectory or window, got '" +
+    throw UsageError("--coart-model: expected file, deng2006, trajectory, window or fusion, got '" +
                      coart_model + "'");
 }
 

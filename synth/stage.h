@@ -18,8 +18,8 @@ struct SynthOptions {
   // The phones: phones (TextGrid or 'start end label' lines, `tier`, `phoneset`), or text (aligned
   // to `audio` by facemo-align, or timed by the learned durations without it).
   std::string phones, tier = "phones", phoneset = "arpabet", text, audio, corrections = "none";
-  std::string coart, visemes;                // coart.json, key-visemes.json
-  std::string coart_model = "file";          // file (its kind), deng2006, trajectory, window
+  std::string coart, visemes;        // coart.json, key-visemes.json
+  std::string coart_model = "file";  // file (its kind), deng2006, trajectory, window, fusion
   std::string expression_space, expression;  // both or neither
   std::string intensity = "1";               // 0..1, or a file of 'time value' lines
   double rate = 120, gltf_rate = 30;         // marker frames / animation keys per second

@@ -28,7 +28,7 @@ int main(int argc, char** argv) {
   coart
       ->add_option("--model", co.model,
                    "the model synthesis uses: auto (chosen by cross-validation on the training "
-                   "takes), deng2006, trajectory or window")
+                   "takes), deng2006, trajectory, window or fusion")
       ->capture_default_str();
   coart->add_option("--holdout", co.holdout,
                     "hold out the last N neutral takes and evaluate the model on them");

@@ -42,7 +42,7 @@ int main(int argc, char** argv) {
   app.add_option("--coart", o.coart, "coart.json (facemo-learn coart)")->required();
   app.add_option("--coart-model", o.coart_model,
                  "co-articulation model: file (the one coart.json chose), deng2006 (the paper's), "
-                 "trajectory or window (when the file holds it)")
+                 "trajectory, window or fusion (when the file holds it)")
       ->capture_default_str();
   app.add_option("--visemes", o.visemes, "key-visemes.json (facemo-learn visemes)")->required();
   app.add_option("--expression-space", o.expression_space,

@@ -166,7 +166,7 @@ TEST(Settings, FoldsPoolEveryTestTakeAndRunTheSameInParallel) {
   EXPECT_EQ(one.unit_names, two.unit_names);
   EXPECT_EQ(one.learned_per_fold.size(), 3u);
   for (const char* m :
-       {"learned", "deng2006", "trajectory", "window", "linear", "cosine", "dominance"}) {
+       {"learned", "deng2006", "trajectory", "window", "fusion", "linear", "cosine", "dominance"}) {
     EXPECT_EQ(one.scores.at(m).rmse_mm, two.scores.at(m).rmse_mm) << m;
     ASSERT_EQ(one.units.at(m).size(), 6u);
     double sq = 0, n = 0;

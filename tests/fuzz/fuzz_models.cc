@@ -5,6 +5,7 @@
 
 #include "core/json_io.h"
 #include "core/visemes.h"
+#include "learn/coart_file.h"
 #include "learn/coarticulation.h"
 #include "learn/expression_space.h"
 #include "learn/key_visemes.h"
@@ -30,6 +31,11 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     fuzz::ExpectErrorOrSuccess([&] {
       const auto m = learn::WindowModel::FromJson(j, name);
       m.Synthesize({{0.0, 0.1, "AA"}, {0.1, 0.2, "P"}}, {0.0, 0.05, 0.1, 0.15});
+    });
+    fuzz::ExpectErrorOrSuccess([&] {
+      const auto m = learn::CoartFile::FromJson(j, name);
+      if (m.kind != learn::CoartKind::kDeng2006)
+        m.SynthesizeLearned({{0.0, 0.1, "AA"}, {0.1, 0.2, "P"}}, {0.0, 0.05, 0.1, 0.15});
     });
     fuzz::ExpectErrorOrSuccess([&] { synth::MarkerVerticesFromJson(j, name); });
   });

@@ -120,8 +120,9 @@ TEST(KeyVisemes, PerformerShapesShowTheirArticulation) {
 }
 
 // facemo-learn coart as a call: the model synthesis uses is the one with the lowest
-// cross-validated RMSE on the training takes, learned on every marker; held-out sentences are
-// predicted by it better than by the paper's model over the training phone-middle shapes.
+// cross-validated RMSE on the training takes, learned on every marker that moves with speech;
+// held-out sentences are predicted by it better than by the paper's model over the training
+// phone-middle shapes.
 TEST(LearnStage, ChoosesTheModelByCrossValidationAndDrivesEveryMarker) {
   const std::filesystem::path session = FACEMO_LEARN_SESSION;
   ScratchDir dir;
@@ -140,7 +141,9 @@ TEST(LearnStage, ChoosesTheModelByCrossValidationAndDrivesEveryMarker) {
   // The file reads back whole: the learned model drives every marker of the takes.
   const CoartFile back = CoartFile::Read(o.out / "coart.json");
   EXPECT_EQ(back.kind, s.file.kind);
-  ASSERT_EQ(back.markers.size(), 36u);
+  // Every marker that moves with speech: the 36 but the 9 rigid head markers and the 4 eyelids.
+  ASSERT_EQ(back.markers.size(), 23u);
+  EXPECT_EQ(std::count(back.markers.begin(), back.markers.end(), "NOSE_TIP"), 0);
   EXPECT_EQ(CoarticulationModel::Read(o.out / "coart.json").diphones.size(),
             s.file.deng2006.diphones.size());  // the paper's part reads as version 1 did
   // Held out: the chosen model against deng2006 over the training key shapes, on the lips.
@@ -157,7 +160,7 @@ TEST(LearnStage, ChoosesTheModelByCrossValidationAndDrivesEveryMarker) {
     std::vector<double> times;
     for (Eigen::Index f = 0; f < t.frames.cols(); ++f) times.push_back(f / t.rate_hz);
     const Eigen::MatrixXd all = back.SynthesizeLearned(t.phones, times);
-    ASSERT_EQ(all.rows(), 3 * 36);
+    ASSERT_EQ(all.rows(), 3 * 23);
     Eigen::MatrixXd y(3 * lips.size(), all.cols());
     for (size_t k = 0; k < lips.size(); ++k)
       y.middleRows(3 * k, 3) = all.middleRows(3 * lips[k], 3);
@@ -167,7 +170,7 @@ TEST(LearnStage, ChoosesTheModelByCrossValidationAndDrivesEveryMarker) {
     sq_learned += e, sq_deng += d, frames += n;
     EXPECT_EQ(n, nd);
   }
-  // Measured: 0.788 mm against 1.297.
+  // Measured: the fusion chosen, 0.749 mm against 1.297.
   EXPECT_LT(std::sqrt(sq_learned / frames), 0.85 * std::sqrt(sq_deng / frames));
   // A kind given by the user is written as given; no learned block for deng2006.
   o.out = dir.path() / "given";

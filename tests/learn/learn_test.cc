@@ -17,6 +17,7 @@
 #include "learn/coarticulation.h"
 #include "learn/em_pca.h"
 #include "learn/expression_space.h"
+#include "learn/fusion.h"
 #include "learn/key_visemes.h"
 #include "learn/nnls.h"
 #include "learn/rbf.h"
@@ -510,6 +511,43 @@ TEST(Window, RecoversTheWindowThatMadeItsDataAndBeatsTheLinearJoin) {
   } catch (const Error& e) {
     EXPECT_NE(FormatErrorChain(e).find("weights"), std::string::npos) << FormatErrorChain(e);
   }
+}
+
+TEST(Fusion, MovesFromTheWindowToTheTrajectoryModelWithKappaAndRoundTrips) {
+  // The product of experts: kappa -> 0 is the window model's prediction (smoothed by the
+  // trajectory model's dynamics), kappa -> infinity the trajectory model alone; in between the
+  // error stays within the two (the gain over both is measured on the performer: docs/eval.md).
+  const auto train = CriticalTakes(40, 21), test = CriticalTakes(8, 22);
+  const TrajectoryModel t = LearnTrajectoryModel(train, TrajectoryOptions{});
+  const WindowModel w = LearnWindowModel(train, WindowOptions{});
+  const FusionModel f = FuseModels(train, t, w, 1.0);
+  ASSERT_EQ(f.window_variance.size(), 2);
+  const FusionModel tight = FuseModels(train, t, w, 1e-6), loose = FuseModels(train, t, w, 1e6);
+  double sq_t = 0, sq_w = 0, sq_f = 0, gap_tight = 0, gap_loose = 0;
+  for (const auto& take : test) {
+    std::vector<double> times;
+    for (Eigen::Index k = 0; k < take.frames.cols(); ++k) times.push_back(k / take.rate_hz);
+    const Eigen::MatrixXd yt = t.Synthesize(take.phones, times);
+    const Eigen::MatrixXd yw = w.Synthesize(take.phones, times);
+    sq_t += (yt - take.frames).squaredNorm();
+    sq_w += (yw - take.frames).squaredNorm();
+    sq_f += (f.Synthesize(take.phones, times) - take.frames).squaredNorm();
+    gap_tight =
+        std::max(gap_tight, (tight.Synthesize(take.phones, times) - yw).cwiseAbs().maxCoeff());
+    gap_loose =
+        std::max(gap_loose, (loose.Synthesize(take.phones, times) - yt).cwiseAbs().maxCoeff());
+  }
+  EXPECT_LT(gap_tight, 0.05);  // mm, of trajectories of several mm
+  EXPECT_LT(gap_loose, 0.05);
+  EXPECT_LE(sq_f, std::max(sq_t, sq_w));
+  std::vector<double> times;
+  for (int k = 0; k < 100; ++k) times.push_back(k / 100.0);
+  const FusionModel back = FusionModel::FromJson(f.ToJson(), "f.json");
+  EXPECT_TRUE(
+      back.Synthesize(test[0].phones, times).isApprox(f.Synthesize(test[0].phones, times), 1e-12));
+  nlohmann::json bad = f.ToJson();
+  bad["kappa"] = -1;
+  EXPECT_THROW(FusionModel::FromJson(bad, "bad.json"), Error);
 }
 
 TEST(Rbf, LearnsASmoothMappingAndReadsThePairsFolder) {
