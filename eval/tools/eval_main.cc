@@ -8,6 +8,7 @@
 #include "core/cli.h"
 #include "core/error.h"
 #include "core/numbers.h"
+#include "core/output_folder.h"
 #include "eval/settings.h"
 
 using namespace facemo;
@@ -66,8 +67,10 @@ int main(int argc, char** argv) {
     std::erase(o.learning_curve, 0);
     o.train = Split(train), o.test = Split(test), o.markers = Split(markers);
     o.out = out;
+    OutputFolder folder(o.out);  // refused when it exists and is not empty; whole or nothing
     const EvalSummary summary = RunEval(o, cli.progress());
-    WriteEvalOutputs(summary, o.out);
+    WriteEvalOutputs(summary, folder.partial());
+    folder.Commit();
     std::printf("%s\n", (o.out / "summary.json").c_str());
     for (const auto& r : summary.settings) {
       std::string line = r.name + ":";

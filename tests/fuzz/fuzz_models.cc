@@ -20,7 +20,6 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   // Parsed once, as each Read would (ReadJsonFile = the file's text through ParseJson).
   fuzz::ExpectErrorOrSuccess([&] {
     const nlohmann::json j = ParseJson(fuzz::Text(data, size), name);
-    fuzz::ExpectErrorOrSuccess([&] { learn::CoarticulationModel::FromJson(j, name); });
     fuzz::ExpectErrorOrSuccess([&] { learn::KeyVisemes::FromJson(j, name); });
     fuzz::ExpectErrorOrSuccess([&] { learn::ExpressionSpace::FromJson(j, name); });
     fuzz::ExpectErrorOrSuccess([&] { learn::RbfModel::FromJson(j, name); });
@@ -32,7 +31,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       const auto m = learn::WindowModel::FromJson(j, name);
       m.Synthesize({{0.0, 0.1, "AA"}, {0.1, 0.2, "P"}}, {0.0, 0.05, 0.1, 0.15});
     });
-    fuzz::ExpectErrorOrSuccess([&] {
+    fuzz::ExpectErrorOrSuccess([&] {  // its deng2006 part is CoarticulationModel::FromJson
       const auto m = learn::CoartFile::FromJson(j, name);
       if (m.kind != learn::CoartKind::kDeng2006)
         m.SynthesizeLearned({{0.0, 0.1, "AA"}, {0.1, 0.2, "P"}}, {0.0, 0.05, 0.1, 0.15});
