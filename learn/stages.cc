@@ -39,7 +39,6 @@ std::vector<std::string> SpeechMarkers(const Take& t) {
 void LearnCoartOptions::Check() const {
   RequireFolder(session, "session");
   RequireFolder(out, "-o");
-  if (lip_markers.empty()) throw UsageError("--lip-markers: expected at least one marker");
   if (holdout < 0) throw UsageError("--holdout: expected 0 or more takes");
   if (min_diphone < 1 || min_triphone < 1)
     throw UsageError("--min-diphone-segments, --min-triphone-segments: expected 1 or more");
@@ -55,13 +54,20 @@ LearnCoartSummary RunLearnCoart(const LearnCoartOptions& o, Progress& progress) 
   // Each neutral take twice: its lip markers (what the models are chosen on and scored by) and
   // every marker it has (what the chosen model drives in synthesis).
   std::vector<LipTake> neutral, whole;
-  std::vector<std::string> all_markers;
+  std::vector<std::string> all_markers, lips = o.lip_markers;
   progress.Begin("read takes", static_cast<int64_t>(folders.size()));
   for (const auto& f : folders) {
     const Take t = ReadTakeFolder(f, {.verify_checksums = true, .read_audio = false});
     if (IsNeutral(t)) {
       if (all_markers.empty()) all_markers = SpeechMarkers(t);
-      neutral.push_back(LipTakeFromTake(t, f, o.lip_markers));
+      if (lips.empty()) {
+        for (const auto& m : DefaultLipMarkers())
+          if (std::count(t.markers.labels.begin(), t.markers.labels.end(), m)) lips.push_back(m);
+        if (lips.empty())
+          throw Error(f.string() + ": POINT:LABELS: expected at least one of the lip markers " +
+                      "UL, LL, ULL, ULR, LLL, LLR, LCL, LCR, CHIN, JAW (or give --lip-markers)");
+      }
+      neutral.push_back(LipTakeFromTake(t, f, lips));
       whole.push_back(LipTakeFromTake(t, f, all_markers));
     }
     progress.Advance();
@@ -80,7 +86,7 @@ LearnCoartSummary RunLearnCoart(const LearnCoartOptions& o, Progress& progress) 
   progress.Begin("learn the paper's model (deng2006)", 0);
   CoartFile& file = s.file;
   file.deng2006 = LearnCoarticulation(neutral, o.coart);
-  file.deng2006.lip_markers = o.lip_markers;
+  file.deng2006.lip_markers = lips;
   file.deng2006.min_instances_diphone = o.min_diphone;
   file.deng2006.min_instances_triphone = o.min_triphone;
   // The kind: chosen by cross-validation on the training takes, or given.

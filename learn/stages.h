@@ -27,7 +27,9 @@ std::vector<std::string> SpeechMarkers(const Take& take);
 
 struct LearnCoartOptions {
   std::filesystem::path session, out;  // aligned takes; the model folder to create
-  std::vector<std::string> lip_markers = DefaultLipMarkers();
+  // The markers the models are chosen on and deng2006 learns; empty: those of DefaultLipMarkers()
+  // the takes have (an EMA import has four), at least one.
+  std::vector<std::string> lip_markers;
   int holdout = 0;  // the last N neutral takes held out and scored (deng2006's reconstruction)
   CoartOptions coart;
   int min_diphone = 2, min_triphone = 3;  // deng2006's segments per model used in synthesis

@@ -65,7 +65,7 @@ facemo_add_test(learn_session
   PROPERTIES FIXTURES_REQUIRED learn_session)
 target_compile_definitions(test_learn_session PRIVATE FACEMO_LEARN_SESSION="${FACEMO_LEARN_SESSION}")
 add_dependencies(test_learn_session facemo-learn facemo-fixture facemo-clean facemo-normalize
-  facemo-align)
+  facemo-align facemo-import)
 
 # The face: the glTF reader and writer, the morph-target fit, the preview (no session needed).
 facemo_add_test(face

@@ -24,7 +24,11 @@ int main(int argc, char** argv) {
   coart->add_option("session", session, "folder of aligned takes (facemo-align --session)")
       ->required();
   coart->add_option("-o,--out", out, "model folder to create")->required();
-  coart->add_option("--lip-markers", co.lip_markers, "the lip markers")->capture_default_str();
+  coart
+      ->add_option("--lip-markers", co.lip_markers,
+                   "the lip markers, space or comma separated (default: those of UL LL ULL ULR "
+                   "LLL LLR LCL LCR CHIN JAW the takes have)")
+      ->delimiter(',');
   coart
       ->add_option("--model", co.model,
                    "the model synthesis uses: auto (chosen by cross-validation on the training "
@@ -49,7 +53,9 @@ int main(int argc, char** argv) {
   std::string expr_session, expr_out;
   expr->add_option("session", expr_session, "folder of aligned takes, all expressions")->required();
   expr->add_option("-o,--out", expr_out, "model folder to create")->required();
-  expr->add_option("--exclude-markers", eo.exclude_markers, "markers left out (the eyelids)")
+  expr->add_option("--exclude-markers", eo.exclude_markers,
+                   "markers left out (the eyelids), space or comma separated")
+      ->delimiter(',')
       ->capture_default_str();
   expr->add_option("--dimensions", eo.expression.dimensions, "PIEES dimensions")
       ->capture_default_str();

@@ -181,6 +181,32 @@ TEST(LearnStage, ChoosesTheModelByCrossValidationAndDrivesEveryMarker) {
   EXPECT_THROW(o.Check(), UsageError);
 }
 
+// An EMA recording has four of the ten lip markers: the stage learns from those it has, and the
+// learned model drives every sensor (the tongue's too).
+TEST(LearnStage, LearnsFromTheLipMarkersAnImportedRecordingHas) {
+  FACEMO_REQUIRE_SHARED(normal, "ema/haskins-f01/F01_B01_S01_R01_N.ema.csv");
+  FACEMO_REQUIRE_SHARED(fast, "ema/haskins-f01/F01_B01_S01_R01_F.ema.csv");
+  ScratchDir dir;
+  for (const auto& [src, name] : {std::pair{normal, "n"}, {fast, "f"}}) {
+    const auto r = facemo::testing::RunFacemo(
+        "import", {src.string(), "-o", (dir.path() / "session" / name).string(), "-q"});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+  }
+  LearnCoartOptions o;
+  o.session = dir.path() / "session";
+  o.out = dir.path() / "coart";
+  const LearnCoartSummary s = RunLearnCoart(o, Progress::Silent());
+  EXPECT_EQ(s.file.deng2006.lip_markers, (std::vector<std::string>{"UL", "LL", "LCL", "JAW"}));
+  EXPECT_EQ(s.file.selection_rmse_mm.count("deng2006"), 1u);
+  if (s.file.kind != CoartKind::kDeng2006) {
+    EXPECT_EQ(s.file.markers.size(), 7u);  // UL LL LCL JAW and the three tongue sensors
+  }
+  // Given explicitly, the list is what is used (comma lists are the executable's business).
+  o.out = dir.path() / "three";
+  o.lip_markers = {"UL", "LL", "JAW"};
+  EXPECT_EQ(RunLearnCoart(o, Progress::Silent()).file.deng2006.lip_markers.size(), 3u);
+}
+
 TEST(LearnTool, WritesModelCardAndPlots) {
   const std::filesystem::path session = FACEMO_LEARN_SESSION;
   ScratchDir dir;
@@ -198,6 +224,13 @@ TEST(LearnTool, WritesModelCardAndPlots) {
   EXPECT_FALSE(std::filesystem::exists(out.string() + ".partial"));
   r = facemo::testing::RunFacemo("learn", {"coart", session.string(), "-o", out.string()});
   EXPECT_EQ(r.exit_code, 2) << "an existing model is never overwritten";
+  // A comma list, as facemo-eval takes its markers.
+  r = facemo::testing::RunFacemo(
+      "learn", {"coart", session.string(), "-o", (dir.path() / "three").string(), "--lip-markers",
+                "UL,LL,JAW", "--model", "deng2006", "-q"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(CoarticulationModel::Read(dir.path() / "three/coart.json").lip_markers,
+            (std::vector<std::string>{"UL", "LL", "JAW"}));
   const auto expr = dir.path() / "expr";
   r = facemo::testing::RunFacemo(
       "learn", {"expr", session.string() + "-expressions", "-o", expr.string(), "-q"});
