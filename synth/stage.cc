@@ -244,66 +244,57 @@ void SynthOptions::Check() const {
 
 SynthSummary RunSynth(const SynthOptions& o, Progress& progress) {
   o.Check();
-  const std::string &phones_path = o.phones, &tier = o.tier, &phoneset = o.phoneset, &text = o.text,
-                    &audio_path = o.audio, &corrections = o.corrections, &coart_path = o.coart,
-                    &visemes_path = o.visemes, &expr_path = o.expression_space,
-                    &expression = o.expression, &intensity = o.intensity, &face_path = o.face,
-                    &rbf_path = o.rbf, &marker_vertices_path = o.marker_vertices;
-  const double rate = o.rate, gltf_rate = o.gltf_rate;
-  const PatchOptions& po = o.patch;
-  const bool no_preview = !o.preview;
-  const fs::path& out = o.out;
-  OutputFolder folder(out, "plots");
+  OutputFolder folder(o.out, "plots");
   const fs::path& partial = folder.partial();
   std::string timing_note;
   std::vector<TimedLabel> phones;
-  if (!phones_path.empty()) {  // the cheapest input first: its errors come before the models'
-    phones = ReadPhoneFile(phones_path, tier, phoneset);
-    timing_note = "Phones with times from " + phones_path + ".";
+  if (!o.phones.empty()) {  // the cheapest input first: its errors come before the models'
+    phones = ReadPhoneFile(o.phones, o.tier, o.phoneset);
+    timing_note = "Phones with times from " + o.phones + ".";
   }
-  const learn::CoartFile coart = learn::CoartFile::Read(coart_path);
-  const learn::CoartKind kind = ChosenKind(coart, o.coart_model, coart_path);
-  const auto keys = learn::KeyVisemes::Read(visemes_path);
-  if (phones_path.empty() && !audio_path.empty()) {
-    progress.Begin("aligning the text to " + audio_path + " (facemo-align)", 0);
-    phones = AlignedPhones(text, audio_path, corrections, partial);
+  const learn::CoartFile coart = learn::CoartFile::Read(o.coart);
+  const learn::CoartKind kind = ChosenKind(coart, o.coart_model, o.coart);
+  const auto keys = learn::KeyVisemes::Read(o.visemes);
+  if (o.phones.empty() && !o.audio.empty()) {
+    progress.Begin("aligning the text to " + o.audio + " (facemo-align)", 0);
+    phones = AlignedPhones(o.text, o.audio, o.corrections, partial);
     fs::rename(partial / "alignment.TextGrid", partial / "phones.TextGrid");
     fs::remove(partial / "alignment.json");
-    timing_note = "Phones aligned to " + audio_path + " by facemo-align (phones.TextGrid).";
-  } else if (phones_path.empty()) {
-    phones = TimedFromText(text, keys, &timing_note);
+    timing_note = "Phones aligned to " + o.audio + " by facemo-align (phones.TextGrid).";
+  } else if (o.phones.empty()) {
+    phones = TimedFromText(o.text, keys, &timing_note);
   }
   // The sound of the preview: the speech given (any format facemo-align read; WAV here).
   Audio audio;
-  if (!audio_path.empty() && !no_preview) {
+  if (!o.audio.empty() && o.preview) {
     try {
-      audio = ReadAudio(audio_path);
+      audio = ReadAudio(o.audio);
     } catch (const Error& e) {
       LogWarning(std::string(e.what()) + ": the preview stays silent");
     }
   }
   const double duration = phones.back().end_s;
-  const int64_t frames = static_cast<int64_t>(std::floor(duration * rate)) + 1;
+  const int64_t frames = static_cast<int64_t>(std::floor(duration * o.rate)) + 1;
   progress.Begin(std::string("neutral speech (") + learn::CoartKindName(kind) + "), " +
                      std::to_string(frames) + " frames",
                  0);
-  const SpeechResult speech = SynthesizeSpeech(coart, kind, keys, phones, rate, frames);
+  const SpeechResult speech = SynthesizeSpeech(coart, kind, keys, phones, o.rate, frames);
   Eigen::MatrixXd motion = speech.markers_mm;
   Eigen::MatrixXd curve;
   PatchStats ps;
   std::vector<double> level(static_cast<size_t>(frames), 0.0);
-  if (!expression.empty()) {
-    progress.Begin("expression " + expression + " (patch sampling in the PIEES)", 0);
-    const auto space = learn::ExpressionSpace::Read(expr_path);
-    level = Intensity(intensity, rate, frames);
+  if (!o.expression.empty()) {
+    progress.Begin("expression " + o.expression + " (patch sampling in the PIEES)", 0);
+    const auto space = learn::ExpressionSpace::Read(o.expression_space);
+    level = Intensity(o.intensity, o.rate, frames);
     const Eigen::MatrixXd d =
-        ExpressionDisplacements(space, expression, keys.markers, frames, po, &ps, &curve);
+        ExpressionDisplacements(space, o.expression, keys.markers, frames, o.patch, &ps, &curve);
     for (int64_t f = 0; f < frames; ++f) motion.col(f) += level[f] * d.col(f);
   }
   // synth.c3d: every marker of the key visemes, the rate asked for.
   C3dFile c3d;
   c3d.points.labels = keys.markers;
-  c3d.points.rate_hz = rate;
+  c3d.points.rate_hz = o.rate;
   c3d.points.Resize(frames);
   for (int64_t f = 0; f < frames; ++f) {
     for (int m = 0; m < c3d.points.marker_count(); ++m) {
@@ -318,7 +309,7 @@ SynthSummary RunSynth(const SynthOptions& o, Progress& progress) {
   std::ostringstream csv;
   csv << "time_s,intensity" << (curve.size() ? ",piees_1,piees_2,piees_3" : "") << "\n";
   for (int64_t f = 0; f < frames; ++f) {
-    csv << FormatFixed(f / rate, 6) << "," << FormatFixed(level[f], 4);
+    csv << FormatFixed(f / o.rate, 6) << "," << FormatFixed(level[f], 4);
     for (Eigen::Index k = 0; k < std::min<Eigen::Index>(3, curve.rows()); ++k) {
       csv << "," << FormatFixed(curve(k, f), 5);
     }
@@ -327,22 +318,22 @@ SynthSummary RunSynth(const SynthOptions& o, Progress& progress) {
   WriteTextFileAtomically(partial / "curves.csv", csv.str());
 
   // The face: its weights through the RBF model, or fitted to its morph targets.
-  progress.Begin("mapping to the face " + face_path, 0);
-  FaceModel face = FaceModel::Load(face_path);
+  progress.Begin("mapping to the face " + o.face, 0);
+  FaceModel face = FaceModel::Load(o.face);
   std::vector<std::string> weight_names;
   Eigen::MatrixXd weights;
   int animated = 0;
   std::string mapping_note;
-  if (!rbf_path.empty()) {
-    const auto rbf = learn::RbfModel::Read(rbf_path);
+  if (!o.rbf.empty()) {
+    const auto rbf = learn::RbfModel::Read(o.rbf);
     weights = BlendshapeWeights(rbf, keys.markers, motion);
     weight_names = rbf.blendshapes;
-    mapping_note = "Weights through the RBF model " + rbf_path + " (" +
+    mapping_note = "Weights through the RBF model " + o.rbf + " (" +
                    std::to_string(weight_names.size()) + " blendshapes).";
   } else {
     MarkerVertices map;
-    if (!marker_vertices_path.empty()) {
-      map = ReadMarkerVertices(marker_vertices_path);
+    if (!o.marker_vertices.empty()) {
+      map = ReadMarkerVertices(o.marker_vertices);
     } else {
       for (const auto& mesh : face.morph_meshes()) {
         map.vertices = face.MarkerVertices(mesh);
@@ -352,7 +343,7 @@ SynthSummary RunSynth(const SynthOptions& o, Progress& progress) {
         }
       }
       if (map.vertices.empty())
-        throw UsageError(face_path +
+        throw UsageError(o.face +
                          ": the face does not say which vertex lies under each marker: give "
                          "--marker-vertices FILE or --rbf rbf.json");
     }
@@ -378,26 +369,27 @@ SynthSummary RunSynth(const SynthOptions& o, Progress& progress) {
   for (const auto& b : weight_names) wc << "," << b;
   wc << "\n";
   for (int64_t f = 0; f < frames; ++f) {
-    wc << FormatFixed(f / rate, 6);
+    wc << FormatFixed(f / o.rate, 6);
     for (Eigen::Index b = 0; b < weights.rows(); ++b) wc << "," << FormatFixed(weights(b, f), 5);
     wc << "\n";
   }
   WriteTextFileAtomically(partial / "weights.csv", wc.str());
   std::vector<float> key_times;
-  const Eigen::MatrixXf keyed = Resampled(weights, rate, gltf_rate, &key_times);
-  animated = face.AddWeightsAnimation(expression.empty() ? "speech" : expression, weight_names,
+  const Eigen::MatrixXf keyed = Resampled(weights, o.rate, o.gltf_rate, &key_times);
+  animated = face.AddWeightsAnimation(o.expression.empty() ? "speech" : o.expression, weight_names,
                                       key_times, keyed);
   face.WriteGlb(partial / "face.glb");
   mapping_note += " face.glb animates " + std::to_string(animated) + " of the face's " +
                   std::to_string(face.target_names().size()) + " targets at " +
-                  FormatFixed(gltf_rate, 0) + " keys/s.";
-  if (!no_preview) {
+                  FormatFixed(o.gltf_rate, 0) + " keys/s.";
+  if (o.preview) {
     progress.Begin("rendering the preview video", 0);
     std::vector<FaceMeshGeometry> meshes;
     for (const auto& m : face.morph_meshes()) meshes.push_back(face.Geometry(m));
     PreviewOptions vo;
-    vo.caption = expression.empty() ? "neutral speech" : expression + ", intensity " + intensity;
-    WritePreview(partial / "preview.mp4", meshes, weight_names, weights, rate, phones, audio, vo);
+    vo.caption =
+        o.expression.empty() ? "neutral speech" : o.expression + ", intensity " + o.intensity;
+    WritePreview(partial / "preview.mp4", meshes, weight_names, weights, o.rate, phones, audio, vo);
   }
 
   progress.End();
@@ -410,10 +402,10 @@ SynthSummary RunSynth(const SynthOptions& o, Progress& progress) {
     PlotSeries aperture;
     aperture.title = "UL - LL distance (mm)";
     for (int64_t f = 0; f < frames; ++f) {
-      aperture.x.push_back(f / rate);
+      aperture.x.push_back(f / o.rate);
       aperture.y.push_back((motion.block<3, 1>(3 * u, f) - motion.block<3, 1>(3 * l, f)).norm());
     }
-    PlotPanel p{"synthesised lip opening" + (expression.empty() ? "" : ", " + expression),
+    PlotPanel p{"synthesised lip opening" + (o.expression.empty() ? "" : ", " + o.expression),
                 "time (s)",
                 "mm",
                 {aperture},
@@ -433,7 +425,7 @@ SynthSummary RunSynth(const SynthOptions& o, Progress& progress) {
         PlotSeries s;
         s.title = "PC" + std::to_string(k + 1);
         for (int64_t f = 0; f < frames; ++f) {
-          s.x.push_back(f / rate);
+          s.x.push_back(f / o.rate);
           s.y.push_back(curve(k, f) * level[f]);
         }
         e.series.push_back(s);
@@ -451,7 +443,7 @@ SynthSummary RunSynth(const SynthOptions& o, Progress& progress) {
       PlotSeries s;
       s.title = weight_names[static_cast<size_t>(order[k])];
       for (int64_t f = 0; f < frames; ++f) {
-        s.x.push_back(f / rate);
+        s.x.push_back(f / o.rate);
         s.y.push_back(weights(order[k], f));
       }
       wp.series.push_back(s);
@@ -466,22 +458,23 @@ SynthSummary RunSynth(const SynthOptions& o, Progress& progress) {
   std::ostringstream report;
   report << "# Synthesis report\n\n"
          << phones.size() << " phones, " << FormatFixed(duration, 3) << " s, " << frames
-         << " frames at " << rate << " Hz. " << timing_note << "\n\n"
+         << " frames at " << o.rate << " Hz. " << timing_note << "\n\n"
          << SpeechNote(coart, kind, speech, keys.markers.size()) << "\n";
   if (!speech.missing_visemes.empty()) {
     report << "Phones without a key viseme (the silence shape was used):";
     for (const auto& m : speech.missing_visemes) report << " " << m;
     report << "\n";
   }
-  if (!expression.empty()) {
-    report << "\nExpression " << expression << " at intensity " << intensity << ": " << ps.patches
-           << " patches of " << po.patch << " (boundary " << po.boundary << ", tolerance "
-           << po.tolerance << "), the tolerance relaxed " << ps.relaxations << " times (largest "
-           << FormatFixed(ps.max_tolerance, 3) << "), seed " << po.seed << ".\n";
+  if (!o.expression.empty()) {
+    report << "\nExpression " << o.expression << " at intensity " << o.intensity << ": "
+           << ps.patches << " patches of " << o.patch.patch << " (boundary " << o.patch.boundary
+           << ", tolerance " << o.patch.tolerance << "), the tolerance relaxed " << ps.relaxations
+           << " times (largest " << FormatFixed(ps.max_tolerance, 3) << "), seed " << o.patch.seed
+           << ".\n";
   }
-  report << "\nFace " << face_path << ": " << mapping_note << "\n"
+  report << "\nFace " << o.face << ": " << mapping_note << "\n"
          << "\nFiles: synth.c3d (markers, head frame, mm), curves.csv, weights.csv, face.glb"
-         << (no_preview ? "" : ", preview.mp4") << ", plots/synth.png.\n\n"
+         << (o.preview ? ", preview.mp4" : "") << ", plots/synth.png.\n\n"
          << "![synthesis](plots/synth.png)\n";
   WriteTextFileAtomically(partial / "report.md", report.str());
   folder.Commit();
