@@ -613,12 +613,7 @@ SettingResult Evaluate(const std::string& name, const std::vector<learn::LipTake
   s.folds = {{train, test}};
   s.folds_description = "one split";
   s.min_diphone = min_diphone, s.min_triphone = min_triphone;
-  s.unseen = unseen_policy;
-  if (!train.empty() && !test.empty()) {
-    const auto d = static_cast<size_t>(train.front().frames.rows() / 3);
-    std::vector<std::string> none(d);
-    s.lips = LipFrame::Of(none, 2, 1, PhoneSet::kArpabet);
-  }
+  s.unseen = unseen_policy;  // s.lips: no sensor names, so no phone classes
   return EvaluateSetting(s, options, 1);
 }
 
