@@ -102,9 +102,11 @@ std::string ModelCard(const CoartFile& file, const std::vector<std::string>& tra
       o << "| " << name << " | " << FormatFixed(rmse, 3) << " |\n";
   }
   if (file.kind != CoartKind::kDeng2006) {
-    o << "\nThe " << CoartKindName(file.kind) << " model was then learned from every training take"
-      << " on " << file.markers.size() << " markers (all the takes have), so that it drives the "
-      << "whole face; markers it lacks take the paper's model over the key visemes.\n";
+    o << "\nThe " << CoartKindName(file.kind)
+      << " model was then learned from every training take on the " << file.markers.size()
+      << " markers that move with speech (every marker of the takes but the rigid head markers and "
+         "the eyelids), so that it drives the face; the other markers take the paper's model over "
+         "the key visemes.\n";
   }
   o << "\n## The paper's model (deng2006)\n\n";
   o << "Learned from " << m.neutral_takes << " neutral takes (" << m.frames << " frames) of the "
