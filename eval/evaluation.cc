@@ -13,11 +13,8 @@
 namespace facemo::eval {
 namespace {
 
-double Middle(const TimedLabel& p) { return 0.5 * (p.start_s + p.end_s); }
-
-int64_t NearestFrame(const learn::LipTake& t, double time) {
-  return std::clamp<int64_t>(std::llround(time * t.rate_hz), 0, t.frames.cols() - 1);
-}
+using learn::NearestFrame;
+using learn::PhoneMiddle;
 
 // The test take's phones that have a key shape, with their keys.
 void KnownPhones(const learn::LipTake& take, const KeyShapes& keys, UnseenPolicy policy,
@@ -74,8 +71,7 @@ Eigen::MatrixXd SynthesizeTake(Method method, const learn::LipTake& take, const 
   const DominanceModel* dom = models.dominance;
   if (method == Method::kTrajectory || method == Method::kWindow || method == Method::kFusion) {
     // Their own targets, every phone of the take (unseen ones back off through their classes).
-    std::vector<double> times(static_cast<size_t>(take.frames.cols()));
-    for (size_t f = 0; f < times.size(); ++f) times[f] = static_cast<double>(f) / take.rate_hz;
+    const std::vector<double> times = learn::FrameTimes(take);
     if (method == Method::kWindow) {
       if (models.window == nullptr) throw Error("evaluation: no window model");
       return models.window->Synthesize(take.phones, times);
@@ -95,7 +91,7 @@ Eigen::MatrixXd SynthesizeTake(Method method, const learn::LipTake& take, const 
   Eigen::MatrixXd out = Eigen::MatrixXd::Constant(d, n, std::nan(""));
   if (phones.empty()) return out;
   std::vector<double> mid;
-  for (const auto& p : phones) mid.push_back(Middle(p));
+  for (const auto& p : phones) mid.push_back(PhoneMiddle(p));
   if (method == Method::kDeng2006) {
     if (coart == nullptr) throw Error("evaluation: no learned model");
     std::vector<Eigen::VectorXd> offsets;
@@ -191,7 +187,7 @@ double ClassMeasure(int c, const LipFrame& lips, const Eigen::Ref<const Eigen::V
 Score ScoreTake(const learn::LipTake& truth, const Eigen::MatrixXd& synth, const LipFrame* lips) {
   Score s;
   if (truth.phones.empty()) return s;
-  const double t0 = Middle(truth.phones.front()), t1 = Middle(truth.phones.back());
+  const double t0 = PhoneMiddle(truth.phones.front()), t1 = PhoneMiddle(truth.phones.back());
   const Eigen::Index sensors = truth.frames.rows() / 3;
   s.sensor_rmse_mm.assign(static_cast<size_t>(sensors), 0.0);
   double sq = 0, vsq = 0;
@@ -255,7 +251,7 @@ Score ScoreTake(const learn::LipTake& truth, const Eigen::MatrixXd& synth, const
   for (const auto& p : truth.phones) {
     const int c = PhoneClassOf(p.label, lips->phone_set);
     if (c < 0) continue;
-    const int64_t f = NearestFrame(truth, Middle(p));
+    const int64_t f = NearestFrame(truth, PhoneMiddle(p));
     if (!truth.valid[static_cast<size_t>(f)]) continue;
     const double r = ClassMeasure(c, *lips, truth.frames.col(f));
     const double y = ClassMeasure(c, *lips, synth.col(f));
@@ -345,8 +341,8 @@ Eigen::MatrixXd StretchOnto(const learn::LipTake& truth, const learn::LipTake& r
   Eigen::MatrixXd out =
       Eigen::MatrixXd::Constant(truth.frames.rows(), truth.frames.cols(), std::nan(""));
   if (truth.phones.empty() || retimed.phones.empty() || y.cols() < 2) return out;
-  const double t0 = Middle(truth.phones.front()), t1 = Middle(truth.phones.back());
-  const double p0 = Middle(retimed.phones.front()), p1 = Middle(retimed.phones.back());
+  const double t0 = PhoneMiddle(truth.phones.front()), t1 = PhoneMiddle(truth.phones.back());
+  const double p0 = PhoneMiddle(retimed.phones.front()), p1 = PhoneMiddle(retimed.phones.back());
   const double scale = t1 > t0 ? (p1 - p0) / (t1 - t0) : 1.0;
   for (Eigen::Index f = 0; f < truth.frames.cols(); ++f) {
     const double x = (p0 + (f / truth.rate_hz - t0) * scale) * retimed.rate_hz;

@@ -60,28 +60,21 @@ CoartFile CoartFile::FromJson(const nlohmann::json& j, const std::string& source
     }
     const nlohmann::json& model = learned.Object("model").json();
     const std::string inner = source + ": learned.model";
+    int dimensions = 0;
     if (c.kind == CoartKind::kTrajectory) {
       c.trajectory = TrajectoryModel::FromJson(model, inner);
-      if (c.trajectory->dimensions != static_cast<int>(3 * c.markers.size()))
-        ThrowFieldError(
-            source, "learned.markers",
-            std::to_string(c.trajectory->dimensions / 3) + " markers (the model's coordinates / 3)",
-            std::to_string(c.markers.size()));
+      dimensions = c.trajectory->dimensions;
     } else if (c.kind == CoartKind::kFusion) {
       c.fusion = FusionModel::FromJson(model, inner);
-      if (c.fusion->trajectory.dimensions != static_cast<int>(3 * c.markers.size()))
-        ThrowFieldError(source, "learned.markers",
-                        std::to_string(c.fusion->trajectory.dimensions / 3) +
-                            " markers (the model's coordinates / 3)",
-                        std::to_string(c.markers.size()));
+      dimensions = c.fusion->trajectory.dimensions;
     } else {
       c.window = WindowModel::FromJson(model, inner);
-      if (c.window->dimensions != static_cast<int>(3 * c.markers.size()))
-        ThrowFieldError(
-            source, "learned.markers",
-            std::to_string(c.window->dimensions / 3) + " markers (the model's coordinates / 3)",
-            std::to_string(c.markers.size()));
+      dimensions = c.window->dimensions;
     }
+    if (dimensions != static_cast<int>(3 * c.markers.size()))
+      ThrowFieldError(source, "learned.markers",
+                      std::to_string(dimensions / 3) + " markers (the model's coordinates / 3)",
+                      std::to_string(c.markers.size()));
     return c;
   });
 }

@@ -6,18 +6,6 @@
 #include "core/numbers.h"
 
 namespace facemo::learn {
-namespace {
-
-double Middle(const TimedLabel& p) { return 0.5 * (p.start_s + p.end_s); }
-
-std::vector<double> FrameTimes(const LipTake& t) {
-  std::vector<double> times(static_cast<size_t>(t.frames.cols()));
-  for (size_t f = 0; f < times.size(); ++f) times[f] = static_cast<double>(f) / t.rate_hz;
-  return times;
-}
-
-}  // namespace
-
 const char* CoartKindName(CoartKind kind) {
   switch (kind) {
     case CoartKind::kDeng2006:
@@ -61,7 +49,7 @@ Eigen::MatrixXd SynthesizeOverKeyShapes(const CoarticulationModel& model,
 
 std::pair<double, double> SpanSquaredError(const LipTake& truth, const Eigen::MatrixXd& y) {
   if (truth.phones.empty()) return {0, 0};
-  const double t0 = Middle(truth.phones.front()), t1 = Middle(truth.phones.back());
+  const double t0 = PhoneMiddle(truth.phones.front()), t1 = PhoneMiddle(truth.phones.back());
   const double sensors = static_cast<double>(truth.frames.rows() / 3);
   double sq = 0, frames = 0;
   for (Eigen::Index f = 0; f < truth.frames.cols() && f < y.cols(); ++f) {

@@ -22,9 +22,7 @@ FusionModel FuseModels(const std::vector<LipTake>& takes, TrajectoryModel trajec
   Eigen::VectorXd sum = Eigen::VectorXd::Zero(d);
   double n = 0;
   for (const auto& t : takes) {
-    std::vector<double> times(static_cast<size_t>(t.frames.cols()));
-    for (size_t f = 0; f < times.size(); ++f) times[f] = static_cast<double>(f) / t.rate_hz;
-    const Eigen::MatrixXd y = window.Synthesize(t.phones, times);
+    const Eigen::MatrixXd y = window.Synthesize(t.phones, FrameTimes(t));
     for (Eigen::Index f = 0; f < t.frames.cols(); ++f) {
       if (!t.valid[static_cast<size_t>(f)]) continue;
       sum += (trajectory.basis.transpose() * (y.col(f) - t.frames.col(f))).cwiseAbs2();

@@ -59,21 +59,23 @@ LipTake LipTakeFromTake(const Take& take, const std::filesystem::path& folder,
   });
 }
 
-namespace {
-
-double Middle(const TimedLabel& p) { return 0.5 * (p.start_s + p.end_s); }
+double PhoneMiddle(const TimedLabel& p) { return 0.5 * (p.start_s + p.end_s); }
 
 int64_t NearestFrame(const LipTake& t, double time) {
   return std::clamp<int64_t>(std::llround(time * t.rate_hz), 0, t.frames.cols() - 1);
 }
 
-}  // namespace
+std::vector<double> FrameTimes(const LipTake& t) {
+  std::vector<double> times(static_cast<size_t>(t.frames.cols()));
+  for (size_t f = 0; f < times.size(); ++f) times[f] = static_cast<double>(f) / t.rate_hz;
+  return times;
+}
 
 KeyShapes PhoneMiddleKeyShapes(const std::vector<LipTake>& takes) {
   std::map<std::string, std::pair<Eigen::VectorXd, int>> sum;
   for (const auto& t : takes) {
     for (const auto& p : t.phones) {
-      const int64_t f = NearestFrame(t, Middle(p));
+      const int64_t f = NearestFrame(t, PhoneMiddle(p));
       if (!t.valid[static_cast<size_t>(f)]) continue;
       auto& s = sum[p.label];
       if (s.second == 0) s.first = Eigen::VectorXd::Zero(t.frames.rows());
@@ -90,7 +92,7 @@ LipTake Slice(const LipTake& take, double t0, double t1) {
   LipTake out = take;
   out.phones.clear();
   for (const auto& p : take.phones) {
-    const double m = Middle(p);
+    const double m = PhoneMiddle(p);
     if (m >= t0 && m < t1) out.phones.push_back(p);
   }
   // Frames outside the span are not valid for this slice (times are kept).

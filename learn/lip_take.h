@@ -4,6 +4,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cstdint>
 #include <filesystem>
 #include <map>
 #include <string>
@@ -34,6 +35,12 @@ LipTake ReadLipTake(const std::filesystem::path& take, const std::vector<std::st
 // The same from a take already read from `folder` (its phones file is read from there).
 LipTake LipTakeFromTake(const Take& take, const std::filesystem::path& folder,
                         const std::vector<std::string>& markers);
+
+// The middle time of a phone (s); the frame nearest `time_s` (clamped to the take); the take's
+// frame times (frame k at k / rate_hz).
+double PhoneMiddle(const TimedLabel& phone);
+int64_t NearestFrame(const LipTake& take, double time_s);
+std::vector<double> FrameTimes(const LipTake& take);
 
 // Key shapes: per phone label, the mean of the frames nearest the middles of its phones.
 using KeyShapes = std::map<std::string, Eigen::VectorXd>;

@@ -157,8 +157,7 @@ TEST(LearnStage, ChoosesTheModelByCrossValidationAndDrivesEveryMarker) {
     lips.push_back(std::find(back.markers.begin(), back.markers.end(), m) - back.markers.begin());
   double sq_learned = 0, sq_deng = 0, frames = 0;
   for (const auto& t : held) {
-    std::vector<double> times;
-    for (Eigen::Index f = 0; f < t.frames.cols(); ++f) times.push_back(f / t.rate_hz);
+    const std::vector<double> times = FrameTimes(t);
     const Eigen::MatrixXd all = back.SynthesizeLearned(t.phones, times);
     ASSERT_EQ(all.rows(), 3 * 23);
     Eigen::MatrixXd y(3 * lips.size(), all.cols());

@@ -376,42 +376,44 @@ std::vector<LipTake> CriticalTakes(int count, uint64_t seed) {
   return takes;
 }
 
+// Squared errors over a test take's frames from its first to its last phone middle: of a model's
+// trajectories `y`, and of the classical answer, the linear join of the training takes'
+// phone-middle means (`keys`).
+struct JoinErrors {
+  double model = 0, linear = 0, frames = 0;
+};
+void AddJoinErrors(const KeyShapes& keys, const LipTake& t, const Eigen::MatrixXd& y,
+                   JoinErrors* e) {
+  std::vector<double> mid;
+  for (const auto& p : t.phones) mid.push_back(PhoneMiddle(p));
+  const std::vector<double> times = FrameTimes(t);
+  for (Eigen::Index f = 0; f < y.cols(); ++f) {
+    if (times[f] < mid.front() || times[f] > mid.back()) continue;
+    const size_t i = std::min<size_t>(
+        std::upper_bound(mid.begin(), mid.end(), times[f]) - mid.begin() - 1, mid.size() - 2);
+    const double u = (times[f] - mid[i]) / (mid[i + 1] - mid[i]);
+    const Eigen::VectorXd linear =
+        (1 - u) * keys.at(t.phones[i].label) + u * keys.at(t.phones[i + 1].label);
+    e->model += (y.col(f) - t.frames.col(f)).squaredNorm();
+    e->linear += (linear - t.frames.col(f)).squaredNorm();
+    ++e->frames;
+  }
+}
+
 TEST(Trajectory, HoldsCriticalCoordinatesLetsTheOthersFloatAndRoundTrips) {
   const auto train = CriticalTakes(40, 21), test = CriticalTakes(8, 22);
   const TrajectoryModel m = LearnTrajectoryModel(train, TrajectoryOptions{});
   // The classical answer on the same data: each phone's mean frame at its middle, joined linearly.
-  std::map<std::string, std::pair<Eigen::Vector2d, int>> keys;
-  for (const auto& t : train) {
-    for (const auto& p : t.phones) {
-      auto& k = keys[p.label];
-      if (k.second++ == 0) k.first.setZero();
-      k.first += t.frames.col(std::lround((p.start_s + p.end_s) / 2 * t.rate_hz));
-    }
-  }
-  auto key = [&](const std::string& label) {
-    return Eigen::Vector2d(keys[label].first / keys[label].second);
-  };
-  double sq_model = 0, sq_linear = 0, frames = 0, closure_model = 0, closure_rec = 0, closures = 0;
+  const KeyShapes keys = PhoneMiddleKeyShapes(train);
+  JoinErrors e;
+  double closure_model = 0, closure_rec = 0, closures = 0;
   for (const auto& t : test) {
-    std::vector<double> times, mid;
-    for (Eigen::Index f = 0; f < t.frames.cols(); ++f) times.push_back(f / t.rate_hz);
-    for (const auto& p : t.phones) mid.push_back((p.start_s + p.end_s) / 2);
-    const Eigen::MatrixXd y = m.Synthesize(t.phones, times);
+    const Eigen::MatrixXd y = m.Synthesize(t.phones, FrameTimes(t));
     ASSERT_EQ(y.cols(), t.frames.cols());
-    for (Eigen::Index f = 0; f < y.cols(); ++f) {
-      if (times[f] < mid.front() || times[f] > mid.back()) continue;
-      const size_t i = std::min<size_t>(
-          std::upper_bound(mid.begin(), mid.end(), times[f]) - mid.begin() - 1, mid.size() - 2);
-      const double u = (times[f] - mid[i]) / (mid[i + 1] - mid[i]);
-      const Eigen::Vector2d linear =
-          (1 - u) * key(t.phones[i].label) + u * key(t.phones[i + 1].label);
-      sq_model += (y.col(f) - t.frames.col(f)).squaredNorm();
-      sq_linear += (linear - t.frames.col(f)).squaredNorm();
-      ++frames;
-    }
-    for (size_t i = 0; i < t.phones.size(); ++i) {
-      if (t.phones[i].label != "P" && t.phones[i].label != "B") continue;
-      const auto f = static_cast<Eigen::Index>(std::llround(mid[i] * t.rate_hz));
+    AddJoinErrors(keys, t, y, &e);
+    for (const auto& p : t.phones) {
+      if (p.label != "P" && p.label != "B") continue;
+      const auto f = static_cast<Eigen::Index>(NearestFrame(t, PhoneMiddle(p)));
       closure_model += y(0, f) * y(0, f);
       closure_rec += t.frames(0, f) * t.frames(0, f);
       ++closures;
@@ -422,7 +424,7 @@ TEST(Trajectory, HoldsCriticalCoordinatesLetsTheOthersFloatAndRoundTrips) {
   // closures from reaching 0); whole trajectory 2.18 mm against 2.32 for the linear join (most of
   // either is the floating coordinates' random targets, which no model can predict).
   EXPECT_LT(std::sqrt(closure_model / closures), std::sqrt(closure_rec / closures) + 0.2);
-  EXPECT_LT(std::sqrt(sq_model / frames), 0.97 * std::sqrt(sq_linear / frames));
+  EXPECT_LT(std::sqrt(e.model / e.frames), 0.97 * std::sqrt(e.linear / e.frames));
   // The file keeps every statistic.
   const TrajectoryModel back = TrajectoryModel::FromJson(m.ToJson(), "t.json");
   std::vector<double> times;
@@ -448,11 +450,7 @@ TEST(Window, RecoversTheWindowThatMadeItsDataAndBeatsTheLinearJoin) {
   std::normal_distribution<double> g(0, 1);
   for (Eigen::Index i = 0; i < truth.weights.size(); ++i) truth.weights.data()[i] = g(rng);
   auto remake = [&](std::vector<LipTake>& takes) {
-    for (auto& t : takes) {
-      std::vector<double> times;
-      for (Eigen::Index f = 0; f < t.frames.cols(); ++f) times.push_back(f / t.rate_hz);
-      t.frames = truth.Synthesize(t.phones, times);
-    }
+    for (auto& t : takes) t.frames = truth.Synthesize(t.phones, FrameTimes(t));
   };
   auto made_train = train, made_test = test;
   remake(made_train), remake(made_test);
@@ -461,40 +459,16 @@ TEST(Window, RecoversTheWindowThatMadeItsDataAndBeatsTheLinearJoin) {
   const WindowModel fit = LearnWindowModel(made_train, light);
   double worst = 0;
   for (const auto& t : made_test) {
-    std::vector<double> times;
-    for (Eigen::Index f = 0; f < t.frames.cols(); ++f) times.push_back(f / t.rate_hz);
-    worst = std::max(worst, (fit.Synthesize(t.phones, times) - t.frames).cwiseAbs().maxCoeff());
+    const Eigen::MatrixXd y = fit.Synthesize(t.phones, FrameTimes(t));
+    worst = std::max(worst, (y - t.frames).cwiseAbs().maxCoeff());
   }
   EXPECT_LT(worst, 1e-3);  // of trajectories of several units
   // 2. On task-dynamics data (not its family), better than the linear join of phone-middle means.
   const WindowModel m = LearnWindowModel(train, WindowOptions{});
-  std::map<std::string, std::pair<Eigen::Vector2d, int>> keys;
-  for (const auto& t : train) {
-    for (const auto& p : t.phones) {
-      auto& k = keys[p.label];
-      if (k.second++ == 0) k.first.setZero();
-      k.first += t.frames.col(std::lround((p.start_s + p.end_s) / 2 * t.rate_hz));
-    }
-  }
-  double sq_model = 0, sq_linear = 0;
-  for (const auto& t : test) {
-    std::vector<double> times, mid;
-    for (Eigen::Index f = 0; f < t.frames.cols(); ++f) times.push_back(f / t.rate_hz);
-    for (const auto& p : t.phones) mid.push_back((p.start_s + p.end_s) / 2);
-    const Eigen::MatrixXd y = m.Synthesize(t.phones, times);
-    for (Eigen::Index f = 0; f < y.cols(); ++f) {
-      if (times[f] < mid.front() || times[f] > mid.back()) continue;
-      const size_t i = std::min<size_t>(
-          std::upper_bound(mid.begin(), mid.end(), times[f]) - mid.begin() - 1, mid.size() - 2);
-      const double u = (times[f] - mid[i]) / (mid[i + 1] - mid[i]);
-      const auto& a = keys[t.phones[i].label];
-      const auto& b = keys[t.phones[i + 1].label];
-      const Eigen::Vector2d linear = (1 - u) * a.first / a.second + u * b.first / b.second;
-      sq_model += (y.col(f) - t.frames.col(f)).squaredNorm();
-      sq_linear += (linear - t.frames.col(f)).squaredNorm();
-    }
-  }
-  EXPECT_LT(sq_model, 0.9 * sq_linear);
+  const KeyShapes keys = PhoneMiddleKeyShapes(train);
+  JoinErrors e;
+  for (const auto& t : test) AddJoinErrors(keys, t, m.Synthesize(t.phones, FrameTimes(t)), &e);
+  EXPECT_LT(e.model, 0.9 * e.linear);
   // 3. Several ridges from one pass equal separate fits; the file round-trips; bad fields named.
   const auto both = LearnWindowModels(train, WindowOptions{}, {10.0, 100.0});
   EXPECT_TRUE(both[1].weights.isApprox(m.weights, 1e-9));
@@ -525,8 +499,7 @@ TEST(Fusion, MovesFromTheWindowToTheTrajectoryModelWithKappaAndRoundTrips) {
   const FusionModel tight = FuseModels(train, t, w, 1e-6), loose = FuseModels(train, t, w, 1e6);
   double sq_t = 0, sq_w = 0, sq_f = 0, gap_tight = 0, gap_loose = 0;
   for (const auto& take : test) {
-    std::vector<double> times;
-    for (Eigen::Index k = 0; k < take.frames.cols(); ++k) times.push_back(k / take.rate_hz);
+    const std::vector<double> times = FrameTimes(take);
     const Eigen::MatrixXd yt = t.Synthesize(take.phones, times);
     const Eigen::MatrixXd yw = w.Synthesize(take.phones, times);
     sq_t += (yt - take.frames).squaredNorm();
