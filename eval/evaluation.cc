@@ -9,6 +9,8 @@
 
 #include "core/error.h"
 #include "core/numbers.h"
+#include "core/phonesets.h"
+#include "eval/same_words.h"
 
 namespace facemo::eval {
 namespace {
@@ -42,6 +44,42 @@ void KnownPhones(const learn::LipTake& take, const KeyShapes& keys, UnseenPolicy
   }
 }
 
+// The frames no phone of `phones` covers, interpolated linearly between the covered frames on
+// either side (held at the ends): what "left out of the key sequence" means for the context models.
+void InterpolateUncovered(const std::vector<TimedLabel>& phones, const std::vector<double>& times,
+                          Eigen::MatrixXd* y) {
+  const Eigen::Index n = y->cols();
+  if (phones.empty() || n == 0) return;
+  std::vector<bool> covered(static_cast<size_t>(n), false);
+  size_t i = 0;
+  for (Eigen::Index f = 0; f < n; ++f) {
+    const double t = times[static_cast<size_t>(f)];
+    while (i < phones.size() && phones[i].end_s <= t) ++i;
+    covered[static_cast<size_t>(f)] = i < phones.size() && phones[i].start_s <= t;
+  }
+  Eigen::Index last = -1;  // the last covered frame before f
+  for (Eigen::Index f = 0; f < n; ++f) {
+    if (covered[static_cast<size_t>(f)]) {
+      last = f;
+      continue;
+    }
+    Eigen::Index next = f;
+    while (next < n && !covered[static_cast<size_t>(next)]) ++next;
+    for (Eigen::Index g = f; g < next; ++g) {
+      if (last < 0 && next >= n) return;  // nothing covered
+      if (last < 0) {
+        y->col(g) = y->col(next);
+      } else if (next >= n) {
+        y->col(g) = y->col(last);
+      } else {
+        const double u = static_cast<double>(g - last) / static_cast<double>(next - last);
+        y->col(g) = (1 - u) * y->col(last) + u * y->col(next);
+      }
+    }
+    f = next - 1;
+  }
+}
+
 }  // namespace
 
 const char* MethodName(Method m) {
@@ -70,18 +108,30 @@ Eigen::MatrixXd SynthesizeTake(Method method, const learn::LipTake& take, const 
   const learn::CoarticulationModel* coart = models.deng2006;
   const DominanceModel* dom = models.dominance;
   if (method == Method::kTrajectory || method == Method::kWindow || method == Method::kFusion) {
-    // Their own targets, every phone of the take (unseen ones back off through their classes).
+    // Their own targets; a phone no train take shows backs off through its viseme class. A pause
+    // has no class to back off to, so under kSkip an unseen pause is left out as it is for the
+    // key-shape methods: the motion is interpolated across its frames (held before the first
+    // and after the last phone left).
+    std::vector<TimedLabel> phones;
+    for (const auto& p : take.phones) {
+      const auto arpabet = ToArpabet(PhoneSet::kArpabet, p.label);
+      const bool pause = arpabet && std::string(ArpabetClass(*arpabet)) == "pause";
+      if (unseen != UnseenPolicy::kSkip || !pause || keys.count(p.label)) phones.push_back(p);
+    }
     const std::vector<double> times = learn::FrameTimes(take);
+    Eigen::MatrixXd y;
     if (method == Method::kWindow) {
       if (models.window == nullptr) throw Error("evaluation: no window model");
-      return models.window->Synthesize(take.phones, times);
-    }
-    if (method == Method::kFusion) {
+      y = models.window->Synthesize(phones, times);
+    } else if (method == Method::kFusion) {
       if (models.fusion == nullptr) throw Error("evaluation: no fusion model");
-      return models.fusion->Synthesize(take.phones, times);
+      y = models.fusion->Synthesize(phones, times);
+    } else {
+      if (models.trajectory == nullptr) throw Error("evaluation: no trajectory model");
+      y = models.trajectory->Synthesize(phones, times);
     }
-    if (models.trajectory == nullptr) throw Error("evaluation: no trajectory model");
-    return models.trajectory->Synthesize(take.phones, times);
+    if (phones.size() != take.phones.size()) InterpolateUncovered(phones, times, &y);
+    return y;
   }
   if (method == Method::kDominance && dom == nullptr) throw Error("evaluation: no dominance model");
   std::vector<TimedLabel> phones;
@@ -506,6 +556,11 @@ FoldResult EvaluateFold(const Setting& setting, const Fold& fold,
       r.predicted[MethodName(m)].push_back(
           ScoreTake(t, StretchOnto(t, retimed, yp), &setting.lips));
     }
+    // The reference where the train takes say the same words (not a method: no model).
+    if (const auto y = SameWordsReference(t, train)) {
+      r.natural[kSameWords].push_back(ScoreTake(t, *y, &setting.lips));
+      r.curves[kSameWords] = *y;
+    }
     r.test = t;
     r.tests.push_back(t.name);
   }
@@ -576,6 +631,11 @@ SettingResult EvaluateSetting(const Setting& setting, const learn::CoartOptions&
     r.learned_stats.cosine += f.learned_stats.cosine;
     for (const auto& n : f.notes)
       if (std::find(r.notes.begin(), r.notes.end(), n) == r.notes.end()) r.notes.push_back(n);
+  }
+  // The same-words reference only where every test take has one (a subset would not pair).
+  if (natural.count(kSameWords) && natural.at(kSameWords).size() != r.unit_names.size()) {
+    natural.erase(kSameWords);
+    r.units.erase(kSameWords);
   }
   for (const auto& [m, v] : natural) r.scores[m] = PoolScores(v);
   for (const auto& [m, v] : predicted) r.predicted[m] = PoolScores(v);

@@ -48,6 +48,8 @@ enum class Method { kDeng2006, kTrajectory, kWindow, kFusion, kLinear, kCosine, 
 // interpolate across it), or given the mean of the key shapes, or the pause's ("sp"/"sil").
 enum class UnseenPolicy { kSkip, kMeanKey, kPauseKey };
 const char* MethodName(Method m);
+// The name under which SettingResult keeps the same-words reference (eval/same_words.h).
+inline constexpr char kSameWords[] = "same_words";
 
 // Trajectories (rows of the take's frames) of `take`'s phones at its frame times.
 // The trained models a method may need (those it does not need may be null).

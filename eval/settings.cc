@@ -129,6 +129,14 @@ std::vector<learn::LipTake> ReadTakes(const std::vector<std::string>& folders,
   return out;
 }
 
+// The take with its phone labels in ARPAbet (labels the set has no entry for kept): the context
+// models back off through ARPAbet's viseme classes, and MOCHA's "breath" is a pause.
+learn::LipTake InArpabet(learn::LipTake take, PhoneSet set) {
+  for (auto& p : take.phones)
+    if (const auto a = ToArpabet(set, p.label)) p.label = *a;
+  return take;
+}
+
 }  // namespace
 
 const std::vector<std::string>& EvalMethods() {
@@ -246,16 +254,17 @@ EvalSummary RunEval(const EvalOptions& o, Progress& progress) {
     run(std::move(b), "LL");
   }
   if (!o.xrmb.empty()) {
-    // XRMB: midsagittal, x forward, y up; its labels "s" and "a" read as MOCHA's set.
+    // XRMB: midsagittal, x forward, y up; its labels "s" and "a" are MOCHA's, read in ARPAbet.
     const std::vector<std::string> sensors = {"UL", "LL", "JAW"};
     const auto reps = XrmbRepetitions(ReadTakes({o.xrmb}, sensors).front(), o.xrmb);
     Setting s = setting("xrmb_sa",
                         "XRMB jw11 tp005: nine 'sa' repetitions, each scored after learning the "
                         "other eight (UL, LL, MNI)",
-                        sensors, 1, 0, PhoneSet::kMocha);
+                        sensors, 1, 0, PhoneSet::kArpabet);
     for (size_t k = 0; k < reps.size(); ++k) {
       Fold f;
-      for (size_t i = 0; i < reps.size(); ++i) (i == k ? f.test : f.train).push_back(reps[i]);
+      for (size_t i = 0; i < reps.size(); ++i)
+        (i == k ? f.test : f.train).push_back(InArpabet(reps[i], PhoneSet::kMocha));
       s.folds.push_back(std::move(f));
     }
     s.folds_description = "leave one repetition out (9 folds)";
@@ -264,12 +273,12 @@ EvalSummary RunEval(const EvalOptions& o, Progress& progress) {
   if (!o.mocha.empty()) {
     // MOCHA: midsagittal, x forward, y up.
     const std::vector<std::string> sensors = {"UL", "LL", "JAW"};
-    const auto take = ReadTakes({o.mocha}, sensors).front();
+    const auto take = InArpabet(ReadTakes({o.mocha}, sensors).front(), PhoneSet::kMocha);
     const double mid = take.phones[take.phones.size() / 2].start_s;
     const auto first = Slice(take, 0, mid), second = Slice(take, mid, 1e9);
     Setting s =
         setting("mocha", "MOCHA fsew0_001, cross-validated over its two halves (UL, LL, LI)",
-                sensors, 1, 0, PhoneSet::kMocha);
+                sensors, 1, 0, PhoneSet::kArpabet);
     s.min_diphone = s.min_triphone = 1;
     s.folds = {{{first}, {second}}, {{second}, {first}}};
     s.folds_description =
@@ -326,6 +335,19 @@ void WriteEvalOutputs(const EvalSummary& summary_in, const fs::path& out) {
       return ratios;
     };
     s["learned_ratio"] = ratios_of(r.units);
+    if (r.scores.count(kSameWords)) {
+      // The reference where the train takes say the test's words (eval/same_words.h).
+      nlohmann::ordered_json same = ScoreJson(r.scores.at(kSameWords), r.sensors);
+      same["description"] =
+          "the train takes that say the same words, time-warped onto the test's phone "
+          "boundaries and averaged: the error the speaker's own variation leaves";
+      for (const char* m : {"learned", "dominance"}) {
+        const RatioInterval ri = BootstrapRmseRatio(r.units.at(m), r.units.at(kSameWords));
+        same[std::string(m) + "_ratio"] = {
+            {"ratio", ri.ratio}, {"ci95", {ri.low, ri.high}}, {"units", ri.units}};
+      }
+      s[kSameWords] = same;
+    }
     nlohmann::ordered_json units = {{"names", r.unit_names}};
     for (const std::string& m : EvalMethods()) {
       std::vector<double> e;
@@ -364,6 +386,14 @@ void WriteEvalOutputs(const EvalSummary& summary_in, const fs::path& out) {
         md << (k ? ", " : "") << sc.worst_phones[k].first << " "
            << FormatFixed(sc.worst_phones[k].second, 2);
       md << " |\n";
+    }
+    if (r.scores.count(kSameWords)) {
+      const Score& sc = r.scores.at(kSameWords);
+      md << "| *same words (reference)* | " << FormatFixed(sc.rmse_mm, 3) << " | "
+         << FormatFixed(sc.velocity_rmse_mm_s, 1) << " | " << FormatFixed(sc.correlation, 3)
+         << " | |\n\n*Same words*: the train takes that say the test's words, time-warped onto "
+            "its phone boundaries and averaged; no model, so its error is what the speaker's own "
+            "variation between renditions leaves to every phone-driven method.\n";
     }
     md << "\nFolds: " << r.folds << ".\n";
     md << "\nlearned = " << r.learned << ", chosen by cross-validation on the train takes only ("

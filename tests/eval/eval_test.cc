@@ -2,6 +2,7 @@
 // dominance fit recovering the parameters that made its data, and the reference numbers an
 // independent implementation measured on the real EMA sets (skipped without ../shared/data).
 #include "eval/evaluation.h"
+#include "eval/same_words.h"
 #include "eval/settings.h"
 
 #include <gtest/gtest.h>
@@ -224,6 +225,65 @@ TEST(RealRecordings, BaselinesReproduceTheReferenceNumbers) {
   const auto h2 = Evaluate("haskins", {n}, {f}, learn::CoartOptions{}, 1, 1);
   EXPECT_GT(h2.scores.at("linear").rmse_mm, 2.2);
   EXPECT_LT(h2.scores.at("linear").rmse_mm, 2.7);
+}
+
+// A take of `labels` with phone durations `durations` (s) at 100 Hz whose one sensor follows
+// g(phone index + fraction of the phone): the same words at any rate share g.
+learn::LipTake SpokenAt(const std::vector<std::string>& labels,
+                        const std::vector<double>& durations) {
+  learn::LipTake t;
+  t.rate_hz = 100;
+  double start = 0;
+  for (size_t i = 0; i < labels.size(); ++i) {
+    t.phones.push_back({start, start + durations[i], labels[i]});
+    start += durations[i];
+  }
+  const int frames = static_cast<int>(std::floor(start * 100)) + 1;
+  t.frames = Eigen::MatrixXd::Zero(3, frames);
+  t.valid.assign(static_cast<size_t>(frames), true);
+  for (int f = 0; f < frames; ++f) {
+    const double time = f / 100.0;
+    size_t i = 0;
+    while (i + 1 < t.phones.size() && t.phones[i].end_s <= time) ++i;
+    const auto& p = t.phones[i];
+    const double pos = i + std::clamp((time - p.start_s) / (p.end_s - p.start_s), 0.0, 1.0);
+    t.frames(1, f) = 10 * std::sin(1.7 * pos);
+    t.frames(2, f) = 3 * std::cos(0.9 * pos);
+  }
+  return t;
+}
+
+TEST(SameWords, ATakeOfTheSameWordsAtAnotherRateIsWarpedOntoTheTest) {
+  const std::vector<std::string> words = {"sil", "DH", "IH1", "S", "W", "AA1", "Z", "sil"};
+  const auto fast = SpokenAt(words, {0.2, 0.05, 0.07, 0.09, 0.05, 0.1, 0.08, 0.2});
+  const auto slow = SpokenAt(words, {0.3, 0.08, 0.12, 0.1, 0.09, 0.2, 0.1, 0.3});
+  // The pauses are left out of the words (their lengths differ), stress digits dropped.
+  const auto spoken = SpokenPhones(fast);
+  ASSERT_EQ(spoken.size(), 6u);
+  EXPECT_EQ(spoken[1].label, "IH");
+  const auto y = SameWordsReference(slow, {fast});
+  ASSERT_TRUE(y.has_value());
+  // Inside the words the warp recovers the slow take from the fast one up to the linear
+  // interpolation between the fast take's frames (curvature x (10 ms)^2 / 8 of a phone as short
+  // as 50 ms, about 0.1 mm); outside them it holds the first and last word frames.
+  double worst = 0;
+  for (Eigen::Index f = 0; f < slow.frames.cols(); ++f) {
+    const double t = f / slow.rate_hz;
+    if (t < 0.3 || t > 0.3 + 0.69) continue;  // the slow take's words
+    worst = std::max(worst, (y->col(f) - slow.frames.col(f)).cwiseAbs().maxCoeff());
+  }
+  EXPECT_LT(worst, 0.15);
+  // A second rendition, half of it masked, averages with the first where it is valid.
+  auto masked = learn::Mask(fast, 0, 0.45);
+  const auto y2 = SameWordsReference(slow, {fast, masked});
+  ASSERT_TRUE(y2.has_value());
+  EXPECT_LT((*y2 - *y).cwiseAbs().maxCoeff(), 0.15);
+  // Other words (more than a tenth of the phones changed) have no reference.
+  auto other = words;
+  other[2] = "UW1", other[5] = "IY1";
+  EXPECT_FALSE(
+      SameWordsReference(slow, {SpokenAt(other, {0.2, 0.05, 0.07, 0.09, 0.05, 0.1, 0.08, 0.2})})
+          .has_value());
 }
 
 TEST(Baselines, BootstrapRatioOfPairedUnits) {
