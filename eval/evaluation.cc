@@ -9,7 +9,6 @@
 
 #include "core/error.h"
 #include "core/numbers.h"
-#include "core/phonesets.h"
 #include "eval/same_words.h"
 
 namespace facemo::eval {
@@ -44,42 +43,6 @@ void KnownPhones(const learn::LipTake& take, const KeyShapes& keys, UnseenPolicy
   }
 }
 
-// The frames no phone of `phones` covers, interpolated linearly between the covered frames on
-// either side (held at the ends): what "left out of the key sequence" means for the context models.
-void InterpolateUncovered(const std::vector<TimedLabel>& phones, const std::vector<double>& times,
-                          Eigen::MatrixXd* y) {
-  const Eigen::Index n = y->cols();
-  if (phones.empty() || n == 0) return;
-  std::vector<bool> covered(static_cast<size_t>(n), false);
-  size_t i = 0;
-  for (Eigen::Index f = 0; f < n; ++f) {
-    const double t = times[static_cast<size_t>(f)];
-    while (i < phones.size() && phones[i].end_s <= t) ++i;
-    covered[static_cast<size_t>(f)] = i < phones.size() && phones[i].start_s <= t;
-  }
-  Eigen::Index last = -1;  // the last covered frame before f
-  for (Eigen::Index f = 0; f < n; ++f) {
-    if (covered[static_cast<size_t>(f)]) {
-      last = f;
-      continue;
-    }
-    Eigen::Index next = f;
-    while (next < n && !covered[static_cast<size_t>(next)]) ++next;
-    for (Eigen::Index g = f; g < next; ++g) {
-      if (last < 0 && next >= n) return;  // nothing covered
-      if (last < 0) {
-        y->col(g) = y->col(next);
-      } else if (next >= n) {
-        y->col(g) = y->col(last);
-      } else {
-        const double u = static_cast<double>(g - last) / static_cast<double>(next - last);
-        y->col(g) = (1 - u) * y->col(last) + u * y->col(next);
-      }
-    }
-    f = next - 1;
-  }
-}
-
 }  // namespace
 
 const char* MethodName(Method m) {
@@ -108,30 +71,25 @@ Eigen::MatrixXd SynthesizeTake(Method method, const learn::LipTake& take, const 
   const learn::CoarticulationModel* coart = models.deng2006;
   const DominanceModel* dom = models.dominance;
   if (method == Method::kTrajectory || method == Method::kWindow || method == Method::kFusion) {
-    // Their own targets; a phone no train take shows backs off through its viseme class. A pause
-    // has no class to back off to, so under kSkip an unseen pause is left out as it is for the
-    // key-shape methods: the motion is interpolated across its frames (held before the first
-    // and after the last phone left).
-    std::vector<TimedLabel> phones;
-    for (const auto& p : take.phones) {
-      const auto arpabet = ToArpabet(PhoneSet::kArpabet, p.label);
-      const bool pause = arpabet && std::string(ArpabetClass(*arpabet)) == "pause";
-      if (unseen != UnseenPolicy::kSkip || !pause || keys.count(p.label)) phones.push_back(p);
-    }
+    // Their own targets; a phone no train take shows backs off through its viseme class, and
+    // under kSkip an unseen pause (no class to back off to) is left out as for the key-shape
+    // methods (learn/lip_take.h ContextPhones).
     const std::vector<double> times = learn::FrameTimes(take);
-    Eigen::MatrixXd y;
+    const bool skip = unseen == UnseenPolicy::kSkip;
+    auto run = [&](const auto& model) {
+      return skip ? learn::SynthesizeContext(model, take.phones, keys, times)
+                  : model.Synthesize(take.phones, times);
+    };
     if (method == Method::kWindow) {
       if (models.window == nullptr) throw Error("evaluation: no window model");
-      y = models.window->Synthesize(phones, times);
-    } else if (method == Method::kFusion) {
-      if (models.fusion == nullptr) throw Error("evaluation: no fusion model");
-      y = models.fusion->Synthesize(phones, times);
-    } else {
-      if (models.trajectory == nullptr) throw Error("evaluation: no trajectory model");
-      y = models.trajectory->Synthesize(phones, times);
+      return run(*models.window);
     }
-    if (phones.size() != take.phones.size()) InterpolateUncovered(phones, times, &y);
-    return y;
+    if (method == Method::kFusion) {
+      if (models.fusion == nullptr) throw Error("evaluation: no fusion model");
+      return run(*models.fusion);
+    }
+    if (models.trajectory == nullptr) throw Error("evaluation: no trajectory model");
+    return run(*models.trajectory);
   }
   if (method == Method::kDominance && dom == nullptr) throw Error("evaluation: no dominance model");
   std::vector<TimedLabel> phones;
@@ -488,7 +446,7 @@ constexpr Method kMethods[] = {Method::kDeng2006, Method::kTrajectory, Method::k
 struct FoldResult {
   std::map<std::string, std::vector<Score>> natural, predicted;
   std::string learned, selection_folds;
-  std::map<std::string, double> selection_rmse_mm;
+  std::map<std::string, learn::CandidateScore> selection;
   learn::SynthesisStats learned_stats;
   DominanceModel dominance;
   std::vector<std::string> notes;
@@ -518,7 +476,7 @@ FoldResult EvaluateFold(const Setting& setting, const Fold& fold,
                                                                          : Method::kDeng2006;
   r.learned = learn::CoartKindName(selection.kind);
   r.selection_folds = selection.folds;
-  r.selection_rmse_mm = selection.cv_rmse_mm;
+  r.selection = selection.cv;
   const learn::TrajectoryModel trajectory = learn::LearnTrajectoryModel(train, trajectory_options);
   const learn::WindowModel window = learn::LearnWindowModel(train, window_options);
   const learn::FusionModel fusion =
@@ -606,7 +564,7 @@ SettingResult EvaluateSetting(const Setting& setting, const learn::CoartOptions&
   r.folds = setting.folds_description;
   std::map<std::string, std::vector<Score>> natural, predicted;
   std::map<std::string, int> chosen;
-  std::map<std::string, std::pair<double, int>> selection;
+  std::map<std::string, std::pair<learn::CandidateScore, int>> selection;
   for (const FoldResult& f : folds) {
     for (const auto& [m, v] : f.natural) {
       natural[m].insert(natural[m].end(), v.begin(), v.end());
@@ -622,9 +580,12 @@ SettingResult EvaluateSetting(const Setting& setting, const learn::CoartOptions&
     r.learned_per_fold.push_back(f.learned);
     ++chosen[f.learned];
     if (r.selection_folds.empty()) r.selection_folds = f.selection_folds;
-    for (const auto& [m, e] : f.selection_rmse_mm) {
-      selection[m].first += e * e;
-      ++selection[m].second;
+    for (const auto& [m, e] : f.selection) {
+      auto& [sum, n] = selection[m];
+      sum.rmse_mm += e.rmse_mm * e.rmse_mm;
+      sum.velocity_rmse_mm_s += e.velocity_rmse_mm_s * e.velocity_rmse_mm_s;
+      sum.score_mm += e.score_mm * e.score_mm;
+      ++n;
     }
     r.learned_stats.triphones += f.learned_stats.triphones;
     r.learned_stats.diphones += f.learned_stats.diphones;
@@ -639,7 +600,11 @@ SettingResult EvaluateSetting(const Setting& setting, const learn::CoartOptions&
   }
   for (const auto& [m, v] : natural) r.scores[m] = PoolScores(v);
   for (const auto& [m, v] : predicted) r.predicted[m] = PoolScores(v);
-  for (const auto& [m, e] : selection) r.selection_rmse_mm[m] = std::sqrt(e.first / e.second);
+  for (const auto& [m, e] : selection) {  // RMS over the folds
+    const auto& [sum, n] = e;
+    r.selection[m] = {std::sqrt(sum.rmse_mm / n), std::sqrt(sum.velocity_rmse_mm_s / n),
+                      std::sqrt(sum.score_mm / n)};
+  }
   r.learned = std::max_element(chosen.begin(), chosen.end(), [](const auto& a, const auto& b) {
                 return a.second < b.second;
               })->first;

@@ -137,7 +137,7 @@ struct SettingResult {
   // in learned_per_fold), and each candidate's held-out position RMSE (mm; RMS over folds).
   std::string learned;
   std::vector<std::string> learned_per_fold;
-  std::map<std::string, double> selection_rmse_mm;
+  std::map<std::string, learn::CandidateScore> selection;
   std::string selection_folds;  // how the train takes were split
   std::string folds;            // how the setting's takes were split into train and test
   // Per method, per test unit (take): squared position error summed over frames and sensors

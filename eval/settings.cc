@@ -317,12 +317,12 @@ void WriteEvalOutputs(const EvalSummary& summary_in, const fs::path& out) {
     for (const std::string& m : EvalMethods()) s[m] = ScoreJson(r.scores.at(m), r.sensors);
     s["description"] = r.description;
     s["folds"] = r.folds;
-    nlohmann::ordered_json sel = nlohmann::ordered_json::object();
-    for (const auto& [m, e] : r.selection_rmse_mm) sel[m] = e;
-    s["learned_model"] = {{"method", r.learned},
-                          {"per_fold", r.learned_per_fold},
-                          {"folds", r.selection_folds},
-                          {"cv_rmse_mm", sel}};
+    nlohmann::ordered_json rmse = nlohmann::ordered_json::object(), velocity = rmse, score = rmse;
+    for (const auto& [m, e] : r.selection)
+      rmse[m] = e.rmse_mm, velocity[m] = e.velocity_rmse_mm_s, score[m] = e.score_mm;
+    s["learned_model"] = {
+        {"method", r.learned}, {"per_fold", r.learned_per_fold},    {"folds", r.selection_folds},
+        {"cv_rmse_mm", rmse},  {"cv_velocity_rmse_mm_s", velocity}, {"cv_score_mm", score}};
     // learned / each other method over the paired test units, with a bootstrap 95 % interval.
     auto ratios_of = [](const std::map<std::string, std::vector<std::pair<double, double>>>& u) {
       nlohmann::ordered_json ratios = nlohmann::ordered_json::object();
@@ -397,8 +397,8 @@ void WriteEvalOutputs(const EvalSummary& summary_in, const fs::path& out) {
     }
     md << "\nFolds: " << r.folds << ".\n";
     md << "\nlearned = " << r.learned << ", chosen by cross-validation on the train takes only ("
-       << r.selection_folds << "; held-out RMSE";
-    for (const auto& [m, e] : r.selection_rmse_mm) md << " " << m << " " << FormatFixed(e, 3);
+       << r.selection_folds << "; held-out score, learn/coart_select.h";
+    for (const auto& [m, e] : r.selection) md << " " << m << " " << FormatFixed(e.score_mm, 3);
     md << " mm). deng2006 joins on the test phones: " << r.learned_stats.triphones << " triphones, "
        << r.learned_stats.diphones << " diphones, " << r.learned_stats.cosine
        << " cosine. Dominance fit: theta " << FormatFixed(r.dominance.theta, 1) << ", c "

@@ -96,10 +96,13 @@ std::string ModelCard(const CoartFile& file, const std::vector<std::string>& tra
     o << "Chosen by the user (--model).";
   } else {
     o << "Chosen by cross-validation on the training takes (" << file.selection_folds
-      << "), the lowest held-out RMSE of the lip markers:\n\n| candidate | held-out RMSE (mm) "
-         "|\n|---|---|\n";
-    for (const auto& [name, rmse] : file.selection_rmse_mm)
-      o << "| " << name << " | " << FormatFixed(rmse, 3) << " |\n";
+      << "), the lowest held-out score of the lip markers (sqrt(position MSE + (10 ms x velocity "
+         "RMSE)^2): of two that place the lips equally well, the one that does not jitter):\n\n"
+         "| candidate | held-out RMSE (mm) | velocity RMSE (mm/s) | score (mm) "
+         "|\n|---|---|---|---|\n";
+    for (const auto& [name, e] : file.selection)
+      o << "| " << name << " | " << FormatFixed(e.rmse_mm, 3) << " | "
+        << FormatFixed(e.velocity_rmse_mm_s, 1) << " | " << FormatFixed(e.score_mm, 3) << " |\n";
   }
   if (file.kind != CoartKind::kDeng2006) {
     o << "\nThe " << CoartKindName(file.kind)

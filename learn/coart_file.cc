@@ -18,9 +18,14 @@ void CoartFile::Write(const std::filesystem::path& path) const {
   nlohmann::ordered_json j = deng2006.ToJson();
   j["version"] = 2;
   j["kind"] = CoartKindName(kind);
-  nlohmann::ordered_json sel = nlohmann::ordered_json::object();
-  for (const auto& [name, e] : selection_rmse_mm) sel[name] = e;
-  j["selection"] = {{"folds", selection_folds}, {"cv_rmse_mm", sel}};
+  nlohmann::ordered_json rmse = nlohmann::ordered_json::object(), velocity = rmse, score = rmse;
+  for (const auto& [name, e] : selection) {
+    rmse[name] = e.rmse_mm, velocity[name] = e.velocity_rmse_mm_s, score[name] = e.score_mm;
+  }
+  j["selection"] = {{"folds", selection_folds},
+                    {"cv_rmse_mm", rmse},
+                    {"cv_velocity_rmse_mm_s", velocity},
+                    {"cv_score_mm", score}};
   if (kind != CoartKind::kDeng2006) {
     j["learned"] = {{"markers", markers},
                     {"model", kind == CoartKind::kTrajectory ? trajectory.value().ToJson()
@@ -47,9 +52,15 @@ CoartFile CoartFile::FromJson(const nlohmann::json& j, const std::string& source
     if (j.contains("selection")) {
       const JsonFields s = f.Object("selection");
       c.selection_folds = s.String("folds", "");
-      if (s.Has("cv_rmse_mm")) {
-        for (const auto& [name, e] : s.Object("cv_rmse_mm").json().items())
-          if (e.is_number()) c.selection_rmse_mm[name] = e.get<double>();
+      // Each table optional (files before the velocity had the RMSE alone).
+      const std::pair<const char*, double CandidateScore::*> tables[] = {
+          {"cv_rmse_mm", &CandidateScore::rmse_mm},
+          {"cv_velocity_rmse_mm_s", &CandidateScore::velocity_rmse_mm_s},
+          {"cv_score_mm", &CandidateScore::score_mm}};
+      for (const auto& [table, field] : tables) {
+        if (!s.Has(table)) continue;
+        for (const auto& [name, e] : s.Object(table).json().items())
+          if (e.is_number()) c.selection[name].*field = e.get<double>();
       }
     }
     if (c.kind == CoartKind::kDeng2006) return c;

@@ -30,7 +30,7 @@ struct CoartFile {
   // How the kind was chosen: the cross-validation's folds and each candidate's held-out RMSE
   // (on the lip markers), or "given" when the user chose the kind.
   std::string selection_folds;
-  std::map<std::string, double> selection_rmse_mm;
+  std::map<std::string, CandidateScore> selection;
 
   // Marker trajectories (3 x markers) x times of the learned model; throws facemo::Error when
   // kind is deng2006.

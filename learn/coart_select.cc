@@ -47,20 +47,34 @@ Eigen::MatrixXd SynthesizeOverKeyShapes(const CoarticulationModel& model,
   return out;
 }
 
-std::pair<double, double> SpanSquaredError(const LipTake& truth, const Eigen::MatrixXd& y) {
-  if (truth.phones.empty()) return {0, 0};
+SpanError SpanSquaredError(const LipTake& truth, const Eigen::MatrixXd& y) {
+  SpanError e;
+  if (truth.phones.empty()) return e;
   const double t0 = PhoneMiddle(truth.phones.front()), t1 = PhoneMiddle(truth.phones.back());
   const double sensors = static_cast<double>(truth.frames.rows() / 3);
-  double sq = 0, frames = 0;
-  for (Eigen::Index f = 0; f < truth.frames.cols() && f < y.cols(); ++f) {
+  const Eigen::Index n = std::min(truth.frames.cols(), y.cols());
+  std::vector<bool> scored(static_cast<size_t>(n), false);
+  for (Eigen::Index f = 0; f < n; ++f) {
     const double t = f / truth.rate_hz;
     if (t < t0 - 1e-9 || t > t1 + 1e-9 || !truth.valid[static_cast<size_t>(f)] ||
         !y.col(f).allFinite())
       continue;
-    sq += (y.col(f) - truth.frames.col(f)).squaredNorm() / sensors;
-    ++frames;
+    scored[static_cast<size_t>(f)] = true;
+    e.position_sq += (y.col(f) - truth.frames.col(f)).squaredNorm() / sensors;
+    ++e.frames;
   }
-  return {sq, frames};
+  // Velocities over kSelectionVelocityStepS (whole frames, at least one).
+  const Eigen::Index h = std::max<Eigen::Index>(
+      1, static_cast<Eigen::Index>(std::lround(kSelectionVelocityStepS * truth.rate_hz)));
+  const double per_s = truth.rate_hz / static_cast<double>(h);
+  for (Eigen::Index f = h; f < n; ++f) {
+    if (!scored[static_cast<size_t>(f)] || !scored[static_cast<size_t>(f - h)]) continue;
+    const Eigen::VectorXd d =
+        (y.col(f) - y.col(f - h)) - (truth.frames.col(f) - truth.frames.col(f - h));
+    e.velocity_sq += d.squaredNorm() * per_s * per_s / sensors;
+    ++e.velocity_pairs;
+  }
+  return e;
 }
 
 CoartSelection SelectCoartModel(const std::vector<LipTake>& takes, const CoartOptions& options,
@@ -109,13 +123,14 @@ CoartSelection SelectCoartModel(const std::vector<LipTake>& takes, const CoartOp
   const std::vector<double> ridges(std::begin(kWindowRidges), std::end(kWindowRidges));
   auto trajectory_name = [](double s) { return "trajectory(shrinkage " + FormatFixed(s, 2) + ")"; };
   auto window_name = [](double ridge) { return "window(ridge " + FormatFixed(ridge, 0) + ")"; };
-  // Candidate name -> (squared error, frames).
-  std::map<std::string, std::pair<double, double>> sq;
+  // Candidate name -> its errors summed over the held-out takes.
+  std::map<std::string, SpanError> sq;
   auto add = [&](const std::string& name, const LipTake& t, const Eigen::MatrixXd& y) {
-    const auto [e, n] = SpanSquaredError(t, y);
-    if (n == 0 || !std::isfinite(e)) return;
-    sq[name].first += e;
-    sq[name].second += n;
+    const SpanError e = SpanSquaredError(t, y);
+    if (e.frames == 0 || !std::isfinite(e.position_sq) || !std::isfinite(e.velocity_sq)) return;
+    SpanError& s = sq[name];
+    s.position_sq += e.position_sq, s.frames += e.frames;
+    s.velocity_sq += e.velocity_sq, s.velocity_pairs += e.velocity_pairs;
   };
   for (const auto& [tr, te] : folds) {
     const KeyShapes keys = PhoneMiddleKeyShapes(tr);
@@ -129,17 +144,20 @@ CoartSelection SelectCoartModel(const std::vector<LipTake>& takes, const CoartOp
       o.shrinkage = shrinkage;
       const TrajectoryModel m = LearnTrajectoryModel(tr, o);
       for (const auto& t : te)
-        add(trajectory_name(shrinkage), t, m.Synthesize(t.phones, FrameTimes(t)));
+        add(trajectory_name(shrinkage), t, SynthesizeContext(m, t.phones, keys, FrameTimes(t)));
     }
     for (const auto& w : LearnWindowModels(tr, r.window, ridges))
       for (const auto& t : te)
-        add(window_name(w.options.ridge), t, w.Synthesize(t.phones, FrameTimes(t)));
+        add(window_name(w.options.ridge), t, SynthesizeContext(w, t.phones, keys, FrameTimes(t)));
   }
+  // The score that chooses (kSelectionVelocityWeightS); 1e300 for a candidate never scored.
   auto rmse = [&](const std::string& name) {
     const auto it = sq.find(name);
-    return it == sq.end() || it->second.second == 0
-               ? 1e300
-               : std::sqrt(it->second.first / it->second.second);
+    if (it == sq.end() || it->second.frames == 0) return 1e300;
+    const SpanError& e = it->second;
+    const double v = e.velocity_pairs > 0 ? e.velocity_sq / e.velocity_pairs : 0.0;
+    return std::sqrt(e.position_sq / e.frames +
+                     kSelectionVelocityWeightS * kSelectionVelocityWeightS * v);
   };
   double best_trajectory = 1e300, best_window = 1e300;
   for (double s : shrinkages)
@@ -151,18 +169,25 @@ CoartSelection SelectCoartModel(const std::vector<LipTake>& takes, const CoartOp
   // The fusion of the best two, over the same folds.
   auto fusion_name = [](double k) { return "fusion(kappa " + FormatFixed(k, 2) + ")"; };
   for (const auto& [tr, te] : folds) {
+    const KeyShapes keys = PhoneMiddleKeyShapes(tr);
     const TrajectoryModel tm = LearnTrajectoryModel(tr, r.trajectory);
     const WindowModel wm = LearnWindowModel(tr, r.window);
     for (double kappa : kFusionKappas) {
       const FusionModel m = FuseModels(tr, tm, wm, kappa);
-      for (const auto& t : te) add(fusion_name(kappa), t, m.Synthesize(t.phones, FrameTimes(t)));
+      for (const auto& t : te)
+        add(fusion_name(kappa), t, SynthesizeContext(m, t.phones, keys, FrameTimes(t)));
     }
   }
   double best_fusion = 1e300;
   for (double kappa : kFusionKappas)
     if (rmse(fusion_name(kappa)) < best_fusion)
       best_fusion = rmse(fusion_name(kappa)), r.fusion_kappa = kappa;
-  for (const auto& [name, e] : sq) r.cv_rmse_mm[name] = rmse(name);
+  for (const auto& [name, e] : sq) {
+    CandidateScore& c = r.cv[name];
+    c.rmse_mm = std::sqrt(e.position_sq / e.frames);
+    c.velocity_rmse_mm_s = e.velocity_pairs > 0 ? std::sqrt(e.velocity_sq / e.velocity_pairs) : 0;
+    c.score_mm = rmse(name);
+  }
   double best = rmse("deng2006");
   if (best_trajectory < best) r.kind = CoartKind::kTrajectory, best = best_trajectory;
   if (best_window < best) r.kind = CoartKind::kWindow, best = best_window;

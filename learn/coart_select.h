@@ -32,11 +32,29 @@ Eigen::MatrixXd SynthesizeOverKeyShapes(const CoarticulationModel& model,
                                         const KeyShapes& keys, const std::vector<double>& times,
                                         SynthesisStats* stats = nullptr);
 
-// Sum over the take's frames from its first to its last phone middle (valid in the recording,
-// finite in `synthesized`) of the mean over sensors of the squared distance, and those frames:
-// RMSE = sqrt(first / second).
-std::pair<double, double> SpanSquaredError(const LipTake& truth,
-                                           const Eigen::MatrixXd& synthesized);
+// Over the take's frames from its first to its last phone middle (valid in the recording, finite
+// in `synthesized`): the sum of the mean over sensors of the squared distance and those frames
+// (RMSE = sqrt(position_sq / frames)), and the same of the velocities (mm/s) over
+// kSelectionVelocityStepS between such frames, and those pairs. Over 10 ms rather than one frame
+// (one frame at 100 Hz, five at MOCHA's 500 Hz): frame-to-frame differences at a high rate are
+// the sensor's noise (155 mm/s for every method on MOCHA), which would drown the comparison.
+struct SpanError {
+  double position_sq = 0, frames = 0;
+  double velocity_sq = 0, velocity_pairs = 0;
+};
+SpanError SpanSquaredError(const LipTake& truth, const Eigen::MatrixXd& synthesized);
+
+// The selection's score of a candidate: sqrt(position MSE + (tau x velocity RMSE)^2) with tau =
+// kSelectionVelocityWeightS, a Sobolev-type error of the trajectory, so that of two candidates
+// that place the lips equally well the one that does not jitter is chosen (an animator sees both).
+// 10 ms: a velocity error of 30 mm/s weighs as 0.3 mm of position error.
+inline constexpr double kSelectionVelocityWeightS = 0.01;
+inline constexpr double kSelectionVelocityStepS = 0.01;
+
+// A candidate's held-out position RMSE (mm), velocity RMSE (mm/s) and score (mm).
+struct CandidateScore {
+  double rmse_mm = 0, velocity_rmse_mm_s = 0, score_mm = 0;
+};
 
 inline constexpr double kTrajectoryShrinkages[] = {0.25, 1.0, 4.0};
 inline constexpr double kWindowRidges[] = {10.0, 100.0, 1000.0};
@@ -47,9 +65,9 @@ struct CoartSelection {
   TrajectoryOptions trajectory;  // the best trajectory variant's options
   WindowOptions window;          // the best window variant's
   double fusion_kappa = 1.0;     // the best fusion of those two
-  // Each candidate's held-out position RMSE (mm): "deng2006", "trajectory(shrinkage S)",
-  // "window(ridge R)", "fusion(kappa K)".
-  std::map<std::string, double> cv_rmse_mm;
+  // Each candidate's held-out errors by name: "deng2006", "trajectory(shrinkage S)",
+  // "window(ridge R)", "fusion(kappa K)". The lowest score chooses.
+  std::map<std::string, CandidateScore> cv;
   std::string folds;  // how the takes were split
 };
 
@@ -58,7 +76,7 @@ struct CoartSelection {
 // model's shrinkage is tuned (kTrajectoryShrinkages) only with 5 or more takes (the stretches of
 // one take share too few contexts to rank it), the window model's ridge (kWindowRidges) always;
 // then, in a second pass over the same folds, the fusion of the best trajectory and window
-// variants with each of kFusionKappas.
+// variants with each of kFusionKappas. Every choice is by the score (kSelectionVelocityWeightS).
 // deng2006 is scored over the fold's phone-middle key shapes with `min_diphone` / `min_triphone`
 // instances per model.
 CoartSelection SelectCoartModel(const std::vector<LipTake>& takes, const CoartOptions& options,

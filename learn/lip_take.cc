@@ -5,6 +5,7 @@
 
 #include "core/error.h"
 #include "core/numbers.h"
+#include "core/phonesets.h"
 
 namespace facemo::learn {
 
@@ -112,6 +113,51 @@ LipTake Mask(const LipTake& take, double t0, double t1) {
   }
   out.name = take.name + "[" + FormatFixed(t0, 3) + "," + FormatFixed(std::min(t1, 1e6), 3) + ")";
   return out;
+}
+
+std::vector<TimedLabel> ContextPhones(const std::vector<TimedLabel>& phones,
+                                      const KeyShapes& keys) {
+  std::vector<TimedLabel> out;
+  for (const auto& p : phones) {
+    const auto arpabet = ToArpabet(PhoneSet::kArpabet, p.label);
+    const bool pause = arpabet && std::string(ArpabetClass(*arpabet)) == "pause";
+    if (!pause || keys.count(p.label)) out.push_back(p);
+  }
+  return out;
+}
+
+void InterpolateUncovered(const std::vector<TimedLabel>& phones, const std::vector<double>& times,
+                          Eigen::MatrixXd* y) {
+  const Eigen::Index n = y->cols();
+  if (phones.empty() || n == 0) return;
+  std::vector<bool> covered(static_cast<size_t>(n), false);
+  size_t i = 0;
+  for (Eigen::Index f = 0; f < n; ++f) {
+    const double t = times[static_cast<size_t>(f)];
+    while (i < phones.size() && phones[i].end_s <= t) ++i;
+    covered[static_cast<size_t>(f)] = i < phones.size() && phones[i].start_s <= t;
+  }
+  Eigen::Index last = -1;  // the last covered frame before f
+  for (Eigen::Index f = 0; f < n; ++f) {
+    if (covered[static_cast<size_t>(f)]) {
+      last = f;
+      continue;
+    }
+    Eigen::Index next = f;
+    while (next < n && !covered[static_cast<size_t>(next)]) ++next;
+    for (Eigen::Index g = f; g < next; ++g) {
+      if (last < 0 && next >= n) return;  // nothing covered
+      if (last < 0) {
+        y->col(g) = y->col(next);
+      } else if (next >= n) {
+        y->col(g) = y->col(last);
+      } else {
+        const double u = static_cast<double>(g - last) / static_cast<double>(next - last);
+        y->col(g) = (1 - u) * y->col(last) + u * y->col(next);
+      }
+    }
+    f = next - 1;
+  }
 }
 
 }  // namespace facemo::learn

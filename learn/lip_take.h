@@ -54,4 +54,23 @@ LipTake Slice(const LipTake& take, double t0, double t1);
 // input, not motion), so that nothing pretends a pause at the cut.
 LipTake Mask(const LipTake& take, double t0, double t1);
 
+// The phones a context model (trajectory, window, fusion) is given for `phones` when its train
+// takes showed the labels of `keys`: all of them but a pause they never showed, which has no
+// viseme class to back off to (any other unseen phone backs off through its class).
+std::vector<TimedLabel> ContextPhones(const std::vector<TimedLabel>& phones, const KeyShapes& keys);
+// The frames of `y` (one column per time of `times`) that no phone of `phones` covers,
+// interpolated linearly between the covered frames on either side (held at the ends).
+void InterpolateUncovered(const std::vector<TimedLabel>& phones, const std::vector<double>& times,
+                          Eigen::MatrixXd* y);
+// A context model's trajectories for `phones` at `times`, an unseen pause left out
+// (ContextPhones) and its frames interpolated across (InterpolateUncovered).
+template <class Model>
+Eigen::MatrixXd SynthesizeContext(const Model& model, const std::vector<TimedLabel>& phones,
+                                  const KeyShapes& keys, const std::vector<double>& times) {
+  const std::vector<TimedLabel> known = ContextPhones(phones, keys);
+  Eigen::MatrixXd y = model.Synthesize(known, times);
+  if (known.size() != phones.size()) InterpolateUncovered(known, times, &y);
+  return y;
+}
+
 }  // namespace facemo::learn

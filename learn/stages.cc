@@ -95,7 +95,7 @@ LearnCoartSummary RunLearnCoart(const LearnCoartOptions& o, Progress& progress) 
     progress.Begin("choose the model (cross-validation over the training takes)", 0);
     selection = SelectCoartModel(neutral, o.coart, o.min_diphone, o.min_triphone);
     file.selection_folds = selection.folds;
-    file.selection_rmse_mm = selection.cv_rmse_mm;
+    file.selection = selection.cv;
   } else {
     selection.kind = *CoartKindFromName(o.model);
     file.selection_folds = "given";

@@ -106,8 +106,8 @@ int main(int argc, char** argv) {
       std::string chosen = std::string("synthesis uses ") + CoartKindName(s.file.kind);
       if (s.file.selection_folds != "given") {
         chosen += " (cross-validated:";
-        for (const auto& [name, e] : s.file.selection_rmse_mm)
-          chosen += " " + name + " " + FormatFixed(e, 3);
+        for (const auto& [name, e] : s.file.selection)
+          chosen += " " + name + " " + FormatFixed(e.score_mm, 3);
         chosen += " mm)";
       }
       LogInfo(chosen);

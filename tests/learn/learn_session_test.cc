@@ -133,10 +133,11 @@ TEST(LearnStage, ChoosesTheModelByCrossValidationAndDrivesEveryMarker) {
   const LearnCoartSummary s = RunLearnCoart(o, Progress::Silent());
   ASSERT_EQ(s.train.size(), 25u);
   ASSERT_NE(s.file.kind, CoartKind::kDeng2006);
-  const std::string best =
-      std::min_element(s.file.selection_rmse_mm.begin(), s.file.selection_rmse_mm.end(),
-                       [](const auto& a, const auto& b) { return a.second < b.second; })
-          ->first;
+  const std::string best = std::min_element(s.file.selection.begin(), s.file.selection.end(),
+                                            [](const auto& a, const auto& b) {
+                                              return a.second.score_mm < b.second.score_mm;
+                                            })
+                               ->first;
   EXPECT_EQ(best.substr(0, best.find('(')), CoartKindName(s.file.kind));
   // The file reads back whole: the learned model drives every marker of the takes.
   const CoartFile back = CoartFile::Read(o.out / "coart.json");
@@ -163,11 +164,11 @@ TEST(LearnStage, ChoosesTheModelByCrossValidationAndDrivesEveryMarker) {
     Eigen::MatrixXd y(3 * lips.size(), all.cols());
     for (size_t k = 0; k < lips.size(); ++k)
       y.middleRows(3 * k, 3) = all.middleRows(3 * lips[k], 3);
-    const auto [e, n] = SpanSquaredError(t, y);
-    const auto [d, nd] =
+    const SpanError e = SpanSquaredError(t, y);
+    const SpanError d =
         SpanSquaredError(t, SynthesizeOverKeyShapes(back.deng2006, t.phones, keys, times));
-    sq_learned += e, sq_deng += d, frames += n;
-    EXPECT_EQ(n, nd);
+    sq_learned += e.position_sq, sq_deng += d.position_sq, frames += e.frames;
+    EXPECT_EQ(e.frames, d.frames);
   }
   // Measured: the fusion chosen, 0.749 mm against 1.297.
   EXPECT_LT(std::sqrt(sq_learned / frames), 0.85 * std::sqrt(sq_deng / frames));
@@ -196,7 +197,7 @@ TEST(LearnStage, LearnsFromTheLipMarkersAnImportedRecordingHas) {
   o.out = dir.path() / "coart";
   const LearnCoartSummary s = RunLearnCoart(o, Progress::Silent());
   EXPECT_EQ(s.file.deng2006.lip_markers, (std::vector<std::string>{"UL", "LL", "LCL", "JAW"}));
-  EXPECT_EQ(s.file.selection_rmse_mm.count("deng2006"), 1u);
+  EXPECT_EQ(s.file.selection.count("deng2006"), 1u);
   if (s.file.kind != CoartKind::kDeng2006) {
     EXPECT_EQ(s.file.markers.size(), 7u);  // UL LL LCL JAW and the three tongue sensors
   }

@@ -14,6 +14,7 @@
 #include "core/subprocess.h"
 #include "core/take.h"
 #include "fixtures/import/importers.h"
+#include "learn/coart_select.h"
 #include "learn/coarticulation.h"
 #include "learn/em_pca.h"
 #include "learn/expression_space.h"
@@ -521,6 +522,33 @@ TEST(Fusion, MovesFromTheWindowToTheTrajectoryModelWithKappaAndRoundTrips) {
   nlohmann::json bad = f.ToJson();
   bad["kappa"] = -1;
   EXPECT_THROW(FusionModel::FromJson(bad, "bad.json"), Error);
+}
+
+TEST(Selection, ScoresVelocityOverTenMillisecondsWhateverTheRate) {
+  // One sensor at 500 Hz (MOCHA's rate) moving slowly, its recording with +-0.1 mm of
+  // alternating sensor noise; synthesised: the motion without the noise, plus a drift of 10 mm/s.
+  LipTake truth;
+  truth.rate_hz = 500;
+  const int n = 500;
+  truth.frames = Eigen::MatrixXd::Zero(3, n);
+  truth.valid.assign(n, true);
+  truth.phones = {{0.0, 0.5, "AA"}, {0.5, 1.0, "M"}};  // scored from 0.25 s to 0.75 s
+  Eigen::MatrixXd y = truth.frames;
+  for (int f = 0; f < n; ++f) {
+    const double t = f / 500.0, motion = 5 * std::sin(2 * M_PI * t);
+    truth.frames(1, f) = motion + (f % 2 ? 0.1 : -0.1);
+    y(1, f) = motion + 10 * t;
+  }
+  const SpanError e = SpanSquaredError(truth, y);
+  EXPECT_EQ(e.frames, 251);
+  // Over 5 frames (10 ms) the noise's difference is 0.2 mm, 20 mm/s, beside the drift's 10 mm/s
+  // (frame to frame it would be 100 mm/s and hide the drift).
+  EXPECT_EQ(e.velocity_pairs, 246);
+  EXPECT_NEAR(std::sqrt(e.velocity_sq / e.velocity_pairs), std::sqrt(20.0 * 20 + 10 * 10), 1e-6);
+  // Positions: noise 0.1 mm and the drift 10 mm/s x t, RMS over the span.
+  double sq = 0;
+  for (int f = 125; f <= 375; ++f) sq += std::pow(10 * f / 500.0 + (f % 2 ? -0.1 : 0.1), 2);
+  EXPECT_NEAR(e.position_sq, sq, 1e-9);
 }
 
 TEST(Rbf, LearnsASmoothMappingAndReadsThePairsFolder) {
