@@ -132,8 +132,13 @@ CoartSelection SelectCoartModel(const std::vector<LipTake>& takes, const CoartOp
     s.position_sq += e.position_sq, s.frames += e.frames;
     s.velocity_sq += e.velocity_sq, s.velocity_pairs += e.velocity_pairs;
   };
-  for (const auto& [tr, te] : folds) {
-    const KeyShapes keys = PhoneMiddleKeyShapes(tr);
+  // Pass 1: deng2006, every shrinkage, every ridge; the models kept per fold for the passes after.
+  std::vector<std::map<double, TrajectoryModel>> trajectories(folds.size());
+  std::vector<std::map<double, WindowModel>> windows(folds.size());
+  std::vector<KeyShapes> fold_keys(folds.size());
+  for (size_t k = 0; k < folds.size(); ++k) {
+    const auto& [tr, te] = folds[k];
+    const KeyShapes& keys = fold_keys[k] = PhoneMiddleKeyShapes(tr);
     CoarticulationModel coart = LearnCoarticulation(tr, options);
     coart.min_instances_diphone = min_diphone;
     coart.min_instances_triphone = min_triphone;
@@ -142,16 +147,17 @@ CoartSelection SelectCoartModel(const std::vector<LipTake>& takes, const CoartOp
     for (double shrinkage : shrinkages) {
       TrajectoryOptions o = r.trajectory;
       o.shrinkage = shrinkage;
-      const TrajectoryModel m = LearnTrajectoryModel(tr, o);
+      const TrajectoryModel& m = trajectories[k][shrinkage] = LearnTrajectoryModel(tr, o);
       for (const auto& t : te)
         add(trajectory_name(shrinkage), t, SynthesizeContext(m, t.phones, keys, FrameTimes(t)));
     }
-    for (const auto& w : LearnWindowModels(tr, r.window, ridges))
+    for (auto& w : LearnWindowModels(tr, r.window, ridges)) {
       for (const auto& t : te)
         add(window_name(w.options.ridge), t, SynthesizeContext(w, t.phones, keys, FrameTimes(t)));
+      windows[k][w.options.ridge] = std::move(w);
+    }
   }
-  // The score that chooses (kSelectionVelocityWeightS); 1e300 for a candidate never scored.
-  auto rmse = [&](const std::string& name) {
+  auto rmse = [&](const std::string& name) {  // the score that chooses; 1e300 if never scored
     const auto it = sq.find(name);
     if (it == sq.end() || it->second.frames == 0) return 1e300;
     const SpanError& e = it->second;
@@ -166,16 +172,31 @@ CoartSelection SelectCoartModel(const std::vector<LipTake>& takes, const CoartOp
   for (double ridge : ridges)
     if (rmse(window_name(ridge)) < best_window)
       best_window = rmse(window_name(ridge)), r.window.ridge = ridge;
-  // The fusion of the best two, over the same folds.
+  // Pass 2: the best shrinkage with minimum-generation-error targets.
+  const std::string mge_name = "trajectory(shrinkage " + FormatFixed(r.trajectory.shrinkage, 2) +
+                               ", mge " + FormatFixed(kTrajectoryMgeRidge, 1) + ")";
+  std::vector<TrajectoryModel> mge(folds.size());
+  {
+    TrajectoryOptions o = r.trajectory;
+    o.mge_ridge = kTrajectoryMgeRidge;
+    for (size_t k = 0; k < folds.size(); ++k) {
+      mge[k] = LearnTrajectoryModel(folds[k].first, o);
+      for (const auto& t : folds[k].second)
+        add(mge_name, t, SynthesizeContext(mge[k], t.phones, fold_keys[k], FrameTimes(t)));
+    }
+    if (rmse(mge_name) < best_trajectory) best_trajectory = rmse(mge_name), r.trajectory = o;
+  }
+  // Pass 3: the fusion of the best two, over the same folds and models.
   auto fusion_name = [](double k) { return "fusion(kappa " + FormatFixed(k, 2) + ")"; };
-  for (const auto& [tr, te] : folds) {
-    const KeyShapes keys = PhoneMiddleKeyShapes(tr);
-    const TrajectoryModel tm = LearnTrajectoryModel(tr, r.trajectory);
-    const WindowModel wm = LearnWindowModel(tr, r.window);
+  for (size_t k = 0; k < folds.size(); ++k) {
+    const auto& [tr, te] = folds[k];
+    const TrajectoryModel& tm =
+        r.trajectory.mge_ridge > 0 ? mge[k] : trajectories[k].at(r.trajectory.shrinkage);
+    const WindowModel& wm = windows[k].at(r.window.ridge);
     for (double kappa : kFusionKappas) {
       const FusionModel m = FuseModels(tr, tm, wm, kappa);
       for (const auto& t : te)
-        add(fusion_name(kappa), t, SynthesizeContext(m, t.phones, keys, FrameTimes(t)));
+        add(fusion_name(kappa), t, SynthesizeContext(m, t.phones, fold_keys[k], FrameTimes(t)));
     }
   }
   double best_fusion = 1e300;

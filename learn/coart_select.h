@@ -59,6 +59,9 @@ struct CandidateScore {
 inline constexpr double kTrajectoryShrinkages[] = {0.25, 1.0, 4.0};
 inline constexpr double kWindowRidges[] = {10.0, 100.0, 1000.0};
 inline constexpr double kFusionKappas[] = {0.5, 1.0, 2.0};
+// The minimum-generation-error ridge tried with the best shrinkage (held-out RMSE flat over 0.1 to
+// 3 on XRMB, Haskins and the performer, measured).
+inline constexpr double kTrajectoryMgeRidge = 0.3;
 
 struct CoartSelection {
   CoartKind kind = CoartKind::kDeng2006;
@@ -75,8 +78,9 @@ struct CoartSelection {
 // is split into up to 5 contiguous stretches of its phones, each held out in turn. The trajectory
 // model's shrinkage is tuned (kTrajectoryShrinkages) only with 5 or more takes (the stretches of
 // one take share too few contexts to rank it), the window model's ridge (kWindowRidges) always;
-// then, in a second pass over the same folds, the fusion of the best trajectory and window
-// variants with each of kFusionKappas. Every choice is by the score (kSelectionVelocityWeightS).
+// then the best shrinkage with minimum-generation-error targets (kTrajectoryMgeRidge); then the
+// fusion of the best trajectory and window variants with each of kFusionKappas, over the same
+// folds and the models already learned. Every choice is by the score (kSelectionVelocityWeightS).
 // deng2006 is scored over the fold's phone-middle key shapes with `min_diphone` / `min_triphone`
 // instances per model.
 CoartSelection SelectCoartModel(const std::vector<LipTake>& takes, const CoartOptions& options,

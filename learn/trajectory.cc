@@ -67,28 +67,174 @@ size_t PhoneAt(const std::vector<TimedLabel>& phones, double t) {
   return static_cast<size_t>(it - phones.begin());
 }
 
-// Solves A x = b for a symmetric positive definite pentadiagonal A given by its diagonal a0 and
-// its sub-diagonals a1 (a1(i) = A(i, i-1)) and a2 (a2(i) = A(i, i-2)), by A = L D L^T with L unit
-// lower triangular of bandwidth 2: O(n). (Eigen has banded storage but no banded factorisation.)
-bool SolvePentadiagonal(const Eigen::VectorXd& a0, const Eigen::VectorXd& a1,
-                        const Eigen::VectorXd& a2, const Eigen::VectorXd& b, Eigen::VectorXd* x) {
-  const Eigen::Index n = a0.size();
-  Eigen::VectorXd dd(n), l1 = Eigen::VectorXd::Zero(n), l2 = Eigen::VectorXd::Zero(n);
-  for (Eigen::Index i = 0; i < n; ++i) {
-    if (i >= 2) l2(i) = a2(i) / dd(i - 2);
-    if (i >= 1) l1(i) = (a1(i) - (i >= 2 ? l2(i) * dd(i - 2) * l1(i - 1) : 0.0)) / dd(i - 1);
-    dd(i) = a0(i) - (i >= 1 ? l1(i) * l1(i) * dd(i - 1) : 0.0) -
-            (i >= 2 ? l2(i) * l2(i) * dd(i - 2) : 0.0);
-    if (!(dd(i) > 0)) return false;
+// A = L D L^T of a symmetric positive definite pentadiagonal A given by its diagonal a0 and its
+// sub-diagonals a1 (a1(i) = A(i, i-1)) and a2 (a2(i) = A(i, i-2)), L unit lower triangular of
+// bandwidth 2: O(n) to factor and to solve. (Eigen has banded storage but no banded factorisation.)
+struct Pentadiagonal {
+  Eigen::VectorXd dd, l1, l2;
+
+  bool Factor(const Eigen::VectorXd& a0, const Eigen::VectorXd& a1, const Eigen::VectorXd& a2) {
+    const Eigen::Index n = a0.size();
+    dd.resize(n), l1 = Eigen::VectorXd::Zero(n), l2 = Eigen::VectorXd::Zero(n);
+    for (Eigen::Index i = 0; i < n; ++i) {
+      if (i >= 2) l2(i) = a2(i) / dd(i - 2);
+      if (i >= 1) l1(i) = (a1(i) - (i >= 2 ? l2(i) * dd(i - 2) * l1(i - 1) : 0.0)) / dd(i - 1);
+      dd(i) = a0(i) - (i >= 1 ? l1(i) * l1(i) * dd(i - 1) : 0.0) -
+              (i >= 2 ? l2(i) * l2(i) * dd(i - 2) : 0.0);
+      if (!(dd(i) > 0)) return false;
+    }
+    return true;
   }
-  Eigen::VectorXd& y = *x;
-  y.resize(n);
-  for (Eigen::Index i = 0; i < n; ++i)
-    y(i) = b(i) - (i >= 1 ? l1(i) * y(i - 1) : 0.0) - (i >= 2 ? l2(i) * y(i - 2) : 0.0);
-  y.array() /= dd.array();
-  for (Eigen::Index i = n - 1; i >= 0; --i)
-    y(i) -= (i + 1 < n ? l1(i + 1) * y(i + 1) : 0.0) + (i + 2 < n ? l2(i + 2) * y(i + 2) : 0.0);
-  return true;
+  // x = A^-1 b.
+  void Solve(const Eigen::VectorXd& b, Eigen::VectorXd* x) const {
+    const Eigen::Index n = dd.size();
+    Eigen::VectorXd& y = *x;
+    y.resize(n);
+    for (Eigen::Index i = 0; i < n; ++i)
+      y(i) = b(i) - (i >= 1 ? l1(i) * y(i - 1) : 0.0) - (i >= 2 ? l2(i) * y(i - 2) : 0.0);
+    y.array() /= dd.array();
+    for (Eigen::Index i = n - 1; i >= 0; --i)
+      y(i) -= (i + 1 < n ? l1(i + 1) * y(i + 1) : 0.0) + (i + 2 < n ? l2(i + 2) * y(i + 2) : 0.0);
+  }
+};
+
+// A frame's Gaussian: mean and variance of [static; first; second derivative], PCA coordinates.
+using Gaussian = std::pair<Eigen::VectorXd, Eigen::VectorXd>;
+
+// The generation's normal equations (W^T P W) c = W^T P mu of coordinate j over frames with
+// Gaussians g, time step h: the bands of W^T P W and the right-hand side. W's rows are the
+// identity, the central difference (c_{t+1} - c_{t-1}) / 2h and (c_{t+1} - 2 c_t + c_{t-1}) / h^2.
+void GenerationSystem(const std::vector<const Gaussian*>& g, Eigen::Index j, Eigen::Index d,
+                      double h, Eigen::VectorXd* a0, Eigen::VectorXd* a1, Eigen::VectorXd* a2,
+                      Eigen::VectorXd* b) {
+  const auto n = static_cast<Eigen::Index>(g.size());
+  a0->setZero(n), a1->setZero(n), a2->setZero(n), b->setZero(n);
+  const double w1[3] = {-1 / (2 * h), 0, 1 / (2 * h)};
+  const double w2[3] = {1 / (h * h), -2 / (h * h), 1 / (h * h)};
+  // One derivative row with coefficients w over the frames f-1, f, f+1: w w^T into the bands.
+  auto add_row = [&](Eigen::Index f, const double w[3], double mean_r, double precision) {
+    for (int u = 0; u < 3; ++u) {
+      (*b)(f - 1 + u) += precision * w[u] * mean_r;
+      (*a0)(f - 1 + u) += precision * w[u] * w[u];
+    }
+    (*a1)(f) += precision * w[1] * w[0], (*a1)(f + 1) += precision * w[2] * w[1];  // (i, i-1)
+    (*a2)(f + 1) += precision * w[2] * w[0];                                       // (i, i-2)
+  };
+  for (Eigen::Index f = 0; f < n; ++f) {
+    const auto& [mu, var] = *g[static_cast<size_t>(f)];
+    (*a0)(f) += 1 / var(j);
+    (*b)(f) += mu(j) / var(j);
+    if (f == 0 || f + 1 == n) continue;
+    add_row(f, w1, mu(d + j), 1 / var(d + j));
+    add_row(f, w2, mu(2 * d + j), 1 / var(2 * d + j));
+  }
+}
+
+// The Gaussian of every frame at `times` for `phones`, one per phone and state (kept in `cache`);
+// with `which`, each frame's (phone, state).
+std::vector<const Gaussian*> FrameGaussians(const TrajectoryModel& m,
+                                            const std::vector<TimedLabel>& phones,
+                                            const std::vector<double>& times,
+                                            std::map<std::pair<size_t, int>, Gaussian>* cache,
+                                            std::vector<std::pair<size_t, int>>* which) {
+  std::vector<std::string> labels;
+  for (const auto& p : phones) labels.push_back(TrajectoryPhone(p.label));
+  std::vector<const Gaussian*> g(times.size());
+  if (which) which->resize(times.size());
+  for (size_t f = 0; f < times.size(); ++f) {
+    const double t = times[f];
+    const size_t i = PhoneAt(phones, t);
+    const int s = StateOf(std::clamp(t, phones[i].start_s, phones[i].end_s), phones[i].start_s,
+                          phones[i].end_s, m.options.states);
+    auto [it, fresh] = cache->try_emplace({i, s});
+    if (fresh) m.StateGaussian(labels, i, s, &it->second.first, &it->second.second);
+    g[f] = &it->second;
+    if (which) (*which)[f] = {i, s};
+  }
+  return g;
+}
+
+// Minimum generation error training (Wu and Wang, ICASSP 2006), for the static means only: per
+// phone and state a correction of the static mean (PCA coordinates) such that the trajectories
+// generated for the training takes' own phones and times come closest to their recordings, with
+// ridge `options.mge_ridge`. The generated trajectory is linear in the static means, c = c0 +
+// K^-1 P0 S delta (K the generation matrix, P0 the static precisions, S which frame is which
+// phone and state), so the corrections are one ridge regression per coordinate. Maximum
+// likelihood takes the frames' mean for a target; the smoothing of generation then undershoots it
+// wherever phones are short, and the corrected targets lie beyond what fast speech reached.
+void FitStaticCorrections(const std::vector<LipTake>& takes, TrajectoryModel* m) {
+  const Eigen::Index d = m->dimensions;
+  const int states = m->options.states;
+  std::map<std::string, int> label_index;
+  for (const auto& t : takes)
+    for (const auto& p : t.phones)
+      label_index.try_emplace(TrajectoryPhone(p.label), static_cast<int>(label_index.size()));
+  const Eigen::Index params = static_cast<Eigen::Index>(label_index.size()) * states;
+  if (params == 0) return;
+  std::vector<Eigen::MatrixXd> normal(static_cast<size_t>(d),
+                                      Eigen::MatrixXd::Zero(params, params));
+  std::vector<Eigen::VectorXd> rhs(static_cast<size_t>(d), Eigen::VectorXd::Zero(params));
+  for (const auto& t : takes) {
+    if (t.phones.empty() || t.frames.cols() < 3) continue;
+    const std::vector<double> times = FrameTimes(t);
+    const auto n = static_cast<Eigen::Index>(times.size());
+    std::map<std::pair<size_t, int>, Gaussian> cache;
+    std::vector<std::pair<size_t, int>> which;
+    const auto g = FrameGaussians(*m, t.phones, times, &cache, &which);
+    // Each frame's parameter, and the parameters this take uses (its columns).
+    std::vector<Eigen::Index> param(static_cast<size_t>(n));
+    std::map<Eigen::Index, Eigen::Index> column;
+    for (Eigen::Index f = 0; f < n; ++f) {
+      const auto [i, s] = which[static_cast<size_t>(f)];
+      param[static_cast<size_t>(f)] =
+          label_index.at(TrajectoryPhone(t.phones[i].label)) * states + s;
+      column.try_emplace(param[static_cast<size_t>(f)], static_cast<Eigen::Index>(column.size()));
+    }
+    std::vector<Eigen::Index> valid;
+    for (Eigen::Index f = 0; f < n; ++f)
+      if (t.valid[static_cast<size_t>(f)]) valid.push_back(f);
+    if (valid.empty()) continue;
+    const Eigen::MatrixXd z = m->basis.transpose() * (t.frames.colwise() - m->mean);
+    const double h = 1 / t.rate_hz;
+    Eigen::VectorXd a0, a1, a2, b, base, e, col;
+    Pentadiagonal ldl;
+    const auto cols = static_cast<Eigen::Index>(column.size());
+    Eigen::MatrixXd gv(static_cast<Eigen::Index>(valid.size()), cols);
+    Eigen::VectorXd residual(static_cast<Eigen::Index>(valid.size()));
+    for (Eigen::Index j = 0; j < d; ++j) {
+      GenerationSystem(g, j, d, h, &a0, &a1, &a2, &b);
+      if (!ldl.Factor(a0, a1, a2)) continue;
+      ldl.Solve(b, &base);
+      for (const auto& [p, c] : column) {
+        e.setZero(n);
+        for (Eigen::Index f = 0; f < n; ++f)
+          if (param[static_cast<size_t>(f)] == p) e(f) = 1 / g[static_cast<size_t>(f)]->second(j);
+        ldl.Solve(e, &col);
+        for (size_t v = 0; v < valid.size(); ++v)
+          gv(static_cast<Eigen::Index>(v), c) = col(valid[v]);
+      }
+      for (size_t v = 0; v < valid.size(); ++v)
+        residual(static_cast<Eigen::Index>(v)) = z(j, valid[v]) - base(valid[v]);
+      Eigen::MatrixXd gtg = Eigen::MatrixXd::Zero(cols, cols);
+      gtg.selfadjointView<Eigen::Lower>().rankUpdate(gv.transpose());
+      gtg = gtg.selfadjointView<Eigen::Lower>();
+      const Eigen::VectorXd gtr = gv.transpose() * residual;
+      for (const auto& [p, c] : column) {
+        rhs[static_cast<size_t>(j)](p) += gtr(c);
+        for (const auto& [q, k] : column) normal[static_cast<size_t>(j)](p, q) += gtg(c, k);
+      }
+    }
+  }
+  for (const auto& [label, index] : label_index)
+    m->static_correction[label].assign(static_cast<size_t>(states), Eigen::VectorXd::Zero(d));
+  for (Eigen::Index j = 0; j < d; ++j) {
+    Eigen::MatrixXd a = normal[static_cast<size_t>(j)];
+    a.diagonal().array() += m->options.mge_ridge;
+    const Eigen::VectorXd delta = a.ldlt().solve(rhs[static_cast<size_t>(j)]);
+    for (const auto& [label, index] : label_index)
+      for (int s = 0; s < states; ++s)
+        m->static_correction[label][static_cast<size_t>(s)](j) = delta(index * states + s);
+  }
 }
 
 }  // namespace
@@ -106,6 +252,9 @@ void TrajectoryOptions::Check() const {
   if (!(variance_floor > 0 && variance_floor <= 1))
     ThrowFieldError("trajectory options", "variance_floor", "in (0, 1]",
                     std::to_string(variance_floor));
+  if (!(mge_ridge >= 0 && mge_ridge <= 1e12))
+    ThrowFieldError("trajectory options", "mge_ridge", "0 (off) .. 1e12",
+                    std::to_string(mge_ridge));
 }
 
 TrajectoryModel LearnTrajectoryModel(const std::vector<LipTake>& takes,
@@ -179,6 +328,8 @@ TrajectoryModel LearnTrajectoryModel(const std::vector<LipTake>& takes,
   }
   if (!m.contexts.count(kAll) || m.contexts[kAll][0].n == 0)
     throw Error("trajectory model: no phone of the takes has three valid frames in a row");
+  // 3. The static targets by minimum generation error.
+  if (options.mge_ridge > 0) FitStaticCorrections(takes, &m);
   return m;
 }
 
@@ -211,8 +362,10 @@ void TrajectoryModel::StateGaussian(const std::vector<std::string>& phones, size
     m2 = (k.sum_sq + tau * m2) / (k.n + tau);
     mu = mu_k;
   }
-  *mean_out = mu;
   *variance_out = (m2 - mu.cwiseAbs2()).cwiseMax(floor);
+  if (const auto c = static_correction.find(phones[index]); c != static_correction.end())
+    mu.head(dimensions) += c->second[st];
+  *mean_out = mu;
 }
 
 Eigen::MatrixXd TrajectoryModel::Synthesize(const std::vector<TimedLabel>& phones,
@@ -231,24 +384,10 @@ Eigen::MatrixXd TrajectoryModel::Synthesize(const std::vector<TimedLabel>& phone
     out.colwise() = mean;
     return out;
   }
-  std::vector<std::string> labels;
-  for (const auto& p : phones) labels.push_back(TrajectoryPhone(p.label));
-  // The Gaussian of every output frame (cached per phone and state).
-  std::map<std::pair<size_t, int>, std::pair<Eigen::VectorXd, Eigen::VectorXd>> cache;
-  std::vector<const std::pair<Eigen::VectorXd, Eigen::VectorXd>*> g(static_cast<size_t>(n));
-  for (Eigen::Index f = 0; f < n; ++f) {
-    const double t = times[static_cast<size_t>(f)];
-    const size_t i = PhoneAt(phones, t);
-    const int s = StateOf(std::clamp(t, phones[i].start_s, phones[i].end_s), phones[i].start_s,
-                          phones[i].end_s, options.states);
-    auto [it, fresh] = cache.try_emplace({i, s});
-    if (fresh) StateGaussian(labels, i, s, &it->second.first, &it->second.second);
-    g[static_cast<size_t>(f)] = &it->second;
-  }
+  std::map<std::pair<size_t, int>, Gaussian> cache;
+  const auto g = FrameGaussians(*this, phones, times, &cache, nullptr);
   // The time step of the output (uniform frames are what the derivative statistics assume).
   const double h = n > 1 ? (times.back() - times.front()) / static_cast<double>(n - 1) : 1.0;
-  // For each coordinate: (W^T P W) c = W^T P mu, P the precisions; W's rows are the identity, the
-  // central difference (c_{t+1} - c_{t-1}) / 2h and (c_{t+1} - 2 c_t + c_{t-1}) / h^2.
   Eigen::MatrixXd z(d, n);
   Eigen::MatrixXd zp;  // the prior in PCA coordinates
   if (prior != nullptr) {
@@ -259,37 +398,18 @@ Eigen::MatrixXd TrajectoryModel::Synthesize(const std::vector<TimedLabel>& phone
                   std::to_string(n) + " frames");
     zp = basis.transpose() * (prior->colwise() - mean);
   }
-  // The system is symmetric pentadiagonal: its diagonal and first two off-diagonals.
-  Eigen::VectorXd a0(n), a1(n), a2(n), b(n), x(n);
-  const double w1[3] = {-1 / (2 * h), 0, 1 / (2 * h)};
-  const double w2[3] = {1 / (h * h), -2 / (h * h), 1 / (h * h)};
+  Eigen::VectorXd a0, a1, a2, b, x;
+  Pentadiagonal ldl;
   for (Eigen::Index j = 0; j < d; ++j) {
-    a0.setZero(), a1.setZero(), a2.setZero(), b.setZero();
-    // One derivative row with coefficients w over the frames f-1, f, f+1: w w^T into the bands.
-    auto add_row = [&](Eigen::Index f, const double w[3], double mean_r, double precision) {
-      for (int u = 0; u < 3; ++u) {
-        b(f - 1 + u) += precision * w[u] * mean_r;
-        a0(f - 1 + u) += precision * w[u] * w[u];
-      }
-      a1(f) += precision * w[1] * w[0], a1(f + 1) += precision * w[2] * w[1];  // (i, i-1)
-      a2(f + 1) += precision * w[2] * w[0];                                    // (i, i-2)
-    };
-    for (Eigen::Index f = 0; f < n; ++f) {
-      const auto& [mu, var] = *g[static_cast<size_t>(f)];
-      const double p0 = 1 / var(j);
-      a0(f) += p0;
-      b(f) += p0 * mu(j);
-      if (prior != nullptr && std::isfinite(zp(j, f))) {
-        const double pp = 1 / (*prior_variance)(j);
-        a0(f) += pp;
-        b(f) += pp * zp(j, f);
-      }
-      if (f == 0 || f + 1 == n) continue;
-      add_row(f, w1, mu(d + j), 1 / var(d + j));
-      add_row(f, w2, mu(2 * d + j), 1 / var(2 * d + j));
+    GenerationSystem(g, j, d, h, &a0, &a1, &a2, &b);
+    if (prior != nullptr) {
+      const double pp = 1 / (*prior_variance)(j);
+      for (Eigen::Index f = 0; f < n; ++f)
+        if (std::isfinite(zp(j, f))) a0(f) += pp, b(f) += pp * zp(j, f);
     }
-    if (!SolvePentadiagonal(a0, a1, a2, b, &x))
+    if (!ldl.Factor(a0, a1, a2))
       throw Error("trajectory model: the generation system is not positive definite");
+    ldl.Solve(b, &x);
     z.row(j) = x.transpose();
   }
   out = (basis * z).colwise() + mean;
@@ -304,12 +424,20 @@ nlohmann::json TrajectoryModel::ToJson() const {
       a.push_back({{"n", s.n}, {"sum", VectorToJson(s.sum)}, {"sum_sq", VectorToJson(s.sum_sq)}});
     ctx[key] = a;
   }
+  nlohmann::json corrections = nlohmann::json::object();
+  for (const auto& [label, per_state] : static_correction) {
+    nlohmann::json a = nlohmann::json::array();
+    for (const auto& c : per_state) a.push_back(nlohmann::json(VectorToJson(c)));
+    corrections[label] = a;
+  }
   nlohmann::json basis_j = nlohmann::json::array();
   for (Eigen::Index c = 0; c < basis.cols(); ++c)
     basis_j.push_back(nlohmann::json(VectorToJson(basis.col(c))));
   return {{"states", options.states},
           {"shrinkage", options.shrinkage},
           {"variance_floor", options.variance_floor},
+          {"mge_ridge", options.mge_ridge},
+          {"static_correction", corrections},
           {"dimensions", dimensions},
           {"mean_mm", VectorToJson(mean)},
           {"basis", basis_j},
@@ -325,6 +453,7 @@ TrajectoryModel TrajectoryModel::FromJson(const nlohmann::json& j, const std::st
     m.options.states = static_cast<int>(f.Integer("states"));
     m.options.shrinkage = f.Number("shrinkage");
     m.options.variance_floor = f.Number("variance_floor");
+    m.options.mge_ridge = f.Number("mge_ridge", 0.0);  // files before it: off
     WithContext(source, [&] { m.options.Check(); });
     m.dimensions = static_cast<int>(f.Integer("dimensions"));
     if (m.dimensions < 1 || m.dimensions > 3000)
@@ -357,6 +486,16 @@ TrajectoryModel TrajectoryModel::FromJson(const nlohmann::json& j, const std::st
     }
     if (!m.contexts.count(kAll) || m.contexts.at(kAll)[0].n <= 0)
       ThrowFieldError(source, "contexts.*", "the statistics of every phone", "none");
+    if (f.Has("static_correction")) {
+      for (const auto& [label, a] : f.Object("static_correction").json().items()) {
+        const std::string field = "static_correction." + label;
+        if (!a.is_array() || static_cast<int>(a.size()) != m.options.states)
+          ThrowFieldError(source, field, std::to_string(m.options.states) + " states",
+                          a.dump().substr(0, 40));
+        auto& entry = m.static_correction[label];
+        for (const auto& c : a) entry.push_back(VectorFromJson(c, source, field, d));
+      }
+    }
     return m;
   });
 }

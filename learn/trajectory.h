@@ -34,6 +34,9 @@ struct TrajectoryOptions {
   int states = 3;                // parts of a phone, each with its own statistics
   double shrinkage = 2.0;        // pseudo-instances of the coarser level in every estimate
   double variance_floor = 0.01;  // times the global variance of the coordinate
+  // Minimum generation error: the static targets corrected so that generation reproduces the
+  // training takes, with this ridge on the corrections (frames' squared PCA error units; 0: off).
+  double mge_ridge = 0.0;
   // Throws facemo::Error naming the option and its allowed range.
   void Check() const;
 };
@@ -54,6 +57,9 @@ class TrajectoryModel {
   // Statistics by context key, one entry per state. Keys: "L-C+R" (triphone), "l-C+r" (viseme
   // classes of the neighbours, lower case), "C" (phone), "=c" (its viseme class), "*" (all).
   std::map<std::string, std::vector<StateStatistics>> contexts;
+  // Per phone and state, the minimum-generation-error correction added to the static mean (PCA
+  // coordinates, dims); empty when mge_ridge is 0.
+  std::map<std::string, std::vector<Eigen::VectorXd>> static_correction;
   int takes = 0, frames = 0;
 
   // Trajectories (dims x times.size(), mm) for phones with times (natural durations: the phone

@@ -442,6 +442,79 @@ TEST(Trajectory, HoldsCriticalCoordinatesLetsTheOthersFloatAndRoundTrips) {
   }
 }
 
+// Takes of a lip that moves towards each phone's target with the inertia of a critically damped
+// second-order system (time constant 30 ms): phones of `min_s` to `max_s`, labels at random from
+// four with targets 0, 4, 8, 12 mm, so that short phones undershoot their targets.
+std::vector<LipTake> InertialTakes(int takes, double min_s, double max_s, uint64_t seed) {
+  const std::map<std::string, double> target = {{"M", 0}, {"IY", 4}, {"EH", 8}, {"AA", 12}};
+  const std::vector<std::string> labels = {"M", "IY", "EH", "AA"};
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> duration(min_s, max_s);
+  std::uniform_int_distribution<int> pick(0, 3);
+  std::vector<LipTake> out;
+  for (int k = 0; k < takes; ++k) {
+    LipTake t;
+    t.rate_hz = 100;
+    double time = 0;
+    for (int i = 0; i < 30; ++i) {
+      const double d = duration(rng);
+      t.phones.push_back({time, time + d, labels[static_cast<size_t>(pick(rng))]});
+      time += d;
+    }
+    const int frames = static_cast<int>(time * 100);
+    t.frames = Eigen::MatrixXd::Zero(3, frames);
+    t.valid.assign(static_cast<size_t>(frames), true);
+    // x'' = (u - x) / tau^2 - 2 x' / tau, integrated at 1 kHz from rest at the first target.
+    const double tau = 0.03, dt = 0.001;
+    double x = target.at(t.phones[0].label), v = 0;
+    size_t phone = 0;
+    for (int step = 0; step < frames * 10; ++step) {
+      const double now = step * dt;
+      while (phone + 1 < t.phones.size() && t.phones[phone].end_s <= now) ++phone;
+      const double u = target.at(t.phones[phone].label);
+      v += dt * ((u - x) / (tau * tau) - 2 * v / tau);
+      x += dt * v;
+      if (step % 10 == 0) {
+        const int f = step / 10;
+        t.frames(0, f) = 0.2 * std::sin(0.37 * f);  // a little motion the phones do not explain
+        t.frames(1, f) = x;
+        t.frames(2, f) = -0.4 * x + 0.2 * std::cos(0.23 * f);
+      }
+    }
+    out.push_back(std::move(t));
+  }
+  return out;
+}
+
+TEST(Trajectory, MinimumGenerationErrorTargetsCarryFastSpeechToSlowSpeech) {
+  // Learned from fast speech (phones of 60 to 90 ms, which the inertia keeps from their targets),
+  // scored on slow speech (200 to 260 ms, which reaches them).
+  const auto fast = InertialTakes(6, 0.06, 0.09, 31), slow = InertialTakes(2, 0.2, 0.26, 32);
+  TrajectoryOptions o;
+  const TrajectoryModel ml = LearnTrajectoryModel(fast, o);
+  o.mge_ridge = 0.3;
+  const TrajectoryModel mge = LearnTrajectoryModel(fast, o);
+  auto rmse = [&](const TrajectoryModel& m, const std::vector<LipTake>& takes) {
+    double sq = 0, n = 0;
+    for (const auto& t : takes) {
+      const Eigen::MatrixXd y = m.Synthesize(t.phones, FrameTimes(t));
+      sq += (y - t.frames).squaredNorm(), n += static_cast<double>(t.frames.cols());
+    }
+    return std::sqrt(sq / n);
+  };
+  const double ml_slow = rmse(ml, slow), mge_slow = rmse(mge, slow);
+  // The targets the frames' means give are those fast speech reached; the corrected ones lie
+  // beyond them, where slow speech arrives. Measured: 2.40 mm against 2.73 on the slow takes (the
+  // rest is the transitions, learned at the fast rate), 0.53 against 0.69 on the training takes.
+  EXPECT_LT(mge_slow, 0.93 * ml_slow);
+  EXPECT_LT(rmse(mge, fast), 0.85 * rmse(ml, fast));
+  // The corrections are kept in the file.
+  const TrajectoryModel back = TrajectoryModel::FromJson(mge.ToJson(), "t.json");
+  EXPECT_TRUE(back.Synthesize(slow[0].phones, FrameTimes(slow[0]))
+                  .isApprox(mge.Synthesize(slow[0].phones, FrameTimes(slow[0])), 1e-12));
+  EXPECT_EQ(back.static_correction.size(), 4u);
+}
+
 TEST(Window, RecoversTheWindowThatMadeItsDataAndBeatsTheLinearJoin) {
   // 1. Ground truth of its own family: trajectories made by a window model with random weights
   // are linear in the features, so a lightly penalised fit predicts held-out takes exactly.
