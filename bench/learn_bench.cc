@@ -13,6 +13,7 @@
 #include "bench/bench_util.h"
 #include "core/take.h"
 #include "core/visemes.h"
+#include "learn/coart_select.h"
 #include "learn/coarticulation.h"
 #include "learn/expression_space.h"
 #include "learn/fusion.h"
@@ -47,6 +48,12 @@ int main(int argc, char** argv) {
   TrajectoryModel trajectory;
   const double trajectory_s =
       Seconds([&] { trajectory = LearnTrajectoryModel(lips, TrajectoryOptions{}); });
+  // The same with minimum-generation-error targets (the variant the selection may choose).
+  TrajectoryOptions mge_options;
+  mge_options.mge_ridge = kTrajectoryMgeRidge;
+  TrajectoryModel trajectory_mge;
+  const double trajectory_mge_s =
+      Seconds([&] { trajectory_mge = LearnTrajectoryModel(lips, mge_options); });
   WindowModel window;
   const double window_s = Seconds([&] { window = LearnWindowModel(lips, WindowOptions{}); });
   // Synthesis of every neutral take from its phones at its frame times, by both models (the
@@ -86,6 +93,12 @@ int main(int argc, char** argv) {
   const double fusion_synth_s = Seconds([&] {
     for (const auto& t : whole) checksum += fusion.Synthesize(t.phones, times_of(t)).sum();
   });
+  FusionModel fusion_mge;
+  const double fusion_mge_s =
+      Seconds([&] { fusion_mge = LearnFusionModel(whole, mge_options, WindowOptions{}, 0.5); });
+  const double fusion_mge_synth_s = Seconds([&] {
+    for (const auto& t : whole) checksum += fusion_mge.Synthesize(t.phones, times_of(t)).sum();
+  });
   ExpressionSpace expr;
   const double expr_s = Seconds([&] { expr = LearnExpressionSpace(faces); });
   std::vector<FaceTake> neutral_all;  // key visemes: neutral takes (eyelids excluded here)
@@ -124,6 +137,7 @@ int main(int argc, char** argv) {
       {"coart_s", coart_s},
       {"trajectory_learn_s", trajectory_s},
       {"trajectory_contexts", trajectory.contexts.size()},
+      {"trajectory_mge_learn_s", trajectory_mge_s},
       {"synth_speech_s", speech_s},
       {"synth_frames", synth_frames},
       {"deng2006_synth_s", deng_synth_s},
@@ -138,6 +152,8 @@ int main(int argc, char** argv) {
       {"fusion_learn_s", fusion_s},
       {"fusion_synth_s", fusion_synth_s},
       {"fusion_realtime_x", speech_s / std::max(fusion_synth_s, 1e-9)},
+      {"fusion_mge_learn_s", fusion_mge_s},
+      {"fusion_mge_realtime_x", speech_s / std::max(fusion_mge_synth_s, 1e-9)},
       {"synth_checksum", checksum},
       {"expr_s", expr_s},
       {"visemes_s", vis_s},
