@@ -61,7 +61,7 @@ std::optional<std::string> NormaliseArpabet(std::string p) {
                                         "T",  "TH", "UH", "UW", "V",  "W",  "Y",  "Z",  "ZH"};
   while (!p.empty() && std::isdigit(static_cast<unsigned char>(p.back()))) p.pop_back();
   for (char& c : p) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
-  if (p == "SIL" || p == "SP" || p == "PAU" || p.empty()) return std::string("sil");
+  if (IsPauseLabel(p)) return std::string("sil");
   for (const char* a : arpabet) {
     if (p == a) return p;
   }
@@ -92,6 +92,16 @@ std::optional<PhoneSet> PhoneSetFromName(const std::string& name) {
     if (name == PhoneSetName(s)) return s;
   }
   return std::nullopt;
+}
+
+bool IsPauseLabel(const std::string& label) {
+  std::string l = label;
+  for (char& c : l) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  static const char* const kPauses[] = {"",      "sil", "sil0",   "sp",   "pau",   "#", "h#",
+                                        "<sil>", "spn", "breath", "brth", "noise", "_"};
+  for (const char* p : kPauses)
+    if (l == p) return true;
+  return false;
 }
 
 std::optional<std::string> ToArpabet(PhoneSet s, const std::string& phone) {

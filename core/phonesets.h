@@ -15,6 +15,10 @@ std::optional<PhoneSet> PhoneSetFromName(const std::string& name);
 // normalised (stress digits dropped, upper case; "sp", "pau", "SIL" -> "sil").
 std::optional<std::string> ToArpabet(PhoneSet s, const std::string& phone);
 
+// Whether a label is a pause as aligners and labellers spell it: "", "sil" (any case, "sil0"),
+// "sp", "pau", "#", "h#", "<sil>", "spn", "breath", "brth", "noise", "_".
+bool IsPauseLabel(const std::string& label);
+
 // Broad class of an ARPAbet phone: "vowel", "stop", "fricative", "affricate", "nasal",
 // "approximant", "pause" ("sil"), or "other".
 const char* ArpabetClass(const std::string& phone);

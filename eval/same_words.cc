@@ -54,9 +54,8 @@ double Warp(const std::vector<std::pair<double, double>>& a, double t) {
 std::vector<TimedLabel> SpokenPhones(const learn::LipTake& take) {
   std::vector<TimedLabel> out;
   for (const auto& p : take.phones) {
-    const auto arpabet = ToArpabet(PhoneSet::kArpabet, p.label);
-    const std::string label = arpabet ? *arpabet : p.label;
-    if (arpabet && std::string(ArpabetClass(label)) == "pause") continue;
+    if (IsPauseLabel(p.label)) continue;
+    const std::string label = ToArpabet(PhoneSet::kArpabet, p.label).value_or(p.label);
     if (!take.valid[static_cast<size_t>(learn::NearestFrame(take, learn::PhoneMiddle(p)))])
       continue;
     out.push_back({p.start_s, p.end_s, label});

@@ -7,6 +7,7 @@
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/json_io.h"
+#include "core/phonesets.h"
 
 namespace facemo::learn {
 
@@ -79,7 +80,7 @@ KeyVisemes ExtractKeyVisemes(const std::vector<FaceTake>& takes, const VisemeTab
   for (const auto& t : takes) {
     for (size_t i = 0; i < t.phones.size(); ++i) {
       const auto& p = t.phones[i];
-      const bool sil = p.label == "sil" || p.label == "sp" || p.label.empty();
+      const bool sil = IsPauseLabel(p.label);
       if (sil && (i == 0 || i + 1 == t.phones.size())) continue;
       durations[sil ? "sil" : p.label].push_back(p.end_s - p.start_s);
     }

@@ -119,9 +119,7 @@ std::vector<TimedLabel> ContextPhones(const std::vector<TimedLabel>& phones,
                                       const KeyShapes& keys) {
   std::vector<TimedLabel> out;
   for (const auto& p : phones) {
-    const auto arpabet = ToArpabet(PhoneSet::kArpabet, p.label);
-    const bool pause = arpabet && std::string(ArpabetClass(*arpabet)) == "pause";
-    if (!pause || keys.count(p.label)) out.push_back(p);
+    if (!IsPauseLabel(p.label) || keys.count(p.label)) out.push_back(p);
   }
   return out;
 }

@@ -6,19 +6,11 @@
 
 #include "core/error.h"
 #include "core/json_io.h"
+#include "core/phonesets.h"
 #include "core/textgrid.h"
 
 namespace facemo::preprocess {
 namespace {
-
-bool IsPauseLabel(const std::string& l) {
-  static const char* kPauses[] = {"",   "sil", "SIL",   "sp",  "SP",     "pau",   "PAU", "#",
-                                  "h#", "pau", "<sil>", "spn", "breath", "noise", "_",   "sil0"};
-  for (const char* p : kPauses) {
-    if (l == p) return true;
-  }
-  return false;
-}
 
 LabelFormat Detect(const std::filesystem::path& path) {
   const std::string ext = path.extension().string();

@@ -32,7 +32,7 @@ namespace fs = std::filesystem;
 std::vector<TimedLabel> NormalisePhones(std::vector<TimedLabel> labels, const PhoneSet& set,
                                         const std::string& source) {
   for (auto& l : labels) {
-    if (l.label.empty() || l.label == "sp" || l.label == "pau" || l.label == "#") {
+    if (IsPauseLabel(l.label)) {
       l.label = "sil";
       continue;
     }

@@ -22,6 +22,15 @@ TEST(PhoneSets, TablesMapToArpabet) {
   EXPECT_EQ(PhoneSetFromName("timit"), PhoneSet::kTimit);
 }
 
+TEST(PhoneSets, PausesAsAlignersAndLabellersSpellThem) {
+  for (const char* l : {"", "sil", "SIL", "sil0", "sp", "SP", "pau", "#", "h#", "<sil>", "spn",
+                        "breath", "noise", "_"})
+    EXPECT_TRUE(IsPauseLabel(l)) << l;
+  for (const char* l : {"S", "s", "AA1", "P", "silence_is_not", "b"})
+    EXPECT_FALSE(IsPauseLabel(l)) << l;
+  EXPECT_EQ(ToArpabet(PhoneSet::kArpabet, "SIL"), "sil");
+}
+
 // Every label of the real MOCHA and Haskins files maps.
 TEST(PhoneSetsReal, MochaAndHaskinsLabelsMap) {
   FACEMO_REQUIRE_SHARED(mocha, "ema/mocha-fsew0/fsew0_001.lab");
