@@ -13,7 +13,7 @@ target_include_directories(pocketsphinx_lib SYSTEM INTERFACE
 target_link_libraries(pocketsphinx_lib INTERFACE ${POCKETSPHINX_LIBRARY} ${SPHINXBASE_LIBRARY})
 
 facemo_add_library(preprocess
-  SOURCES align.cc align_eval.cc boundary_corrections.cc clean.cc decode.cc lexicon.cc normalize.cc pairs.cc sync.cc
+  SOURCES align.cc align_eval.cc align_stage.cc boundary_corrections.cc clean.cc decode.cc lexicon.cc normalize.cc pairs.cc sync.cc
   DEPS facemo::core pocketsphinx_lib opencv_core opencv_imgcodecs opencv_videoio TinyGLTF::TinyGLTF PkgConfig::AVFORMAT PkgConfig::SWRESAMPLE PkgConfig::AVUTIL)
 facemo_add_executable(sync SOURCES tools/sync_main.cc DEPS facemo::preprocess)
 facemo_add_executable(normalize SOURCES tools/normalize_main.cc DEPS facemo::preprocess)

@@ -2,6 +2,7 @@
 // constructed cases, and the aligner itself against known phone times: held-out performer
 // sentences (Festival's own segment times) and real speech with published labels.
 #include "preprocess/align.h"
+#include "preprocess/align_stage.h"
 
 #include <gtest/gtest.h>
 
@@ -291,6 +292,42 @@ TEST(AlignTool, AlignsATakeIntoADerivedTakeAndEvaluates) {
                                  {(take / "take.wav").string(), "-o", (dir.path() / "x").string()});
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("--text"), std::string::npos) << r.err;
+}
+
+TEST(AlignStage, AlignsASessionInProcessAndChecksItsOptions) {
+  REQUIRE_ALIGNER();
+  const std::filesystem::path session = FACEMO_ALIGN_HELDOUT;
+  ScratchDir dir;
+  AlignStageOptions o;
+  o.session = session, o.out = dir.path() / "aligned", o.corrections = "festival";
+  const AlignSummary s = RunAlign(o, Progress::Silent());
+  const auto takes = ListTakeFolders(session);
+  ASSERT_EQ(s.outputs.size(), takes.size());
+  // The first derived take's phones against the synthetic performer's truth: within 30 ms on
+  // average (the held-out sentences pooled are within 20 ms, HeldOutFestivalSentences...; one
+  // sentence of a dozen phones varies more).
+  AlignEvalOptions e;
+  e.reference = takes.front() / "truth/phones.lab";
+  e.hypothesis = s.outputs.front() / "phones.lab";
+  const BoundaryEvaluation b = RunAlignEvaluation(e);
+  EXPECT_GT(b.reference_phones, 10);
+  EXPECT_LT(b.mean_abs_ms, 30.0);
+  // The options name what is wrong before anything runs.
+  AlignStageOptions bad;
+  EXPECT_THROW(bad.Check(), UsageError);  // no input
+  bad.audio = takes.front() / "take.wav", bad.out = dir.path() / "x";
+  try {
+    bad.Check();
+    FAIL() << "audio without a transcript accepted";
+  } catch (const UsageError& err) {
+    EXPECT_NE(std::string(err.what()).find("--text"), std::string::npos) << err.what();
+  }
+  bad.audio.clear(), bad.session = session, bad.text = "words";
+  EXPECT_THROW(bad.Check(), UsageError);  // a session's takes have their own sentences
+  e.reference_format = "praat";
+  EXPECT_THROW(e.Check(), UsageError);
+  // Nothing is overwritten.
+  EXPECT_THROW(RunAlign(o, Progress::Silent()), Error);
 }
 
 }  // namespace
