@@ -8,6 +8,7 @@
 #include <Eigen/QR>
 
 #include "core/error.h"
+#include "core/options.h"
 #include "preprocess/normalize.h"
 
 namespace facemo::preprocess {
@@ -322,21 +323,13 @@ const char* FillMethodName(FillMethod m) {
 }
 
 void CleanOptions::Check() const {
-  if (max_gap_frames < 1)
-    throw UsageError("option max_gap_frames = " + std::to_string(max_gap_frames) +
-                     ": expected >= 1");
-  if (!(spike_factor > 1))
-    throw UsageError("option spike_factor = " + std::to_string(spike_factor) + ": expected > 1");
-  if (pca_rank < 1)
-    throw UsageError("option pca_rank = " + std::to_string(pca_rank) + ": expected >= 1");
-  if (!(pca_window_s > 0 && pca_window_s <= 1e6))
-    throw UsageError("option pca_window_s = " + std::to_string(pca_window_s) +
-                     ": expected 0 < s <= 1e6");
-  if (hidden_windows < 1 || hidden_windows > 64)
-    throw UsageError("option hidden_windows = " + std::to_string(hidden_windows) +
-                     ": expected 1..64");
-  if (pca_donors < 3)
-    throw UsageError("option pca_donors = " + std::to_string(pca_donors) + ": expected >= 3");
+  CheckOption(max_gap_frames >= 1, "max_gap_frames", max_gap_frames, ">= 1");
+  CheckOption(spike_factor > 1, "spike_factor", spike_factor, "> 1");
+  CheckOption(pca_rank >= 1, "pca_rank", pca_rank, ">= 1");
+  CheckOption(pca_window_s > 0 && pca_window_s <= 1e6, "pca_window_s", pca_window_s,
+              "0 < s <= 1e6");
+  CheckRange("hidden_windows", hidden_windows, 1, 64);
+  CheckOption(pca_donors >= 3, "pca_donors", pca_donors, ">= 3");
 }
 
 CleanReport Clean(MarkerTrajectories& m, const CleanOptions& o, Progress& progress) {

@@ -8,6 +8,7 @@
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/numbers.h"
+#include "core/options.h"
 #include "core/take.h"
 
 namespace facemo::preprocess {
@@ -87,15 +88,11 @@ const char* PoseStatusName(PoseStatus s) {
 }
 
 void NormalizeOptions::Check() const {
-  if (rigid_markers.size() < 3)
-    throw UsageError("option rigid_markers: expected at least 3 markers, found " +
-                     std::to_string(rigid_markers.size()));
-  if (!(pose_smoothing_s >= 0 && pose_smoothing_s < 1)) {
-    throw UsageError("option pose_smoothing_s = " + std::to_string(pose_smoothing_s) +
-                     ": expected 0..1 s");
-  }
-  if (!(max_rms_mm > 0))
-    throw UsageError("option max_rms_mm = " + std::to_string(max_rms_mm) + ": expected > 0");
+  CheckOption(rigid_markers.size() >= 3, "rigid_markers",
+              std::to_string(rigid_markers.size()) + " markers", "at least 3 markers");
+  CheckOption(pose_smoothing_s >= 0 && pose_smoothing_s < 1, "pose_smoothing_s", pose_smoothing_s,
+              "0 <= s < 1");
+  CheckPositive("max_rms_mm", max_rms_mm, "mm");
 }
 
 Eigen::Isometry3d FitRigid(const Eigen::Matrix3Xd& a, const Eigen::Matrix3Xd& b) {

@@ -17,6 +17,7 @@
 #include "core/json_io.h"
 #include "core/labels.h"
 #include "core/numbers.h"
+#include "core/options.h"
 #include "core/take.h"
 #include "preprocess/sync.h"
 
@@ -43,10 +44,8 @@ struct Candidate {
 }  // namespace
 
 void PairsOptions::Check() const {
-  if (count < 1 || count > 10000)
-    throw UsageError("option count = " + std::to_string(count) + ": expected 1..10000");
-  if (pca_dims < 1 || pca_dims > 64)
-    throw UsageError("option pca_dims = " + std::to_string(pca_dims) + ": expected 1..64");
+  CheckRange("count", count, 1, 10000);
+  CheckRange("pca_dims", pca_dims, 1, 64);
 }
 
 std::vector<std::string> ReadBlendshapeNames(const std::filesystem::path& path) {

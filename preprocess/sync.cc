@@ -11,6 +11,7 @@
 #include "core/error.h"
 #include "core/json_io.h"
 #include "core/numbers.h"
+#include "core/options.h"
 #include "core/wav.h"
 #include "preprocess/decode.h"
 
@@ -156,18 +157,14 @@ std::vector<float> Decimate(const std::vector<float>& x, int factor) {
 }  // namespace
 
 void SyncOptions::Check() const {
-  auto fail = [](const std::string& f, const std::string& v, const std::string& c) {
-    throw UsageError("option " + f + " = " + v + ": expected " + c);
-  };
-  if (rate_hz < 4000 || rate_hz > 192000) fail("rate_hz", std::to_string(rate_hz), "4000..192000");
-  if (!(window_s >= 0.1 && window_s <= 30)) fail("window_s", std::to_string(window_s), "0.1..30 s");
-  if (max_windows < 1 || max_windows > 100000)
-    fail("max_windows", std::to_string(max_windows), "1..100000");
-  if (!(max_drift_ppm >= 0 && max_drift_ppm <= 10000))
-    fail("max_drift_ppm", std::to_string(max_drift_ppm), "0..10000");
-  if (std::isinf(near_s)) fail("near_s", std::to_string(near_s), "a finite offset in s, or NaN");
-  if (std::isfinite(near_s) && !(near_radius_s > 0 && near_radius_s <= 1e6))
-    fail("near_radius_s", std::to_string(near_radius_s), "> 0 s");
+  CheckRange("rate_hz", rate_hz, 4000, 192000, "Hz");
+  CheckRange("window_s", window_s, 0.1, 30, "s");
+  CheckRange("max_windows", max_windows, 1, 100000);
+  CheckRange("max_drift_ppm", max_drift_ppm, 0, 10000, "ppm");
+  CheckOption(!std::isinf(near_s), "near_s", near_s, "a finite offset in s, or NaN");
+  if (std::isfinite(near_s))
+    CheckOption(near_radius_s > 0 && near_radius_s <= 1e6, "near_radius_s", near_radius_s,
+                "0 < s <= 1e6");
 }
 
 SyncResult SyncSignals(const std::vector<float>& ref, const std::vector<float>& other, int rate,

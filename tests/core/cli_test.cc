@@ -1,10 +1,14 @@
 // The executables as a user runs them: exit codes, messages, --help/--version, --json.
+#include <cmath>
 #include <fstream>
+#include <functional>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
 
 #include "core/c3d.h"
+#include "core/error.h"
+#include "core/options.h"
 #include "core/take.h"
 #include "tests/support/testing.h"
 
@@ -13,6 +17,28 @@ namespace {
 
 using facemo::testing::RunFacemo;
 using facemo::testing::ScratchDir;
+
+TEST(Options, ChecksNameTheFieldTheValueAndWhatWasExpected) {
+  auto message = [](const std::function<void()>& f) {
+    try {
+      f();
+    } catch (const UsageError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_EQ(message([] { CheckRange("window_s", 0.05, 0.1, 30, "s"); }),
+            "option window_s = 0.05: expected 0.1..30 s");
+  EXPECT_EQ(message([] { CheckRange("count", std::nan(""), 1, 10000); }),
+            "option count = nan: expected 1..10000");
+  EXPECT_EQ(message([] { CheckPositive("max_rms_mm", 0, "mm"); }),
+            "option max_rms_mm = 0: expected > 0 mm");
+  EXPECT_EQ(message([] { CheckPositive("max_rms_mm", INFINITY); }),
+            "option max_rms_mm = inf: expected > 0");
+  EXPECT_EQ(message([] { CheckOption(false, "rigid_markers", "2 markers", "at least 3"); }),
+            "option rigid_markers = 2 markers: expected at least 3");
+  EXPECT_EQ(message([] { CheckRange("rate_hz", 48000, 4000, 192000, "Hz"); }), "no error");
+}
 
 TEST(Cli, HelpVersionAndUsageErrors) {
   const auto help = RunFacemo("info", {"--help"});
