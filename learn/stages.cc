@@ -5,6 +5,7 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/options.h"
 #include "core/output_folder.h"
 #include "core/take.h"
 #include "learn/cards.h"
@@ -39,9 +40,9 @@ std::vector<std::string> SpeechMarkers(const Take& t) {
 void LearnCoartOptions::Check() const {
   RequireFolder(session, "session");
   RequireFolder(out, "-o");
-  if (holdout < 0) throw UsageError("--holdout: expected 0 or more takes");
-  if (min_diphone < 1 || min_triphone < 1)
-    throw UsageError("--min-diphone-segments, --min-triphone-segments: expected 1 or more");
+  CheckOption(holdout >= 0, "--holdout", holdout, "0 or more takes");
+  CheckOption(min_diphone >= 1, "--min-diphone-segments", min_diphone, "1 or more");
+  CheckOption(min_triphone >= 1, "--min-triphone-segments", min_triphone, "1 or more");
   if (model != "auto" && !CoartKindFromName(model))
     throw UsageError("--model: expected auto, deng2006, trajectory, window or fusion, got '" +
                      model + "'");

@@ -14,6 +14,7 @@
 #include "core/face_model.h"
 #include "core/labels.h"
 #include "core/numbers.h"
+#include "core/options.h"
 #include "core/output_folder.h"
 #include "core/phonesets.h"
 #include "core/plot.h"
@@ -226,9 +227,8 @@ std::string SpeechNote(const learn::CoartFile& file, learn::CoartKind kind,
 }  // namespace
 
 void SynthOptions::Check() const {
-  if (!(rate > 0 && rate <= 1000)) throw UsageError("--rate: expected 0 < rate <= 1000");
-  if (!(gltf_rate > 0 && gltf_rate <= 1000))
-    throw UsageError("--gltf-rate: expected 0 < rate <= 1000");
+  CheckOption(rate > 0 && rate <= 1000, "--rate", rate, "0 < Hz <= 1000");
+  CheckOption(gltf_rate > 0 && gltf_rate <= 1000, "--gltf-rate", gltf_rate, "0 < Hz <= 1000");
   if (expression.empty() != expression_space.empty()) {
     throw UsageError("--expression and --expression-space go together");
   }
