@@ -83,6 +83,12 @@ std::vector<std::pair<fs::path, fs::path>> PairFiles(const fs::path& ref, const 
   return pairs;
 }
 
+// An output take folder must not exist yet: checked before any work and again before writing.
+void RefuseExistingTake(const fs::path& out) {
+  if (fs::exists(out / "take.json"))
+    throw Error(out.string() + ": a take already exists there (nothing is overwritten)");
+}
+
 LabelFormat FormatOption(const std::string& name, const char* flag) {
   const auto f = LabelFormatFromName(name);
   if (!f) throw UsageError(std::string(flag) + ": unknown format '" + name + "'");
@@ -138,8 +144,12 @@ bool AlignTake(Aligner& aligner, const fs::path& in, const fs::path& out, const 
     const auto words = TranscriptWords(transcript);
     Alignment a = AlignAudioFile(aligner, in / take.manifest.files.at("audio").path, words);
     Report(in, a);
-    if (fs::exists(out / "take.json")) {
-      throw UsageError(out.string() + ": a take already exists there (nothing is overwritten)");
+    RefuseExistingTake(out);
+    for (const char* kind : {"phones", "words"}) {
+      if (take.attachments.count(kind))
+        LogWarning(in.string() + ": its own " + kind + " (" + take.attachments.at(kind) +
+                   ", e.g. an import's reference labels) are replaced by the alignment's in " +
+                   out.string() + "; " + in.string() + " keeps them");
     }
     fs::create_directories(out);
     WriteTextFileAtomically(out / "phones.lab", FormatLabelFile(Labels(a.phones)));
@@ -162,13 +172,23 @@ void AlignStageOptions::Check() const {
   if (!transcript.empty() && !text.empty())
     throw UsageError("give --text or --transcript, not both");
   if (!audio.empty() && text.empty() && transcript.empty())
-    throw UsageError("aligning AUDIO needs --text or --transcript");
+    throw UsageError("aligning " + audio.string() +
+                     " needs its transcript: --text or --transcript");
   if (!session.empty() && (!text.empty() || !transcript.empty()))
     throw UsageError("--session takes each take's own sentence, not --text");
 }
 
 AlignSummary RunAlign(const AlignStageOptions& o, Progress& progress) {
   o.Check();
+  // The outputs first: nothing is aligned that could not be written.
+  std::vector<fs::path> takes;
+  if (!o.take.empty()) RefuseExistingTake(o.out);
+  if (!o.session.empty()) {
+    takes = ListTakeFolders(o.session);
+    if (takes.empty())
+      throw Error(o.session.string() + ": no take folders (folders with take.json)");
+    for (const auto& t : takes) RefuseExistingTake(o.out / t.filename());
+  }
   const std::string text = o.transcript.empty() ? o.text : ReadTranscript(o.transcript);
   AlignOptions aligner_options = o.aligner;
   aligner_options.corrections = o.corrections == "none" ? fs::path()
@@ -198,9 +218,6 @@ AlignSummary RunAlign(const AlignStageOptions& o, Progress& progress) {
     s.low_confidence = AlignTake(aligner, o.take, o.out, text);
     s.outputs.push_back(o.out);
   } else {
-    const auto takes = ListTakeFolders(o.session);
-    if (takes.empty())
-      throw Error(o.session.string() + ": no take folders (folders with take.json)");
     fs::create_directories(o.out);
     progress.Begin("align", static_cast<int64_t>(takes.size()));
     for (const auto& t : takes) {

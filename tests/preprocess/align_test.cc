@@ -326,8 +326,16 @@ TEST(AlignStage, AlignsASessionInProcessAndChecksItsOptions) {
   EXPECT_THROW(bad.Check(), UsageError);  // a session's takes have their own sentences
   e.reference_format = "praat";
   EXPECT_THROW(e.Check(), UsageError);
-  // Nothing is overwritten.
+  // Nothing is overwritten, and that is known before any take is aligned: with only the last
+  // take's output already there, no other take is written either.
   EXPECT_THROW(RunAlign(o, Progress::Silent()), Error);
+  AlignStageOptions again = o;
+  again.out = dir.path() / "again";
+  std::filesystem::create_directories(again.out / takes.back().filename());
+  std::filesystem::copy_file(s.outputs.back() / "take.json",
+                             again.out / takes.back().filename() / "take.json");
+  EXPECT_THROW(RunAlign(again, Progress::Silent()), Error);
+  EXPECT_FALSE(std::filesystem::exists(again.out / takes.front().filename()));
 }
 
 }  // namespace
