@@ -10,6 +10,7 @@
 #include <string>
 
 #include "bench/bench_util.h"
+#include "core/cli.h"
 #include "core/take.h"
 #include "preprocess/align.h"
 #include "preprocess/align_eval.h"
@@ -18,57 +19,59 @@
 int main(int argc, char** argv) {
   using namespace facemo;
   using namespace facemo::preprocess;
-  if (argc != 3) {
-    std::fprintf(stderr, "usage: facemo-bench-align SESSION facemo|facemo-2grids|plain\n");
-    return 2;
-  }
-  const std::string mode = argv[2];
-  AlignOptions o;
-  if (mode == "plain") {
-    o.grid_passes = 1;
-    o.confidence = false;
-    o.threads = 1;
-  } else if (mode == "facemo" || mode == "facemo-2grids") {
-    o.corrections = BoundaryCorrections::FestivalTablePath();
-    if (mode == "facemo-2grids") o.grid_passes = 2;
-  } else {
-    std::fprintf(stderr, "MODE: expected facemo, facemo-2grids or plain, found %s\n", mode.c_str());
-    return 2;
-  }
-  struct Item {
-    std::vector<float> samples;
-    std::vector<std::string> words;
-    std::vector<TimedLabel> truth;
-  };
-  std::vector<Item> items;
-  double audio_s = 0;
-  for (const auto& t : ListTakeFolders(argv[1])) {
-    const Take take = ReadTakeFolder(t, {.verify_checksums = false, .read_audio = false});
-    Item it{DecodeAudio(t / "take.wav", 16000).samples, TranscriptWords(take.manifest.sentence),
-            ReadPhones({t / "truth/phones.lab"})};
-    audio_s += static_cast<double>(it.samples.size()) / 16000;
-    items.push_back(std::move(it));
-  }
-  const auto t0 = std::chrono::steady_clock::now();
-  Aligner aligner(Lexicon::Read(Lexicon::DefaultPath()), o);
-  BoundaryEvaluation e;
-  for (const auto& it : items) {
-    const Alignment a = aligner.Align(it.samples, it.words);
-    std::vector<TimedLabel> hyp;
-    for (const auto& p : a.phones) hyp.push_back({p.start_s, p.end_s, p.label});
-    e.Add(EvaluateBoundaries(it.truth, hyp));
-  }
-  e.Finish();
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  const nlohmann::json j = {{"mode", mode},
-                            {"takes", items.size()},
-                            {"audio_s", audio_s},
-                            {"seconds", seconds},
-                            {"x_real_time", audio_s / seconds},
-                            {"mean_abs_ms", e.mean_abs_ms},
-                            {"within_20ms", e.within_20ms},
-                            {"peak_rss_mib", facemo::bench::PeakRssMiB()}};
-  std::printf("%s\n", j.dump().c_str());
-  return 0;
+  Cli cli("bench-align",
+          "Alignment benchmark (see bench/run): facemo's aligner beside plain pocketsphinx on a "
+          "session with truth phones; one JSON line on stdout.");
+  std::string session, mode;
+  cli.app().add_option("session", session, "a session of takes with truth/phones.lab")->required();
+  cli.app()
+      .add_option("mode", mode, "facemo, facemo-2grids or plain")
+      ->required()
+      ->check(CLI::IsMember({"facemo", "facemo-2grids", "plain"}));
+  return cli.Run(argc, argv, [&] {
+    AlignOptions o;
+    if (mode == "plain") {
+      o.grid_passes = 1;
+      o.confidence = false;
+      o.threads = 1;
+    } else {
+      o.corrections = BoundaryCorrections::FestivalTablePath();
+      if (mode == "facemo-2grids") o.grid_passes = 2;
+    }
+    struct Item {
+      std::vector<float> samples;
+      std::vector<std::string> words;
+      std::vector<TimedLabel> truth;
+    };
+    std::vector<Item> items;
+    double audio_s = 0;
+    for (const auto& t : ListTakeFolders(session)) {
+      const Take take = ReadTakeFolder(t, {.verify_checksums = false, .read_audio = false});
+      Item it{DecodeAudio(t / "take.wav", 16000).samples, TranscriptWords(take.manifest.sentence),
+              ReadPhones({t / "truth/phones.lab"})};
+      audio_s += static_cast<double>(it.samples.size()) / 16000;
+      items.push_back(std::move(it));
+    }
+    const auto t0 = std::chrono::steady_clock::now();
+    Aligner aligner(Lexicon::Read(Lexicon::DefaultPath()), o);
+    BoundaryEvaluation e;
+    for (const auto& it : items) {
+      const Alignment a = aligner.Align(it.samples, it.words);
+      std::vector<TimedLabel> hyp;
+      for (const auto& p : a.phones) hyp.push_back({p.start_s, p.end_s, p.label});
+      e.Add(EvaluateBoundaries(it.truth, hyp));
+    }
+    e.Finish();
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const nlohmann::json j = {{"mode", mode},
+                              {"takes", items.size()},
+                              {"audio_s", audio_s},
+                              {"seconds", seconds},
+                              {"x_real_time", audio_s / seconds},
+                              {"mean_abs_ms", e.mean_abs_ms},
+                              {"within_20ms", e.within_20ms},
+                              {"peak_rss_mib", facemo::bench::PeakRssMiB()}};
+    std::printf("%s\n", j.dump().c_str());
+  });
 }

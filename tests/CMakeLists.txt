@@ -18,6 +18,11 @@ facemo_add_test(core
   DEPS facemo::core
   LABELS sanitize)
 add_dependencies(test_core facemo-info)
+if(NOT FACEMO_SANITIZE)  # the benchmarks are not built with the sanitizers
+  add_dependencies(test_core facemo-bench-c3d facemo-bench-sync facemo-bench-clean
+    facemo-bench-align facemo-bench-learn facemo-bench-synth facemo-bench-capture)
+  target_compile_definitions(test_core PRIVATE FACEMO_BENCH_DIR="${CMAKE_BINARY_DIR}/bench")
+endif()
 
 # One synthetic session shared by the performer tests, made once per ctest run.
 set(FACEMO_TEST_SESSION ${CMAKE_BINARY_DIR}/test-data/performer-session)

@@ -9,6 +9,7 @@
 #include "core/c3d.h"
 #include "core/error.h"
 #include "core/options.h"
+#include "core/subprocess.h"
 #include "core/take.h"
 #include "tests/support/testing.h"
 
@@ -38,6 +39,28 @@ TEST(Options, ChecksNameTheFieldTheValueAndWhatWasExpected) {
   EXPECT_EQ(message([] { CheckOption(false, "rigid_markers", "2 markers", "at least 3"); }),
             "option rigid_markers = 2 markers: expected at least 3");
   EXPECT_EQ(message([] { CheckRange("rate_hz", 48000, 4000, 192000, "Hz"); }), "no error");
+}
+
+// The benchmarks (bench/) are built into build/bench, not beside the user's tools, and each
+// answers --help through the common CLI layer.
+TEST(Cli, BenchmarksLiveOutsideBinAndAnswerHelp) {
+#ifndef FACEMO_BENCH_DIR
+  GTEST_SKIP() << "this build has no benchmarks (the sanitizer build leaves them out)";
+#else
+  const std::filesystem::path bench = FACEMO_BENCH_DIR;
+  for (const auto& e : std::filesystem::directory_iterator(facemo::testing::BinDir()))
+    EXPECT_NE(e.path().filename().string().rfind("facemo-bench-", 0), 0u) << e.path();
+  for (const char* name : {"c3d", "sync", "clean", "align", "learn", "synth", "capture"}) {
+    const auto exe = bench / (std::string("facemo-bench-") + name);
+    ASSERT_TRUE(std::filesystem::exists(exe)) << exe;  // test_core depends on every benchmark
+    const ProcessResult r = RunProcess(std::vector<std::string>{exe.string(), "--help"});
+    EXPECT_EQ(r.exit_code, 0) << exe << ": " << r.err;
+    EXPECT_NE(r.out.find("Usage:"), std::string::npos) << exe << ": " << r.out;
+    const ProcessResult bad =
+        RunProcess(std::vector<std::string>{exe.string(), "--no-such-option"});
+    EXPECT_EQ(bad.exit_code, 2) << exe << ": " << bad.err;
+  }
+#endif
 }
 
 TEST(Cli, HelpVersionAndUsageErrors) {

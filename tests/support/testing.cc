@@ -60,9 +60,13 @@ std::string ReadFileBytes(const std::filesystem::path& path) {
   return std::string(std::istreambuf_iterator<char>(in), {});
 }
 
-CommandResult RunFacemo(const std::string& verb, const std::vector<std::string>& args) {
+std::filesystem::path BinDir() {
   const char* bin = std::getenv("FACEMO_BIN_DIR");
-  std::string cmd = Quote(std::string(bin ? bin : kDefaultBinDir) + "/facemo-" + verb);
+  return bin ? bin : kDefaultBinDir;
+}
+
+CommandResult RunFacemo(const std::string& verb, const std::vector<std::string>& args) {
+  std::string cmd = Quote((BinDir() / ("facemo-" + verb)).string());
   for (const auto& a : args) cmd += " " + Quote(a);
   ScratchDir io;
   const auto out = io / "stdout", err = io / "stderr";

@@ -36,6 +36,9 @@ struct CommandResult {
 // The whole file as bytes ("" if it cannot be opened).
 std::string ReadFileBytes(const std::filesystem::path& path);
 
+// The folder of the facemo executables: $FACEMO_BIN_DIR, else the build's bin/.
+std::filesystem::path BinDir();
+
 // Runs build/bin/facemo-<verb> with the arguments (each shell-quoted), capturing both streams.
 CommandResult RunFacemo(const std::string& verb, const std::vector<std::string>& args);
 
