@@ -11,6 +11,18 @@ std::string FormatFixed(double value, int decimals) {
   return std::string(buf, r.ptr);
 }
 
+std::string FormatShortest(double value) {
+  char buf[64];
+  const auto r = std::to_chars(buf, buf + sizeof buf, value);
+  return std::string(buf, r.ptr);
+}
+
+std::string FormatSignificant(double value, int digits) {
+  char buf[64];
+  const auto r = std::to_chars(buf, buf + sizeof buf, value, std::chars_format::general, digits);
+  return std::string(buf, r.ptr);
+}
+
 bool ParseNumber(std::string_view text, double& value) {
   const size_t b = text.find_first_not_of(" \t\r\n");
   if (b == std::string_view::npos) return false;

@@ -11,6 +11,11 @@ namespace facemo {
 // Fixed-point text with `decimals` digits after the point ("1.250000").
 std::string FormatFixed(double value, int decimals);
 
+// The shortest text that reads back as the same double ("0.1", "100", "145.631", "nan").
+std::string FormatShortest(double value);
+// `digits` significant digits ("%.*g" without the locale).
+std::string FormatSignificant(double value, int digits);
+
 // The whole of `text` (surrounding blanks and a leading '+' allowed) as a number; false if not.
 bool ParseNumber(std::string_view text, double& value);
 

@@ -25,7 +25,11 @@ struct Rig {
   pid_t pid = -1;
   std::string uri;
   explicit Rig(const std::vector<std::string>& args, const std::filesystem::path& dir) {
+    // Removed before the child starts: a second rig in the same folder must not have its URI
+    // read from the first one's output before its child rewrites it (a loaded machine showed that
+    // race: "connection refused" on the first rig's closed port).
     const std::filesystem::path out = dir / "rig.out";
+    std::filesystem::remove(out);
     pid = fork();
     if (pid == 0) {
       std::vector<std::string> argv = {
