@@ -1,4 +1,4 @@
-// Crash-safe capture of one take (issue #4): messages from a MarkerSource go, through a queue, to
+// Crash-safe capture of one take: messages from a MarkerSource go, through a queue, to
 // a writer thread that appends them to an append-only journal (a .mks file: every message carries
 // its CRC) and flushes it to disk every `sync_interval_s`; the receive path never touches the
 // disk. When the take ends the journal is finalised into a take folder (take.c3d, take.wav,

@@ -1,4 +1,4 @@
-// Marker sources (issue #4): every live or recorded stream behind one interface that yields mks1
+// Marker sources: every live or recorded stream behind one interface that yields mks1
 // messages (drivers/mks1.h), and the pieces the rig simulator serves with: a take folder turned
 // into the messages a rig would send, and TCP on loopback or the network.
 #pragma once

@@ -1,4 +1,4 @@
-// USB devices through libusb (issue #4): a USB-MIDI class timecode reader (MIDI Time Code full
+// USB devices through libusb: a USB-MIDI class timecode reader (MIDI Time Code full
 // frames and quarter frames from the MIDI-streaming bulk IN endpoint; Tentacle Sync E and any
 // class-compliant MIDI interface) and a HID boot-keyboard footswitch (take marks). Each reads its
 // IN endpoint on a thread of its own, stamps what arrives with the host's wall clock, survives

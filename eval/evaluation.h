@@ -1,4 +1,4 @@
-// Evaluation against recorded motion (paper Sec. VII; issue #10): a test take's trajectories
+// Evaluation against recorded motion (paper Sec. VII): a test take's trajectories
 // synthesised from its phones and times by the learned co-articulation model and by three
 // baselines on the same key shapes (the mean of the train takes' phone-middle frames per phone
 // label) and the same timing: linear and cosine interpolation between phone middles, and the

@@ -1,4 +1,4 @@
-// Speech co-articulation (paper Sec. IV; ../shared/ALGORITHM.md): the ten lip markers of neutral
+// Speech co-articulation (paper Sec. IV; docs/learn.md): the ten lip markers of neutral
 // takes (30-D frames), reduced by EM-PCA to 5 dimensions; phoneme samples at the middle of each
 // phone; for every diphone and triphone of the corpus, each frame of its span written as a
 // non-negative mix of its phonemes' samples (Eq. 1-2, 5-6) and the mixing weights fitted by

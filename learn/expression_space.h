@@ -1,4 +1,4 @@
-// The Phoneme-Independent Expression Eigen-Space (paper Sec. V; ../shared/ALGORITHM.md): every
+// The Phoneme-Independent Expression Eigen-Space (paper Sec. V; docs/learn.md): every
 // expressive take is time-warped phone by phone onto the neutral take of the same sentence, the
 // neutral frames are subtracted (the PIEMS: what the expression adds, whatever is being said),
 // and the pooled signals of all expressions are reduced by EM-PCA to 3 dimensions. Each

@@ -1,4 +1,4 @@
-// Marker motion to a face's morph-target weights without an artist (beyond the paper, issue #8):
+// Marker motion to a face's morph-target weights without an artist (beyond the paper):
 // given the mesh vertex under each marker, the rest face is aligned to the markers' rest shape
 // by a similarity (Umeyama 1991), the morph targets' displacements at those vertices become a
 // basis in marker space, and every frame's marker displacement is fitted by bounded least

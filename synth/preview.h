@@ -1,4 +1,4 @@
-// The preview video (issue #8): the animated face rendered per frame with OpenCV (flat-shaded
+// The preview video: the animated face rendered per frame with OpenCV (flat-shaded
 // triangles, painter's order, a front view fitted to the morphable meshes) with the time, the
 // phone and the expression written on it, encoded to MP4 with the speech muxed in sync.
 #pragma once

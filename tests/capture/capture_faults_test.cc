@@ -1,4 +1,4 @@
-// Fault tests of facemo-capture (issue #9), with real peers over loopback: kill -9 at random
+// Fault tests of facemo-capture, with real peers over loopback: kill -9 at random
 // points of a take, repeated, then --recover (never more than a second lost, the rest
 // bit-identical); peers that stall, disconnect for good, send garbage, or flood.
 #include <arpa/inet.h>

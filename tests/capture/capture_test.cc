@@ -1,6 +1,6 @@
 // drivers and capture: the mks1 codec (round trip in any chunking, damage named), and
 // facemo-capture recording from facemo-rig over loopback — both real executables — with the
-// faults of issue #4: dropped frames, a disconnect, a malformed message, kill -9 then --recover.
+// faults a rig shows: dropped frames, a disconnect, a malformed message, kill -9 then --recover.
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <signal.h>

@@ -177,7 +177,7 @@ TEST(Settings, FoldsPoolEveryTestTakeAndRunTheSameInParallel) {
   }
 }
 
-// The reference numbers of issue #10 (an independent implementation, same setup).
+// The reference numbers an independent implementation measured on the same setup (docs/eval.md).
 TEST(RealRecordings, BaselinesReproduceTheReferenceNumbers) {
   FACEMO_REQUIRE_SHARED(xrmb, "ema/xrmb-jw11/jw11_tp005.txy");
   FACEMO_REQUIRE_SHARED(normal, "ema/haskins-f01/F01_B01_S01_R01_N.ema.csv");

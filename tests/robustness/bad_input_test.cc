@@ -1,4 +1,4 @@
-// The bad-input matrix (issue #9, docs/robustness.md): every executable against a missing file,
+// The bad-input matrix (docs/robustness.md): every executable against a missing file,
 // an empty file, a truncated file, the wrong format, a huge declared count, NaN and infinite
 // values, mismatched frame rates, an unwritable output and a full disk (a file-size limit). Each
 // must exit 1 (2 for usage), never crash, name the file in its message, and leave no output
