@@ -10,6 +10,7 @@
 
 #include "core/cli.h"
 #include "core/error.h"
+#include "core/numbers.h"
 
 namespace facemo::drivers {
 namespace {
@@ -258,8 +259,8 @@ std::string QtmParametersXml(double frequency_hz, const std::vector<std::string>
 QtmParameters ParseQtmParameters(const std::string& xml, const std::string& where) {
   QtmParameters p;
   const std::string general = Element(xml, "General");
-  p.frequency_hz = std::atof(Element(general, "Frequency").c_str());
-  if (!(p.frequency_hz > 0 && p.frequency_hz <= 100000))
+  if (!ParseNumber(Element(general, "Frequency"), p.frequency_hz) ||
+      !(p.frequency_hz > 0 && p.frequency_hz <= 100000))
     throw Error(where + ": General/Frequency: expected a capture rate, found '" +
                 Element(general, "Frequency") + "'");
   const std::string the3d = Element(xml, "The_3D");
@@ -268,8 +269,14 @@ QtmParameters ParseQtmParameters(const std::string& xml, const std::string& wher
     p.labels.push_back(Element(label, "Name"));
   if (p.labels.empty()) throw Error(where + ": The_3D: no labelled markers");
   const std::string analog = Element(xml, "Analog");
-  if (!analog.empty())
-    p.analog_rate_hz = std::atoi(Element(Element(analog, "Device"), "Frequency").c_str());
+  if (!analog.empty()) {
+    const std::string text = Element(Element(analog, "Device"), "Frequency");
+    double rate = 0;
+    if (!ParseNumber(text, rate) || !(rate > 0 && rate <= 1e6) || rate != std::floor(rate))
+      throw Error(where + ": Analog/Device/Frequency: expected a whole sample rate in Hz, found '" +
+                  text + "'");
+    p.analog_rate_hz = static_cast<int>(rate);
+  }
   return p;
 }
 

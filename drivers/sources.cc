@@ -16,6 +16,7 @@
 
 #include "core/cli.h"
 #include "core/error.h"
+#include "core/numbers.h"
 #include "drivers/qtm.h"
 
 namespace facemo::drivers {
@@ -165,7 +166,11 @@ std::unique_ptr<MarkerSource> OpenSource(const std::string& uri, Pace pace, doub
     const std::string rest = uri.substr(scheme.size());
     const auto colon = rest.rfind(':');
     int port = scheme == "qtm://" ? 22223 : 0;
-    if (colon != std::string::npos) port = std::atoi(rest.c_str() + colon + 1);
+    double number = port;
+    if (colon != std::string::npos && (!ParseNumber(rest.substr(colon + 1), number) ||
+                                       number != std::floor(number) || number > 65535))
+      number = 0;
+    port = static_cast<int>(number);
     if (port <= 0 || port > 65535)
       throw UsageError("--source " + uri + ": expected " + scheme + "HOST:PORT");
     const std::string host = rest.substr(0, colon);

@@ -8,10 +8,12 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstring>
 
 #include "core/cli.h"
 #include "core/error.h"
+#include "core/numbers.h"
 
 namespace facemo::drivers {
 namespace {
@@ -101,8 +103,17 @@ CaptureBroadcast DecodeCaptureBroadcast(const std::string& datagram, const std::
   b.notes = Value(xml, "Notes");
   b.description = Value(xml, "Description");
   b.database_path = Value(xml, "DatabasePath");
-  b.delay_ms = std::atoi(Value(xml, "Delay").c_str());
-  b.packet_id = std::atoll(Value(xml, "PacketID").c_str());
+  // Whole numbers when present (a notification may leave them out: 0).
+  auto whole = [&](const char* field, double low, double high) -> double {
+    const std::string text = Value(xml, field);
+    double v = 0;
+    if (text.empty()) return 0;
+    if (!ParseNumber(text, v) || v != std::floor(v) || v < low || v > high)
+      throw Error(where + ": " + field + ": expected a whole number, found '" + text + "'");
+    return v;
+  };
+  b.delay_ms = static_cast<int>(whole("Delay", -1e9, 1e9));
+  b.packet_id = static_cast<int64_t>(whole("PacketID", 0, 9e15));
   if (b.name.empty()) throw Error(where + ": the notification has no Name VALUE");
   return b;
 }

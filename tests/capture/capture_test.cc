@@ -380,6 +380,19 @@ TEST(Qtm, DataPacketsRoundTripAndBadSizesAreNamed) {
   EXPECT_EQ(params.labels, (std::vector<std::string>{"UL", "LL"}));
   EXPECT_EQ(params.analog_rate_hz, 48000);
   EXPECT_THROW(ParseQtmParameters("<General></General>", "xml"), Error);
+  // Numbers are parsed whole, not by atof: "120abc" and an analog rate of "48k" are named.
+  std::string xml = QtmParametersXml(120, {"UL"}, 48000);
+  xml.replace(xml.find("<Frequency>120"), 14, "<Frequency>120abc");
+  EXPECT_THROW(ParseQtmParameters(xml, "xml"), Error);
+  xml = QtmParametersXml(120, {"UL"}, 48000);
+  xml.replace(xml.rfind("<Frequency>48000"), 16, "<Frequency>48k");
+  try {
+    ParseQtmParameters(xml, "xml");
+    FAIL() << "an analog rate of 48k accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("Analog/Device/Frequency"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(OpenSource("qtm://127.0.0.1:22x", Pace::kFast, 1), UsageError);
 }
 
 TEST(Qtm, CaptureFromTheRigOverTheQtmProtocol) {
@@ -452,6 +465,9 @@ TEST(ViconBroadcast, EncodesDecodesAndIgnoresStrayPackets) {
   EXPECT_EQ(v.name, "ROM_01");
   EXPECT_EQ(v.database_path, "D:/Shogun/Session 1");
   EXPECT_THROW(DecodeCaptureBroadcast("<Something/>", "stray"), Error);
+  EXPECT_THROW(DecodeCaptureBroadcast(
+                   "<CaptureStart><Name VALUE=\"t\"/><Delay VALUE=\"4O\"/></CaptureStart>", "typo"),
+               Error);
   // Over UDP on loopback, a stray datagram first.
   CaptureBroadcastListener listener(0);
   std::atomic<bool> stop{false};
