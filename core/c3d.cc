@@ -432,7 +432,8 @@ std::vector<Event> EventsFromParameters(const C3dParameters& params, double rate
   const std::vector<double> t = times->AsNumbers();
   size_t n = t.size() / 2;
   const double used = NumberOr(params, "EVENT", "USED", static_cast<double>(n));
-  n = std::min(n, static_cast<size_t>(std::max(0.0, used)));
+  // Bounded before the cast (a NaN or a 1e30 from the file would be undefined behaviour).
+  n = !(used >= 0) ? 0 : used < static_cast<double>(n) ? static_cast<size_t>(used) : n;
   auto strings = [&](const char* name) {
     const C3dParameter* p = params.Find("EVENT", name);
     return p ? p->AsStrings() : std::vector<std::string>{};
@@ -673,7 +674,12 @@ std::vector<uint32_t> C3dParameter::AsUnsigned() const {
   } else if (type == C3dType::kByte) {
     for (uint8_t b : bytes) out.push_back(b);
   } else {
-    for (double d : AsNumbers()) out.push_back(d > 0 ? static_cast<uint32_t>(d) : 0u);
+    // Floats from the file clamped into the type (a cast out of range is undefined behaviour);
+    // callers bound what a count may be by what the file holds.
+    for (double d : AsNumbers())
+      out.push_back(!(d > 0)                  ? 0u
+                    : d >= double(UINT32_MAX) ? UINT32_MAX
+                                              : static_cast<uint32_t>(d));
   }
   return out;
 }
@@ -907,7 +913,8 @@ C3dFile ReadC3dFrom(InFile& in, const C3dReadOptions& options) {
   uint32_t samples_per_frame = header_analog_samples;
   const double analog_rate = NumberOr(params, "ANALOG", "RATE", 0.0);
   if (samples_per_frame == 0 && channels > 0 && rate > 0 && analog_rate > 0) {
-    samples_per_frame = static_cast<uint32_t>(std::lround(analog_rate / rate));
+    const double ratio = analog_rate / rate;  // bounded before rounding: the file may say 1e30
+    samples_per_frame = ratio < 65535 ? static_cast<uint32_t>(std::lround(ratio)) : 65535u;
   }
   if (analog_used == nullptr && samples_per_frame > 0) {
     channels = header_analog_per_frame / samples_per_frame;
