@@ -894,6 +894,11 @@ C3dFile ReadC3dFrom(InFile& in, const C3dReadOptions& options) {
 
   // Layout: parameters are authoritative where present; the header is the fallback.
   const uint32_t point_count = FirstUnsigned(params, "POINT", "USED", header_points);
+  // The counts are 16-bit unsigned in the specification; a larger one (a float parameter of
+  // 1e14) is refused before anything is allocated for it.
+  if (point_count > 65535)
+    throw Error(name + ": POINT:USED: expected at most 65535 points, found " +
+                std::to_string(point_count));
   out.point_scale = NumberOr(params, "POINT", "SCALE", header_scale);
   if (out.point_scale == 0.0) out.point_scale = header_scale != 0.0f ? header_scale : -1.0;
   const bool is_float = out.point_scale < 0.0;
@@ -910,6 +915,9 @@ C3dFile ReadC3dFrom(InFile& in, const C3dReadOptions& options) {
   // Analog layout. Header word 3 is channels x samples per frame.
   const C3dParameter* analog_used = params.Find("ANALOG", "USED");
   uint32_t channels = FirstUnsigned(params, "ANALOG", "USED", 0);
+  if (channels > 65535)
+    throw Error(name + ": ANALOG:USED: expected at most 65535 channels, found " +
+                std::to_string(channels));
   uint32_t samples_per_frame = header_analog_samples;
   const double analog_rate = NumberOr(params, "ANALOG", "RATE", 0.0);
   if (samples_per_frame == 0 && channels > 0 && rate > 0 && analog_rate > 0) {
