@@ -157,7 +157,7 @@ CoartSelection SelectCoartModel(const std::vector<LipTake>& takes, const CoartOp
       windows[k][w.options.ridge] = std::move(w);
     }
   }
-  auto rmse = [&](const std::string& name) {  // the score that chooses; 1e300 if never scored
+  auto score = [&](const std::string& name) {  // what chooses (above); 1e300 if never scored
     const auto it = sq.find(name);
     if (it == sq.end() || it->second.frames == 0) return 1e300;
     const SpanError& e = it->second;
@@ -167,11 +167,11 @@ CoartSelection SelectCoartModel(const std::vector<LipTake>& takes, const CoartOp
   };
   double best_trajectory = 1e300, best_window = 1e300;
   for (double s : shrinkages)
-    if (rmse(trajectory_name(s)) < best_trajectory)
-      best_trajectory = rmse(trajectory_name(s)), r.trajectory.shrinkage = s;
+    if (score(trajectory_name(s)) < best_trajectory)
+      best_trajectory = score(trajectory_name(s)), r.trajectory.shrinkage = s;
   for (double ridge : ridges)
-    if (rmse(window_name(ridge)) < best_window)
-      best_window = rmse(window_name(ridge)), r.window.ridge = ridge;
+    if (score(window_name(ridge)) < best_window)
+      best_window = score(window_name(ridge)), r.window.ridge = ridge;
   // Pass 2: the best shrinkage with minimum-generation-error targets.
   const std::string mge_name = "trajectory(shrinkage " + FormatFixed(r.trajectory.shrinkage, 2) +
                                ", mge " + FormatFixed(kTrajectoryMgeRidge, 1) + ")";
@@ -184,7 +184,7 @@ CoartSelection SelectCoartModel(const std::vector<LipTake>& takes, const CoartOp
       for (const auto& t : folds[k].second)
         add(mge_name, t, SynthesizeContext(mge[k], t.phones, fold_keys[k], FrameTimes(t)));
     }
-    if (rmse(mge_name) < best_trajectory) best_trajectory = rmse(mge_name), r.trajectory = o;
+    if (score(mge_name) < best_trajectory) best_trajectory = score(mge_name), r.trajectory = o;
   }
   // Pass 3: the fusion of the best two, over the same folds and models.
   auto fusion_name = [](double k) { return "fusion(kappa " + FormatFixed(k, 2) + ")"; };
@@ -201,15 +201,15 @@ CoartSelection SelectCoartModel(const std::vector<LipTake>& takes, const CoartOp
   }
   double best_fusion = 1e300;
   for (double kappa : kFusionKappas)
-    if (rmse(fusion_name(kappa)) < best_fusion)
-      best_fusion = rmse(fusion_name(kappa)), r.fusion_kappa = kappa;
+    if (score(fusion_name(kappa)) < best_fusion)
+      best_fusion = score(fusion_name(kappa)), r.fusion_kappa = kappa;
   for (const auto& [name, e] : sq) {
     CandidateScore& c = r.cv[name];
     c.rmse_mm = std::sqrt(e.position_sq / e.frames);
     c.velocity_rmse_mm_s = e.velocity_pairs > 0 ? std::sqrt(e.velocity_sq / e.velocity_pairs) : 0;
-    c.score_mm = rmse(name);
+    c.score_mm = score(name);
   }
-  double best = rmse("deng2006");
+  double best = score("deng2006");
   if (best_trajectory < best) r.kind = CoartKind::kTrajectory, best = best_trajectory;
   if (best_window < best) r.kind = CoartKind::kWindow, best = best_window;
   if (best_fusion < best) r.kind = CoartKind::kFusion, best = best_fusion;
