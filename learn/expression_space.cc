@@ -171,7 +171,18 @@ ExpressionSpace LearnExpressionSpace(const std::vector<FaceTake>& takes,
     }
     signals.push_back(std::move(s));
   }
-  if (signals.empty()) throw Error("expression space: no expressive take could be matched");
+  if (signals.empty()) {
+    const size_t expressive = takes.size() - static_cast<size_t>(std::count_if(
+                                                 takes.begin(), takes.end(), [](const FaceTake& t) {
+                                                   return t.expression == "neutral";
+                                                 }));
+    std::string why =
+        std::to_string(takes.size()) + " takes, " + std::to_string(expressive) + " expressive";
+    if (expressive == 0)
+      why += ": the expression space needs expressive takes beside the neutral ones";
+    if (!space.skipped.empty()) why += "; " + space.skipped.front();
+    throw Error("expression space: no expressive take could be matched (" + why + ")");
+  }
   Eigen::Index total = 0;
   for (const auto& s : signals) {
     for (Eigen::Index f = 0; f < s.piems.cols(); ++f) total += s.piems.col(f).allFinite();

@@ -21,6 +21,12 @@ bool IsNeutral(const Take& t) {
 
 void RequireFolder(const fs::path& p, const char* option) {
   if (p.empty()) throw UsageError(std::string(option) + ": expected a folder");
+  // A take folder where a session is wanted: say which is which.
+  if (std::string(option) == "session" && fs::exists(p / "take.json"))
+    throw UsageError(p.string() +
+                     ": a take folder; facemo-learn reads a session, the folder of "
+                     "take folders (give " +
+                     (p.has_parent_path() ? p.parent_path().string() : std::string(".")) + ")");
 }
 
 }  // namespace

@@ -3,6 +3,8 @@
 // expression space, the key visemes, and facemo-learn itself.
 #include <gtest/gtest.h>
 
+#include <functional>
+
 #include <Eigen/Dense>
 #include <algorithm>
 #include <filesystem>
@@ -205,6 +207,32 @@ TEST(LearnStage, LearnsFromTheLipMarkersAnImportedRecordingHas) {
   o.out = dir.path() / "three";
   o.lip_markers = {"UL", "LL", "JAW"};
   EXPECT_EQ(RunLearnCoart(o, Progress::Silent()).file.deng2006.lip_markers.size(), 3u);
+}
+
+TEST(LearnStage, SaysWhatIsMissingWhenGivenTheWrongFolder) {
+  const std::filesystem::path session = FACEMO_LEARN_SESSION;
+  ScratchDir dir;
+  auto message = [](const std::function<void()>& f) {
+    try {
+      f();
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  // A take folder where the session is wanted names the folder to give instead.
+  LearnCoartOptions c;
+  c.session = ListTakeFolders(session).front();
+  c.out = dir.path() / "coart";
+  const std::string take = message([&] { RunLearnCoart(c, Progress::Silent()); });
+  EXPECT_NE(take.find("a take folder"), std::string::npos) << take;
+  EXPECT_NE(take.find(session.string()), std::string::npos) << take;
+  // A session of neutral takes only: the expression space says so, with the counts.
+  LearnExpressionOptions e;
+  e.session = session;
+  e.out = dir.path() / "expr";
+  const std::string neutral = message([&] { RunLearnExpression(e, Progress::Silent()); });
+  EXPECT_NE(neutral.find(" 0 expressive"), std::string::npos) << neutral;
 }
 
 TEST(LearnTool, WritesModelCardAndPlots) {
