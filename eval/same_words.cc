@@ -88,26 +88,14 @@ std::optional<Eigen::MatrixXd> SameWordsReference(const learn::LipTake& test,
   }
   if (matched == 0) return std::nullopt;
   Eigen::MatrixXd out = Eigen::MatrixXd::Constant(d, n, std::nan(""));
-  std::vector<Eigen::Index> known;
-  for (Eigen::Index f = 0; f < n; ++f)
-    if (count[static_cast<size_t>(f)] > 0) {
-      out.col(f) = sum.col(f) / count[static_cast<size_t>(f)];
-      known.push_back(f);
-    }
-  if (known.empty()) return std::nullopt;
+  std::vector<bool> known(static_cast<size_t>(n), false);
   for (Eigen::Index f = 0; f < n; ++f) {
-    if (count[static_cast<size_t>(f)] > 0) continue;
-    const auto it = std::upper_bound(known.begin(), known.end(), f);
-    if (it == known.begin()) {
-      out.col(f) = out.col(*it);
-    } else if (it == known.end()) {
-      out.col(f) = out.col(known.back());
-    } else {
-      const Eigen::Index a = *(it - 1), b = *it;
-      const double w = static_cast<double>(f - a) / static_cast<double>(b - a);
-      out.col(f) = (1 - w) * out.col(a) + w * out.col(b);
-    }
+    if (count[static_cast<size_t>(f)] == 0) continue;
+    out.col(f) = sum.col(f) / count[static_cast<size_t>(f)];
+    known[static_cast<size_t>(f)] = true;
   }
+  if (std::find(known.begin(), known.end(), true) == known.end()) return std::nullopt;
+  learn::InterpolateMissingColumns(known, &out);
   return out;
 }
 

@@ -124,27 +124,18 @@ std::vector<TimedLabel> ContextPhones(const std::vector<TimedLabel>& phones,
   return out;
 }
 
-void InterpolateUncovered(const std::vector<TimedLabel>& phones, const std::vector<double>& times,
-                          Eigen::MatrixXd* y) {
+void InterpolateMissingColumns(const std::vector<bool>& known, Eigen::MatrixXd* y) {
   const Eigen::Index n = y->cols();
-  if (phones.empty() || n == 0) return;
-  std::vector<bool> covered(static_cast<size_t>(n), false);
-  size_t i = 0;
+  Eigen::Index last = -1;  // the last known frame before f
   for (Eigen::Index f = 0; f < n; ++f) {
-    const double t = times[static_cast<size_t>(f)];
-    while (i < phones.size() && phones[i].end_s <= t) ++i;
-    covered[static_cast<size_t>(f)] = i < phones.size() && phones[i].start_s <= t;
-  }
-  Eigen::Index last = -1;  // the last covered frame before f
-  for (Eigen::Index f = 0; f < n; ++f) {
-    if (covered[static_cast<size_t>(f)]) {
+    if (known[static_cast<size_t>(f)]) {
       last = f;
       continue;
     }
     Eigen::Index next = f;
-    while (next < n && !covered[static_cast<size_t>(next)]) ++next;
+    while (next < n && !known[static_cast<size_t>(next)]) ++next;
+    if (last < 0 && next >= n) return;  // nothing known
     for (Eigen::Index g = f; g < next; ++g) {
-      if (last < 0 && next >= n) return;  // nothing covered
       if (last < 0) {
         y->col(g) = y->col(next);
       } else if (next >= n) {
@@ -156,6 +147,20 @@ void InterpolateUncovered(const std::vector<TimedLabel>& phones, const std::vect
     }
     f = next - 1;
   }
+}
+
+void InterpolateUncovered(const std::vector<TimedLabel>& phones, const std::vector<double>& times,
+                          Eigen::MatrixXd* y) {
+  const Eigen::Index n = y->cols();
+  if (phones.empty() || n == 0) return;
+  std::vector<bool> covered(static_cast<size_t>(n), false);
+  size_t i = 0;
+  for (Eigen::Index f = 0; f < n; ++f) {
+    const double t = times[static_cast<size_t>(f)];
+    while (i < phones.size() && phones[i].end_s <= t) ++i;
+    covered[static_cast<size_t>(f)] = i < phones.size() && phones[i].start_s <= t;
+  }
+  InterpolateMissingColumns(covered, y);
 }
 
 }  // namespace facemo::learn

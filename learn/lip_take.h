@@ -58,6 +58,9 @@ LipTake Mask(const LipTake& take, double t0, double t1);
 // takes showed the labels of `keys`: all of them but a pause they never showed, which has no
 // viseme class to back off to (any other unseen phone backs off through its class).
 std::vector<TimedLabel> ContextPhones(const std::vector<TimedLabel>& phones, const KeyShapes& keys);
+// The columns of `y` not `known`, interpolated linearly between the known columns on either
+// side (held at the ends; left as they are when none is known).
+void InterpolateMissingColumns(const std::vector<bool>& known, Eigen::MatrixXd* y);
 // The frames of `y` (one column per time of `times`) that no phone of `phones` covers,
 // interpolated linearly between the covered frames on either side (held at the ends).
 void InterpolateUncovered(const std::vector<TimedLabel>& phones, const std::vector<double>& times,

@@ -20,14 +20,7 @@ using facemo::testing::RunFacemo;
 using facemo::testing::ScratchDir;
 
 TEST(Options, ChecksNameTheFieldTheValueAndWhatWasExpected) {
-  auto message = [](const std::function<void()>& f) {
-    try {
-      f();
-    } catch (const UsageError& e) {
-      return std::string(e.what());
-    }
-    return std::string("no error");
-  };
+  auto message = [](auto f) { return facemo::testing::ErrorMessage<UsageError>(f); };
   EXPECT_EQ(message([] { CheckRange("window_s", 0.05, 0.1, 30, "s"); }),
             "option window_s = 0.05: expected 0.1..30 s");
   EXPECT_EQ(message([] { CheckRange("count", std::nan(""), 1, 10000); }),

@@ -212,26 +212,20 @@ TEST(LearnStage, LearnsFromTheLipMarkersAnImportedRecordingHas) {
 TEST(LearnStage, SaysWhatIsMissingWhenGivenTheWrongFolder) {
   const std::filesystem::path session = FACEMO_LEARN_SESSION;
   ScratchDir dir;
-  auto message = [](const std::function<void()>& f) {
-    try {
-      f();
-    } catch (const Error& e) {
-      return std::string(e.what());
-    }
-    return std::string("no error");
-  };
   // A take folder where the session is wanted names the folder to give instead.
   LearnCoartOptions c;
   c.session = ListTakeFolders(session).front();
   c.out = dir.path() / "coart";
-  const std::string take = message([&] { RunLearnCoart(c, Progress::Silent()); });
+  const std::string take =
+      facemo::testing::ErrorMessage([&] { RunLearnCoart(c, Progress::Silent()); });
   EXPECT_NE(take.find("a take folder"), std::string::npos) << take;
   EXPECT_NE(take.find(session.string()), std::string::npos) << take;
   // A session of neutral takes only: the expression space says so, with the counts.
   LearnExpressionOptions e;
   e.session = session;
   e.out = dir.path() / "expr";
-  const std::string neutral = message([&] { RunLearnExpression(e, Progress::Silent()); });
+  const std::string neutral =
+      facemo::testing::ErrorMessage([&] { RunLearnExpression(e, Progress::Silent()); });
   EXPECT_NE(neutral.find(" 0 expressive"), std::string::npos) << neutral;
 }
 

@@ -7,6 +7,8 @@
 
 #include <gtest/gtest.h>
 
+#include "core/error.h"
+
 namespace facemo::testing {
 
 // A fresh, empty folder for the running test, removed when the object goes out of scope.
@@ -35,6 +37,17 @@ struct CommandResult {
 
 // The whole file as bytes ("" if it cannot be opened).
 std::string ReadFileBytes(const std::filesystem::path& path);
+
+// The message of the facemo::Error `f` throws (of the type E, Error by default), or "no error".
+template <class E = facemo::Error, class F>
+std::string ErrorMessage(F&& f) {
+  try {
+    f();
+  } catch (const E& e) {
+    return e.what();
+  }
+  return "no error";
+}
 
 // The folder of the facemo executables: $FACEMO_BIN_DIR, else the build's bin/.
 std::filesystem::path BinDir();
