@@ -349,11 +349,10 @@ void CheckNewTake(const CaptureOptions& o) {
   const fs::path folder = o.session / o.take;
   const fs::path partial = o.session / (o.take + ".partial");
   if (fs::exists(folder))
-    throw UsageError(folder.string() + ": the take exists (nothing is overwritten)");
+    throw Error(folder.string() + ": the take exists (nothing is overwritten)");
   if (fs::exists(partial))
-    throw UsageError(partial.string() +
-                     ": an unfinished capture is there: facemo-capture --recover " +
-                     partial.string());
+    throw Error(partial.string() + ": an unfinished capture is there: facemo-capture --recover " +
+                partial.string());
 }
 
 CaptureStats Capture(MarkerSource& source, const CaptureOptions& o, const std::atomic<bool>& stop) {
@@ -361,7 +360,7 @@ CaptureStats Capture(MarkerSource& source, const CaptureOptions& o, const std::a
   const fs::path folder = o.session / o.take;
   const fs::path partial = o.session / (o.take + ".partial");
   if (!o.video.empty() && !fs::is_regular_file(o.video))
-    throw UsageError("--video " + o.video.string() + ": no such file");
+    throw Error("--video " + o.video.string() + ": no such file");
   fs::create_directories(partial);
   CaptureStats stats;
   std::vector<double> latency;
@@ -553,7 +552,7 @@ CaptureStats Recover(const fs::path& partial_folder, const fs::path& video) {
   if (!fs::exists(p / "journal.mks")) throw Error(p.string() + ": no journal.mks in it");
   const fs::path folder = p.parent_path() / name.substr(0, name.size() - 8);
   if (fs::exists(folder))
-    throw UsageError(folder.string() + ": the take exists (nothing is overwritten)");
+    throw Error(folder.string() + ": the take exists (nothing is overwritten)");
   // A capture killed while it finalised leaves temporary files of the atomic writer
   // ("take.c3d.tmp-PID-N"): never parts of the take, they go before it is written again.
   for (const auto& entry : fs::directory_iterator(p)) {

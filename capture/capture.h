@@ -70,7 +70,7 @@ struct CaptureStats {
   double longest_silence_s = 0;
 };
 
-// Throws facemo::UsageError when SESSION/TAKE exists, or SESSION/TAKE.partial (a crashed capture
+// Throws facemo::Error when SESSION/TAKE exists, or SESSION/TAKE.partial (a crashed capture
 // to recover first). Capture() checks it too; callers check before opening a source.
 void CheckNewTake(const CaptureOptions& options);
 

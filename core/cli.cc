@@ -30,6 +30,32 @@ std::string VersionString() {
   return std::string("facemo ") + kFacemoVersion + " (git " + kFacemoGitRevision + ")";
 }
 
+CLI::Validator NonBlankText() {
+  return CLI::Validator(
+      [](std::string& value) -> std::string {
+        return value.find_first_not_of(" \t\r\n") == std::string::npos
+                   ? "expected words, found an empty text"
+                   : "";
+      },
+      "");
+}
+
+CLI::Option* AddNegatedFlag(CLI::App& app, const std::string& name, bool& target,
+                            const std::string& description) {
+  return app.add_flag_callback(
+      name, [&target] { target = false; }, description);
+}
+
+CLI::App* Cli::AddSubcommand(const std::string& name, const std::string& description) {
+  app_.fallthrough();  // the common options before or after the subcommand
+  CLI::App* sub = app_.add_subcommand(name, description);
+  sub->footer("Also, before or after '" + name +
+              "': -q/--quiet, -v/--verbose, --progress auto|bar|json|none, --version "
+              "(facemo-" +
+              verb_ + " --help)");
+  return sub;
+}
+
 Cli::Cli(const std::string& verb, const std::string& description)
     : verb_(verb), app_(description, "facemo-" + verb) {
   app_.set_version_flag("--version", VersionString());

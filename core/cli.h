@@ -32,13 +32,26 @@ void LogWarning(const std::string& message);  // always shown
 // "facemo 0.1.0 (git abc1234)"
 std::string VersionString();
 
+// docs/CONVENTIONS.md, "Exit codes": 2 only for a command line the tool cannot act on (with the
+// help trailer), 1 for everything else (files, their contents, outputs that exist).
 enum ExitCode { kExitOk = 0, kExitFailure = 1, kExitUsage = 2 };
+
+// A CLI11 check for options that must carry words (--text): refuses an empty or blank value.
+CLI::Validator NonBlankText();
+
+// A flag "--no-NAME" that sets `target` to false; its help line reads as a plain flag (CLI11's
+// "!--no-NAME" prints "--no-NAME{false}").
+CLI::Option* AddNegatedFlag(CLI::App& app, const std::string& name, bool& target,
+                            const std::string& description);
 
 class Cli {
  public:
   Cli(const std::string& verb, const std::string& description);
 
   CLI::App& app() { return app_; }
+  // A subcommand whose --help names the common options it also takes (they are the parent's,
+  // which CLI11 does not list under the subcommand).
+  CLI::App* AddSubcommand(const std::string& name, const std::string& description);
   Progress& progress() { return *progress_; }
 
   // Parses, then runs body; maps CLI11 parse errors and facemo::UsageError to 2, any other

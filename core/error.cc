@@ -1,6 +1,7 @@
 #include "core/error.h"
 
 #include <filesystem>
+#include <new>
 
 namespace facemo {
 
@@ -17,9 +18,26 @@ namespace {
 // std::filesystem's errors read "filesystem error: cannot create directories: Not a directory
 // [p1] [p2]"; facemo's messages start with the file: "p1: cannot create directories: Not a
 // directory (p2)".
+// nlohmann::json's messages start "[json.exception.type_error.302] "; tinygltf passes them on.
+std::string WithoutJsonTag(std::string what) {
+  for (size_t at; (at = what.find("[json.exception.")) != std::string::npos;) {
+    const size_t end = what.find("] ", at);
+    if (end == std::string::npos) break;
+    what.erase(at, end + 2 - at);
+  }
+  return what;
+}
+
+// Library exceptions are never shown raw (docs/CONVENTIONS.md, "One error policy"): facemo's own
+// messages as they are, std::filesystem's with the path first, the rest named for what they are.
 std::string Describe(const std::exception& e) {
+  if (dynamic_cast<const Error*>(&e) != nullptr) return WithoutJsonTag(e.what());
+  if (dynamic_cast<const std::bad_alloc*>(&e) != nullptr)
+    return "out of memory (an input asks for more than this machine holds)";
   const auto* fe = dynamic_cast<const std::filesystem::filesystem_error*>(&e);
-  if (fe == nullptr || fe->path1().empty()) return e.what();
+  if (fe == nullptr)
+    return "unexpected error inside a library (please report it): " + WithoutJsonTag(e.what());
+  if (fe->path1().empty()) return e.what();
   std::string what = fe->what();
   const std::string prefix = "filesystem error: ";
   if (what.rfind(prefix, 0) == 0) what.erase(0, prefix.size());

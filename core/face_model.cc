@@ -5,8 +5,10 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cstring>
+#include <fstream>
 #include <limits>
 #include <set>
+#include <string_view>
 
 #include "core/atomic_file.h"
 #include "core/error.h"
@@ -217,8 +219,16 @@ FaceModel FaceModel::Load(const std::filesystem::path& path) {
   std::string err, warn;
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) throw Error(path.string() + ": no such file");
-  const std::string ext = path.extension().string();
-  const bool binary = ext == ".glb" || ext == ".GLB" || ext == ".vrm";
+  // The kind by the first bytes, not the name: the GLB magic, or a JSON object.
+  char head[64] = {};
+  std::ifstream(path, std::ios::binary).read(head, sizeof head);
+  const bool binary = std::string_view(head, 4) == "glTF";
+  const std::string_view start(head, sizeof head);
+  const size_t first = start.find_first_not_of(" \t\r\n");
+  if (!binary && (first == std::string_view::npos || head[first] != '{'))
+    throw Error(path.string() +
+                ": expected a glTF 2.0 face (GLB starting 'glTF', or .gltf JSON), found "
+                "neither");
   const bool ok = binary ? loader.LoadBinaryFromFile(face.model_.get(), &err, &warn, path.string())
                          : loader.LoadASCIIFromFile(face.model_.get(), &err, &warn, path.string());
   if (!ok) throw Error(path.string() + ": cannot read glTF: " + (err.empty() ? warn : err));

@@ -294,13 +294,16 @@ std::string FormatInfo(const nlohmann::json& j) {
   } else if (kind == "audio") {
     FormatAudio(j, o, "  ");
   } else if (kind == "take") {
-    o << "  take         " << j["take_id"].get<std::string>() << "  subject "
-      << j["subject"].get<std::string>() << "  expression " << j["expression"].get<std::string>()
-      << "\n";
-    o << "  sentence     " << j["sentence"].get<std::string>() << "\n";
-    o << "  rig          " << j["rig"].get<std::string>() << "  timecode "
-      << j["timecode"].get<std::string>() << "  dropped frames "
-      << j["dropped_frames"].get<size_t>() << "\n";
+    // A field the take does not have reads "-", not a blank a reader could take for a gap.
+    auto text = [&](const char* key) {
+      const std::string v = j[key].get<std::string>();
+      return v.empty() ? std::string("-") : v;
+    };
+    o << "  take         " << text("take_id") << "  subject " << text("subject") << "  expression "
+      << text("expression") << "\n";
+    o << "  sentence     " << text("sentence") << "\n";
+    o << "  rig          " << text("rig") << "  timecode " << text("timecode")
+      << "  dropped frames " << j["dropped_frames"].get<size_t>() << "\n";
     FormatMarkers(j, o);
     FormatEvents(j["events"], o);
     if (j.contains("audio")) FormatAudio(j["audio"], o, "  ");

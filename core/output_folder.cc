@@ -12,7 +12,7 @@ namespace fs = std::filesystem;
 OutputFolder::OutputFolder(const fs::path& path, const std::string& subfolder)
     : final_(path), partial_(path.string() + ".partial") {
   if (fs::exists(final_) && !(fs::is_directory(final_) && fs::is_empty(final_)))
-    throw UsageError(final_.string() + ": exists and is not empty (nothing is overwritten)");
+    throw Error(final_.string() + ": exists and is not empty (nothing is overwritten)");
   fs::remove_all(partial_);
   fs::create_directories(subfolder.empty() ? partial_ : partial_ / subfolder);
 }

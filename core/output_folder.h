@@ -10,7 +10,7 @@ namespace facemo {
 
 class OutputFolder {
  public:
-  // Throws facemo::UsageError when `path` exists and is not empty; creates path.partial (and
+  // Throws facemo::Error when `path` exists and is not empty; creates path.partial (and
   // `subfolder` in it when given, e.g. "plots").
   explicit OutputFolder(const std::filesystem::path& path, const std::string& subfolder = "");
   ~OutputFolder();

@@ -86,9 +86,19 @@ const char* PhoneSetName(PhoneSet s) {
   return "?";
 }
 
+namespace {
+constexpr PhoneSet kPhoneSets[] = {PhoneSet::kArpabet, PhoneSet::kFestivalRadio, PhoneSet::kTimit,
+                                   PhoneSet::kSampa, PhoneSet::kMocha};
+}
+
+std::vector<std::string> PhoneSetNames() {
+  std::vector<std::string> out;
+  for (PhoneSet s : kPhoneSets) out.push_back(PhoneSetName(s));
+  return out;
+}
+
 std::optional<PhoneSet> PhoneSetFromName(const std::string& name) {
-  for (PhoneSet s : {PhoneSet::kArpabet, PhoneSet::kFestivalRadio, PhoneSet::kTimit,
-                     PhoneSet::kSampa, PhoneSet::kMocha}) {
+  for (PhoneSet s : kPhoneSets) {
     if (name == PhoneSetName(s)) return s;
   }
   return std::nullopt;

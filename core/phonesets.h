@@ -4,12 +4,14 @@
 
 #include <optional>
 #include <string>
+#include <vector>
 
 namespace facemo {
 
 enum class PhoneSet { kArpabet, kFestivalRadio, kTimit, kSampa, kMocha };
 const char* PhoneSetName(PhoneSet s);  // "arpabet", "festival", "timit", "sampa", "mocha"
 std::optional<PhoneSet> PhoneSetFromName(const std::string& name);
+std::vector<std::string> PhoneSetNames();  // every name PhoneSetFromName takes (for --help)
 
 // The ARPAbet phone of `phone` in set `s`; nullopt if the table has no entry. ARPAbet input is
 // normalised (stress digits dropped, upper case; "sp", "pau", "SIL" -> "sil").

@@ -88,6 +88,7 @@ bool WritePlot(const std::filesystem::path& path, const Plot& plot) {
     throw Error(path.string() + ": plot file name: expected .png or .svg, found '" + ext + "'");
   }
   const int height = plot.panel_height_px * std::max<size_t>(1, plot.panels.size());
+  if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path());
   const auto tmp = TemporaryNameFor(path);
   std::ostringstream g;
   g << (svg ? "set terminal svg dynamic enhanced font 'sans,11' size "
@@ -119,10 +120,15 @@ bool WritePlot(const std::filesystem::path& path, const Plot& plot) {
       for (double y : ser.y) log_y &= !std::isfinite(y) || y > 0;
     }
     g << (log_y ? "set logscale y\n" : "unset logscale y\n");
-    g << "unset arrow\n";
-    for (double x : panel.vertical_lines) {
-      g << "set arrow from " << FormatFixed(x, 6) << ", graph 0 to " << FormatFixed(x, 6)
+    g << "unset arrow\nunset label\n";
+    for (size_t i = 0; i < panel.vertical_lines.size(); ++i) {
+      const std::string x = FormatFixed(panel.vertical_lines[i], 6);
+      g << "set arrow from " << x << ", graph 0 to " << x
         << ", graph 1 nohead dt 2 lc rgb 'gray50'\n";
+      if (i < panel.vertical_labels.size() && !panel.vertical_labels[i].empty()) {
+        g << "set label " << Quote(panel.vertical_labels[i]) << " at " << x
+          << ", graph 1.025 center font ',8' textcolor rgb 'gray30'\n";
+      }
     }
     bool any = false;
     g << "plot ";

@@ -22,6 +22,7 @@ struct PlotPanel {
   std::vector<PlotSeries> series;
   bool log_y = false;
   std::vector<double> vertical_lines;  // x positions of dashed markers (for example boundaries)
+  std::vector<std::string> vertical_labels;  // optional: a label at the top of each line (phones)
 };
 
 struct Plot {

@@ -72,6 +72,16 @@ std::string Tail(const std::string& s, size_t n) {
   return s.size() <= n ? s : "..." + s.substr(s.size() - n);
 }
 
+// A child's stderr as part of our message: without the trailing newline and without a facemo
+// child's "Run with --help" trailer, which points at the child's flags, not the user's.
+std::string ChildMessage(std::string err) {
+  const std::string trailer = "Run with --help for more information.";
+  const size_t t = err.rfind(trailer);
+  if (t != std::string::npos) err.erase(t, trailer.size());
+  while (!err.empty() && (err.back() == '\n' || err.back() == ' ')) err.pop_back();
+  return Tail(err, 600);
+}
+
 }  // namespace
 
 ProcessResult RunProcess(const std::vector<std::string>& argv, std::string_view stdin_data) {
@@ -130,8 +140,8 @@ ProcessResult RunProcess(const std::vector<std::string>& argv, std::string_view 
 std::string RunProcessChecked(const std::vector<std::string>& argv, std::string_view stdin_data) {
   ProcessResult r = RunProcess(argv, stdin_data);
   if (r.exit_code != 0) {
-    throw Error("'" + argv[0] + "' exited with code " + std::to_string(r.exit_code) + ": " +
-                Tail(r.err, 600));
+    throw Error(std::filesystem::path(argv[0]).filename().string() + " exited with code " +
+                std::to_string(r.exit_code) + ": " + ChildMessage(r.err));
   }
   return std::move(r.out);
 }

@@ -149,7 +149,7 @@ void WriteTakeFolder(const std::filesystem::path& folder, Take& take) {
 void WriteDerivedTakeFolder(const std::filesystem::path& source,
                             const std::filesystem::path& folder, Take& take) {
   if (std::filesystem::exists(folder / kManifestName)) {
-    throw UsageError(folder.string() + ": already holds a take; nothing is overwritten");
+    throw Error(folder.string() + ": already holds a take; nothing is overwritten");
   }
   std::filesystem::create_directories(folder);
   if (take.video) {

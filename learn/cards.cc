@@ -60,8 +60,8 @@ void PlotCurves(const CurveModel& m, const fs::path& path) {
 void PlotDegreeCost(const DegreeSelection& s, const fs::path& path) {
   Plot plot;
   PlotPanel cost{"Eq. 7-9 cost C(n) on the training data", "degree n", "C(n)", {}, true, {}};
-  PlotPanel cv{"cross-validated weight error (chosen: n = " + std::to_string(s.chosen_degree) +
-                   ", lambda = " + FormatFixed(s.chosen_lambda, 5) + ")",
+  PlotPanel cv{"cross-validated weight error; chosen n = " + std::to_string(s.chosen_degree) +
+                   ", lambda = " + FormatFixed(s.chosen_lambda, 5) + " (" + s.rule + ")",
                "degree n",
                "squared error",
                {},

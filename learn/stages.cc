@@ -23,10 +23,10 @@ void RequireFolder(const fs::path& p, const char* option) {
   if (p.empty()) throw UsageError(std::string(option) + ": expected a folder");
   // A take folder where a session is wanted: say which is which.
   if (std::string(option) == "session" && fs::exists(p / "take.json"))
-    throw UsageError(p.string() +
-                     ": a take folder; facemo-learn reads a session, the folder of "
-                     "take folders (give " +
-                     (p.has_parent_path() ? p.parent_path().string() : std::string(".")) + ")");
+    throw Error(p.string() +
+                ": a take folder; facemo-learn reads a session, the folder of "
+                "take folders (give " +
+                (p.has_parent_path() ? p.parent_path().string() : std::string(".")) + ")");
 }
 
 }  // namespace
@@ -56,7 +56,7 @@ void LearnCoartOptions::Check() const {
 
 LearnCoartSummary RunLearnCoart(const LearnCoartOptions& o, Progress& progress) {
   o.Check();
-  OutputFolder folder(o.out, "plots");
+  OutputFolder folder(o.out);
   const auto folders = ListTakeFolders(o.session);
   // Each neutral take twice: its lip markers (what the models are chosen on and scored by) and
   // every marker it has (what the chosen model drives in synthesis).
@@ -82,7 +82,8 @@ LearnCoartSummary RunLearnCoart(const LearnCoartOptions& o, Progress& progress) 
   progress.End();
   if (neutral.empty()) throw Error(o.session.string() + ": no neutral takes");
   if (o.holdout >= static_cast<int>(neutral.size()))
-    throw UsageError("--holdout: expected 0.." + std::to_string(neutral.size() - 1));
+    throw Error("--holdout: expected 0.." + std::to_string(neutral.size() - 1) + " (" +
+                std::to_string(neutral.size()) + " neutral takes)");
   LearnCoartSummary s;
   const std::vector<LipTake> test(neutral.end() - o.holdout, neutral.end());
   neutral.resize(neutral.size() - static_cast<size_t>(o.holdout));
@@ -139,7 +140,7 @@ void LearnExpressionOptions::Check() const {
 
 ExpressionSpace RunLearnExpression(const LearnExpressionOptions& o, Progress& progress) {
   o.Check();
-  OutputFolder folder(o.out, "plots");
+  OutputFolder folder(o.out);
   const auto folders = ListTakeFolders(o.session);
   if (folders.empty()) throw Error(o.session.string() + ": no take folders in it");
   std::vector<FaceTake> takes;

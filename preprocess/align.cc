@@ -231,7 +231,7 @@ Alignment Aligner::Align(const std::vector<float>& samples_16k,
                          const std::vector<std::string>& words) {
   Alignment result;
   result.duration_s = static_cast<double>(samples_16k.size()) / kRate;
-  if (words.empty()) throw UsageError("transcript: expected at least one word, found none");
+  if (words.empty()) throw Error("transcript: expected at least one word, found none");
 
   // Pronunciations: the dictionary, then Festival's rules for the rest.
   std::vector<std::vector<Pronunciation>> prons(words.size());

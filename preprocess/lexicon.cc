@@ -132,8 +132,8 @@ std::vector<std::string> TranscriptWords(const std::string& text) {
   };
   for (unsigned char c : text) {
     if (std::isdigit(c)) {
-      throw UsageError("transcript: expected words, found a digit in \"" + text +
-                       "\" (spell numbers out: \"twelve\", \"nineteen ninety\")");
+      throw Error("transcript: expected words, found a digit in \"" + text +
+                  "\" (spell numbers out: \"twelve\", \"nineteen ninety\")");
     }
     if (std::isalpha(c) || (c == '\'' && !word.empty()) || c >= 0x80) {
       word.push_back(static_cast<char>(c));
@@ -142,7 +142,7 @@ std::vector<std::string> TranscriptWords(const std::string& text) {
     }
   }
   flush();
-  if (words.empty()) throw UsageError("transcript: expected at least one word, found none");
+  if (words.empty()) throw Error("transcript: expected at least one word, found none");
   return words;
 }
 

@@ -45,7 +45,7 @@ class Lexicon {
 };
 
 // Splits a transcript into lower-case words: letters and apostrophes inside words are kept,
-// hyphens and other punctuation separate words. Throws facemo::UsageError for digits (spell
+// hyphens and other punctuation separate words. Throws facemo::Error for digits (spell
 // numbers out: their reading is ambiguous) and for a transcript without words.
 std::vector<std::string> TranscriptWords(const std::string& text);
 

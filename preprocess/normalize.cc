@@ -262,7 +262,7 @@ NormalizeSummary NormalizeTakeFolder(const std::filesystem::path& input,
                                      const NormalizeOptions& o, Progress& progress) {
   o.Check();
   if (std::filesystem::exists(output / "take.json"))
-    throw UsageError(output.string() + ": already holds a take; nothing is overwritten");
+    throw Error(output.string() + ": already holds a take; nothing is overwritten");
   Take take = ReadTakeFolder(input);
   const RigidTemplate tmpl = WithContext("making the reference template", [&] {
     if (reference_take)

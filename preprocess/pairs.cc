@@ -82,7 +82,7 @@ PairsSummary MakePairs(const std::vector<std::filesystem::path>& takes,
                        Progress& progress) {
   o.Check();
   if (std::filesystem::exists(out))
-    throw UsageError(out.string() + ": already exists; nothing is overwritten");
+    throw Error(out.string() + ": already exists; nothing is overwritten");
   if (takes.empty()) throw UsageError("pairs: expected at least one take folder");
   const VisemeTable visemes = o.visemes ? ReadVisemeTable(*o.visemes) : DefaultVisemeTable();
   std::vector<std::string> blendshapes = o.blendshapes;

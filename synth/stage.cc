@@ -24,6 +24,7 @@
 #include "learn/coart_file.h"
 #include "synth/face_fit.h"
 #include "synth/preview.h"
+#include "synth/quality.h"
 
 namespace facemo::synth {
 namespace {
@@ -79,7 +80,7 @@ std::vector<double> Intensity(const std::string& spec, double rate_hz, int64_t f
     return out;
   }
   std::ifstream in(spec);
-  if (!in) throw UsageError("--intensity: expected 0..1 or a readable file, found '" + spec + "'");
+  if (!in) throw Error("--intensity: expected 0..1 or a readable file, found '" + spec + "'");
   std::vector<std::pair<double, double>> points;
   std::string line;
   size_t n = 0;
@@ -198,9 +199,9 @@ learn::CoartKind ChosenKind(const learn::CoartFile& file, const std::string& ask
   if (asked == "file") return file.kind;
   const learn::CoartKind k = *learn::CoartKindFromName(asked);
   if (k != learn::CoartKind::kDeng2006 && k != file.kind)
-    throw UsageError(
-        "--coart-model " + asked + ": " + path + " holds the " + learn::CoartKindName(file.kind) +
-        " model and deng2006 (learn it with facemo-learn coart --model " + asked + ")");
+    throw Error("--coart-model " + asked + ": " + path + " holds the " +
+                learn::CoartKindName(file.kind) +
+                " model and deng2006 (learn it with facemo-learn coart --model " + asked + ")");
   return k;
 }
 
@@ -232,8 +233,9 @@ void SynthOptions::Check() const {
   if (expression.empty() != expression_space.empty()) {
     throw UsageError("--expression and --expression-space go together");
   }
-  if (phones.empty() == text.empty())
+  if (phones.empty() && text.empty())
     throw UsageError("give the phones: --phones FILE, or --text (with or without --audio)");
+  if (!phones.empty() && !text.empty()) throw UsageError("give --phones or --text, not both");
   if (out.empty()) throw UsageError("-o: expected an output folder");
   if (coart.empty()) throw UsageError("--coart: expected coart.json (facemo-learn coart)");
   if (visemes.empty()) throw UsageError("--visemes: expected key-visemes.json");
@@ -244,7 +246,7 @@ void SynthOptions::Check() const {
 
 SynthSummary RunSynth(const SynthOptions& o, Progress& progress) {
   o.Check();
-  OutputFolder folder(o.out, "plots");
+  OutputFolder folder(o.out);
   const fs::path& partial = folder.partial();
   std::string timing_note;
   std::vector<TimedLabel> phones;
@@ -255,6 +257,17 @@ SynthSummary RunSynth(const SynthOptions& o, Progress& progress) {
   const learn::CoartFile coart = learn::CoartFile::Read(o.coart);
   const learn::CoartKind kind = ChosenKind(coart, o.coart_model, o.coart);
   const auto keys = learn::KeyVisemes::Read(o.visemes);
+  // Every input is read before the work starts: a wrong face or expression fails at once.
+  std::optional<learn::ExpressionSpace> space;
+  if (!o.expression.empty()) {
+    space = learn::ExpressionSpace::Read(o.expression_space);
+    if (!space->expressions.count(o.expression)) {
+      std::string names;
+      for (const auto& [n, c] : space->expressions) names += (names.empty() ? "" : ", ") + n;
+      throw Error("--expression " + o.expression + ": " + o.expression_space + " holds " + names);
+    }
+  }
+  FaceModel face = FaceModel::Load(o.face);
   if (o.phones.empty() && !o.audio.empty()) {
     progress.Begin("aligning the text to " + o.audio + " (facemo-align)", 0);
     phones = AlignedPhones(o.text, o.audio, o.corrections, partial);
@@ -279,16 +292,32 @@ SynthSummary RunSynth(const SynthOptions& o, Progress& progress) {
                      std::to_string(frames) + " frames",
                  0);
   const SpeechResult speech = SynthesizeSpeech(coart, kind, keys, phones, o.rate, frames);
+  std::vector<QualityWarning> warnings;
+  if (!speech.missing_visemes.empty()) {
+    std::string list;
+    for (const auto& m : speech.missing_visemes) list += " " + m;
+    warnings.push_back(
+        {"phones-fell-back", "no key viseme for the phone labels" + list +
+                                 ": they took the silence shape (labels of another phone set? "
+                                 "--phoneset, docs/synth.md)"});
+  }
+  const int drove_deng = static_cast<int>(keys.markers.size()) - speech.learned_markers;
+  if (drove_deng > 0 && speech.stats.triphones + speech.stats.diphones == 0 &&
+      speech.stats.cosine > 0)
+    warnings.push_back({"no-learned-joins",
+                        "the paper's model drove " + std::to_string(drove_deng) +
+                            " markers with no learned diphone or triphone (" +
+                            std::to_string(speech.stats.cosine) +
+                            " cosine joins): the training takes do not cover these phone pairs"});
   Eigen::MatrixXd motion = speech.markers_mm;
   Eigen::MatrixXd curve;
   PatchStats ps;
   std::vector<double> level(static_cast<size_t>(frames), 0.0);
   if (!o.expression.empty()) {
     progress.Begin("expression " + o.expression + " (patch sampling in the PIEES)", 0);
-    const auto space = learn::ExpressionSpace::Read(o.expression_space);
     level = Intensity(o.intensity, o.rate, frames);
     const Eigen::MatrixXd d =
-        ExpressionDisplacements(space, o.expression, keys.markers, frames, o.patch, &ps, &curve);
+        ExpressionDisplacements(*space, o.expression, keys.markers, frames, o.patch, &ps, &curve);
     for (int64_t f = 0; f < frames; ++f) motion.col(f) += level[f] * d.col(f);
   }
   // synth.c3d: every marker of the key visemes, the rate asked for.
@@ -319,7 +348,6 @@ SynthSummary RunSynth(const SynthOptions& o, Progress& progress) {
 
   // The face: its weights through the RBF model, or fitted to its morph targets.
   progress.Begin("mapping to the face " + o.face, 0);
-  FaceModel face = FaceModel::Load(o.face);
   std::vector<std::string> weight_names;
   Eigen::MatrixXd weights;
   int animated = 0;
@@ -343,9 +371,9 @@ SynthSummary RunSynth(const SynthOptions& o, Progress& progress) {
         }
       }
       if (map.vertices.empty())
-        throw UsageError(o.face +
-                         ": the face does not say which vertex lies under each marker: give "
-                         "--marker-vertices FILE or --rbf rbf.json");
+        throw Error(o.face +
+                    ": the face does not say which vertex lies under each marker: give "
+                    "--marker-vertices FILE or --rbf rbf.json");
     }
     // The face's rest pose is the face at rest: the silence key shape, else the neutral mean.
     const auto sil = keys.visemes.find("sil");
@@ -354,6 +382,9 @@ SynthSummary RunSynth(const SynthOptions& o, Progress& progress) {
     const FaceFit fit = PrepareFaceFit(face.Geometry(map.mesh), map, keys.markers, rest);
     FitStats fs_stats;
     weights = FitFaceWeights(fit, motion, &fs_stats);
+    const FaceFitQuality q{true, static_cast<int>(fit.markers.size()), fit.alignment_rms_mm,
+                           fs_stats.rms_residual_mm};
+    for (auto& w : CheckFaceFit(q)) warnings.push_back(std::move(w));
     weight_names = fit.targets;
     mapping_note = "Weights fitted to the morph targets of mesh " + map.mesh + " at " +
                    std::to_string(fit.markers.size()) +
@@ -374,6 +405,8 @@ SynthSummary RunSynth(const SynthOptions& o, Progress& progress) {
     wc << "\n";
   }
   WriteTextFileAtomically(partial / "weights.csv", wc.str());
+  for (auto& w : CheckWeights(weight_names, weights, o.rate)) warnings.push_back(std::move(w));
+  for (const auto& w : warnings) LogWarning(w.message + " [" + w.code + "]");
   std::vector<float> key_times;
   const Eigen::MatrixXf keyed = Resampled(weights, o.rate, o.gltf_rate, &key_times);
   animated = face.AddWeightsAnimation(o.expression.empty() ? "speech" : o.expression, weight_names,
@@ -411,7 +444,10 @@ SynthSummary RunSynth(const SynthOptions& o, Progress& progress) {
                 {aperture},
                 false,
                 {}};
-    for (const auto& ph : phones) p.vertical_lines.push_back((ph.start_s + ph.end_s) / 2);
+    for (const auto& ph : phones) {
+      p.vertical_lines.push_back((ph.start_s + ph.end_s) / 2);
+      p.vertical_labels.push_back(IsPauseLabel(ph.label) ? "" : ph.label);
+    }
     Plot plot;
     plot.panels.push_back(p);
     if (curve.size()) {
@@ -456,15 +492,15 @@ SynthSummary RunSynth(const SynthOptions& o, Progress& progress) {
     }
   }
   std::ostringstream report;
-  report << "# Synthesis report\n\n"
-         << phones.size() << " phones, " << FormatFixed(duration, 3) << " s, " << frames
-         << " frames at " << o.rate << " Hz. " << timing_note << "\n\n"
-         << SpeechNote(coart, kind, speech, keys.markers.size()) << "\n";
-  if (!speech.missing_visemes.empty()) {
-    report << "Phones without a key viseme (the silence shape was used):";
-    for (const auto& m : speech.missing_visemes) report << " " << m;
+  report << "# Synthesis report\n\n";
+  if (!warnings.empty()) {
+    report << "**Quality warnings** (docs/synth.md; `--strict` makes them exit 1):\n\n";
+    for (const auto& w : warnings) report << "- **" << w.code << "**: " << w.message << "\n";
     report << "\n";
   }
+  report << phones.size() << " phones, " << FormatFixed(duration, 3) << " s, " << frames
+         << " frames at " << o.rate << " Hz. " << timing_note << "\n\n"
+         << SpeechNote(coart, kind, speech, keys.markers.size()) << "\n";
   if (!o.expression.empty()) {
     report << "\nExpression " << o.expression << " at intensity " << o.intensity << ": "
            << ps.patches << " patches of " << o.patch.patch << " (boundary " << o.patch.boundary
@@ -485,6 +521,11 @@ SynthSummary RunSynth(const SynthOptions& o, Progress& progress) {
   summary.speech = speech.stats;
   summary.learned_markers = speech.learned_markers;
   summary.animated_targets = animated;
+  summary.warnings = warnings;
+  if (o.strict && !warnings.empty())
+    throw Error(o.out.string() + ": --strict and quality warnings (" +
+                std::to_string(warnings.size()) + ", the first " + warnings.front().code +
+                "); the output is kept for inspection");
   return summary;
 }
 

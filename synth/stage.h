@@ -10,6 +10,7 @@
 #include "core/progress.h"
 #include "learn/coart_select.h"
 #include "learn/coarticulation.h"
+#include "synth/quality.h"
 #include "synth/synthesis.h"
 
 namespace facemo::synth {
@@ -26,6 +27,7 @@ struct SynthOptions {
   PatchOptions patch;
   std::string face, rbf, marker_vertices;  // the face and how markers map onto it
   bool preview = true;
+  bool strict = false;  // quality warnings (synth/quality.h) make RunSynth throw, output kept
   std::filesystem::path out;
   void Check() const;  // throws facemo::UsageError naming the option
 };
@@ -37,6 +39,7 @@ struct SynthSummary {
   learn::SynthesisStats speech;  // deng2006's joins (for the markers it drove)
   int learned_markers = 0;       // markers the learned model drove
   int animated_targets = 0;
+  std::vector<QualityWarning> warnings;  // also on stderr and in report.md
 };
 SynthSummary RunSynth(const SynthOptions& options, Progress& progress);
 

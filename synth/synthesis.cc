@@ -180,7 +180,7 @@ Eigen::MatrixXd ExpressionDisplacements(const learn::ExpressionSpace& space,
   if (it == space.expressions.end()) {
     std::string names;
     for (const auto& [n, c] : space.expressions) names += (names.empty() ? "" : ", ") + n;
-    throw UsageError("expression: expected one of " + names + ", found '" + expression + "'");
+    throw Error("expression: expected one of " + names + ", found '" + expression + "'");
   }
   std::vector<Eigen::MatrixXd> inputs;
   for (const auto& c : it->second) inputs.push_back(c.coefficients);

@@ -52,7 +52,9 @@ int main(int argc, char** argv) {
                  "end the take when the source sends no frame for this long, s (0: wait)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
-  app.add_option("--pace", pace, "replay pace: realtime | fast")->capture_default_str();
+  app.add_option("--pace", pace, "replay pace")
+      ->check(CLI::IsMember({"realtime", "fast"}))
+      ->capture_default_str();
   app.add_option("--reconnect", reconnect_s, "seconds to keep reconnecting after a disconnect")
       ->capture_default_str();
   app.add_option("--sync-interval", o.sync_interval_s, "journal fsync period, s")
@@ -69,7 +71,7 @@ int main(int argc, char** argv) {
   app.add_option("--trigger", trigger,
                  "vicon[:PORT]: start at a Vicon CaptureStart broadcast (UDP, port 30 by default; "
                  "the take is named after it unless --take is given) and stop at its CaptureStop");
-  app.add_flag("!--no-status", o.status, "no live status line");
+  AddNegatedFlag(app, "--no-status", o.status, "no live status line");
 
   return cli.Run(argc, argv, [&] {
     if (!recover.empty()) {
@@ -94,7 +96,6 @@ int main(int argc, char** argv) {
       if (trigger_port <= 0 || trigger_port > 65535)
         throw UsageError("--trigger " + trigger + ": expected a UDP port 1..65535");
     }
-    if (pace != "realtime" && pace != "fast") throw UsageError("--pace: expected realtime or fast");
     o.session = session;
     o.take = take;
     o.video = video;

@@ -146,9 +146,14 @@ int main(int argc, char** argv) {
   app.add_option("--take", take_name, "serve only this take");
   app.add_option("--host", host, "address to listen on")->capture_default_str();
   app.add_option("--port", port, "TCP port (0: any free one, printed)")->capture_default_str();
-  app.add_option("--protocol", protocol, "mks1 | qtm (Qualisys RT protocol 1.25, little-endian)")
+  app.add_option("--protocol", protocol,
+                 "mks1 (ours, docs/formats/mks1.md) or qtm (Qualisys RT protocol 1.25, "
+                 "little-endian)")
+      ->check(CLI::IsMember({"mks1", "qtm"}))
       ->capture_default_str();
-  app.add_option("--pace", pace, "realtime | fast")->capture_default_str();
+  app.add_option("--pace", pace, "replay pace")
+      ->check(CLI::IsMember({"realtime", "fast"}))
+      ->capture_default_str();
   app.add_flag("--once", once, "serve one client, then exit");
   app.add_option("--drop-every", drop_every, "fault: never send every Nth frame");
   app.add_option("--jitter-ms", jitter_ms, "fault: random extra delay per frame, up to this");
@@ -165,9 +170,6 @@ int main(int argc, char** argv) {
                  "take (port 30 is Vicon's default)");
 
   return cli.Run(argc, argv, [&] {
-    if (protocol != "mks1" && protocol != "qtm")
-      throw UsageError("--protocol: expected mks1 or qtm");
-    if (pace != "realtime" && pace != "fast") throw UsageError("--pace: expected realtime or fast");
     std::vector<std::filesystem::path> takes;
     if (std::filesystem::exists(std::filesystem::path(session) / "take.json")) {
       takes.push_back(session);
@@ -176,7 +178,7 @@ int main(int argc, char** argv) {
         if (take_name.empty() || t.filename() == take_name) takes.push_back(t);
     }
     if (takes.empty())
-      throw UsageError(session + ": no take" + (take_name.empty() ? "" : " named " + take_name));
+      throw Error(session + ": no take" + (take_name.empty() ? "" : " named " + take_name));
     signal(SIGINT, OnSignal);
     signal(SIGTERM, OnSignal);
     signal(SIGPIPE, SIG_IGN);

@@ -55,12 +55,11 @@ int main(int argc, char** argv) {
   app.add_option("--unseen", unseen,
                  "a test phone no training phone had: skip (interpolate across), mean (the mean "
                  "key shape) or pause (the pause's key shape)")
+      ->check(CLI::IsMember({"skip", "mean", "pause"}))
       ->capture_default_str();
   app.add_option("-o,--out", out, "output folder (summary.json, report.md, plots/)")->required();
 
   return cli.Run(argc, argv, [&] {
-    if (unseen != "skip" && unseen != "mean" && unseen != "pause")
-      throw UsageError("--unseen: expected skip, mean or pause");
     o.unseen = unseen == "skip"   ? UnseenPolicy::kSkip
                : unseen == "mean" ? UnseenPolicy::kMeanKey
                                   : UnseenPolicy::kPauseKey;

@@ -14,11 +14,10 @@ int main(int argc, char** argv) {
   Cli cli("learn", "Learn the models of the paper from preprocessed, aligned takes.");
   auto& app = cli.app();
   app.require_subcommand(1);
-  app.fallthrough();  // --quiet, --progress, ... after the subcommand too
 
-  auto* coart = app.add_subcommand("coart",
-                                   "co-articulation (paper Sec. IV, and the learned "
-                                   "models beside it)");
+  auto* coart = cli.AddSubcommand("coart",
+                                  "co-articulation (paper Sec. IV, and the learned "
+                                  "models beside it)");
   LearnCoartOptions co;
   std::string session, out;
   coart->add_option("session", session, "folder of aligned takes (facemo-align --session)")
@@ -26,13 +25,14 @@ int main(int argc, char** argv) {
   coart->add_option("-o,--out", out, "model folder to create")->required();
   coart
       ->add_option("--lip-markers", co.lip_markers,
-                   "the lip markers, space or comma separated (default: those of UL LL ULL ULR "
-                   "LLL LLR LCL LCR CHIN JAW the takes have)")
+                   "the lip markers, space or comma separated (default: whichever of UL LL ULL "
+                   "ULR LLL LLR LCL LCR CHIN JAW the takes have)")
       ->delimiter(',');
   coart
       ->add_option("--model", co.model,
                    "the model synthesis uses: auto (chosen by cross-validation on the training "
                    "takes), deng2006, trajectory, window or fusion")
+      ->check(CLI::IsMember({"auto", "deng2006", "trajectory", "window", "fusion"}))
       ->capture_default_str();
   coart->add_option("--holdout", co.holdout,
                     "hold out the last N neutral takes and evaluate the model on them");
@@ -48,7 +48,7 @@ int main(int argc, char** argv) {
                    "segments a triphone model needs to be used in synthesis")
       ->capture_default_str();
 
-  auto* expr = app.add_subcommand("expr", "the expression eigen-space PIEES (paper Sec. V)");
+  auto* expr = cli.AddSubcommand("expr", "the expression eigen-space PIEES (paper Sec. V)");
   LearnExpressionOptions eo;
   std::string expr_session, expr_out;
   expr->add_option("session", expr_session, "folder of aligned takes, all expressions")->required();
@@ -60,7 +60,7 @@ int main(int argc, char** argv) {
   expr->add_option("--dimensions", eo.expression.dimensions, "PIEES dimensions")
       ->capture_default_str();
 
-  auto* vis = app.add_subcommand("visemes", "key viseme shapes from the mocap (paper Sec. VI-A)");
+  auto* vis = cli.AddSubcommand("visemes", "key viseme shapes from the mocap (paper Sec. VI-A)");
   LearnVisemesOptions vo;
   std::string vis_session, vis_out, vis_table;
   vis->add_option("session", vis_session, "folder of aligned takes (neutral ones are used)")
@@ -69,7 +69,7 @@ int main(int argc, char** argv) {
   vis->add_option("--visemes", vis_table,
                   "phoneme-to-viseme table (default: docs/formats/visemes.md)");
 
-  auto* rbf = app.add_subcommand("rbf", "RBF mapping from mocap to blendshape weights (Sec. VI-C)");
+  auto* rbf = cli.AddSubcommand("rbf", "RBF mapping from mocap to blendshape weights (Sec. VI-C)");
   LearnRbfOptions ro;
   std::string rbf_pairs, rbf_out;
   rbf->add_option("pairs", rbf_pairs, "pairs folder with the artist's weights.csv filled")

@@ -5,6 +5,7 @@
 
 #include "core/cli.h"
 #include "core/error.h"
+#include "core/phonesets.h"
 #include "preprocess/align_stage.h"
 
 namespace fs = std::filesystem;
@@ -22,7 +23,7 @@ int main(int argc, char** argv) {
   auto& app = cli.app();
   app.add_option("audio", s.audio, "audio or media file to align (any format FFmpeg reads)");
   app.add_option("--audio", s.audio, "the same, as an option");
-  app.add_option("--text", s.text, "the transcript");
+  app.add_option("--text", s.text, "the transcript")->check(facemo::NonBlankText());
   app.add_option("--transcript", s.transcript, "a text file holding the transcript");
   app.add_option("--take", s.take, "align a take folder (transcript: its take.json sentence)");
   app.add_option("--session", s.session, "align every take of a session folder");
@@ -38,10 +39,11 @@ int main(int argc, char** argv) {
   app.add_option("--frame-rate", o.frame_rate, "decoder frames per second")
       ->check(CLI::IsMember({100, 160, 200, 320, 400}))
       ->capture_default_str();
-  app.add_flag("!--no-optional-silence", o.optional_silence, "no pauses between words");
-  app.add_flag("!--no-letter-to-sound", o.letter_to_sound,
-               "fail on words missing from the dictionary instead of asking Festival");
-  app.add_flag("!--no-confidence", o.confidence, "skip the free phone loop (faster)");
+  facemo::AddNegatedFlag(app, "--no-optional-silence", o.optional_silence,
+                         "no pauses between words");
+  facemo::AddNegatedFlag(app, "--no-letter-to-sound", o.letter_to_sound,
+                         "fail on words missing from the dictionary instead of asking Festival");
+  facemo::AddNegatedFlag(app, "--no-confidence", o.confidence, "skip the free phone loop (faster)");
   app.add_option("--threads", o.threads, "decoders in parallel")->capture_default_str();
   app.add_option("--corrections", s.corrections,
                  "boundary corrections table (--train-corrections makes one), 'festival' for the "
@@ -56,14 +58,17 @@ int main(int argc, char** argv) {
   app.add_option("--hypothesis", e.hypothesis, "hypothesis labels (file or folder)");
   app.add_option("--tier", e.reference_tier, "reference TextGrid/JSON tier")->capture_default_str();
   app.add_option("--hypothesis-tier", e.hypothesis_tier, "hypothesis tier")->capture_default_str();
-  app.add_option("--reference-format", e.reference_format, "auto|textgrid|lab|htk|segs|json")
+  app.add_option("--reference-format", e.reference_format, "reference label format")
+      ->check(CLI::IsMember({"auto", "textgrid", "lab", "htk", "segs", "json"}))
       ->capture_default_str();
-  app.add_option("--hypothesis-format", e.hypothesis_format, "auto|textgrid|lab|htk|segs|json")
+  app.add_option("--hypothesis-format", e.hypothesis_format, "hypothesis label format")
+      ->check(CLI::IsMember({"auto", "textgrid", "lab", "htk", "segs", "json"}))
       ->capture_default_str();
-  app.add_option("--reference-phoneset", e.reference_phoneset, "arpabet|festival|timit|sampa|mocha")
+  app.add_option("--reference-phoneset", e.reference_phoneset, "reference phone set")
+      ->check(CLI::IsMember(facemo::PhoneSetNames()))
       ->capture_default_str();
-  app.add_option("--hypothesis-phoneset", e.hypothesis_phoneset,
-                 "arpabet|festival|timit|sampa|mocha")
+  app.add_option("--hypothesis-phoneset", e.hypothesis_phoneset, "hypothesis phone set")
+      ->check(CLI::IsMember(facemo::PhoneSetNames()))
       ->capture_default_str();
   app.add_option("--plot", e.plot, "evaluation: histogram of boundary errors (.png or .svg)");
   app.add_flag("--json", json, "print the result as JSON on stdout");

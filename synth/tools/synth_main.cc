@@ -6,6 +6,7 @@
 #include <cstdlib>
 
 #include "core/cli.h"
+#include "core/phonesets.h"
 #include "synth/stage.h"
 
 using namespace facemo;
@@ -32,17 +33,21 @@ int main(int argc, char** argv) {
   app.add_option("--phones", o.phones, "phones with times: TextGrid, or 'start end label' lines");
   app.add_option("--text", o.text,
                  "the sentence: aligned to --audio on the fly (facemo-align), or timed by the "
-                 "learned phone durations without it");
+                 "learned phone durations without it")
+      ->check(facemo::NonBlankText());
   app.add_option("--audio", o.audio,
                  "the speech (any format FFmpeg reads for --text; WAV for the preview's sound)");
   app.add_option("--corrections", o.corrections, "with --text and --audio: facemo-align's table")
       ->capture_default_str();
   app.add_option("--tier", o.tier, "TextGrid tier")->capture_default_str();
-  app.add_option("--phoneset", o.phoneset, "phone set of the labels")->capture_default_str();
+  app.add_option("--phoneset", o.phoneset, "phone set of the labels")
+      ->check(CLI::IsMember(facemo::PhoneSetNames()))
+      ->capture_default_str();
   app.add_option("--coart", o.coart, "coart.json (facemo-learn coart)")->required();
   app.add_option("--coart-model", o.coart_model,
                  "co-articulation model: file (the one coart.json chose), deng2006 (the paper's), "
                  "trajectory, window or fusion (when the file holds it)")
+      ->check(CLI::IsMember({"file", "deng2006", "trajectory", "window", "fusion"}))
       ->capture_default_str();
   app.add_option("--visemes", o.visemes, "key-visemes.json (facemo-learn visemes)")->required();
   app.add_option("--expression-space", o.expression_space,
@@ -57,8 +62,9 @@ int main(int argc, char** argv) {
   app.add_option("--boundary", o.patch.boundary, "boundary zone, samples")->capture_default_str();
   app.add_option("--tolerance", o.patch.tolerance, "patch tolerance (relative)")
       ->capture_default_str();
-  app.add_option("--face", o.face, "target face (.glb/.gltf with morph targets)")
-      ->capture_default_str();
+  app.add_option("--face", o.face,
+                 "target face (.glb/.gltf with morph targets; default: the bundled face, "
+                 "fixtures/face/default-face.glb)");
   app.add_option("--rbf", o.rbf,
                  "rbf.json (facemo-learn rbf, from the artist's weights table): the face's weights "
                  "through it instead of the morph-target fit");
@@ -68,6 +74,9 @@ int main(int argc, char** argv) {
   app.add_option("--gltf-rate", o.gltf_rate, "animation keys per second in face.glb")
       ->capture_default_str();
   app.add_flag("--no-preview", no_preview, "skip the preview video");
+  app.add_flag("--strict", o.strict,
+               "exit 1 when the result looks broken (quality warnings, docs/synth.md); the output "
+               "is still written");
   app.add_option("-o,--out", out, "output folder to create")->required();
 
   return cli.Run(argc, argv, [&] {
@@ -80,6 +89,9 @@ int main(int argc, char** argv) {
     if (s.learned_markers) speech += " (" + std::to_string(s.learned_markers) + " markers)";
     LogInfo(speech + "; deng2006 joins: " + std::to_string(s.speech.triphones) + " triphones, " +
             std::to_string(s.speech.diphones) + " diphones, " + std::to_string(s.speech.cosine) +
-            " cosine; " + std::to_string(s.animated_targets) + " face targets animated");
+            " cosine; " + std::to_string(s.animated_targets) + " face targets animated" +
+            (s.warnings.empty()
+                 ? std::string()
+                 : "; quality warnings: " + std::to_string(s.warnings.size()) + " (report.md)"));
   });
 }

@@ -235,8 +235,9 @@ TEST(Capture, RecordsWhatTheRigSentWithExactDropsOverLoopback) {
   const auto again =
       facemo::testing::RunFacemo("capture", {"--source", "replay:" + kTake.string(), "--session",
                                              (dir / "s").string(), "--take", "t1", "-q"});
-  EXPECT_EQ(again.exit_code, 2);
+  EXPECT_EQ(again.exit_code, 1);  // not a usage error: the command line was right
   EXPECT_NE(again.err.find("exists"), std::string::npos) << again.err;
+  EXPECT_EQ(again.err.find("--help"), std::string::npos) << again.err;
 }
 
 TEST(Capture, SurvivesADisconnectAndRejectsAMalformedMessage) {
@@ -286,7 +287,7 @@ TEST(Capture, KillNineThenRecoverLosesLessThanASecond) {
   // A second capture into the same take is refused until it is recovered.
   auto r = facemo::testing::RunFacemo(
       "capture", {"--source", rig.uri, "--session", session.string(), "--take", "t1", "-q"});
-  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.err.find("--recover"), std::string::npos) << r.err;
   r = facemo::testing::RunFacemo("capture", {"--recover", (session / "t1.partial").string(), "-q"});
   ASSERT_EQ(r.exit_code, 0) << r.err;

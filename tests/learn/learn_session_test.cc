@@ -245,7 +245,7 @@ TEST(LearnTool, WritesModelCardAndPlots) {
   }
   EXPECT_FALSE(std::filesystem::exists(out.string() + ".partial"));
   r = facemo::testing::RunFacemo("learn", {"coart", session.string(), "-o", out.string()});
-  EXPECT_EQ(r.exit_code, 2) << "an existing model is never overwritten";
+  EXPECT_EQ(r.exit_code, 1) << "an existing model is never overwritten";
   // A comma list, as facemo-eval takes its markers.
   r = facemo::testing::RunFacemo(
       "learn", {"coart", session.string(), "-o", (dir.path() / "three").string(), "--lip-markers",

@@ -74,8 +74,8 @@ TEST(Transcript, SplitsWordsAndRefusesDigits) {
       (std::vector<std::string>{"the", "birch", "canoe", "slid", "on", "the", "smooth", "planks"}));
   EXPECT_EQ(TranscriptWords("I'm here's 'quoted'"),
             (std::vector<std::string>{"i'm", "here's", "quoted'"}));
-  EXPECT_THROW(TranscriptWords("call 911"), UsageError);
-  EXPECT_THROW(TranscriptWords(" ... "), UsageError);
+  EXPECT_THROW(TranscriptWords("call 911"), Error);
+  EXPECT_THROW(TranscriptWords(" ... "), Error);
 }
 
 TEST(LetterToSound, FestivalPronouncesUnknownWords) {

@@ -191,7 +191,7 @@ TEST(NormalizeCli, RefusesToOverwriteAndNamesMissingMarkers) {
   EXPECT_NE(r.err.find("NOSE_TIP"), std::string::npos) << r.err;
   r = facemo::testing::RunFacemo("normalize",
                                  {(scratch / "t").string(), "-o", (scratch / "t").string()});
-  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_EQ(r.exit_code, 1) << r.err;  // an output that exists is not a usage error
 }
 
 }  // namespace

@@ -63,7 +63,8 @@ TEST(PairsPerformer, CoverVisemesAndExpressionsWithTheSyncedVideoFrame) {
   std::getline(w, header);
   EXPECT_EQ(header, "pair_id,image,jawOpen,mouthClose,mouthSmileLeft");
   // Nothing is overwritten.
-  EXPECT_THROW(MakePairs(takes, scratch / "pairs", o), UsageError);
+  const std::string exists = testing::ErrorMessage([&] { MakePairs(takes, scratch / "pairs", o); });
+  EXPECT_NE(exists.find("nothing is overwritten"), std::string::npos) << exists;
 }
 
 TEST(PairsReal, BlendshapeNamesOfARealHead) {

@@ -10,6 +10,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -82,7 +83,10 @@ void Expect(const std::string& verb, const std::string& kase, const std::vector<
             const std::string& must_name, const fs::path& output) {
   const auto r = facemo::testing::RunFacemo(verb, args);
   SCOPED_TRACE(verb + " / " + kase);
-  EXPECT_TRUE(r.exit_code == 1 || r.exit_code == 2) << "exit " << r.exit_code << "\n" << r.err;
+  // A bad file is never a usage error (docs/CONVENTIONS.md, "Exit codes").
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_EQ(r.err.find("Run with --help"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("json.exception"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find(must_name), std::string::npos) << r.err;
   if (!output.empty()) {
     EXPECT_FALSE(fs::exists(output)) << output << " was left behind";
@@ -452,4 +456,103 @@ TEST_F(BadInput, FullDiskLeavesNoHalfWrittenOutput) {
 }
 
 }  // namespace
+// docs/CONVENTIONS.md, "Exit codes": 2 only for a command line the tool cannot act on, with the
+// help trailer; 1 for everything else, never with the trailer; an output that exists is refused
+// before any work (the folder is left as it was and nothing is printed on stdout).
+TEST_F(BadInput, ExitCodePolicy) {
+  const std::vector<std::string> verbs = {"info",  "sync",    "clean",  "normalize", "align",
+                                          "pairs", "learn",   "synth",  "eval",      "import",
+                                          "rig",   "capture", "fixture"};
+  for (const auto& verb : verbs) {
+    const auto r = facemo::testing::RunFacemo(verb, {"--no-such-flag"});
+    EXPECT_EQ(r.exit_code, 2) << verb << ": " << r.err;
+    EXPECT_NE(r.err.find("Run with --help"), std::string::npos) << verb << ": " << r.err;
+  }
+  const fs::path take = dir_ / "take", full = dir_ / "full";
+  fs::create_directories(take);
+  for (const auto& e : fs::directory_iterator(kTake))
+    if (e.is_regular_file()) fs::copy_file(e.path(), take / e.path().filename());
+  Write(full / "keep.txt", "mine");
+  const std::string wav = (take / "take.wav").string();
+  const struct {
+    std::string verb;
+    std::vector<std::string> args;
+  } exists[] = {
+      {"clean", {take.string(), "-o", take.string()}},
+      {"normalize", {take.string(), "-o", take.string()}},
+      {"align", {"--take", take.string(), "-o", take.string()}},
+      {"pairs", {take.string(), "-o", full.string()}},
+      {"learn", {"coart", dir_.path().string(), "-o", full.string()}},
+      {"synth", {"--coart", "c.json", "--visemes", "v.json", "--text", "hi", "-o", full.string()}},
+      {"eval", {"--performer", "10", "-o", full.string()}},
+      {"import", {(take / "take.c3d").string(), "-o", take.string()}},
+      {"fixture", {"--out", take.string(), "--sentences", "1"}},
+      {"capture",
+       {"--source", "replay:" + kTake.string(), "--session", dir_.path().string(), "--take",
+        "take"}},
+  };
+  for (const auto& c : exists) {
+    const auto r = facemo::testing::RunFacemo(c.verb, c.args);
+    EXPECT_EQ(r.exit_code, 1) << c.verb << ": " << r.err;
+    EXPECT_EQ(r.err.find("Run with --help"), std::string::npos) << c.verb << ": " << r.err;
+    EXPECT_NE(r.err.find("overwritten"), std::string::npos) << c.verb << ": " << r.err;
+    EXPECT_TRUE(r.out.empty()) << c.verb << " worked before refusing: " << r.out;
+    Matrix().push_back({"facemo-" + c.verb, "output exists", Summary(r.err), r.exit_code});
+  }
+  EXPECT_EQ(Bytes(full / "keep.txt"), "mine");
+  EXPECT_EQ(Bytes(take / "take.c3d"), Bytes(kTake / "take.c3d"));
+  std::vector<std::string> left;
+  for (const auto& e : fs::directory_iterator(take)) left.push_back(e.path().filename().string());
+  std::vector<std::string> shipped;
+  for (const auto& e : fs::directory_iterator(kTake))
+    if (e.is_regular_file()) shipped.push_back(e.path().filename().string());
+  std::sort(left.begin(), left.end());
+  std::sort(shipped.begin(), shipped.end());
+  EXPECT_EQ(left, shipped) << "a refused command wrote into the take";
+  // Words the aligner cannot pronounce come from the text, not the command line: exit 1.
+  const auto digits =
+      facemo::testing::RunFacemo("align", {wav, "--text", "room 101", "-o", (dir_ / "a").string()});
+  EXPECT_EQ(digits.exit_code, 1) << digits.err;
+  EXPECT_EQ(digits.err.find("Run with --help"), std::string::npos) << digits.err;
+  const auto empty =
+      facemo::testing::RunFacemo("align", {wav, "--text", " ", "-o", (dir_ / "a").string()});
+  EXPECT_EQ(empty.exit_code, 2) << empty.err;
+  EXPECT_NE(empty.err.find("--text: expected words"), std::string::npos) << empty.err;
+}
+
+// What --help shows: choices of every option that has a fixed set, plain --no-X flags, no path
+// of this build, and the common options under a subcommand.
+TEST(Help, ShowsChoicesPlainFlagsAndTheCommonOptions) {
+  const std::vector<std::string> verbs = {"info", "sync", "clean", "normalize", "align", "pairs",
+                                          "learn", "synth", "eval", "import", "rig", "capture",
+                                          "fixture"};
+  for (const auto& verb : verbs) {
+    const auto r = facemo::testing::RunFacemo(verb, {"--help"});
+    EXPECT_EQ(r.exit_code, 0) << verb;
+    EXPECT_EQ(r.out.find("{false}"), std::string::npos) << verb << ":\n" << r.out;
+    EXPECT_EQ(r.out.find(FACEMO_SOURCE_DIR), std::string::npos) << verb << ":\n" << r.out;
+  }
+  auto help = [](const std::string& verb, std::vector<std::string> args = {}) {
+    args.push_back("--help");
+    return facemo::testing::RunFacemo(verb, args).out;
+  };
+  EXPECT_NE(help("rig").find("--pace TEXT:{realtime,fast}"), std::string::npos) << help("rig");
+  EXPECT_NE(help("rig").find("{mks1,qtm}"), std::string::npos);
+  EXPECT_NE(help("capture").find("{realtime,fast}"), std::string::npos);
+  EXPECT_NE(help("eval").find("{skip,mean,pause}"), std::string::npos);
+  EXPECT_NE(help("synth").find("{file,deng2006,trajectory,window,fusion}"), std::string::npos);
+  EXPECT_NE(help("synth").find("{arpabet,festival,timit,sampa,mocha}"), std::string::npos);
+  EXPECT_NE(help("align").find("{auto,textgrid,lab,htk,segs,json}"), std::string::npos);
+  for (const char* sub : {"coart", "expr", "visemes", "rbf"}) {
+    const std::string h = help("learn", {sub});
+    EXPECT_NE(h.find("--progress"), std::string::npos) << sub << ":\n" << h;
+  }
+  EXPECT_NE(help("learn", {"coart"}).find("{auto,deng2006,trajectory,window,fusion}"),
+            std::string::npos);
+  // And the choices are enforced as usage errors.
+  const auto bad = facemo::testing::RunFacemo("rig", {"--pace", "slow", "x"});
+  EXPECT_EQ(bad.exit_code, 2) << bad.err;
+  EXPECT_NE(bad.err.find("--pace"), std::string::npos) << bad.err;
+}
+
 }  // namespace facemo

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
 #include <sstream>
 
 #include "core/c3d.h"
@@ -14,6 +15,7 @@
 #include "core/take.h"
 #include "core/textgrid.h"
 #include "learn/coarticulation.h"
+#include "synth/quality.h"
 #include "tests/support/testing.h"
 
 namespace facemo::synth {
@@ -298,6 +300,38 @@ TEST(Speech, BlendshapeWeightsFollowTheLips) {
   EXPECT_THROW(BlendshapeWeights(fitted, no_lips, Eigen::MatrixXd::Zero(3 * 36, 2)), Error);
 }
 
+// The warnings fire on what they name and stay quiet on a plausible face: a mouth whose
+// antagonists cancel, a lopsided pair, and the face-fit limits each crossed once.
+TEST(Quality, WarnsOnCancellingAndLopsidedWeightsAndOnALooseFit) {
+  const std::vector<std::string> names = {"jawOpen", "jawLeft", "jawRight", "mouthSmileLeft",
+                                          "mouthSmileRight"};
+  Eigen::MatrixXd w = Eigen::MatrixXd::Zero(5, 100);
+  for (int f = 0; f < 100; ++f) {
+    w(0, f) = 0.5 + 0.5 * std::sin(f / 10.0);  // the jaw opens and closes
+    w(3, f) = w(4, f) = 0.3;                   // a symmetric smile
+  }
+  EXPECT_TRUE(CheckWeights(names, w, 100).empty());
+  EXPECT_EQ(AntagonisticPairs(names).size(), 1u);
+  EXPECT_EQ(MirroredPairs(names).size(), 2u);  // jawLeft/Right and the smile
+  w.block(1, 40, 2, 10).setConstant(0.9);      // jawLeft and jawRight together for 0.1 s
+  w.block(3, 70, 1, 5).setConstant(0.95);      // one corner only for 50 ms
+  const auto warned = CheckWeights(names, w, 100);
+  ASSERT_EQ(warned.size(), 2u);
+  EXPECT_EQ(warned[0].code, "antagonistic");
+  EXPECT_NE(warned[0].message.find("10 of 100 frames"), std::string::npos) << warned[0].message;
+  EXPECT_EQ(warned[1].code, "lopsided");
+  EXPECT_NE(warned[1].message.find("mouthSmileLeft 0.95"), std::string::npos) << warned[1].message;
+  const FaceFitQuality demo_head{true, 36, 4.97, 0.54};  // brunette-t in the demo
+  EXPECT_TRUE(CheckFaceFit(demo_head).empty());
+  const FaceFitQuality ema{true, 4, 17.46, 0.3};  // a Haskins take onto brunette-t
+  const auto loose = CheckFaceFit(ema);
+  ASSERT_EQ(loose.size(), 2u);
+  EXPECT_EQ(loose[0].code, "few-markers");
+  EXPECT_EQ(loose[1].code, "rest-alignment");
+  EXPECT_EQ(CheckFaceFit({true, 36, 1.0, 2.0}).at(0).code, "fit-residual");
+  EXPECT_TRUE(CheckFaceFit({}).empty());  // the RBF mapping has no fit to judge
+}
+
 TEST(SynthTool, WritesMarkersCurvesAndReport) {
   ScratchDir dir;
   const auto session = std::string(FACEMO_LEARN_SESSION);
@@ -367,12 +401,22 @@ TEST(SynthTool, WritesMarkersCurvesAndReport) {
   EXPECT_NE(facemo::testing::ReadFileBytes(out / "curves.csv").find("piees_1"), std::string::npos);
   // Nothing overwritten; an unknown expression names the ones there are.
   r = facemo::testing::RunFacemo("synth", args);
-  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(r.exit_code, 1);
   args.back() = (dir.path() / "out2").string();
   *(std::find(args.begin(), args.end(), "--expression") + 1) = "bored";
   r = facemo::testing::RunFacemo("synth", args);
-  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(r.exit_code, 1);  // the name is not in the file: a data error, no usage trailer
   EXPECT_NE(r.err.find("happy"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("--help"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.path() / "out2")) << "refused before any work";
+  // A face that is not glTF is called what it is; the JSON library's words are never shown.
+  *(std::find(args.begin(), args.end(), "--expression") + 1) = "sad";
+  args.insert(args.end() - 2, {"--face", (out / "synth.c3d").string()});
+  r = facemo::testing::RunFacemo("synth", args);
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("synth.c3d: expected a glTF 2.0 face"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("json.exception"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.path() / "out2")) << "refused before any work";
   EXPECT_FALSE(std::filesystem::exists(dir.path() / "out2"));
   EXPECT_FALSE(std::filesystem::exists(dir.path() / "out2.partial"));
   // Intensity 0 is the neutral speech exactly.
@@ -439,6 +483,41 @@ TEST(SynthTool, FromTextWithAndWithoutAudio) {
   r = with({"-o", (dir.path() / "none").string()});
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("--text"), std::string::npos) << r.err;
+  // An empty text is a usage error, said as such; digits are the aligner's refusal, passed on
+  // with facemo-align's exit code 1 and without its help trailer.
+  r = with({"--text", "", "-o", (dir.path() / "none").string()});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--text: expected words, found an empty text"), std::string::npos) << r.err;
+  r = with({"--text", "room 101", "--audio", (take / "take.wav").string(), "-o",
+            (dir.path() / "none").string()});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("found a digit"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("--help"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.path() / "none"));
+  // Labels the visemes do not know: a warning on stderr and in the report; --strict exits 1 and
+  // keeps the output.
+  {
+    std::ofstream(dir.path() / "odd.lab") << "0 0.2 sil\n0.2 0.35 hh\n0.35 0.5 qq\n0.5 0.7 ow\n"
+                                             "0.7 0.9 sil\n";
+  }
+  const std::vector<std::string> odd = {"--phones", (dir.path() / "odd.lab").string(),
+                                        "--no-preview", "-o"};
+  auto odd_run = [&](const std::string& out, bool strict) {
+    std::vector<std::string> a = odd;
+    a.push_back((dir.path() / out).string());
+    if (strict) a.push_back("--strict");
+    return with(a);
+  };
+  r = odd_run("odd", false);
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("warning: no key viseme for the phone labels qq"), std::string::npos)
+      << r.err;
+  EXPECT_NE(ReadFileBytes(dir.path() / "odd/report.md").find("**phones-fell-back**"),
+            std::string::npos);
+  r = odd_run("odd-strict", true);
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_NE(r.err.find("--strict and quality warnings"), std::string::npos) << r.err;
+  EXPECT_TRUE(std::filesystem::exists(dir.path() / "odd-strict/report.md"));
 }
 
 }  // namespace

@@ -1,0 +1,50 @@
+// Quality warnings of a synthesis: the signs that a result which ran to the end is still not one
+// an animator could use (a face barely tied to the markers, a lopsided or self-cancelling mouth,
+// phones that had no shape, a learned model that was never used). facemo-synth prints each on
+// stderr, lists them in report.md, and with --strict exits 1 after writing the output.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+namespace facemo::synth {
+
+// The limits, from what the demo's own syntheses reach (docs/synth.md, "Quality warnings"):
+// the real head brunette-t aligns at rest to 4.97 mm RMS and fits at 0.22-0.54 mm RMS through
+// its 36 marked vertices; the default face at 0.26 and 0.05-0.16 mm.
+struct QualityLimits {
+  int min_marked_vertices = 8;        // fewer cannot place both lips, the corners and the jaw
+  double max_rest_alignment_mm = 10;  // twice the real head's rest alignment
+  double max_fit_residual_mm = 1.5;   // three times the real head's largest fit residual
+  double both_high = 0.5;  // antagonistic shapes (jawLeft/jawRight, ...) both at least this
+  double lopsided = 0.5;   // a mirrored pair (mouthSmileLeft/Right, ...) apart by more than this
+};
+
+struct QualityWarning {
+  std::string code;     // "rest-alignment", "antagonistic", "lopsided", ...: stable, for scripts
+  std::string message;  // one line, with the numbers and what to do
+};
+
+// What the face mapping reached (absent for the RBF mapping, which has no marked vertices).
+struct FaceFitQuality {
+  bool fitted = false;
+  int marked_vertices = 0;
+  double rest_alignment_mm = 0, fit_residual_mm = 0;
+};
+
+// Weights: targets x frames, row b named names[b] (ARKit names are recognised for the pairs).
+std::vector<QualityWarning> CheckWeights(const std::vector<std::string>& names,
+                                         const Eigen::MatrixXd& weights, double rate_hz,
+                                         const QualityLimits& limits = {});
+std::vector<QualityWarning> CheckFaceFit(const FaceFitQuality& fit,
+                                         const QualityLimits& limits = {});
+
+// The antagonistic pairs and mirrored pairs among `names` (by ARKit-52 naming).
+std::vector<std::pair<std::string, std::string>> AntagonisticPairs(
+    const std::vector<std::string>& names);
+std::vector<std::pair<std::string, std::string>> MirroredPairs(
+    const std::vector<std::string>& names);
+
+}  // namespace facemo::synth
