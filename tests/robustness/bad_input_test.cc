@@ -523,9 +523,9 @@ TEST_F(BadInput, ExitCodePolicy) {
 // What --help shows: choices of every option that has a fixed set, plain --no-X flags, no path
 // of this build, and the common options under a subcommand.
 TEST(Help, ShowsChoicesPlainFlagsAndTheCommonOptions) {
-  const std::vector<std::string> verbs = {"info", "sync", "clean", "normalize", "align", "pairs",
-                                          "learn", "synth", "eval", "import", "rig", "capture",
-                                          "fixture"};
+  const std::vector<std::string> verbs = {"info",  "sync",    "clean",  "normalize", "align",
+                                          "pairs", "learn",   "synth",  "eval",      "import",
+                                          "rig",   "capture", "fixture"};
   for (const auto& verb : verbs) {
     const auto r = facemo::testing::RunFacemo(verb, {"--help"});
     EXPECT_EQ(r.exit_code, 0) << verb;
