@@ -14,7 +14,7 @@
 #include "core/take.h"
 #include "preprocess/align.h"
 #include "preprocess/align_eval.h"
-#include "preprocess/decode.h"
+#include "core/media.h"
 
 int main(int argc, char** argv) {
   using namespace facemo;

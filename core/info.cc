@@ -3,11 +3,15 @@
 #include <algorithm>
 #include <cstdio>
 #include <fstream>
+#include <set>
 #include <sstream>
 
 #include "core/c3d.h"
 #include "core/error.h"
 #include "core/json_io.h"
+#include "core/labels.h"
+#include "core/media.h"
+#include "core/phonesets.h"
 #include "core/take.h"
 #include "core/textgrid.h"
 #include "core/trc.h"
@@ -122,15 +126,77 @@ nlohmann::json DescribeTake(const std::filesystem::path& folder) {
   return j;
 }
 
+// Label items as [start_s, end_s, label] rows.
+nlohmann::json LabelRows(const std::vector<TimedLabel>& items) {
+  nlohmann::json rows = nlohmann::json::array();
+  for (const auto& l : items) rows.push_back({l.start_s, l.end_s, l.label});
+  return rows;
+}
+
 nlohmann::json DescribeTextGrid(const std::filesystem::path& path) {
   const TextGrid g = ReadTextGrid(path);
   nlohmann::json tiers = nlohmann::json::array();
   for (const auto& t : g.tiers) {
     tiers.push_back({{"name", t.name},
                      {"class", t.interval ? "IntervalTier" : "TextTier"},
-                     {"items", t.items.size()}});
+                     {"items", t.items.size()},
+                     {"intervals", LabelRows(t.items)}});
   }
   return {{"kind", "textgrid"}, {"xmin_s", g.xmin_s}, {"xmax_s", g.xmax_s}, {"tiers", tiers}};
+}
+
+// A label file ("start end label" lines: phones.lab, words.lab, the EMA corpora's labels).
+nlohmann::json DescribeLabels(const std::filesystem::path& path) {
+  const std::vector<TimedLabel> items = ReadLabelFile(path);
+  std::set<std::string> distinct;
+  size_t pauses = 0;
+  for (const auto& l : items) {
+    distinct.insert(l.label);
+    pauses += IsPauseLabel(l.label);
+  }
+  return {{"kind", "labels"},
+          {"items", items.size()},
+          {"pauses", pauses},
+          {"distinct_labels", distinct.size()},
+          {"start_s", items.empty() ? 0.0 : items.front().start_s},
+          {"end_s", items.empty() ? 0.0 : items.back().end_s},
+          {"intervals", LabelRows(items)}};
+}
+
+// Any container FFmpeg reads: its streams, duration and timecode.
+nlohmann::json DescribeMedia(const std::filesystem::path& path) {
+  const MediaInfo m = ProbeMedia(path);
+  nlohmann::json streams = nlohmann::json::array();
+  for (const auto& s : m.streams) {
+    nlohmann::json j = {{"index", s.index}, {"type", s.type}, {"codec", s.codec}};
+    if (s.type == "video") {
+      j["width"] = s.width;
+      j["height"] = s.height;
+      j["frame_rate"] = s.frame_rate;
+    } else if (s.type == "audio") {
+      j["sample_rate_hz"] = s.sample_rate_hz;
+      j["channels"] = s.channels;
+    }
+    j["duration_s"] = s.duration_s;
+    streams.push_back(std::move(j));
+  }
+  nlohmann::json j = {{"kind", "media"},   {"container", m.container}, {"duration_s", m.duration_s},
+                      {"bytes", m.bytes},  {"audio", m.HasAudio()},    {"video", m.HasVideo()},
+                      {"streams", streams}};
+  if (m.timecode) {
+    j["timecode"] = {{"source", m.timecode->source},
+                     {"label", m.timecode->label},
+                     {"frame_rate", m.timecode->frame_rate},
+                     {"audio_start_s", m.timecode->audio_start_s}};
+  }
+  return j;
+}
+
+bool IsMediaExtension(const std::string& ext) {
+  static const char* const kMedia[] = {".mp4", ".mov", ".m4v",  ".mkv", ".webm", ".avi",
+                                       ".mxf", ".mts", ".m2ts", ".mpg", ".mp3",  ".m4a",
+                                       ".aac", ".ogg", ".opus", ".wma", ".ac3"};
+  return std::find(std::begin(kMedia), std::end(kMedia), ext) != std::end(kMedia);
 }
 
 // Our JSON files describe themselves by "format": summarise the ones a user looks at.
@@ -221,6 +287,14 @@ void FormatEvents(const nlohmann::json& events, std::ostringstream& o) {
   }
 }
 
+// Label rows, one a line: "    0.120  0.260  HH".
+void FormatIntervals(const nlohmann::json& rows, std::ostringstream& o) {
+  for (const auto& r : rows) {
+    o << "    " << Fixed(r[0].get<double>(), 3) << "  " << Fixed(r[1].get<double>(), 3) << "  "
+      << r[2].get<std::string>() << "\n";
+  }
+}
+
 void FormatAudio(const nlohmann::json& j, std::ostringstream& o, const std::string& indent) {
   o << indent << "format       " << j["format"].get<std::string>() << "\n";
   o << indent << "audio        " << j["channels"].get<int>() << " ch at "
@@ -253,11 +327,15 @@ nlohmann::json DescribePath(const std::filesystem::path& path) {
       j = DescribeJson(path);
     } else if (ext == ".textgrid") {
       j = DescribeTextGrid(path);
+    } else if (ext == ".lab") {
+      j = DescribeLabels(path);
+    } else if (IsMediaExtension(ext)) {
+      j = DescribeMedia(path);
     } else {
       throw Error(path.string() +
-                  ": file kind: expected .c3d, .trc, .wav/.bwf/.flac/.aiff, .json, .TextGrid, a "
-                  "take folder or a "
-                  "session folder, found '" +
+                  ": file kind: expected .c3d, .trc, .wav/.bwf/.flac/.aiff, .json, .TextGrid, "
+                  ".lab, a media file FFmpeg reads (.mp4, .mov, .mkv, .mxf, .mp3, ...), a take "
+                  "folder or a session folder, found '" +
                   ext + "'");
     }
   }
@@ -265,7 +343,7 @@ nlohmann::json DescribePath(const std::filesystem::path& path) {
   return j;
 }
 
-std::string FormatInfo(const nlohmann::json& j) {
+std::string FormatInfo(const nlohmann::json& j, bool verbose) {
   std::ostringstream o;
   const std::string kind = j["kind"];
   o << j["path"].get<std::string>() << "  (" << kind << ")\n";
@@ -320,6 +398,38 @@ std::string FormatInfo(const nlohmann::json& j) {
     for (const auto& t : j["tiers"]) {
       o << "  tier         " << t["name"].get<std::string>() << " ("
         << t["class"].get<std::string>() << "): " << t["items"].get<size_t>() << " items\n";
+      if (verbose && t.contains("intervals")) FormatIntervals(t["intervals"], o);
+    }
+  } else if (kind == "labels") {
+    o << "  labels       " << j["items"].get<size_t>() << " (" << j["distinct_labels"].get<size_t>()
+      << " distinct, " << j["pauses"].get<size_t>() << " pauses), "
+      << Fixed(j["start_s"].get<double>(), 3) << " .. " << Fixed(j["end_s"].get<double>(), 3)
+      << " s\n";
+    if (verbose) FormatIntervals(j["intervals"], o);
+  } else if (kind == "media") {
+    o << "  container    " << j["container"].get<std::string>() << ", "
+      << Fixed(j["duration_s"].get<double>(), 3) << " s, " << j["bytes"].get<int64_t>()
+      << " bytes; audio " << (j["audio"].get<bool>() ? "yes" : "none") << ", video "
+      << (j["video"].get<bool>() ? "yes" : "none") << "\n";
+    for (const auto& s : j["streams"]) {
+      o << "  stream " << s["index"].get<int>() << "     " << s["type"].get<std::string>() << " "
+        << s["codec"].get<std::string>();
+      if (s["type"] == "video")
+        o << ", " << s["width"].get<int>() << " x " << s["height"].get<int>() << ", "
+          << Fixed(s["frame_rate"].get<double>(), 3) << " fps";
+      if (s["type"] == "audio")
+        o << ", " << s["channels"].get<int>() << " ch at " << s["sample_rate_hz"].get<int>()
+          << " Hz";
+      o << "\n";
+    }
+    o << "  timecode     ";
+    if (j.contains("timecode")) {
+      const auto& t = j["timecode"];
+      o << (t["label"].get<std::string>().empty() ? "-" : t["label"].get<std::string>()) << " ("
+        << t["source"].get<std::string>() << "): audio starts "
+        << Fixed(t["audio_start_s"].get<double>(), 3) << " s after midnight\n";
+    } else {
+      o << "-\n";
     }
   } else if (kind == "json") {
     o << "  format       " << j["format"].get<std::string>() << " version " << j["version"].dump()

@@ -1,5 +1,6 @@
 // facemo-info: the technician's first look at a file. Describes C3D, TRC, WAV (any audio
-// libsndfile reads), take folders and session folders as JSON; PrintInfo renders it for people.
+// libsndfile reads), media files (any container FFmpeg reads), label files and TextGrids, our
+// JSON files, take folders and session folders as JSON; FormatInfo renders it for people.
 #pragma once
 
 #include <filesystem>
@@ -13,7 +14,8 @@ namespace facemo {
 // the file for unreadable input or an unknown kind.
 nlohmann::json DescribePath(const std::filesystem::path& path);
 
-// Human-readable summary of DescribePath's result.
-std::string FormatInfo(const nlohmann::json& info);
+// Human-readable summary of DescribePath's result; `verbose` lists label files' and TextGrid
+// tiers' intervals too (facemo-info -v).
+std::string FormatInfo(const nlohmann::json& info, bool verbose = false);
 
 }  // namespace facemo

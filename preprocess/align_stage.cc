@@ -13,7 +13,7 @@
 #include "core/take.h"
 #include "core/textgrid.h"
 #include "preprocess/boundary_corrections.h"
-#include "preprocess/decode.h"
+#include "core/media.h"
 
 namespace facemo::preprocess {
 namespace {

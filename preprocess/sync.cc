@@ -13,7 +13,7 @@
 #include "core/numbers.h"
 #include "core/options.h"
 #include "core/wav.h"
-#include "preprocess/decode.h"
+#include "core/media.h"
 
 namespace facemo::preprocess {
 namespace {

@@ -16,7 +16,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/progress.h"
-#include "preprocess/decode.h"
+#include "core/media.h"
 
 namespace facemo::preprocess {
 

@@ -1,4 +1,4 @@
-// facemo-info PATH...: summary of C3D, TRC, WAV files, take folders and session folders.
+// facemo-info PATH...: a first look at any file or folder of the chain (core/info.h).
 #include <cstdio>
 #include <iostream>
 
@@ -6,7 +6,9 @@
 #include "core/info.h"
 
 int main(int argc, char** argv) {
-  facemo::Cli cli("info", "Summarise C3D, TRC and audio files, take folders and session folders.");
+  facemo::Cli cli("info",
+                  "Summarise C3D, TRC, audio and media files, label files and TextGrids (-v: "
+                  "their intervals), facemo's JSON files, take folders and session folders.");
   std::vector<std::string> paths;
   bool json = false;
   cli.app().add_option("path", paths, "files or folders to describe")->required();
@@ -19,7 +21,7 @@ int main(int argc, char** argv) {
       if (json)
         all.push_back(info);
       else
-        std::cout << facemo::FormatInfo(info);
+        std::cout << facemo::FormatInfo(info, facemo::GetLogLevel() == facemo::LogLevel::kVerbose);
     }
     if (json) std::cout << (all.size() == 1 ? all[0] : all).dump(2) << "\n";
   });

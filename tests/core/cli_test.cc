@@ -97,6 +97,95 @@ TEST(Cli, InfoOnEveryRealFile) {
   EXPECT_EQ(j["events"].size(), 3u);
 }
 
+// Media files as FFmpeg's own ffprobe reports them (streams, codecs, sizes, rates, duration, the
+// container's timecode); label files and TextGrid tiers with their intervals under -v.
+TEST(Cli, InfoOnMediaAndLabelFiles) {
+  const std::filesystem::path session =
+      std::filesystem::path(FACEMO_SOURCE_DIR) / "fixtures/session";
+  std::vector<std::filesystem::path> media = {session / "s026_happy/video.mp4"};
+  if (!facemo::testing::SharedDataDir().empty()) {
+    for (const char* f : {"av/creative_common.mp4", "av/test1.mp3"})
+      if (std::filesystem::exists(facemo::testing::SharedData(f)))
+        media.push_back(facemo::testing::SharedData(f));
+  }
+  for (const auto& path : media) {
+    SCOPED_TRACE(path.string());
+    const auto r = RunFacemo("info", {"--json", path.string()});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const nlohmann::json j = nlohmann::json::parse(r.out);
+    EXPECT_EQ(j["kind"], "media");
+    const auto probe = RunProcess({"ffprobe", "-v", "error", "-show_entries",
+                                   "format=duration:stream=index,codec_name,codec_type,width,"
+                                   "height,sample_rate,channels:stream_tags=timecode",
+                                   "-of", "json", path.string()});
+    ASSERT_EQ(probe.exit_code, 0) << probe.err;
+    const nlohmann::json p = nlohmann::json::parse(probe.out);
+    EXPECT_NEAR(j["duration_s"].get<double>(),
+                std::stod(p["format"]["duration"].get<std::string>()),
+                1e-3);  // ffprobe prints microseconds
+    ASSERT_EQ(j["streams"].size(), p["streams"].size());
+    std::string timecode;
+    for (size_t i = 0; i < p["streams"].size(); ++i) {
+      const auto& a = j["streams"][i];
+      const auto& b = p["streams"][i];
+      EXPECT_EQ(a["type"], b["codec_type"]);
+      if (b.contains("codec_name")) EXPECT_EQ(a["codec"], b["codec_name"]);
+      if (b["codec_type"] == "video") {
+        EXPECT_EQ(a["width"], b["width"]);
+        EXPECT_EQ(a["height"], b["height"]);
+      }
+      if (b["codec_type"] == "audio") {
+        EXPECT_EQ(a["sample_rate_hz"].get<int>(), std::stoi(b["sample_rate"].get<std::string>()));
+        EXPECT_EQ(a["channels"], b["channels"]);
+      }
+      if (b.contains("tags") && b["tags"].contains("timecode") && timecode.empty())
+        timecode = b["tags"]["timecode"];
+    }
+    EXPECT_EQ(j["audio"].get<bool>(), true);
+    if (timecode.empty()) {
+      EXPECT_FALSE(j.contains("timecode"));
+    } else {
+      EXPECT_EQ(j["timecode"]["label"], timecode);
+    }
+  }
+  const auto text = RunFacemo("info", {media[0].string()});
+  EXPECT_NE(text.out.find("video h264, 640 x 480, 29.970 fps"), std::string::npos) << text.out;
+  EXPECT_NE(text.out.find("timecode     09:59:32:00"), std::string::npos) << text.out;
+
+  // A label file: counts, and the intervals as they are in the file under -v.
+  ScratchDir scratch;
+  const std::filesystem::path lab = scratch / "phones.lab";
+  std::ofstream(lab) << "0 0.2 sil\n0.2 0.31 HH\n0.31 0.45 AH\n0.45 0.6 sil\n";
+  auto r = RunFacemo("info", {"--json", lab.string()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["kind"], "labels");
+  EXPECT_EQ(j["items"], 4);
+  EXPECT_EQ(j["pauses"], 2);
+  EXPECT_EQ(j["distinct_labels"], 3);
+  EXPECT_EQ(j["intervals"][1][2], "HH");
+  EXPECT_DOUBLE_EQ(j["intervals"][1][1].get<double>(), 0.31);
+  r = RunFacemo("info", {lab.string()});
+  EXPECT_EQ(r.out.find("0.310  0.450  AH"), std::string::npos) << "intervals only with -v";
+  r = RunFacemo("info", {"-v", lab.string()});
+  EXPECT_NE(r.out.find("    0.310  0.450  AH\n"), std::string::npos) << r.out;
+  // A TextGrid's tiers with -v.
+  const std::filesystem::path grid = scratch / "a.TextGrid";
+  std::ofstream(grid) << "File type = \"ooTextFile\"\nObject class = \"TextGrid\"\n\nxmin = 0\n"
+                         "xmax = 0.6\ntiers? <exists>\nsize = 1\nitem []:\n    item [1]:\n"
+                         "        class = \"IntervalTier\"\n        name = \"phones\"\n"
+                         "        xmin = 0\n        xmax = 0.6\n        intervals: size = 2\n"
+                         "        intervals [1]:\n            xmin = 0\n            xmax = 0.25\n"
+                         "            text = \"M\"\n        intervals [2]:\n"
+                         "            xmin = 0.25\n            xmax = 0.6\n"
+                         "            text = \"AA\"\n";
+  r = RunFacemo("info", {"-v", grid.string()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("phones (IntervalTier): 2 items\n    0.000  0.250  M\n    0.250  0.600  AA"),
+            std::string::npos)
+      << r.out;
+}
+
 TEST(Cli, TruncatedTrcExitsOneWithAClearMessage) {
   FACEMO_REQUIRE_SHARED(path, "trc/Truncated.trc");
   const auto r = RunFacemo("info", {path.string()});

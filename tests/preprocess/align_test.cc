@@ -16,7 +16,7 @@
 #include "core/textgrid.h"
 #include "preprocess/align_eval.h"
 #include "preprocess/boundary_corrections.h"
-#include "preprocess/decode.h"
+#include "core/media.h"
 #include "preprocess/lexicon.h"
 #include "tests/support/testing.h"
 

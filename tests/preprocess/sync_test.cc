@@ -14,7 +14,7 @@
 #include "core/timecode.h"
 #include "core/video.h"
 #include "core/wav.h"
-#include "preprocess/decode.h"
+#include "core/media.h"
 #include "tests/support/testing.h"
 
 namespace facemo::preprocess {

@@ -1,13 +1,15 @@
-// Audio of any media file FFmpeg reads (WAV, FLAC, MP3, MP4, MOV, MKV, ...), decoded with
-// libavformat/libavcodec and resampled to mono float at a chosen rate with libswresample.
+// Media files through FFmpeg's libraries: what a file holds (ProbeMedia, for facemo-info), its
+// audio decoded with libavformat/libavcodec and resampled to mono float at a chosen rate with
+// libswresample (DecodeAudio), and the time of day it says it starts at (ReadMediaTimecode).
 #pragma once
 
+#include <cstdint>
 #include <filesystem>
 #include <optional>
 #include <string>
 #include <vector>
 
-namespace facemo::preprocess {
+namespace facemo {
 
 struct DecodedAudio {
   int rate_hz = 0;
@@ -42,4 +44,28 @@ struct MediaTimecode {
 // facemo::Error naming the file when it cannot be opened.
 std::optional<MediaTimecode> ReadMediaTimecode(const std::filesystem::path& path);
 
-}  // namespace facemo::preprocess
+// One stream of a media file as FFmpeg's demuxer reports it.
+struct MediaStream {
+  int index = 0;
+  std::string type;           // "video", "audio", "data", "subtitle", "attachment", "unknown"
+  std::string codec;          // e.g. "h264", "aac", "pcm_s24le"; "" when FFmpeg has no decoder name
+  int width = 0, height = 0;  // video
+  double frame_rate = 0;      // video: the average frame rate
+  int sample_rate_hz = 0, channels = 0;  // audio
+  double duration_s = 0;                 // 0 when the container does not say
+};
+
+struct MediaInfo {
+  std::string container;  // FFmpeg's demuxer names, e.g. "mov,mp4,m4a,3gp,3g2,mj2"
+  double duration_s = 0;
+  int64_t bytes = 0;
+  std::vector<MediaStream> streams;
+  std::optional<MediaTimecode> timecode;  // ReadMediaTimecode's answer
+  bool HasAudio() const;
+  bool HasVideo() const;
+};
+
+// Throws facemo::Error naming the file when FFmpeg cannot open it or read its streams.
+MediaInfo ProbeMedia(const std::filesystem::path& path);
+
+}  // namespace facemo

@@ -1,4 +1,4 @@
-#include "preprocess/decode.h"
+#include "core/media.h"
 
 extern "C" {
 #include <libavcodec/avcodec.h>
@@ -19,7 +19,7 @@ extern "C" {
 #include "core/numbers.h"
 #include "core/wav.h"
 
-namespace facemo::preprocess {
+namespace facemo {
 namespace {
 
 std::string AvError(int code) {
@@ -206,4 +206,51 @@ std::optional<MediaTimecode> ReadMediaTimecode(const std::filesystem::path& path
   return tc;
 }
 
-}  // namespace facemo::preprocess
+bool MediaInfo::HasAudio() const {
+  return std::any_of(streams.begin(), streams.end(),
+                     [](const MediaStream& s) { return s.type == "audio"; });
+}
+bool MediaInfo::HasVideo() const {
+  return std::any_of(streams.begin(), streams.end(),
+                     [](const MediaStream& s) { return s.type == "video"; });
+}
+
+MediaInfo ProbeMedia(const std::filesystem::path& path) {
+  const FormatContext fmt = OpenMedia(path);
+  MediaInfo info;
+  info.container = fmt->iformat && fmt->iformat->name ? fmt->iformat->name : "";
+  if (fmt->duration != AV_NOPTS_VALUE && fmt->duration > 0)
+    info.duration_s = static_cast<double>(fmt->duration) / AV_TIME_BASE;
+  std::error_code ec;
+  const auto size = std::filesystem::file_size(path, ec);
+  info.bytes = ec ? 0 : static_cast<int64_t>(size);
+  for (unsigned i = 0; i < fmt->nb_streams; ++i) {
+    const AVStream* st = fmt->streams[i];
+    const AVCodecParameters* p = st->codecpar;
+    MediaStream s;
+    s.index = static_cast<int>(i);
+    const char* type = av_get_media_type_string(p->codec_type);
+    s.type = type ? type : "unknown";
+    s.codec = avcodec_get_name(p->codec_id);
+    if (p->codec_id == AV_CODEC_ID_NONE && p->codec_tag != 0) {  // e.g. a MOV timecode track
+      char tag[AV_FOURCC_MAX_STRING_SIZE] = {};
+      s.codec = av_fourcc_make_string(tag, p->codec_tag);
+    }
+    if (p->codec_type == AVMEDIA_TYPE_VIDEO) {
+      s.width = p->width;
+      s.height = p->height;
+      if (st->avg_frame_rate.num > 0 && st->avg_frame_rate.den > 0)
+        s.frame_rate = av_q2d(st->avg_frame_rate);
+    } else if (p->codec_type == AVMEDIA_TYPE_AUDIO) {
+      s.sample_rate_hz = p->sample_rate;
+      s.channels = p->ch_layout.nb_channels;
+    }
+    if (st->duration != AV_NOPTS_VALUE && st->duration > 0)
+      s.duration_s = static_cast<double>(st->duration) * av_q2d(st->time_base);
+    info.streams.push_back(std::move(s));
+  }
+  info.timecode = ReadMediaTimecode(path);
+  return info;
+}
+
+}  // namespace facemo
