@@ -8,6 +8,7 @@
 
 #include "core/c3d.h"
 #include "core/error.h"
+#include "core/face_model.h"
 #include "core/json_io.h"
 #include "core/labels.h"
 #include "core/media.h"
@@ -192,6 +193,24 @@ nlohmann::json DescribeMedia(const std::filesystem::path& path) {
   return j;
 }
 
+// A glTF face: its morphable meshes (vertices, triangles, targets, marked vertices) and animations.
+nlohmann::json DescribeFace(const std::filesystem::path& path) {
+  const FaceModel face = FaceModel::Load(path);
+  nlohmann::json meshes = nlohmann::json::array();
+  for (const auto& name : face.morph_meshes()) {
+    const FaceMeshGeometry g = face.Geometry(name);
+    meshes.push_back({{"name", name},
+                      {"vertices", g.rest.rows()},
+                      {"triangles", g.triangles.size()},
+                      {"targets", g.target_names},
+                      {"marker_vertices", face.MarkerVertices(name).size()}});
+  }
+  return {{"kind", "face"},
+          {"meshes", meshes},
+          {"targets", face.target_names().size()},
+          {"animations", face.animation_count()}};
+}
+
 bool IsMediaExtension(const std::string& ext) {
   static const char* const kMedia[] = {".mp4", ".mov", ".m4v",  ".mkv", ".webm", ".avi",
                                        ".mxf", ".mts", ".m2ts", ".mpg", ".mp3",  ".m4a",
@@ -329,14 +348,17 @@ nlohmann::json DescribePath(const std::filesystem::path& path) {
       j = DescribeTextGrid(path);
     } else if (ext == ".lab") {
       j = DescribeLabels(path);
+    } else if (ext == ".glb" || ext == ".gltf" || ext == ".vrm") {
+      j = DescribeFace(path);
     } else if (IsMediaExtension(ext)) {
       j = DescribeMedia(path);
     } else {
-      throw Error(path.string() +
-                  ": file kind: expected .c3d, .trc, .wav/.bwf/.flac/.aiff, .json, .TextGrid, "
-                  ".lab, a media file FFmpeg reads (.mp4, .mov, .mkv, .mxf, .mp3, ...), a take "
-                  "folder or a session folder, found '" +
-                  ext + "'");
+      throw Error(
+          path.string() +
+          ": file kind: expected .c3d, .trc, .wav/.bwf/.flac/.aiff, .json, .TextGrid, "
+          ".lab, .glb/.gltf, a media file FFmpeg reads (.mp4, .mov, .mkv, .mxf, .mp3, ...), a take "
+          "folder or a session folder, found '" +
+          ext + "'");
     }
   }
   j["path"] = path.string();
@@ -399,6 +421,19 @@ std::string FormatInfo(const nlohmann::json& j, bool verbose) {
       o << "  tier         " << t["name"].get<std::string>() << " ("
         << t["class"].get<std::string>() << "): " << t["items"].get<size_t>() << " items\n";
       if (verbose && t.contains("intervals")) FormatIntervals(t["intervals"], o);
+    }
+  } else if (kind == "face") {
+    o << "  face         " << j["targets"].get<size_t>() << " morph targets in "
+      << j["meshes"].size() << " meshes, " << j["animations"].get<int>() << " animations\n";
+    for (const auto& m : j["meshes"]) {
+      o << "  mesh         " << m["name"].get<std::string>() << ": " << m["vertices"].get<int64_t>()
+        << " vertices, " << m["triangles"].get<size_t>() << " triangles, " << m["targets"].size()
+        << " targets, " << m["marker_vertices"].get<size_t>() << " marked vertices\n";
+      if (verbose) {
+        o << "    targets:";
+        for (const auto& t : m["targets"]) o << " " << t.get<std::string>();
+        o << "\n";
+      }
     }
   } else if (kind == "labels") {
     o << "  labels       " << j["items"].get<size_t>() << " (" << j["distinct_labels"].get<size_t>()

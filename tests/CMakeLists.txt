@@ -142,6 +142,14 @@ add_dependencies(test_robustness facemo-info facemo-clean facemo-normalize facem
   facemo-align facemo-synth facemo-learn facemo-capture facemo-eval facemo-pairs facemo-rig
   facemo-fixture)
 
+# The README's and docs/walkthrough.md's command blocks, run as written from the repository root
+# (they write out/walkthrough/; blocks needing ../shared/data or out/demo skip without them).
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+add_test(NAME Docs.CommandBlocksRunAsWritten
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/docs/command_blocks.py
+                 --root ${CMAKE_SOURCE_DIR} --bin ${CMAKE_BINARY_DIR}/bin README.md docs/walkthrough.md)
+set_tests_properties(Docs.CommandBlocksRunAsWritten PROPERTIES TIMEOUT 600 RESOURCE_LOCK walkthrough)
+
 # Everything the `sanitize` tests need, built by `./facemo sanitize --subset` (CI).
 get_property(sanitize_tests GLOBAL PROPERTY FACEMO_SANITIZE_TESTS)
 add_custom_target(facemo_sanitize_tests DEPENDS ${sanitize_tests})

@@ -27,7 +27,9 @@ int main(int argc, char** argv) {
   app.add_option("--hidden-windows", o.hidden_windows,
                  "auto: known stretches hidden on each side of a gap to test the methods")
       ->capture_default_str();
-  app.add_option("--rigid", o.rigid_markers, "rigid marker labels (for the rigid-body fill)")
+  app.add_option("--rigid", o.rigid_markers,
+                 "rigid marker labels (for the rigid-body fill), space or comma separated")
+      ->delimiter(',')
       ->capture_default_str();
   return cli.Run(argc, argv, [&] {
     o.method = method == "spline"  ? facemo::preprocess::FillMethod::kSpline

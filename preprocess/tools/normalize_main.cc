@@ -21,7 +21,9 @@ int main(int argc, char** argv) {
                  "neutral take so that every take of a session shares one frame)");
   app.add_option("--reference-frame", reference_frame,
                  "frame index in the reference take (default: automatic, lips closed)");
-  app.add_option("--rigid", o.rigid_markers, "rigid marker labels")->capture_default_str();
+  app.add_option("--rigid", o.rigid_markers, "rigid marker labels, space or comma separated")
+      ->delimiter(',')
+      ->capture_default_str();
   app.add_option("--nose", o.nose_marker, "the marker at the origin")->capture_default_str();
   app.add_option("--smooth", o.pose_smoothing_s,
                  "Gaussian smoothing of the head poses, s (0: none)")

@@ -549,10 +549,49 @@ TEST(Help, ShowsChoicesPlainFlagsAndTheCommonOptions) {
   }
   EXPECT_NE(help("learn", {"coart"}).find("{auto,deng2006,trajectory,window,fusion}"),
             std::string::npos);
+  // List options take commas as well as spaces, with the same result.
+  ScratchDir dir;
+  const auto spaces = facemo::testing::RunFacemo(
+      "normalize", {kTake.string(), "--rigid", "NOSE_TIP", "NOSE_BRIDGE", "EYE_IN_L", "EYE_IN_R",
+                    "-o", (dir / "spaces").string()});
+  ASSERT_EQ(spaces.exit_code, 0) << spaces.err;
+  const auto commas = facemo::testing::RunFacemo(
+      "normalize", {kTake.string(), "--rigid", "NOSE_TIP,NOSE_BRIDGE,EYE_IN_L,EYE_IN_R", "-o",
+                    (dir / "commas").string()});
+  ASSERT_EQ(commas.exit_code, 0) << commas.err;
+  EXPECT_EQ(Bytes(dir / "spaces/head_pose.csv"), Bytes(dir / "commas/head_pose.csv"));
   // And the choices are enforced as usage errors.
   const auto bad = facemo::testing::RunFacemo("rig", {"--pace", "slow", "x"});
   EXPECT_EQ(bad.exit_code, 2) << bad.err;
   EXPECT_NE(bad.err.find("--pace"), std::string::npos) << bad.err;
+}
+
+// A new user's first steps with a C3D of their own (issue "first hour", points 8 and 10): the
+// import says its rate as a person writes it, facemo-info shows "-" for what the take lacks, and
+// facemo-align --take says when it replaces the take's own labels.
+TEST(FirstHour, ImportInfoAndAlignSayWhatTheyDid) {
+  ScratchDir dir;
+  const fs::path src = fs::path(FACEMO_SOURCE_DIR) / "fixtures/session/s026_happy";
+  auto r = facemo::testing::RunFacemo(
+      "import", {(src / "take.c3d").string(), "--audio", (src / "take.wav").string(), "--phones",
+                 (src / "truth/phones.lab").string(), "--sentence",
+                 "Two blue fish swam in the tank.", "-o", (dir / "mine").string()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("at 120 Hz"), std::string::npos) << r.err;
+  r = facemo::testing::RunFacemo("info", {(dir / "mine").string()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("subject -  expression neutral"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("timecode -"), std::string::npos) << r.out;
+  r = facemo::testing::RunFacemo(
+      "align", {"--take", (dir / "mine").string(), "-o", (dir / "aligned").string(),
+                "--corrections", "festival"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("its own phones (phones.lab, e.g. an import's reference labels) are "
+                       "replaced by the alignment's"),
+            std::string::npos)
+      << r.err;
+  EXPECT_EQ(Bytes(dir / "mine/phones.lab"), Bytes(src / "truth/phones.lab"))
+      << "the source take keeps its labels";
 }
 
 }  // namespace facemo
