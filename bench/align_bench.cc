@@ -11,10 +11,10 @@
 
 #include "bench/bench_util.h"
 #include "core/cli.h"
+#include "core/media.h"
 #include "core/take.h"
 #include "preprocess/align.h"
 #include "preprocess/align_eval.h"
-#include "core/media.h"
 
 int main(int argc, char** argv) {
   using namespace facemo;

@@ -1,7 +1,7 @@
 // Synthesis speed: facemo-bench-synth ALIGNED_SESSION learns the models from the session's
 // sentences, then synthesises a one-minute utterance (the phones of the takes laid end to end)
 // at 120 Hz: neutral speech (Algorithm 1), the expression (patch sampling), the blend, and the
-// default face's weights (bounded least squares), each timed, with the process's peak RSS. The
+// default face's weights (the retargeting solve), each timed, with the process's peak RSS. The
 // baseline, in the same run, is a naive loop: for every frame, a scan over all phones to find the
 // two around it and a linear mix of their key shapes (no model, no precomputation).
 
@@ -74,7 +74,7 @@ int main(int argc, char** argv) {
       const synth::MarkerVertices map{mesh, face.MarkerVertices(mesh), {}};
       const auto fit = synth::PrepareFaceFit(face.Geometry(mesh), map, keys.markers,
                                              keys.visemes.at("sil").mean_mm);
-      weights = synth::FitFaceWeights(fit, motion);
+      weights = synth::FitFaceWeights(fit, motion, rate);
     });
     // Baseline: the naive loop.
     Eigen::MatrixXd naive(keys.neutral_mean_mm.size(), frames);

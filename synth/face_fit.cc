@@ -3,10 +3,12 @@
 #include <Eigen/Dense>
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <cmath>
 
 #include "core/error.h"
 #include "core/json_io.h"
 #include "learn/nnls.h"
+#include "synth/quality.h"
 
 namespace facemo::synth {
 
@@ -102,45 +104,152 @@ FaceFit PrepareFaceFit(const FaceMeshGeometry& mesh, const MarkerVertices& map,
   }
   const double mean_sq = fit.basis_mm.colwise().squaredNorm().mean();
   fit.ridge = options.ridge * std::max(mean_sq, 1e-12);
+  fit.options = options;
+  auto column = [&](const std::string& name) {
+    return static_cast<int>(std::find(fit.targets.begin(), fit.targets.end(), name) -
+                            fit.targets.begin());
+  };
+  for (const auto& [a, b] : AntagonisticPairs(fit.targets))
+    fit.antagonists.emplace_back(column(a), column(b));
+  for (const auto& [l, r] : MirroredPairs(fit.targets))
+    fit.mirrored.emplace_back(column(l), column(r));
   return fit;
 }
 
-Eigen::MatrixXd FitFaceWeights(const FaceFit& fit, const Eigen::MatrixXd& markers_mm,
-                               FitStats* stats) {
-  const Eigen::Index t = fit.basis_mm.cols(), n = static_cast<Eigen::Index>(fit.markers.size());
-  Eigen::MatrixXd h = fit.basis_mm.transpose() * fit.basis_mm;
-  h.diagonal().array() += fit.ridge;
+namespace {
+
+// The per-frame answer without priors (the baseline): bounded least squares, warm-started by
+// the previous frame, held across gaps.
+Eigen::MatrixXd PerFrameFit(const Eigen::MatrixXd& h, const Eigen::MatrixXd& bd,
+                            const std::vector<bool>& valid, long* iterations) {
+  const Eigen::Index t = h.rows();
   const Eigen::VectorXd lo = Eigen::VectorXd::Zero(t), hi = Eigen::VectorXd::Ones(t);
   const Eigen::LDLT<Eigen::MatrixXd> free_solve(h);  // the answer when no bound is active
-  Eigen::MatrixXd w(t, markers_mm.cols());
-  Eigen::VectorXd x = Eigen::VectorXd::Zero(t), d(3 * n), g(t);
-  double sq = 0;
-  long iterations = 0;
-  for (Eigen::Index f = 0; f < markers_mm.cols(); ++f) {
-    for (Eigen::Index k = 0; k < n; ++k)
-      d.segment<3>(3 * k) = markers_mm.block<3, 1>(3 * fit.markers[static_cast<size_t>(k)], f) -
-                            fit.rest_mm.segment<3>(3 * k);
-    if (!d.allFinite()) {  // a gap: hold the previous weights
+  Eigen::MatrixXd w(t, bd.cols());
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(t);
+  for (Eigen::Index f = 0; f < bd.cols(); ++f) {
+    if (!valid[static_cast<size_t>(f)]) {
       w.col(f) = x;
       continue;
     }
-    g.noalias() = fit.basis_mm.transpose() * d;
     int it = 0;
-    const Eigen::VectorXd unbounded = free_solve.solve(g);
+    const Eigen::VectorXd unbounded = free_solve.solve(bd.col(f));
     if ((unbounded.array() >= 0).all() && (unbounded.array() <= 1).all()) {
       x = unbounded;
     } else {
-      x = learn::BoundedLeastSquares(h, g, lo, hi, x, &it);
+      x = learn::BoundedLeastSquares(h, bd.col(f), lo, hi, x, &it);
     }
-    iterations += it;
+    *iterations += it;
     w.col(f) = x;
-    sq += (fit.basis_mm * x - d).squaredNorm();
+  }
+  return w;
+}
+
+}  // namespace
+
+Eigen::MatrixXd FitFaceWeights(const FaceFit& fit, const Eigen::MatrixXd& markers_mm,
+                               double rate_hz, FitStats* stats) {
+  const FitOptions& o = fit.options;
+  const Eigen::Index t = fit.basis_mm.cols(), n = static_cast<Eigen::Index>(fit.markers.size());
+  const Eigen::Index frames = markers_mm.cols();
+  // The markers' displacements from rest, and B'd per frame (0 in a gap).
+  Eigen::MatrixXd d(3 * n, frames), bd = Eigen::MatrixXd::Zero(t, frames);
+  std::vector<bool> valid(static_cast<size_t>(frames));
+  for (Eigen::Index f = 0; f < frames; ++f) {
+    for (Eigen::Index k = 0; k < n; ++k)
+      d.block<3, 1>(3 * k, f) = markers_mm.block<3, 1>(3 * fit.markers[static_cast<size_t>(k)], f) -
+                                fit.rest_mm.segment<3>(3 * k);
+    valid[static_cast<size_t>(f)] = d.col(f).allFinite();
+    if (valid[static_cast<size_t>(f)]) bd.col(f).noalias() = fit.basis_mm.transpose() * d.col(f);
+  }
+  Eigen::MatrixXd ata = fit.basis_mm.transpose() * fit.basis_mm;
+  ata.diagonal().array() += fit.ridge;
+  long iterations = 0;
+  int sweeps = 0, deactivated = 0;
+  Eigen::MatrixXd w;
+  if (!o.priors) {
+    w = PerFrameFit(ata, bd, valid, &iterations);
+  } else {
+    Eigen::MatrixXd prior = Eigen::MatrixXd::Zero(t, t);
+    for (const auto& [l, r] : fit.mirrored) {
+      prior(l, l) += o.symmetry;
+      prior(r, r) += o.symmetry;
+      prior(l, r) -= o.symmetry;
+      prior(r, l) -= o.symmetry;
+    }
+    const double beta = frames > 1 ? o.smoothness * std::pow(rate_hz / 120.0, 2) : 0.0;
+    // H per frame: the data term where the markers are (a gap has the ridge only), the priors,
+    // and beta for each neighbouring frame.
+    Eigen::MatrixXd hs[2][3];
+    for (int v = 0; v < 2; ++v) {
+      for (int c = 0; c < 3; ++c) {
+        hs[v][c] = (v ? ata : Eigen::MatrixXd(fit.ridge * Eigen::MatrixXd::Identity(t, t))) + prior;
+        hs[v][c].diagonal().array() += c * beta;
+      }
+    }
+    const Eigen::VectorXd lo = Eigen::VectorXd::Zero(t);
+    Eigen::MatrixXd hi = Eigen::MatrixXd::Ones(t, frames);
+    // Start from each frame on its own (with the sparsity and symmetry, without the neighbours):
+    // the sweeps then only have to spread the smoothness.
+    {
+      Eigen::MatrixXd start = bd;
+      start.colwise() -= Eigen::VectorXd::Constant(t, o.sparsity);
+      w = PerFrameFit(ata + prior, start, valid, &iterations);
+    }
+    auto solve = [&] {
+      for (int sweep = 0; sweep < o.max_sweeps; ++sweep) {
+        ++sweeps;
+        double change = 0;
+        iterations = 0;
+        for (Eigen::Index i = 0; i < frames; ++i) {
+          const Eigen::Index f = sweep % 2 ? frames - 1 - i : i;  // alternate directions
+          const int v = valid[static_cast<size_t>(f)] ? 1 : 0;
+          Eigen::VectorXd g = bd.col(f) - Eigen::VectorXd::Constant(t, o.sparsity);
+          int c = 0;
+          if (f > 0) g += beta * w.col(f - 1), ++c;
+          if (f + 1 < frames) g += beta * w.col(f + 1), ++c;
+          int it = 0;
+          const Eigen::VectorXd x =
+              learn::BoundedLeastSquares(hs[v][c], g, lo, hi.col(f), w.col(f), &it);
+          iterations += it;
+          change = std::max(change, (x - w.col(f)).cwiseAbs().maxCoeff());
+          w.col(f) = x;
+        }
+        if (change < o.tolerance) break;
+      }
+    };
+    solve();
+    // Where both shapes of a pair are active, the weaker is held at 0 in that frame and the
+    // rest solved again; a pair the new solution makes active somewhere else is treated the
+    // same, a few rounds at most (one is usually enough).
+    constexpr double kActive = 1e-6;
+    for (int round = 0; o.exclusive && round < 4; ++round) {
+      int now = 0;
+      for (Eigen::Index f = 0; f < frames; ++f) {
+        for (const auto& [a, b] : fit.antagonists) {
+          if (std::min(w(a, f), w(b, f)) <= kActive) continue;
+          hi(w(a, f) < w(b, f) ? a : b, f) = 0.0;
+          ++now;
+        }
+      }
+      if (now == 0) break;
+      deactivated += now;
+      w = w.cwiseMin(hi);
+      solve();
+    }
+  }
+  double sq = 0, count = 0;
+  for (Eigen::Index f = 0; f < frames; ++f) {
+    if (!valid[static_cast<size_t>(f)]) continue;
+    sq += (fit.basis_mm * w.col(f) - d.col(f)).squaredNorm();
+    count += static_cast<double>(3 * n);
   }
   if (stats) {
-    const double count = static_cast<double>(std::max<Eigen::Index>(1, markers_mm.cols() * 3 * n));
-    stats->rms_residual_mm = std::sqrt(sq / count);
-    stats->mean_iterations = static_cast<double>(iterations) /
-                             static_cast<double>(std::max<Eigen::Index>(1, markers_mm.cols()));
+    stats->rms_residual_mm = count > 0 ? std::sqrt(sq / count) : 0.0;
+    stats->mean_iterations =
+        static_cast<double>(iterations) / static_cast<double>(std::max<Eigen::Index>(1, frames));
+    stats->sweeps = sweeps;
+    stats->deactivated = deactivated;
   }
   return w;
 }

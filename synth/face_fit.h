@@ -1,8 +1,23 @@
 // Marker motion to a face's morph-target weights without an artist (beyond the paper):
 // given the mesh vertex under each marker, the rest face is aligned to the markers' rest shape
 // by a similarity (Umeyama 1991), the morph targets' displacements at those vertices become a
-// basis in marker space, and every frame's marker displacement is fitted by bounded least
-// squares, weights in [0, 1], with a small ridge (targets that move no marked vertex stay 0).
+// basis B in marker space, and the weights W (targets x frames, in [0, 1]) solve
+//
+//   min  sum_f |B w_f - d_f|^2                      the markers (mm^2)
+//      + sparsity   sum_f 1'w_f                     few shapes at once (an L1 norm: w >= 0)
+//      + smoothness (rate/120)^2 sum_f |w_f - w_f-1|^2   no flicker (the same at any rate)
+//      + symmetry   sum_f sum_(l,r) (w_l - w_r)^2   mirrored pairs alike unless the markers differ
+//      + a small ridge,
+//   subject to 0 <= w <= 1 and, for antagonistic pairs (jawLeft/jawRight, mouthPucker/
+//   mouthStretch*, ...; synth/quality.h), never both above 0 in a frame,
+//
+// the spacetime retargeting of Seol et al. 2012 with the priors of Lewis and Anjyo 2010 and
+// Ribera et al. 2017. The convex part is solved by block Gauss-Seidel over frames (each block an
+// exact bounded least-squares); exclusivity by deactivation: where the convex solution has both
+// shapes of a pair, the weaker is held at 0 in that frame and the rest solved again. Strengths
+// are in mm^2 of marker residual per unit of the penalty, chosen by measurement
+// (facemo-bench-retarget; docs/synth.md, "Retargeting solve"). `priors = false` is the plain
+// per-frame bounded least squares, the baseline it is measured against.
 #pragma once
 
 #include <Eigen/Core>
@@ -28,6 +43,14 @@ MarkerVertices MarkerVerticesFromJson(const nlohmann::json& j, const std::string
 
 struct FitOptions {
   double ridge = 1e-5;  // relative to the mean squared column norm of the basis
+  bool priors = true;   // false: per-frame bounded least squares only
+  // Chosen by facemo-bench-retarget (docs/synth.md, "Retargeting solve").
+  double sparsity = 0.5;     // mm^2 per unit weight
+  double smoothness = 80.0;  // mm^2 per unit^2 of change between frames at 120 Hz
+  double symmetry = 20.0;    // mm^2 per unit^2 of left-right difference
+  bool exclusive = true;     // antagonistic pairs never both active in a frame
+  int max_sweeps = 200;      // Gauss-Seidel sweeps over the frames
+  double tolerance = 1e-4;   // stop when no weight moved more than this in a sweep
 };
 
 struct FaceFit {
@@ -39,6 +62,8 @@ struct FaceFit {
   double scale = 1.0;                  // face units per mm
   double alignment_rms_mm = 0.0;       // rest face vs rest markers after the similarity
   double ridge = 0.0;
+  FitOptions options;
+  std::vector<std::pair<int, int>> antagonists, mirrored;  // pairs of columns of basis_mm
 };
 
 // markers: labels of the synthesised markers; rest_mm: their rest shape (3 x markers, the shape
@@ -50,11 +75,15 @@ FaceFit PrepareFaceFit(const FaceMeshGeometry& mesh, const MarkerVertices& map,
 
 struct FitStats {
   double rms_residual_mm = 0.0;  // over every used marker coordinate and frame
-  double mean_iterations = 0.0;
+  double mean_iterations = 0.0;  // active-set iterations per frame (the last pass)
+  int sweeps = 0;                // Gauss-Seidel sweeps (both passes)
+  int deactivated = 0;           // (frame, shape) held at 0 for exclusivity
 };
 
-// Weights (targets x frames) in [0, 1] for marker trajectories (3 x markers) x frames.
+// Weights (targets x frames) in [0, 1] for marker trajectories (3 x markers) x frames at
+// rate_hz (the smoothness is per 1/120 s). A frame with a non-finite marker is a gap: the
+// priors carry the weights across it.
 Eigen::MatrixXd FitFaceWeights(const FaceFit& fit, const Eigen::MatrixXd& markers_mm,
-                               FitStats* stats = nullptr);
+                               double rate_hz = 120.0, FitStats* stats = nullptr);
 
 }  // namespace facemo::synth

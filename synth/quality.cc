@@ -30,6 +30,12 @@ std::string Time(double s) { return FormatFixed(s, 2) + " s"; }
 
 }  // namespace
 
+double Correlation(const Eigen::VectorXd& x, const Eigen::VectorXd& y) {
+  const Eigen::VectorXd xc = x.array() - x.mean(), yc = y.array() - y.mean();
+  const double den = std::sqrt(xc.squaredNorm() * yc.squaredNorm());
+  return den > 0 ? xc.dot(yc) / den : 0.0;
+}
+
 std::vector<std::pair<std::string, std::string>> AntagonisticPairs(
     const std::vector<std::string>& names) {
   std::vector<std::pair<std::string, std::string>> out;

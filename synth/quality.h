@@ -41,6 +41,9 @@ std::vector<QualityWarning> CheckWeights(const std::vector<std::string>& names,
 std::vector<QualityWarning> CheckFaceFit(const FaceFitQuality& fit,
                                          const QualityLimits& limits = {});
 
+// Pearson's correlation of two equally long series; 0 when either is constant.
+double Correlation(const Eigen::VectorXd& x, const Eigen::VectorXd& y);
+
 // The antagonistic pairs and mirrored pairs among `names` (by ARKit-52 naming).
 std::vector<std::pair<std::string, std::string>> AntagonisticPairs(
     const std::vector<std::string>& names);

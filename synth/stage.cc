@@ -350,6 +350,7 @@ SynthSummary RunSynth(const SynthOptions& o, Progress& progress) {
   progress.Begin("mapping to the face " + o.face, 0);
   std::vector<std::string> weight_names;
   Eigen::MatrixXd weights;
+  double summary_jaw_aperture_r = std::nan("");
   int animated = 0;
   std::string mapping_note;
   if (!o.rbf.empty()) {
@@ -381,19 +382,35 @@ SynthSummary RunSynth(const SynthOptions& o, Progress& progress) {
         sil != keys.visemes.end() ? sil->second.mean_mm : keys.neutral_mean_mm;
     const FaceFit fit = PrepareFaceFit(face.Geometry(map.mesh), map, keys.markers, rest);
     FitStats fs_stats;
-    weights = FitFaceWeights(fit, motion, &fs_stats);
+    weights = FitFaceWeights(fit, motion, o.rate, &fs_stats);
     const FaceFitQuality q{true, static_cast<int>(fit.markers.size()), fit.alignment_rms_mm,
                            fs_stats.rms_residual_mm};
     for (auto& w : CheckFaceFit(q)) warnings.push_back(std::move(w));
     weight_names = fit.targets;
     mapping_note = "Weights fitted to the morph targets of mesh " + map.mesh + " at " +
                    std::to_string(fit.markers.size()) +
-                   " marked vertices (bounded least squares, weights in [0, 1]): rest "
+                   " marked vertices (the retargeting solve, weights in [0, 1], with sparsity, "
+                   "smoothness, symmetry and antagonistic pairs apart; docs/synth.md): rest "
                    "alignment " +
                    FormatFixed(fit.alignment_rms_mm, 2) + " mm RMS, fit residual " +
                    FormatFixed(fs_stats.rms_residual_mm, 2) + " mm RMS.";
     if (!fit.unmatched.empty())
       mapping_note += " Marked but not synthesised: " + std::to_string(fit.unmatched.size()) + ".";
+  }
+  // Whether the jaw opens the mouth: jawOpen against the lips' opening (UL to LL).
+  const auto jaw = std::find(weight_names.begin(), weight_names.end(), "jawOpen");
+  const auto ul_at = std::find(keys.markers.begin(), keys.markers.end(), "UL");
+  const auto ll_at = std::find(keys.markers.begin(), keys.markers.end(), "LL");
+  if (jaw != weight_names.end() && ul_at != keys.markers.end() && ll_at != keys.markers.end()) {
+    const Eigen::Index u = 3 * (ul_at - keys.markers.begin()),
+                       l = 3 * (ll_at - keys.markers.begin());
+    Eigen::VectorXd aperture(frames);
+    for (int64_t f = 0; f < frames; ++f)
+      aperture(f) = (motion.block<3, 1>(u, f) - motion.block<3, 1>(l, f)).norm();
+    summary_jaw_aperture_r =
+        Correlation(weights.row(jaw - weight_names.begin()).transpose(), aperture);
+    mapping_note += " jawOpen follows the lips' opening (UL to LL) with r = " +
+                    FormatFixed(summary_jaw_aperture_r, 3) + ".";
   }
   std::ostringstream wc;
   wc << "time_s";
@@ -522,6 +539,7 @@ SynthSummary RunSynth(const SynthOptions& o, Progress& progress) {
   summary.learned_markers = speech.learned_markers;
   summary.animated_targets = animated;
   summary.warnings = warnings;
+  summary.jaw_open_aperture_r = summary_jaw_aperture_r;
   if (o.strict && !warnings.empty())
     throw Error(o.out.string() + ": --strict and quality warnings (" +
                 std::to_string(warnings.size()) + ", the first " + warnings.front().code +

@@ -40,6 +40,7 @@ struct SynthSummary {
   int learned_markers = 0;       // markers the learned model drove
   int animated_targets = 0;
   std::vector<QualityWarning> warnings;  // also on stderr and in report.md
+  double jaw_open_aperture_r = 0;        // jawOpen against the lip opening; NaN without them
 };
 SynthSummary RunSynth(const SynthOptions& options, Progress& progress);
 

@@ -43,7 +43,8 @@ TEST(Cli, BenchmarksLiveOutsideBinAndAnswerHelp) {
   const std::filesystem::path bench = FACEMO_BENCH_DIR;
   for (const auto& e : std::filesystem::directory_iterator(facemo::testing::BinDir()))
     EXPECT_NE(e.path().filename().string().rfind("facemo-bench-", 0), 0u) << e.path();
-  for (const char* name : {"c3d", "sync", "clean", "align", "learn", "synth", "capture"}) {
+  for (const char* name :
+       {"c3d", "sync", "clean", "align", "learn", "synth", "capture", "retarget"}) {
     const auto exe = bench / (std::string("facemo-bench-") + name);
     ASSERT_TRUE(std::filesystem::exists(exe)) << exe;  // test_core depends on every benchmark
     const ProcessResult r = RunProcess(std::vector<std::string>{exe.string(), "--help"});

@@ -13,11 +13,14 @@
 #include "core/error.h"
 #include "core/face_model.h"
 #include "core/subprocess.h"
+#include "fixtures/performer/arkit_performance.h"
 #include "fixtures/performer/default_face.h"
 #include "fixtures/performer/face.h"
 #include "fixtures/performer/layout.h"
 #include "synth/face_fit.h"
 #include "synth/preview.h"
+#include "synth/quality.h"
+#include "synth/retarget_recovery.h"
 #include "tests/support/testing.h"
 
 namespace facemo::synth {
@@ -119,8 +122,12 @@ TEST(FaceFit, RecoversThePerformersChannelsFromItsMarkers) {
     markers.col(f) = place(v);
     for (Eigen::Index i = 0; i < v.size(); ++i) noisy(i, f) = markers(i, f) + noise(rng);
   }
+  // Independent random weights each frame: the priors (smoothness above all) assume motion, so
+  // this test of the basis and the bounds is made without them.
+  FaceFit plain = fit;
+  plain.options.priors = false;
   FitStats st;
-  const Eigen::MatrixXd w = FitFaceWeights(fit, markers, &st);
+  const Eigen::MatrixXd w = FitFaceWeights(plain, markers, 120, &st);
   EXPECT_GE(w.minCoeff(), 0.0);
   EXPECT_LE(w.maxCoeff(), 1.0);
   // Exact markers: only the ridge (1e-5 of the mean squared column norm) biases the weights.
@@ -132,7 +139,7 @@ TEST(FaceFit, RecoversThePerformersChannelsFromItsMarkers) {
   // squares predicts for that noise, sigma sqrt(mean diag(cov)) with cov = H^-1 A'A H^-1 and
   // H = A'A + ridge (mouthPucker and mouthRetract are exactly opposite: the ridge decides), or
   // less (the bounds help).
-  const Eigen::MatrixXd wn = FitFaceWeights(fit, noisy, &st);
+  const Eigen::MatrixXd wn = FitFaceWeights(plain, noisy, 120, &st);
   const Eigen::MatrixXd ata = fit.basis_mm.transpose() * fit.basis_mm;
   const Eigen::MatrixXd hinv =
       (ata + fit.ridge * Eigen::MatrixXd::Identity(ata.rows(), ata.cols())).inverse();
@@ -145,6 +152,51 @@ TEST(FaceFit, RecoversThePerformersChannelsFromItsMarkers) {
   // Too few marked vertices carry a synthesised marker.
   MarkerVertices few{"DefaultFace", {{"UL", 0}, {"LL", 1}, {"X", 3}}, {}};
   EXPECT_THROW(PrepareFaceFit(g, few, labels, rest_v), Error);
+}
+
+// The retargeting solve on a real ARKit head: brunette-t animated by a known performance
+// (fixtures/performer/arkit_performance.h: speech visemes, the four expressions, blinks, a
+// sideways jaw), the vertices under its 36 markers as markers in mm with 0.25 mm of noise per
+// coordinate (synth/retarget_recovery.h), solved with the priors and without them (the
+// per-frame bounded least squares).
+TEST(Retarget, RecoversAKnownArkitPerformanceOnARealHead) {
+  FACEMO_REQUIRE_SHARED(head, "face/brunette-t.glb");
+  const FaceModel face = FaceModel::Load(head);
+  const MarkerVertices map =
+      ReadMarkerVertices(kSource / "fixtures/face/brunette-t.marker-vertices.json");
+  const FaceMeshGeometry g = face.Geometry(map.mesh);
+  // The truth itself: in [0, 1], antagonists never together (the generator's promise).
+  const auto truth = fixtures::GenerateArkitPerformance(12.0, 120.0, 21);
+  EXPECT_GE(truth.weights.minCoeff(), 0.0);
+  EXPECT_LE(truth.weights.maxCoeff(), 1.0);
+  for (const auto& [a, b] : AntagonisticPairs(truth.names)) {
+    const auto ia = std::find(truth.names.begin(), truth.names.end(), a) - truth.names.begin();
+    const auto ib = std::find(truth.names.begin(), truth.names.end(), b) - truth.names.begin();
+    EXPECT_EQ(truth.weights.row(ia).cwiseMin(truth.weights.row(ib)).maxCoeff(), 0.0) << a << b;
+  }
+  // Seeds other than those the strengths were chosen on (facemo-bench-retarget uses 1-3).
+  for (uint64_t seed : {21, 22}) {
+    SCOPED_TRACE("seed " + std::to_string(seed));
+    const auto perf = fixtures::GenerateArkitPerformance(12.0, 120.0, seed);
+    FitOptions plain_options;
+    plain_options.priors = false;
+    const RecoveryResult with =
+        EvaluateRecovery(g, map, perf.names, perf.weights, 120.0, 0.25, seed, FitOptions{});
+    const RecoveryResult plain =
+        EvaluateRecovery(g, map, perf.names, perf.weights, 120.0, 0.25, seed, plain_options);
+    EXPECT_LE(with.weight_rmse, 0.05) << "the plain fit: " << plain.weight_rmse;
+    EXPECT_LE(with.both_active, 0.1) << "the plain fit: " << plain.both_active;
+    EXPECT_GE(with.jaw_open_corr, 0.9) << "the plain fit: " << plain.jaw_open_corr;
+    EXPECT_LT(with.weight_rmse, plain.weight_rmse);  // the priors are what makes the difference
+    // The markers are still met: within the noise's 0.25 mm plus what the priors trade for it.
+    EXPECT_LT(with.marker_rmse_mm, 0.4);
+    std::printf(
+        "seed %d: weight RMSE %.4f (plain %.4f), antagonists both %.3f (plain %.3f), "
+        "jawOpen r %.3f (plain %.3f), marker RMSE %.3f mm (plain %.3f), %.0f frames/s\n",
+        static_cast<int>(seed), with.weight_rmse, plain.weight_rmse, with.both_active,
+        plain.both_active, with.jaw_open_corr, plain.jaw_open_corr, with.marker_rmse_mm,
+        plain.marker_rmse_mm, static_cast<double>(with.frames) / with.seconds);
+  }
 }
 
 nlohmann::json GlbJson(const fs::path& path, std::string* bin) {

@@ -479,6 +479,14 @@ TEST(SynthTool, FromTextWithAndWithoutAudio) {
   EXPECT_NEAR((c3d.points.frame_count - 1) / 120.0, spoken, 0.35 * spoken);
   EXPECT_FALSE(std::filesystem::exists(dir.path() / "text/preview.mp4"));
   EXPECT_NE(ReadFileBytes(dir.path() / "text/report.md").find("mean durations"), std::string::npos);
+  {
+    // The jaw opens the mouth: jawOpen rises and falls with the lips' opening.
+    const std::string report = ReadFileBytes(dir.path() / "text/report.md");
+    const std::string key = "jawOpen follows the lips' opening (UL to LL) with r = ";
+    const size_t at = report.find(key);
+    ASSERT_NE(at, std::string::npos) << report;
+    EXPECT_GT(std::stod(report.substr(at + key.size(), 6)), 0.7) << report;
+  }
   // Neither phones nor text.
   r = with({"-o", (dir.path() / "none").string()});
   EXPECT_EQ(r.exit_code, 2);
