@@ -7,7 +7,9 @@
 #include <cstring>
 #include <fstream>
 #include <limits>
+#include <nlohmann/json.hpp>
 #include <set>
+#include <sstream>
 #include <string_view>
 
 #include "core/atomic_file.h"
@@ -206,6 +208,49 @@ Eigen::Matrix4d NodeMatrix(const tinygltf::Node& n) {
 
 }  // namespace
 
+namespace {
+
+// glTF's extensionsRequired are read before tinygltf parses the buffers: an extension it cannot
+// decode (compressed geometry) would otherwise surface as a buffer-size error that names nothing
+// the user can act on. Extensions that change how geometry is stored are named with what to do;
+// those that only add material or texture data are kept as the file has them.
+void CheckRequiredExtensions(std::string_view json_text, const std::string& name) {
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(json_text.begin(), json_text.end());
+  } catch (const nlohmann::json::exception&) {
+    return;  // not JSON: tinygltf says where
+  }
+  if (!j.is_object() || !j.contains("extensionsRequired") || !j["extensionsRequired"].is_array())
+    return;
+  for (const auto& e : j["extensionsRequired"]) {
+    if (!e.is_string()) continue;
+    const std::string ext = e.get<std::string>();
+    if (ext == "KHR_mesh_quantization" || ext == "KHR_texture_transform" ||
+        ext == "KHR_texture_basisu" || ext == "KHR_lights_punctual" ||
+        ext.rfind("KHR_materials_", 0) == 0)
+      continue;
+    if (ext == "EXT_meshopt_compression" || ext == "KHR_draco_mesh_compression")
+      throw Error(name + ": extensionsRequired: " + ext +
+                  " (compressed geometry), which facemo cannot decode yet: export the head "
+                  "again without mesh compression (e.g. Blender's glTF exporter with "
+                  "Compression off, or gltfpack without -c/-cc)");
+    throw Error(name + ": extensionsRequired: " + ext +
+                ", an extension facemo does not know: export the head again without it");
+  }
+}
+
+// The JSON chunk of a GLB (bounded by the bytes there are), or "" when the header is not one.
+std::string GlbJsonChunk(std::string_view bytes) {
+  if (bytes.size() < 20 || bytes.substr(0, 4) != "glTF" || bytes.substr(16, 4) != "JSON") return "";
+  uint32_t length = 0;
+  std::memcpy(&length, bytes.data() + 12, 4);
+  if (length > bytes.size() - 20) return "";
+  return std::string(bytes.substr(20, length));
+}
+
+}  // namespace
+
 FaceModel::FaceModel() : model_(std::make_unique<tinygltf::Model>()) {}
 FaceModel::FaceModel(FaceModel&&) noexcept = default;
 FaceModel& FaceModel::operator=(FaceModel&&) noexcept = default;
@@ -229,6 +274,26 @@ FaceModel FaceModel::Load(const std::filesystem::path& path) {
     throw Error(path.string() +
                 ": expected a glTF 2.0 face (GLB starting 'glTF', or .gltf JSON), found "
                 "neither");
+  {
+    std::ifstream in(path, std::ios::binary);
+    std::string json_text;
+    if (binary) {
+      char header[20] = {};
+      in.read(header, sizeof header);
+      uint32_t length = 0;
+      std::memcpy(&length, header + 12, 4);
+      const auto size = std::filesystem::file_size(path, ec);
+      if (!ec && std::string_view(header + 16, 4) == "JSON" && length <= size - 20) {
+        json_text.resize(length);
+        in.read(json_text.data(), length);
+      }
+    } else {
+      std::ostringstream all;
+      all << in.rdbuf();
+      json_text = all.str();
+    }
+    CheckRequiredExtensions(json_text, path.string());
+  }
   const bool ok = binary ? loader.LoadBinaryFromFile(face.model_.get(), &err, &warn, path.string())
                          : loader.LoadASCIIFromFile(face.model_.get(), &err, &warn, path.string());
   if (!ok) throw Error(path.string() + ": cannot read glTF: " + (err.empty() ? warn : err));
@@ -244,6 +309,9 @@ FaceModel FaceModel::LoadBinary(std::span<const uint8_t> glb, const std::filesys
   std::string err, warn;
   if (glb.size() > std::numeric_limits<unsigned int>::max())
     throw Error(name.string() + ": cannot read glTF: larger than 4 GiB");
+  CheckRequiredExtensions(
+      GlbJsonChunk(std::string_view(reinterpret_cast<const char*>(glb.data()), glb.size())),
+      name.string());
   if (!loader.LoadBinaryFromMemory(face.model_.get(), &err, &warn, glb.data(),
                                    static_cast<unsigned int>(glb.size()))) {
     throw Error(name.string() + ": cannot read glTF: " + (err.empty() ? warn : err));
@@ -294,6 +362,16 @@ std::vector<std::string> FaceModel::morph_meshes() const {
 }
 
 int FaceModel::animation_count() const { return static_cast<int>(model_->animations.size()); }
+std::vector<std::string> FaceModel::animation_names() const {
+  std::vector<std::string> out;
+  for (const auto& a : model_->animations) out.push_back(a.name);
+  return out;
+}
+int FaceModel::skin_count() const { return static_cast<int>(model_->skins.size()); }
+std::vector<std::string> FaceModel::extensions_used() const { return model_->extensionsUsed; }
+std::vector<std::string> FaceModel::extensions_required() const {
+  return model_->extensionsRequired;
+}
 
 std::map<std::string, int> FaceModel::MarkerVertices(const std::string& mesh_name) const {
   std::map<std::string, int> out;

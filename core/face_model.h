@@ -50,6 +50,10 @@ class FaceModel {
   // mesh.extras.facemo_marker_vertices of a mesh (label -> vertex), empty when it has none.
   std::map<std::string, int> MarkerVertices(const std::string& mesh) const;
   int animation_count() const;
+  std::vector<std::string> animation_names() const;  // "" for an unnamed one
+  int skin_count() const;
+  std::vector<std::string> extensions_used() const;
+  std::vector<std::string> extensions_required() const;
 
   // Adds an animation `name` sampling every morphable node's weights at times_s (increasing)
   // from weights (names.size() x times): a target takes the row of its name, targets not in

@@ -208,7 +208,11 @@ nlohmann::json DescribeFace(const std::filesystem::path& path) {
   return {{"kind", "face"},
           {"meshes", meshes},
           {"targets", face.target_names().size()},
-          {"animations", face.animation_count()}};
+          {"animations", face.animation_count()},
+          {"animation_names", face.animation_names()},
+          {"skins", face.skin_count()},
+          {"extensions_used", face.extensions_used()},
+          {"extensions_required", face.extensions_required()}};
 }
 
 bool IsMediaExtension(const std::string& ext) {
@@ -424,7 +428,17 @@ std::string FormatInfo(const nlohmann::json& j, bool verbose) {
     }
   } else if (kind == "face") {
     o << "  face         " << j["targets"].get<size_t>() << " morph targets in "
-      << j["meshes"].size() << " meshes, " << j["animations"].get<int>() << " animations\n";
+      << j["meshes"].size() << " meshes, " << j["skins"].get<int>() << " skins, "
+      << j["animations"].get<int>() << " animations";
+    std::string names;
+    for (const auto& a : j["animation_names"])
+      names +=
+          (names.empty() ? "" : ", ") + (a.get<std::string>().empty() ? "-" : a.get<std::string>());
+    o << (names.empty() ? "" : " (" + names + ")") << "\n";
+    std::string used;
+    for (const auto& e : j["extensions_used"])
+      used += (used.empty() ? "" : ", ") + e.get<std::string>();
+    o << "  extensions   " << (used.empty() ? "-" : used) << "\n";
     for (const auto& m : j["meshes"]) {
       o << "  mesh         " << m["name"].get<std::string>() << ": " << m["vertices"].get<int64_t>()
         << " vertices, " << m["triangles"].get<size_t>() << " triangles, " << m["targets"].size()

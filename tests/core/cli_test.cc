@@ -153,6 +153,22 @@ TEST(Cli, InfoOnMediaAndLabelFiles) {
   EXPECT_NE(text.out.find("video h264, 640 x 480, 29.970 fps"), std::string::npos) << text.out;
   EXPECT_NE(text.out.find("timecode     09:59:32:00"), std::string::npos) << text.out;
 
+  // A face: its meshes, targets, marked vertices, skins, animations, extensions.
+  {
+    const auto f = RunFacemo(
+        "info",
+        {"--json",
+         (std::filesystem::path(FACEMO_SOURCE_DIR) / "fixtures/face/default-face.glb").string()});
+    ASSERT_EQ(f.exit_code, 0) << f.err;
+    const nlohmann::json j = nlohmann::json::parse(f.out);
+    EXPECT_EQ(j["kind"], "face");
+    EXPECT_EQ(j["targets"], 16);
+    ASSERT_EQ(j["meshes"].size(), 1u);
+    EXPECT_EQ(j["meshes"][0]["marker_vertices"], 36);
+    EXPECT_EQ(j["meshes"][0]["targets"][0], "jawOpen");
+    EXPECT_EQ(j["animations"], 0);
+    EXPECT_TRUE(j["extensions_required"].empty());
+  }
   // A label file: counts, and the intervals as they are in the file under -v.
   ScratchDir scratch;
   const std::filesystem::path lab = scratch / "phones.lab";

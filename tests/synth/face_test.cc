@@ -295,6 +295,42 @@ TEST(GltfExport, BadFacesNameTheProblem) {
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("targetNames"), std::string::npos) << e.what();
   }
+  // Extensions the file requires: compressed geometry is named, with what to do, before any
+  // buffer is read; an unknown one too; one that only adds texture data is read as before.
+  std::string bin;
+  nlohmann::json j = GlbJson(kSource / "fixtures/face/default-face.glb", &bin);
+  auto with_required = [&](const std::string& ext) {
+    nlohmann::json k = j;
+    k["extensionsUsed"] = {ext};
+    k["extensionsRequired"] = {ext};
+    std::string text = k.dump();
+    text.append((4 - text.size() % 4) % 4, ' ');
+    std::string glb = "glTF";
+    auto u32 = [&](uint32_t v) { glb.append(reinterpret_cast<const char*>(&v), 4); };
+    u32(2);
+    u32(static_cast<uint32_t>(12 + 8 + text.size() + 8 + bin.size()));
+    u32(static_cast<uint32_t>(text.size()));
+    glb += "JSON" + text;
+    u32(static_cast<uint32_t>(bin.size()));
+    glb += std::string("BIN\0", 4) + bin;
+    const fs::path p = dir / (ext + ".glb");
+    std::ofstream(p, std::ios::binary) << glb;
+    return p;
+  };
+  for (const char* ext : {"EXT_meshopt_compression", "KHR_draco_mesh_compression"}) {
+    const std::string message =
+        facemo::testing::ErrorMessage([&] { FaceModel::Load(with_required(ext)); });
+    EXPECT_NE(message.find(std::string("extensionsRequired: ") + ext + " (compressed geometry)"),
+              std::string::npos)
+        << message;
+    EXPECT_NE(message.find("without mesh compression"), std::string::npos) << message;
+  }
+  const std::string unknown =
+      facemo::testing::ErrorMessage([&] { FaceModel::Load(with_required("EXT_made_up")); });
+  EXPECT_NE(unknown.find("EXT_made_up, an extension facemo does not know"), std::string::npos)
+      << unknown;
+  EXPECT_EQ(FaceModel::Load(with_required("KHR_texture_transform")).target_names().size(),
+            FaceModel::Load(kSource / "fixtures/face/default-face.glb").target_names().size());
 }
 
 TEST(Preview, RenderedFaceMovesWithItsWeights) {
