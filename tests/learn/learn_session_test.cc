@@ -262,6 +262,16 @@ TEST(LearnTool, WritesModelCardAndPlots) {
   r = facemo::testing::RunFacemo("info", {(expr / "expression-space.json").string()});
   EXPECT_EQ(r.exit_code, 0);
   EXPECT_NE(r.out.find("facemo-expression-space"), std::string::npos);
+  // The card says by which rule the degree was chosen (as the degree plot's title does).
+  EXPECT_TRUE(card.find("least cross-validated weight error") != std::string::npos ||
+              card.find("too few to cross-validate") != std::string::npos)
+      << card;
+  // No output names the .partial folder it was built in, and none has an empty folder.
+  for (const auto& folder : {out, dir.path() / "three", expr}) {
+    EXPECT_EQ(facemo::testing::FilesMentioning(folder, ".partial"), std::vector<std::string>{})
+        << folder;
+    EXPECT_EQ(facemo::testing::EmptyFolders(folder), std::vector<std::string>{}) << folder;
+  }
 }
 
 }  // namespace

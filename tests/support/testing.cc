@@ -60,6 +60,25 @@ std::string ReadFileBytes(const std::filesystem::path& path) {
   return std::string(std::istreambuf_iterator<char>(in), {});
 }
 
+std::vector<std::string> FilesMentioning(const std::filesystem::path& folder,
+                                         const std::string& needle) {
+  std::vector<std::string> out;
+  for (const auto& e : std::filesystem::recursive_directory_iterator(folder)) {
+    if (e.is_regular_file() && e.file_size() < (64u << 20) &&
+        ReadFileBytes(e.path()).find(needle) != std::string::npos)
+      out.push_back(std::filesystem::relative(e.path(), folder).string());
+  }
+  return out;
+}
+
+std::vector<std::string> EmptyFolders(const std::filesystem::path& folder) {
+  std::vector<std::string> out;
+  for (const auto& e : std::filesystem::recursive_directory_iterator(folder))
+    if (e.is_directory() && std::filesystem::is_empty(e.path()))
+      out.push_back(std::filesystem::relative(e.path(), folder).string());
+  return out;
+}
+
 std::filesystem::path BinDir() {
   const char* bin = std::getenv("FACEMO_BIN_DIR");
   return bin ? bin : kDefaultBinDir;

@@ -49,6 +49,13 @@ std::string ErrorMessage(F&& f) {
   return "no error";
 }
 
+// What an output folder must not hold: files that mention `needle` (e.g. ".partial": a path into
+// the temporary folder the output was built in, stale once it is renamed), and empty folders
+// (e.g. a plots/ no plot was drawn into). Paths relative to `folder`.
+std::vector<std::string> FilesMentioning(const std::filesystem::path& folder,
+                                         const std::string& needle);
+std::vector<std::string> EmptyFolders(const std::filesystem::path& folder);
+
 // The folder of the facemo executables: $FACEMO_BIN_DIR, else the build's bin/.
 std::filesystem::path BinDir();
 

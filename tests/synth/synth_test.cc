@@ -470,6 +470,11 @@ TEST(SynthTool, FromTextWithAndWithoutAudio) {
   const auto truth = ReadLabelFile(take / "phones.lab");
   EXPECT_NEAR(g.Find("phones")->items.back().end_s, truth.back().end_s, 0.05);
   EXPECT_GT(ReadFileBytes(dir.path() / "aligned/preview.mp4").size(), 1000u);
+  // No output names the .partial folder it was built in (facemo-align ran inside it), and no
+  // folder is left empty.
+  EXPECT_EQ(facemo::testing::FilesMentioning(dir.path() / "aligned", ".partial"),
+            std::vector<std::string>{});
+  EXPECT_EQ(facemo::testing::EmptyFolders(dir.path() / "aligned"), std::vector<std::string>{});
   // Text alone: as many phones as the sentence has, lasting about as long as it was spoken.
   r = with(
       {"--text", folder.manifest.sentence, "--no-preview", "-o", (dir.path() / "text").string()});
