@@ -15,9 +15,6 @@ void ThrowFieldError(const std::string& file, const std::string& field, const st
 
 namespace {
 
-// std::filesystem's errors read "filesystem error: cannot create directories: Not a directory
-// [p1] [p2]"; facemo's messages start with the file: "p1: cannot create directories: Not a
-// directory (p2)".
 // nlohmann::json's messages start "[json.exception.type_error.302] "; tinygltf passes them on.
 std::string WithoutJsonTag(std::string what) {
   for (size_t at; (at = what.find("[json.exception.")) != std::string::npos;) {
@@ -29,7 +26,9 @@ std::string WithoutJsonTag(std::string what) {
 }
 
 // Library exceptions are never shown raw (docs/CONVENTIONS.md, "One error policy"): facemo's own
-// messages as they are, std::filesystem's with the path first, the rest named for what they are.
+// messages as they are, the rest named for what they are. std::filesystem's errors read
+// "filesystem error: cannot create directories: Not a directory [p1] [p2]"; facemo's messages
+// start with the file: "p1: cannot create directories: Not a directory (p2)".
 std::string Describe(const std::exception& e) {
   if (dynamic_cast<const Error*>(&e) != nullptr) return WithoutJsonTag(e.what());
   if (dynamic_cast<const std::bad_alloc*>(&e) != nullptr)
