@@ -10,7 +10,7 @@ find_package(TinyGLTF REQUIRED)
 facemo_add_library(core
   SOURCES
     atomic_file.cc c3d.cc checksum.cc cli.cc error.cc face_model.cc info.cc json_io.cc labels.cc manifest.cc markers.cc media.cc
-    numbers.cc options.cc output_folder.cc phonesets.cc plot.cc
+    nnls.cc numbers.cc options.cc output_folder.cc phonesets.cc plot.cc
     progress.cc subprocess.cc take.cc textgrid.cc timecode.cc trc.cc video.cc visemes.cc wav.cc
   DEPS
     Eigen3::Eigen nlohmann_json::nlohmann_json CLI11::CLI11 PkgConfig::SNDFILE PkgConfig::AVFORMAT PkgConfig::SWRESAMPLE PkgConfig::AVUTIL TinyGLTF::TinyGLTF)

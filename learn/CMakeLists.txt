@@ -2,6 +2,6 @@
 # model.
 facemo_add_library(learn
   SOURCES coarticulation.cc em_pca.cc expression_space.cc key_visemes.cc lip_take.cc model_json.cc
-    nnls.cc rbf.cc trajectory.cc window.cc coart_select.cc coart_file.cc stages.cc cards.cc fusion.cc
+    rbf.cc trajectory.cc window.cc coart_select.cc coart_file.cc stages.cc cards.cc fusion.cc
   DEPS facemo::core)
 facemo_add_executable(learn SOURCES tools/learn_main.cc DEPS facemo::learn)

@@ -9,9 +9,9 @@
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/json_io.h"
+#include "core/nnls.h"
 #include "core/take.h"
 #include "learn/model_json.h"
-#include "learn/nnls.h"
 
 namespace facemo::learn {
 namespace {

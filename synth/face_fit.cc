@@ -7,7 +7,7 @@
 
 #include "core/error.h"
 #include "core/json_io.h"
-#include "learn/nnls.h"
+#include "core/nnls.h"
 #include "synth/quality.h"
 
 namespace facemo::synth {
@@ -137,7 +137,7 @@ Eigen::MatrixXd PerFrameFit(const Eigen::MatrixXd& h, const Eigen::MatrixXd& bd,
     if ((unbounded.array() >= 0).all() && (unbounded.array() <= 1).all()) {
       x = unbounded;
     } else {
-      x = learn::BoundedLeastSquares(h, bd.col(f), lo, hi, x, &it);
+      x = BoundedLeastSquares(h, bd.col(f), lo, hi, x, &it);
     }
     *iterations += it;
     w.col(f) = x;
@@ -209,8 +209,7 @@ Eigen::MatrixXd FitFaceWeights(const FaceFit& fit, const Eigen::MatrixXd& marker
           if (f > 0) g += beta * w.col(f - 1), ++c;
           if (f + 1 < frames) g += beta * w.col(f + 1), ++c;
           int it = 0;
-          const Eigen::VectorXd x =
-              learn::BoundedLeastSquares(hs[v][c], g, lo, hi.col(f), w.col(f), &it);
+          const Eigen::VectorXd x = BoundedLeastSquares(hs[v][c], g, lo, hi.col(f), w.col(f), &it);
           iterations += it;
           change = std::max(change, (x - w.col(f)).cwiseAbs().maxCoeff());
           w.col(f) = x;

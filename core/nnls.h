@@ -1,11 +1,13 @@
-// Non-negative least squares, min ||A x - b|| subject to x >= 0, by Lawson and Hanson's active-set
-// method ("Solving Least Squares Problems", 1974, ch. 23). Eigen 3.4 (Debian 12) has no NNLS; the
-// problems here are tiny (a 5-D frame as a non-negative mix of 2 or 3 phoneme samples).
+// Non-negative and bounded least squares, the generic solvers learn and synth share (Eigen 3.4,
+// Debian 12, has neither). Nnls: min ||A x - b|| subject to x >= 0, by Lawson and Hanson's
+// active-set method ("Solving Least Squares Problems", 1974, ch. 23), for tiny problems (the
+// paper's Eq. 2: a 5-D frame as a non-negative mix of 2 or 3 phoneme samples).
+// BoundedLeastSquares: the box-constrained form the retargeting solve uses per frame.
 #pragma once
 
 #include <Eigen/Core>
 
-namespace facemo::learn {
+namespace facemo {
 
 // Returns x >= 0. Exact for full-rank A; with dependent columns, one minimiser.
 Eigen::VectorXd Nnls(const Eigen::MatrixXd& a, const Eigen::VectorXd& b, int max_iterations = 100);
@@ -20,4 +22,4 @@ Eigen::VectorXd BoundedLeastSquares(const Eigen::MatrixXd& h, const Eigen::Vecto
                                     const Eigen::VectorXd& lo, const Eigen::VectorXd& hi,
                                     const Eigen::VectorXd& x0, int* iterations = nullptr);
 
-}  // namespace facemo::learn
+}  // namespace facemo

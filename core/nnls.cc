@@ -1,10 +1,10 @@
-#include "learn/nnls.h"
+#include "core/nnls.h"
 
 #include <Eigen/Dense>
 #include <limits>
 #include <vector>
 
-namespace facemo::learn {
+namespace facemo {
 
 Eigen::VectorXd Nnls(const Eigen::MatrixXd& a, const Eigen::VectorXd& b, int max_iterations) {
   const Eigen::Index n = a.cols();
@@ -127,4 +127,4 @@ Eigen::VectorXd BoundedLeastSquares(const Eigen::MatrixXd& h, const Eigen::Vecto
   return x.cwiseMax(lo).cwiseMin(hi);
 }
 
-}  // namespace facemo::learn
+}  // namespace facemo
