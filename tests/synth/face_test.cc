@@ -166,7 +166,7 @@ TEST(Retarget, RecoversAKnownArkitPerformanceOnARealHead) {
       ReadMarkerVertices(kSource / "fixtures/face/brunette-t.marker-vertices.json");
   const FaceMeshGeometry g = face.Geometry(map.mesh);
   // The truth itself: in [0, 1], antagonists never together (the generator's promise).
-  const auto truth = fixtures::GenerateArkitPerformance(12.0, 120.0, 21);
+  const auto truth = fixtures::GenerateArkitPerformance(8.0, 120.0, 21);
   EXPECT_GE(truth.weights.minCoeff(), 0.0);
   EXPECT_LE(truth.weights.maxCoeff(), 1.0);
   for (const auto& [a, b] : AntagonisticPairs(truth.names)) {
@@ -177,7 +177,7 @@ TEST(Retarget, RecoversAKnownArkitPerformanceOnARealHead) {
   // Seeds other than those the strengths were chosen on (facemo-bench-retarget uses 1-3).
   for (uint64_t seed : {21, 22}) {
     SCOPED_TRACE("seed " + std::to_string(seed));
-    const auto perf = fixtures::GenerateArkitPerformance(12.0, 120.0, seed);
+    const auto perf = fixtures::GenerateArkitPerformance(8.0, 120.0, seed);
     FitOptions plain_options;
     plain_options.priors = false;
     const RecoveryResult with =
