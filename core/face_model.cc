@@ -9,7 +9,6 @@
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <set>
-#include <sstream>
 #include <string_view>
 
 #include "core/atomic_file.h"
@@ -257,65 +256,49 @@ FaceModel& FaceModel::operator=(FaceModel&&) noexcept = default;
 FaceModel::~FaceModel() = default;
 
 FaceModel FaceModel::Load(const std::filesystem::path& path) {
-  FaceModel face;
-  face.path_ = path;
-  tinygltf::TinyGLTF loader;
-  loader.SetImageLoader(&KeepImageAsIs, nullptr);
-  std::string err, warn;
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) throw Error(path.string() + ": no such file");
-  // The kind by the first bytes, not the name: the GLB magic, or a JSON object.
-  char head[64] = {};
-  std::ifstream(path, std::ios::binary).read(head, sizeof head);
-  const bool binary = std::string_view(head, 4) == "glTF";
-  const std::string_view start(head, sizeof head);
-  const size_t first = start.find_first_not_of(" \t\r\n");
-  if (!binary && (first == std::string_view::npos || head[first] != '{'))
+  const auto size = std::filesystem::file_size(path, ec);
+  if (ec || size > std::numeric_limits<unsigned int>::max())
+    throw Error(path.string() + ": cannot read glTF: " + (ec ? ec.message() : "larger than 4 GiB"));
+  // Read once: the kind is told by the first bytes (the GLB magic, or a JSON object), the
+  // required extensions are checked, then tinygltf parses the same bytes (external buffers and
+  // images of a .gltf are found beside it).
+  std::string bytes(size, '\0');
+  std::ifstream(path, std::ios::binary).read(bytes.data(), static_cast<std::streamsize>(size));
+  const bool binary = bytes.compare(0, 4, "glTF") == 0;
+  const size_t first = bytes.find_first_not_of(" \t\r\n");
+  if (!binary && (first == std::string::npos || bytes[first] != '{'))
     throw Error(path.string() +
                 ": expected a glTF 2.0 face (GLB starting 'glTF', or .gltf JSON), found "
                 "neither");
-  {
-    std::ifstream in(path, std::ios::binary);
-    std::string json_text;
-    if (binary) {
-      char header[20] = {};
-      in.read(header, sizeof header);
-      uint32_t length = 0;
-      std::memcpy(&length, header + 12, 4);
-      const auto size = std::filesystem::file_size(path, ec);
-      if (!ec && std::string_view(header + 16, 4) == "JSON" && length <= size - 20) {
-        json_text.resize(length);
-        in.read(json_text.data(), length);
-      }
-    } else {
-      std::ostringstream all;
-      all << in.rdbuf();
-      json_text = all.str();
-    }
-    CheckRequiredExtensions(json_text, path.string());
-  }
-  const bool ok = binary ? loader.LoadBinaryFromFile(face.model_.get(), &err, &warn, path.string())
-                         : loader.LoadASCIIFromFile(face.model_.get(), &err, &warn, path.string());
-  if (!ok) throw Error(path.string() + ": cannot read glTF: " + (err.empty() ? warn : err));
-  face.Index();
-  return face;
+  return Parse(bytes, binary, path, path.parent_path().string());
 }
 
 FaceModel FaceModel::LoadBinary(std::span<const uint8_t> glb, const std::filesystem::path& name) {
+  if (glb.size() > std::numeric_limits<unsigned int>::max())
+    throw Error(name.string() + ": cannot read glTF: larger than 4 GiB");
+  return Parse(std::string_view(reinterpret_cast<const char*>(glb.data()), glb.size()), true, name,
+               "");
+}
+
+FaceModel FaceModel::Parse(std::string_view bytes, bool binary, const std::filesystem::path& name,
+                           const std::string& base_dir) {
+  const std::string chunk = binary ? GlbJsonChunk(bytes) : std::string();
+  CheckRequiredExtensions(binary ? std::string_view(chunk) : bytes, name.string());
   FaceModel face;
   face.path_ = name;
   tinygltf::TinyGLTF loader;
   loader.SetImageLoader(&KeepImageAsIs, nullptr);
   std::string err, warn;
-  if (glb.size() > std::numeric_limits<unsigned int>::max())
-    throw Error(name.string() + ": cannot read glTF: larger than 4 GiB");
-  CheckRequiredExtensions(
-      GlbJsonChunk(std::string_view(reinterpret_cast<const char*>(glb.data()), glb.size())),
-      name.string());
-  if (!loader.LoadBinaryFromMemory(face.model_.get(), &err, &warn, glb.data(),
-                                   static_cast<unsigned int>(glb.size()))) {
-    throw Error(name.string() + ": cannot read glTF: " + (err.empty() ? warn : err));
-  }
+  const auto length = static_cast<unsigned int>(bytes.size());
+  const bool ok =
+      binary ? loader.LoadBinaryFromMemory(face.model_.get(), &err, &warn,
+                                           reinterpret_cast<const unsigned char*>(bytes.data()),
+                                           length, base_dir)
+             : loader.LoadASCIIFromString(face.model_.get(), &err, &warn, bytes.data(), length,
+                                          base_dir);
+  if (!ok) throw Error(name.string() + ": cannot read glTF: " + (err.empty() ? warn : err));
   face.Index();
   return face;
 }

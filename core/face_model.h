@@ -11,6 +11,7 @@
 #include <memory>
 #include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace tinygltf {
@@ -69,6 +70,9 @@ class FaceModel {
 
  private:
   FaceModel();
+  // GLB or .gltf bytes; base_dir: where a .gltf's external buffers and images are.
+  static FaceModel Parse(std::string_view bytes, bool binary, const std::filesystem::path& name,
+                         const std::string& base_dir);
   void Index();  // fills names_ and checks the morph meshes
   std::filesystem::path path_;
   std::unique_ptr<tinygltf::Model> model_;

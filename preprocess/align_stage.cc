@@ -8,12 +8,12 @@
 #include "core/cli.h"
 #include "core/error.h"
 #include "core/labels.h"
+#include "core/media.h"
 #include "core/numbers.h"
 #include "core/plot.h"
 #include "core/take.h"
 #include "core/textgrid.h"
 #include "preprocess/boundary_corrections.h"
-#include "core/media.h"
 
 namespace facemo::preprocess {
 namespace {

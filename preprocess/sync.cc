@@ -10,10 +10,10 @@
 #include "core/cli.h"
 #include "core/error.h"
 #include "core/json_io.h"
+#include "core/media.h"
 #include "core/numbers.h"
 #include "core/options.h"
 #include "core/wav.h"
-#include "core/media.h"
 
 namespace facemo::preprocess {
 namespace {

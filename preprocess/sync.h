@@ -15,8 +15,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "core/progress.h"
 #include "core/media.h"
+#include "core/progress.h"
 
 namespace facemo::preprocess {
 

@@ -397,16 +397,19 @@ SynthSummary RunSynth(const SynthOptions& o, Progress& progress) {
     if (!fit.unmatched.empty())
       mapping_note += " Marked but not synthesised: " + std::to_string(fit.unmatched.size()) + ".";
   }
-  // Whether the jaw opens the mouth: jawOpen against the lips' opening (UL to LL).
-  const auto jaw = std::find(weight_names.begin(), weight_names.end(), "jawOpen");
-  const auto ul_at = std::find(keys.markers.begin(), keys.markers.end(), "UL");
-  const auto ll_at = std::find(keys.markers.begin(), keys.markers.end(), "LL");
-  if (jaw != weight_names.end() && ul_at != keys.markers.end() && ll_at != keys.markers.end()) {
-    const Eigen::Index u = 3 * (ul_at - keys.markers.begin()),
-                       l = 3 * (ll_at - keys.markers.begin());
-    Eigen::VectorXd aperture(frames);
+  // The lips' opening (UL to LL, mm per frame; empty without those markers): the plot's first
+  // panel, and what jawOpen should follow.
+  Eigen::VectorXd aperture;
+  const auto ul = std::find(keys.markers.begin(), keys.markers.end(), "UL");
+  const auto ll = std::find(keys.markers.begin(), keys.markers.end(), "LL");
+  if (ul != keys.markers.end() && ll != keys.markers.end()) {
+    const Eigen::Index u = 3 * (ul - keys.markers.begin()), l = 3 * (ll - keys.markers.begin());
+    aperture.resize(frames);
     for (int64_t f = 0; f < frames; ++f)
       aperture(f) = (motion.block<3, 1>(u, f) - motion.block<3, 1>(l, f)).norm();
+  }
+  const auto jaw = std::find(weight_names.begin(), weight_names.end(), "jawOpen");
+  if (jaw != weight_names.end() && aperture.size() > 0) {
     summary_jaw_aperture_r =
         Correlation(weights.row(jaw - weight_names.begin()).transpose(), aperture);
     mapping_note += " jawOpen follows the lips' opening (UL to LL) with r = " +
@@ -444,21 +447,17 @@ SynthSummary RunSynth(const SynthOptions& o, Progress& progress) {
 
   progress.End();
   // Plot: lip aperture (UL - LL along the vertical of the head frame) with phone middles.
-  const auto ul = std::find(keys.markers.begin(), keys.markers.end(), "UL");
-  const auto ll = std::find(keys.markers.begin(), keys.markers.end(), "LL");
-  if (ul != keys.markers.end() && ll != keys.markers.end()) {
-    const int u = static_cast<int>(ul - keys.markers.begin());
-    const int l = static_cast<int>(ll - keys.markers.begin());
-    PlotSeries aperture;
-    aperture.title = "UL - LL distance (mm)";
+  if (aperture.size() > 0) {
+    PlotSeries opening;
+    opening.title = "UL - LL distance (mm)";
     for (int64_t f = 0; f < frames; ++f) {
-      aperture.x.push_back(f / o.rate);
-      aperture.y.push_back((motion.block<3, 1>(3 * u, f) - motion.block<3, 1>(3 * l, f)).norm());
+      opening.x.push_back(f / o.rate);
+      opening.y.push_back(aperture(f));
     }
     PlotPanel p{"synthesised lip opening" + (o.expression.empty() ? "" : ", " + o.expression),
                 "time (s)",
                 "mm",
-                {aperture},
+                {opening},
                 false,
                 {}};
     for (const auto& ph : phones) {

@@ -11,12 +11,12 @@
 
 #include "core/error.h"
 #include "core/labels.h"
+#include "core/media.h"
 #include "core/subprocess.h"
 #include "core/take.h"
 #include "core/textgrid.h"
 #include "preprocess/align_eval.h"
 #include "preprocess/boundary_corrections.h"
-#include "core/media.h"
 #include "preprocess/lexicon.h"
 #include "tests/support/testing.h"
 

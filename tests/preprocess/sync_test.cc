@@ -9,12 +9,12 @@
 
 #include "core/error.h"
 #include "core/json_io.h"
+#include "core/media.h"
 #include "core/subprocess.h"
 #include "core/take.h"
 #include "core/timecode.h"
 #include "core/video.h"
 #include "core/wav.h"
-#include "core/media.h"
 #include "tests/support/testing.h"
 
 namespace facemo::preprocess {

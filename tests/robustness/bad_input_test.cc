@@ -31,6 +31,10 @@ namespace fs = std::filesystem;
 using facemo::testing::ScratchDir;
 
 const fs::path kTake = fs::path(FACEMO_SOURCE_DIR) / "fixtures/session/s026_neutral";
+// Every executable a user runs (build/bin/facemo-VERB).
+const std::vector<std::string> kUserVerbs = {"info",  "sync",    "clean",  "normalize", "align",
+                                             "pairs", "learn",   "synth",  "eval",      "import",
+                                             "rig",   "capture", "fixture"};
 
 std::string Bytes(const fs::path& p) { return facemo::testing::ReadFileBytes(p); }
 void Write(const fs::path& p, const std::string& bytes) {
@@ -460,10 +464,7 @@ TEST_F(BadInput, FullDiskLeavesNoHalfWrittenOutput) {
 // help trailer; 1 for everything else, never with the trailer; an output that exists is refused
 // before any work (the folder is left as it was and nothing is printed on stdout).
 TEST_F(BadInput, ExitCodePolicy) {
-  const std::vector<std::string> verbs = {"info",  "sync",    "clean",  "normalize", "align",
-                                          "pairs", "learn",   "synth",  "eval",      "import",
-                                          "rig",   "capture", "fixture"};
-  for (const auto& verb : verbs) {
+  for (const auto& verb : kUserVerbs) {
     const auto r = facemo::testing::RunFacemo(verb, {"--no-such-flag"});
     EXPECT_EQ(r.exit_code, 2) << verb << ": " << r.err;
     EXPECT_NE(r.err.find("Run with --help"), std::string::npos) << verb << ": " << r.err;
@@ -523,10 +524,7 @@ TEST_F(BadInput, ExitCodePolicy) {
 // What --help shows: choices of every option that has a fixed set, plain --no-X flags, no path
 // of this build, and the common options under a subcommand.
 TEST(Help, ShowsChoicesPlainFlagsAndTheCommonOptions) {
-  const std::vector<std::string> verbs = {"info",  "sync",    "clean",  "normalize", "align",
-                                          "pairs", "learn",   "synth",  "eval",      "import",
-                                          "rig",   "capture", "fixture"};
-  for (const auto& verb : verbs) {
+  for (const auto& verb : kUserVerbs) {
     const auto r = facemo::testing::RunFacemo(verb, {"--help"});
     EXPECT_EQ(r.exit_code, 0) << verb;
     EXPECT_EQ(r.out.find("{false}"), std::string::npos) << verb << ":\n" << r.out;
