@@ -13,6 +13,7 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/gltf_compression.h"
 #include "core/numbers.h"
 
 namespace facemo {
@@ -38,12 +39,16 @@ int ComponentCount(int type) {
       return 3;
     case TINYGLTF_TYPE_VEC4:
       return 4;
+    case TINYGLTF_TYPE_MAT4:
+      return 16;
     default:
       return 0;
   }
 }
 
-int ComponentBytes(int component_type) {
+}  // namespace
+
+int GltfComponentBytes(int component_type) {
   switch (component_type) {
     case TINYGLTF_COMPONENT_TYPE_BYTE:
     case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
@@ -59,7 +64,7 @@ int ComponentBytes(int component_type) {
   }
 }
 
-double ReadComponent(const unsigned char* p, int component_type, bool normalized) {
+double ReadGltfComponent(const unsigned char* p, int component_type, bool normalized) {
   switch (component_type) {
     case TINYGLTF_COMPONENT_TYPE_FLOAT: {
       float f;
@@ -92,6 +97,8 @@ double ReadComponent(const unsigned char* p, int component_type, bool normalized
   }
 }
 
+namespace {
+
 // The bytes of `count` elements of `element_bytes` at byte_offset in a buffer view, checked
 // against the buffer; returns the stride.
 const unsigned char* ViewBytes(const tinygltf::Model& m, const std::string& file, int view,
@@ -120,9 +127,9 @@ Eigen::MatrixXd ReadAccessor(const tinygltf::Model& m, const std::string& file, 
   if (index < 0 || static_cast<size_t>(index) >= m.accessors.size())
     ThrowFieldError(file, what, "an existing accessor", "none");
   const tinygltf::Accessor& a = m.accessors[static_cast<size_t>(index)];
-  const int comps = ComponentCount(a.type), bytes = ComponentBytes(a.componentType);
+  const int comps = ComponentCount(a.type), bytes = GltfComponentBytes(a.componentType);
   if (comps == 0 || bytes == 0)
-    ThrowFieldError(file, what + ".type", "SCALAR or VEC2..4 of a known component type",
+    ThrowFieldError(file, what + ".type", "SCALAR, VEC2..4 or MAT4 of a known component type",
                     std::to_string(a.type));
   // Bounded by what the file holds: every element takes at least one byte of some buffer.
   size_t total = 0;
@@ -137,12 +144,12 @@ Eigen::MatrixXd ReadAccessor(const tinygltf::Model& m, const std::string& file, 
                                        static_cast<size_t>(comps * bytes), &stride, what);
     for (size_t i = 0; i < a.count; ++i)
       for (int c = 0; c < comps; ++c)
-        out(static_cast<Eigen::Index>(i), c) = ReadComponent(
+        out(static_cast<Eigen::Index>(i), c) = ReadGltfComponent(
             p + i * stride + static_cast<size_t>(c * bytes), a.componentType, a.normalized);
   }
   if (a.sparse.isSparse) {
     const size_t n = static_cast<size_t>(std::max(a.sparse.count, 0));
-    const int ib = ComponentBytes(a.sparse.indices.componentType);
+    const int ib = GltfComponentBytes(a.sparse.indices.componentType);
     const int it = a.sparse.indices.componentType;
     const bool unsigned_type = it == TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE ||
                                it == TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT ||
@@ -160,12 +167,12 @@ Eigen::MatrixXd ReadAccessor(const tinygltf::Model& m, const std::string& file, 
                   static_cast<size_t>(std::max(a.sparse.values.byteOffset, 0)), n,
                   static_cast<size_t>(comps * bytes), &vs, what + ".sparse.values");
     for (size_t k = 0; k < n; ++k) {
-      const auto i =
-          static_cast<size_t>(ReadComponent(ip + k * is, a.sparse.indices.componentType, false));
+      const auto i = static_cast<size_t>(
+          ReadGltfComponent(ip + k * is, a.sparse.indices.componentType, false));
       if (i >= a.count)
         ThrowFieldError(file, what + ".sparse.indices", "indices below count", std::to_string(i));
       for (int c = 0; c < comps; ++c)
-        out(static_cast<Eigen::Index>(i), c) = ReadComponent(
+        out(static_cast<Eigen::Index>(i), c) = ReadGltfComponent(
             vp + k * vs + static_cast<size_t>(c * bytes), a.componentType, a.normalized);
     }
   }
@@ -209,17 +216,11 @@ Eigen::Matrix4d NodeMatrix(const tinygltf::Node& n) {
 
 namespace {
 
-// glTF's extensionsRequired are read before tinygltf parses the buffers: an extension it cannot
-// decode (compressed geometry) would otherwise surface as a buffer-size error that names nothing
-// the user can act on. Extensions that change how geometry is stored are named with what to do;
-// those that only add material or texture data are kept as the file has them.
-void CheckRequiredExtensions(std::string_view json_text, const std::string& name) {
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(json_text.begin(), json_text.end());
-  } catch (const nlohmann::json::exception&) {
-    return;  // not JSON: tinygltf says where
-  }
+// glTF's extensionsRequired are read before tinygltf parses the buffers: an extension neither
+// facemo nor tinygltf can honour would otherwise surface as a buffer-size error that names
+// nothing the user can act on. Compressed geometry is decoded first (core/gltf_compression.h);
+// extensions that only add material or texture data are kept as the file has them.
+void CheckRequiredExtensions(const nlohmann::json& j, const std::string& name) {
   if (!j.is_object() || !j.contains("extensionsRequired") || !j["extensionsRequired"].is_array())
     return;
   for (const auto& e : j["extensionsRequired"]) {
@@ -227,13 +228,9 @@ void CheckRequiredExtensions(std::string_view json_text, const std::string& name
     const std::string ext = e.get<std::string>();
     if (ext == "KHR_mesh_quantization" || ext == "KHR_texture_transform" ||
         ext == "KHR_texture_basisu" || ext == "KHR_lights_punctual" ||
+        ext == "EXT_meshopt_compression" || ext == "KHR_draco_mesh_compression" ||
         ext.rfind("KHR_materials_", 0) == 0)
       continue;
-    if (ext == "EXT_meshopt_compression" || ext == "KHR_draco_mesh_compression")
-      throw Error(name + ": extensionsRequired: " + ext +
-                  " (compressed geometry), which facemo cannot decode yet: export the head "
-                  "again without mesh compression (e.g. Blender's glTF exporter with "
-                  "Compression off, or gltfpack without -c/-cc)");
     throw Error(name + ": extensionsRequired: " + ext +
                 ", an extension facemo does not know: export the head again without it");
   }
@@ -285,9 +282,23 @@ FaceModel FaceModel::LoadBinary(std::span<const uint8_t> glb, const std::filesys
 FaceModel FaceModel::Parse(std::string_view bytes, bool binary, const std::filesystem::path& name,
                            const std::string& base_dir) {
   const std::string chunk = binary ? GlbJsonChunk(bytes) : std::string();
-  CheckRequiredExtensions(binary ? std::string_view(chunk) : bytes, name.string());
+  nlohmann::json j;
+  try {
+    const std::string_view text = binary ? std::string_view(chunk) : bytes;
+    j = nlohmann::json::parse(text.begin(), text.end());
+  } catch (const nlohmann::json::exception&) {
+    j = nullptr;  // not JSON: tinygltf says where
+  }
+  CheckRequiredExtensions(j, name.string());
   FaceModel face;
   face.path_ = name;
+  face.decompressed_ = CompressionExtensionsUsed(j);
+  std::string plain;
+  if (!face.decompressed_.empty()) {
+    plain = DecompressGltf(j, bytes, binary, name.string(), base_dir);
+    bytes = plain;
+    binary = true;
+  }
   tinygltf::TinyGLTF loader;
   loader.SetImageLoader(&KeepImageAsIs, nullptr);
   std::string err, warn;
@@ -441,22 +452,41 @@ FaceMeshGeometry FaceModel::Geometry(const std::string& mesh_name) const {
     }
     g.deltas.push_back(d);
   }
-  // The node carrying the mesh: its world transform (a skinned mesh is in its bind pose already).
+  // Where the mesh sits in the scene at rest. Unskinned: the world transform of the node carrying
+  // it. Skinned: a joint's world transform times its inverse bind matrix (identity when the skin
+  // has none), which is the mesh's bind-shape placement for every joint of a skin at rest; it
+  // carries, for example, the dequantisation KHR_mesh_quantization writers fold into the skin.
   std::vector<int> parent(model_->nodes.size(), -1);
   for (size_t i = 0; i < model_->nodes.size(); ++i)
     for (int c : model_->nodes[i].children)
       if (c >= 0 && static_cast<size_t>(c) < parent.size())
         parent[static_cast<size_t>(c)] = static_cast<int>(i);
+  auto world = [&](int node) {
+    Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
+    std::set<int> visited;
+    for (int k = node; k >= 0 && static_cast<size_t>(k) < parent.size() && visited.insert(k).second;
+         k = parent[static_cast<size_t>(k)])
+      m = NodeMatrix(model_->nodes[static_cast<size_t>(k)]) * m;
+    return m;
+  };
   for (size_t i = 0; i < model_->nodes.size(); ++i) {
     const auto& node = model_->nodes[i];
     if (node.mesh != index) continue;
-    if (node.skin >= 0) break;
-    Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
-    std::set<int> visited;
-    for (int k = static_cast<int>(i); k >= 0 && visited.insert(k).second;
-         k = parent[static_cast<size_t>(k)])
-      m = NodeMatrix(model_->nodes[static_cast<size_t>(k)]) * m;
-    g.world_from_mesh = m;
+    if (node.skin < 0) {
+      g.world_from_mesh = world(static_cast<int>(i));
+    } else if (static_cast<size_t>(node.skin) < model_->skins.size() &&
+               !model_->skins[static_cast<size_t>(node.skin)].joints.empty()) {
+      const tinygltf::Skin& skin = model_->skins[static_cast<size_t>(node.skin)];
+      Eigen::Matrix4d ibm = Eigen::Matrix4d::Identity();
+      if (skin.inverseBindMatrices >= 0) {
+        const Eigen::MatrixXd m = ReadAccessor(*model_, file, skin.inverseBindMatrices);
+        if (m.rows() < 1 || m.cols() != 16)
+          ThrowFieldError(file, "skins[" + std::to_string(node.skin) + "].inverseBindMatrices",
+                          "a MAT4 accessor", std::to_string(m.cols()) + " components");
+        for (int k = 0; k < 16; ++k) ibm(k % 4, k / 4) = m(0, k);
+      }
+      g.world_from_mesh = world(skin.joints[0]) * ibm;
+    }
     break;
   }
   return g;

@@ -55,6 +55,8 @@ class FaceModel {
   int skin_count() const;
   std::vector<std::string> extensions_used() const;
   std::vector<std::string> extensions_required() const;
+  // The compression extensions the file used, decoded when it was read (and not written back).
+  const std::vector<std::string>& decompressed_extensions() const { return decompressed_; }
 
   // Adds an animation `name` sampling every morphable node's weights at times_s (increasing)
   // from weights (names.size() x times): a target takes the row of its name, targets not in
@@ -77,7 +79,13 @@ class FaceModel {
   std::filesystem::path path_;
   std::unique_ptr<tinygltf::Model> model_;
   std::vector<std::string> names_;
+  std::vector<std::string> decompressed_;
 };
+
+// Bytes of one component of a glTF componentType (5120..5126), 0 for another value.
+int GltfComponentBytes(int component_type);
+// One component at p as a number; normalized integers map to [0, 1] or [-1, 1] as glTF says.
+double ReadGltfComponent(const unsigned char* p, int component_type, bool normalized);
 
 // Appends float data (count x components, row-major in `values`) to buffer 0 as a new buffer view
 // and accessor (type "SCALAR" or "VEC3"; min and max set, as POSITION and animation inputs need);

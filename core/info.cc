@@ -212,7 +212,8 @@ nlohmann::json DescribeFace(const std::filesystem::path& path) {
           {"animation_names", face.animation_names()},
           {"skins", face.skin_count()},
           {"extensions_used", face.extensions_used()},
-          {"extensions_required", face.extensions_required()}};
+          {"extensions_required", face.extensions_required()},
+          {"extensions_decoded", face.decompressed_extensions()}};
 }
 
 bool IsMediaExtension(const std::string& ext) {
@@ -436,6 +437,8 @@ std::string FormatInfo(const nlohmann::json& j, bool verbose) {
           (names.empty() ? "" : ", ") + (a.get<std::string>().empty() ? "-" : a.get<std::string>());
     o << (names.empty() ? "" : " (" + names + ")") << "\n";
     std::string used;
+    for (const auto& e : j.value("extensions_decoded", nlohmann::json::array()))
+      used += (used.empty() ? "" : ", ") + e.get<std::string>() + " (decoded)";
     for (const auto& e : j["extensions_used"])
       used += (used.empty() ? "" : ", ") + e.get<std::string>();
     o << "  extensions   " << (used.empty() ? "-" : used) << "\n";

@@ -32,9 +32,9 @@ using facemo::testing::ScratchDir;
 
 const fs::path kTake = fs::path(FACEMO_SOURCE_DIR) / "fixtures/session/s026_neutral";
 // Every executable a user runs (build/bin/facemo-VERB).
-const std::vector<std::string> kUserVerbs = {"info",  "sync",    "clean",  "normalize", "align",
-                                             "pairs", "learn",   "synth",  "eval",      "import",
-                                             "rig",   "capture", "fixture"};
+const std::vector<std::string> kUserVerbs = {"info",  "sync",    "clean",   "normalize", "align",
+                                             "pairs", "learn",   "synth",   "eval",      "import",
+                                             "rig",   "capture", "fixture", "face"};
 
 std::string Bytes(const fs::path& p) { return facemo::testing::ReadFileBytes(p); }
 void Write(const fs::path& p, const std::string& bytes) {
@@ -432,6 +432,23 @@ TEST_F(BadInput, TheOtherExecutables) {
          {});
   Expect("fixture", "unwritable output (face)",
          {"--default-face", (dir_ / "file/face.glb").string()}, "file/face.glb", {});
+  // facemo-face place: heads it cannot mark (the face is read before the key visemes).
+  auto place = [&](const fs::path& face) {
+    std::vector<std::string> a = {"place",
+                                  "--face",
+                                  face.string(),
+                                  "--visemes",
+                                  (dir_ / "vis.json").string(),
+                                  "-o",
+                                  (dir_ / "mv.json").string()};
+    for (const char* l : {"NOSE_TIP=1", "CHIN=2", "LCL=3", "LCR=4"})
+      a.push_back(std::string("--landmark=") + l);
+    return a;
+  };
+  Expect("face", "missing file", place(dir_ / "nope.glb"), "nope.glb", dir_ / "mv.json");
+  Expect("face", "wrong format", place(dir_ / "text.glb"), "text.glb", dir_ / "mv.json");
+  Write(dir_ / "plain.gltf", R"({"asset": {"version": "2.0"}, "scenes": [{"nodes": []}]})");
+  Expect("face", "no morph targets", place(dir_ / "plain.gltf"), "plain.gltf", dir_ / "mv.json");
   // facemo-info on files of every kind it reads.
   Expect("info", "wrong format", {(dir_ / "text.glb").string()}, "text.glb", {});
   Write(dir_ / "bad.json", "{\"format\": \"facemo-coart-model\", \"version\": 1, \"pca\": [1, 2");

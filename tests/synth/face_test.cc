@@ -7,17 +7,23 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <iostream>
 #include <nlohmann/json.hpp>
 #include <random>
 
 #include "core/error.h"
 #include "core/face_model.h"
+#include "core/gltf_compression.h"
+#include "core/numbers.h"
 #include "core/subprocess.h"
+#include "core/visemes.h"
 #include "fixtures/performer/arkit_performance.h"
 #include "fixtures/performer/default_face.h"
 #include "fixtures/performer/face.h"
 #include "fixtures/performer/layout.h"
+#include "learn/key_visemes.h"
 #include "synth/face_fit.h"
+#include "synth/marker_placement.h"
 #include "synth/preview.h"
 #include "synth/quality.h"
 #include "synth/retarget_recovery.h"
@@ -295,42 +301,393 @@ TEST(GltfExport, BadFacesNameTheProblem) {
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("targetNames"), std::string::npos) << e.what();
   }
-  // Extensions the file requires: compressed geometry is named, with what to do, before any
-  // buffer is read; an unknown one too; one that only adds texture data is read as before.
+  // Extensions the file requires: an unknown one is named, with what to do, before any buffer is
+  // read; one that only adds texture data is read as before (compressed heads: GltfCompression).
   std::string bin;
   nlohmann::json j = GlbJson(kSource / "fixtures/face/default-face.glb", &bin);
   auto with_required = [&](const std::string& ext) {
     nlohmann::json k = j;
     k["extensionsUsed"] = {ext};
     k["extensionsRequired"] = {ext};
-    std::string text = k.dump();
-    text.append((4 - text.size() % 4) % 4, ' ');
-    std::string glb = "glTF";
-    auto u32 = [&](uint32_t v) { glb.append(reinterpret_cast<const char*>(&v), 4); };
-    u32(2);
-    u32(static_cast<uint32_t>(12 + 8 + text.size() + 8 + bin.size()));
-    u32(static_cast<uint32_t>(text.size()));
-    glb += "JSON" + text;
-    u32(static_cast<uint32_t>(bin.size()));
-    glb += std::string("BIN\0", 4) + bin;
+    const std::string glb = MakeGlb(k.dump(), bin);
     const fs::path p = dir / (ext + ".glb");
     std::ofstream(p, std::ios::binary) << glb;
     return p;
   };
-  for (const char* ext : {"EXT_meshopt_compression", "KHR_draco_mesh_compression"}) {
-    const std::string message =
-        facemo::testing::ErrorMessage([&] { FaceModel::Load(with_required(ext)); });
-    EXPECT_NE(message.find(std::string("extensionsRequired: ") + ext + " (compressed geometry)"),
-              std::string::npos)
-        << message;
-    EXPECT_NE(message.find("without mesh compression"), std::string::npos) << message;
-  }
   const std::string unknown =
       facemo::testing::ErrorMessage([&] { FaceModel::Load(with_required("EXT_made_up")); });
   EXPECT_NE(unknown.find("EXT_made_up, an extension facemo does not know"), std::string::npos)
       << unknown;
   EXPECT_EQ(FaceModel::Load(with_required("KHR_texture_transform")).target_names().size(),
             FaceModel::Load(kSource / "fixtures/face/default-face.glb").target_names().size());
+}
+
+// gltf-transform (npm @gltf-transform/cli, which ./facemo installs in .tools/) compresses a head
+// as artists' delivery pipelines do: "meshopt" (EXT_meshopt_compression over
+// KHR_mesh_quantization, vertices reordered), "draco" (KHR_draco_mesh_compression; sequential
+// encoding when there are morph targets) and "quantize". False (the test skips) without it.
+bool CompressHead(const std::string& verb, const fs::path& in, const fs::path& out) {
+  const fs::path cli = kSource / ".tools/node_modules/.bin/gltf-transform";
+  if (!ProgramAvailable("node") || !fs::exists(cli)) return false;
+  const auto r = RunProcess({cli.string(), verb, in.string(), out.string()});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  return r.exit_code == 0;
+}
+
+#define FACEMO_COMPRESS(verb, in, out) \
+  if (!CompressHead(verb, in, out))    \
+  GTEST_SKIP() << "node or npm @gltf-transform/cli (in .tools/) is not installed"
+
+// How far a decoded head is from the original: every vertex of every morph mesh, placed in the
+// scene (world_from_mesh), with its displacements for the same target names. Vertices are matched
+// by index when the order is kept, else (meshopt reorders) to the original's nearest vertex in
+// position and displacements together (the closed lips' vertices coincide at rest). In units of
+// the whole face's bounding-box diagonal and of the largest displacement of the mesh.
+struct HeadDifference {
+  double position = 0;  // largest vertex distance / diagonal
+  double delta = 0;     // largest displacement difference / largest displacement
+  bool same_counts = true;
+};
+
+HeadDifference Compare(const FaceModel& original, const FaceModel& decoded) {
+  HeadDifference out;
+  EXPECT_EQ(original.target_names(), decoded.target_names());
+  // Each vertex as one row: its position, then its displacement for every target.
+  auto place = [](const FaceMeshGeometry& g) {
+    const Eigen::Matrix3d m = g.world_from_mesh.block<3, 3>(0, 0);
+    Eigen::MatrixXd rows(g.rest.rows(), 3 * static_cast<Eigen::Index>(1 + g.deltas.size()));
+    rows.leftCols(3) = (g.rest.cast<double>() * m.transpose()).rowwise() +
+                       g.world_from_mesh.block<3, 1>(0, 3).transpose();
+    for (size_t t = 0; t < g.deltas.size(); ++t)
+      rows.middleCols(3 * static_cast<Eigen::Index>(t + 1), 3) =
+          g.deltas[t].cast<double>() * m.transpose();
+    return rows;
+  };
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
+  for (const auto& mesh : original.morph_meshes()) {
+    const Eigen::MatrixXd a = place(original.Geometry(mesh));
+    lo = lo.cwiseMin(a.leftCols(3).colwise().minCoeff().transpose());
+    hi = hi.cwiseMax(a.leftCols(3).colwise().maxCoeff().transpose());
+  }
+  const double diagonal = (hi - lo).norm();
+  for (const auto& mesh : original.morph_meshes()) {
+    const auto ga = original.Geometry(mesh), gb = decoded.Geometry(mesh);
+    if (ga.rest.rows() != gb.rest.rows() || ga.triangles.size() != gb.triangles.size() ||
+        ga.target_names != gb.target_names) {
+      out.same_counts = false;
+      continue;
+    }
+    const Eigen::MatrixXd a = place(ga), b = place(gb);
+    const Eigen::Index deltas = a.cols() - 3;
+    const double largest = std::max(1e-12, a.rightCols(deltas).cwiseAbs().maxCoeff());
+    const bool same_order =
+        (a.leftCols(3) - b.leftCols(3)).rowwise().norm().maxCoeff() < 1e-2 * diagonal;
+    for (Eigen::Index i = 0; i < b.rows(); ++i) {
+      Eigen::Index j = i;
+      if (!same_order) (a.rowwise() - b.row(i)).rowwise().squaredNorm().minCoeff(&j);
+      out.position =
+          std::max(out.position, (a.row(j).head(3) - b.row(i).head(3)).norm() / diagonal);
+      for (Eigen::Index t = 0; t < deltas / 3; ++t)
+        out.delta = std::max(
+            out.delta,
+            (a.row(j).segment(3 + 3 * t, 3) - b.row(i).segment(3 + 3 * t, 3)).norm() / largest);
+    }
+  }
+  return out;
+}
+
+// Compressed heads are decoded (meshoptimizer, Draco) and read as the original was, within what
+// the encoders' quantisation keeps; animated and written back, the file is valid with no warning
+// the compressed input did not have. The bundled face always; the real head when present.
+void ExpectCompressedHeadsRead(const fs::path& source, double position_tolerance,
+                               double delta_tolerance) {
+  ScratchDir dir;
+  const FaceModel original = FaceModel::Load(source);
+  for (const std::string verb : {"meshopt", "draco", "quantize"}) {
+    SCOPED_TRACE(verb);
+    const fs::path compressed = dir / (verb + ".glb");
+    ASSERT_TRUE(CompressHead(verb, source, compressed));
+    FaceModel head = FaceModel::Load(compressed);
+    const std::string ext = verb == "meshopt" ? "EXT_meshopt_compression"
+                            : verb == "draco" ? "KHR_draco_mesh_compression"
+                                              : "";
+    EXPECT_EQ(head.decompressed_extensions(),
+              ext.empty() ? std::vector<std::string>{} : std::vector<std::string>{ext});
+    const HeadDifference d = Compare(original, head);
+    EXPECT_TRUE(d.same_counts);
+    EXPECT_LE(d.position, position_tolerance);
+    EXPECT_LE(d.delta, delta_tolerance);
+    std::cout << source.filename().string() << " " << verb << ": largest vertex error "
+              << d.position << " of the diagonal, displacement error " << d.delta
+              << " of the largest\n";
+    const auto& names = head.target_names();
+    Eigen::MatrixXf w = Eigen::MatrixXf::Constant(static_cast<Eigen::Index>(names.size()), 3, 0.5f);
+    EXPECT_GT(head.AddWeightsAnimation("test", names, {0.f, 0.5f, 1.f}, w), 0);
+    head.WriteGlb(dir / (verb + "-out.glb"));
+    const FaceModel back = FaceModel::Load(dir / (verb + "-out.glb"));
+    EXPECT_TRUE(back.decompressed_extensions().empty());
+    EXPECT_EQ(back.animation_count(), original.animation_count() + 1);
+    const HeadDifference again = Compare(head, back);
+    EXPECT_EQ(again.position, 0.0);
+    EXPECT_EQ(again.delta, 0.0);
+    const auto before = Validate(compressed);
+    if (!before) continue;
+    const auto after = Validate(dir / (verb + "-out.glb"));
+    EXPECT_EQ((*after)["errors"], 0) << after->dump();
+    for (const auto& [code, count] : (*after)["codes"].items())
+      EXPECT_TRUE(before->at("codes").contains(code)) << code << ": " << after->dump();
+  }
+}
+
+// Tolerances: gltf-transform quantises positions and displacements to 14-16 bits of the scene's
+// extent (one step is about 3e-5 of the face's diagonal, 25 um on the real head); the largest
+// errors measured are 2.5e-4 of the diagonal and 0.8 % of a mesh's largest displacement (three
+// steps on the eyes, whose displacements are small). 1e-3 and 2 % leave room for the encoder's
+// rounding and stay far below a vertex matched wrongly (a lip vertex taken for its neighbour
+// is off by tens of per cent).
+TEST(GltfCompression, TheBundledFaceCompressedByGltfTransformReadsAsTheOriginal) {
+  ScratchDir probe;
+  FACEMO_COMPRESS("quantize", kSource / "fixtures/face/default-face.glb", probe / "probe.glb");
+  ExpectCompressedHeadsRead(kSource / "fixtures/face/default-face.glb", 1e-3, 2e-2);
+}
+
+TEST(GltfCompression, ARealHeadCompressedByGltfTransformReadsAsTheOriginal) {
+  FACEMO_REQUIRE_SHARED(source, "face/brunette-t.glb");
+  ScratchDir probe;
+  FACEMO_COMPRESS("quantize", kSource / "fixtures/face/default-face.glb", probe / "probe.glb");
+  ExpectCompressedHeadsRead(source, 1e-3, 2e-2);
+}
+
+// Broken compressed data is named by its field and what the decoder said; nothing is guessed.
+TEST(GltfCompression, BrokenCompressedDataNamesTheFieldAndTheDecoder) {
+  ScratchDir dir;
+  const fs::path face = kSource / "fixtures/face/default-face.glb";
+  FACEMO_COMPRESS("meshopt", face, dir / "meshopt.glb");
+  ASSERT_TRUE(CompressHead("draco", face, dir / "draco.glb"));
+  auto rewrite = [&](const fs::path& in, const std::string& name, auto&& change) {
+    std::string bin;
+    nlohmann::json j = GlbJson(in, &bin);
+    change(j, bin);
+    const std::string glb = MakeGlb(j.dump(), bin);
+    std::ofstream(dir / name, std::ios::binary) << glb;
+    return facemo::testing::ErrorMessage([&] { FaceModel::Load(dir / name); });
+  };
+  auto first_meshopt_view = [](const nlohmann::json& j) {
+    for (size_t i = 0; i < j["bufferViews"].size(); ++i)
+      if (j["bufferViews"][i].contains("extensions")) return i;
+    return size_t{0};
+  };
+  // Compressed bytes overwritten: meshoptimizer refuses them.
+  std::string m =
+      rewrite(dir / "meshopt.glb", "garbled.glb", [&](nlohmann::json& j, std::string& bin) {
+        const auto& ext =
+            j["bufferViews"][first_meshopt_view(j)]["extensions"]["EXT_meshopt_compression"];
+        const size_t at = ext.value("byteOffset", size_t{0});
+        for (size_t k = 0; k < ext["byteLength"].get<size_t>(); ++k) bin[at + k] = '\xff';
+      });
+  EXPECT_NE(m.find("garbled.glb"), std::string::npos) << m;
+  EXPECT_NE(m.find("EXT_meshopt_compression"), std::string::npos) << m;
+  EXPECT_NE(m.find("a stream it refuses"), std::string::npos) << m;
+  // A decoded size no compressed stream can hold: refused before anything is allocated.
+  m = rewrite(dir / "meshopt.glb", "huge.glb", [&](nlohmann::json& j, std::string&) {
+    auto& view = j["bufferViews"][first_meshopt_view(j)];
+    const size_t stride = view["extensions"]["EXT_meshopt_compression"]["byteStride"];
+    view["byteLength"] = size_t{1} << 40;
+    view["extensions"]["EXT_meshopt_compression"]["count"] = (size_t{1} << 40) / stride;
+  });
+  EXPECT_NE(m.find("byteLength"), std::string::npos) << m;
+  EXPECT_NE(m.find("256 times the compressed bytes"), std::string::npos) << m;
+  // A compressed range outside its buffer.
+  m = rewrite(dir / "meshopt.glb", "outside.glb", [&](nlohmann::json& j, std::string&) {
+    j["bufferViews"][first_meshopt_view(j)]["extensions"]["EXT_meshopt_compression"]["byteOffset"] =
+        1 << 30;
+  });
+  EXPECT_NE(m.find("a range inside buffers[0]"), std::string::npos) << m;
+  // A Draco stream overwritten: Draco refuses it.
+  m = rewrite(dir / "draco.glb", "draco-garbled.glb", [&](nlohmann::json& j, std::string& bin) {
+    const size_t view =
+        j["meshes"][0]["primitives"][0]["extensions"]["KHR_draco_mesh_compression"]["bufferView"];
+    const size_t at = j["bufferViews"][view].value("byteOffset", size_t{0});
+    for (size_t k = 0; k < 64; ++k) bin[at + k] = static_cast<char>(k * 37);
+  });
+  EXPECT_NE(m.find("KHR_draco_mesh_compression"), std::string::npos) << m;
+  EXPECT_NE(m.find("one Draco refuses"), std::string::npos) << m;
+  // Morph targets whose vertex count is not the decoded one.
+  m = rewrite(dir / "draco.glb", "draco-targets.glb", [&](nlohmann::json& j, std::string&) {
+    const size_t acc = j["meshes"][0]["primitives"][0]["targets"][0]["POSITION"];
+    j["accessors"][acc]["count"] = j["accessors"][acc]["count"].get<size_t>() - 1;
+  });
+  EXPECT_NE(m.find("targets[0].POSITION"), std::string::npos) << m;
+  EXPECT_NE(m.find("keeps the vertex order"), std::string::npos) << m;
+}
+
+// The performer's layout (the rest shape the default face and brunette-t's file were made from),
+// as markers and a rest vector.
+std::pair<std::vector<std::string>, Eigen::VectorXd> LayoutRest() {
+  const auto& layout = fixtures::MarkerLayout();
+  std::vector<std::string> labels;
+  Eigen::VectorXd rest(3 * static_cast<Eigen::Index>(layout.size()));
+  for (size_t k = 0; k < layout.size(); ++k) {
+    labels.push_back(layout[k].label);
+    rest.segment<3>(3 * static_cast<Eigen::Index>(k)) = layout[k].neutral_mm;
+  }
+  return {labels, rest};
+}
+
+// The landmarks a user gives (nose tip, eye corners, mouth corners, chin), read from a file's
+// vertices.
+std::map<std::string, Landmark> LandmarksOf(const std::map<std::string, int>& vertices) {
+  std::map<std::string, Landmark> out;
+  for (const char* label :
+       {"NOSE_TIP", "EYE_IN_L", "EYE_IN_R", "EYE_OUT_L", "EYE_OUT_R", "LCL", "LCR", "CHIN"})
+    out[label] = vertices.at(label);
+  return out;
+}
+
+// How far each placed marker's vertex is from the reference file's vertex for it, mm (the
+// mesh's units times `to_mm`), sorted.
+std::vector<double> PlacementErrors(const FaceMeshGeometry& g, const std::map<std::string, int>& a,
+                                    const std::map<std::string, int>& b, double to_mm) {
+  std::vector<double> out;
+  for (const auto& [label, v] : b) {
+    EXPECT_TRUE(a.count(label)) << label;
+    if (!a.count(label)) continue;
+    out.push_back((g.rest.row(a.at(label)) - g.rest.row(v)).norm() * to_mm);
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+// The default face carries its marker vertices (made from the layout itself): from eight of them
+// as landmarks the other 28 are found exactly.
+TEST(MarkerPlacement, RecoversTheDefaultFacesMarkersFromEightLandmarks) {
+  const FaceModel face = FaceModel::Load(kSource / "fixtures/face/default-face.glb");
+  const auto g = face.Geometry("DefaultFace");
+  const auto truth = face.MarkerVertices("DefaultFace");
+  const auto [labels, rest] = LayoutRest();
+  const auto s = PlaceMarkers(g, labels, rest, LandmarksOf(truth), 5.0, "default-face.glb");
+  EXPECT_EQ(s.map.vertices, truth);
+  EXPECT_LT(s.similarity_rms_mm, 0.5);
+  for (const auto& m : s.markers) EXPECT_LT(m.surface_mm, 1.0) << m.label;
+}
+
+// brunette-t's file was made once by a scratch procedure (eye-mesh centroids, a mouth line); the
+// command recovers it from eight of its vertices as landmarks. A few mm: markers between the
+// landmarks follow the spline, not the scratch procedure's choices, and the head's vertices are
+// 3-6 mm apart around the brows and cheeks.
+TEST(MarkerPlacement, RecoversTheRealHeadsFileFromItsLandmarksWithinAFewMm) {
+  FACEMO_REQUIRE_SHARED(source, "face/brunette-t.glb");
+  const FaceModel face = FaceModel::Load(source);
+  const auto file = ReadMarkerVertices(kSource / "fixtures/face/brunette-t.marker-vertices.json");
+  const auto g = face.Geometry(file.mesh);
+  const auto [labels, rest] = LayoutRest();
+  const auto s = PlaceMarkers(g, labels, rest, LandmarksOf(file.vertices), 5.0, "brunette-t");
+  const auto errors = PlacementErrors(g, s.map.vertices, file.vertices, 1000.0);
+  ASSERT_EQ(errors.size(), 36u);
+  const double median = errors[errors.size() / 2], p90 = Percentile(errors, 0.9);
+  std::cout << "brunette-t: placed markers from the file's: median " << median << " mm, 90th "
+            << p90 << " mm, largest " << errors.back() << " mm\n";
+  EXPECT_LE(median, 1.0);
+  EXPECT_LE(p90, 6.0);
+  EXPECT_LE(errors.back(), 15.0);  // JAW, the marker farthest outside the landmarks
+  // Markers on the lower lip and chin ride the jaw, the upper lip and the nose do not.
+  for (const auto& m : s.markers) {
+    if (m.label == "LL" || m.label == "LLL" || m.label == "CHIN") EXPECT_TRUE(m.rides_jaw);
+    if (m.label == "UL" || m.label == "ULL" || m.label == "NOSE_TIP") EXPECT_FALSE(m.rides_jaw);
+  }
+  // What the file is for: the retargeting solve recovers a known performance (3 s, a seed the
+  // strengths were not chosen on) as well with the placed file as with the scratch one.
+  MarkerVertices placed = s.map;
+  placed.targets = file.targets;
+  const auto perf = fixtures::GenerateArkitPerformance(3.0, 120.0, 23);
+  const RecoveryResult scratch =
+      EvaluateRecovery(g, file, perf.names, perf.weights, 120.0, 0.25, 23, FitOptions{});
+  const RecoveryResult mine =
+      EvaluateRecovery(g, placed, perf.names, perf.weights, 120.0, 0.25, 23, FitOptions{});
+  std::cout << "weight RMSE: scratch file " << scratch.weight_rmse << ", placed "
+            << mine.weight_rmse << "; jawOpen r " << scratch.jaw_open_corr << ", "
+            << mine.jaw_open_corr << "\n";
+  EXPECT_LE(mine.weight_rmse, 0.05);
+  EXPECT_LE(mine.weight_rmse, scratch.weight_rmse + 0.01);
+  EXPECT_GE(mine.jaw_open_corr, 0.9);
+}
+
+// facemo-face place end to end: the file it writes is what synthesis reads; bad input exits 1
+// naming what is wrong and leaves no file.
+TEST(FaceTool, PlaceWritesAMarkerVertexFileAndRefusesBadInput) {
+  ScratchDir dir;
+  const auto [labels, rest] = LayoutRest();
+  learn::KeyVisemes keys;
+  keys.markers = labels;
+  keys.table = DefaultVisemeTable();
+  keys.neutral_mean_mm = rest;
+  keys.visemes["sil"].mean_mm = rest;
+  keys.visemes["sil"].samples = 1;
+  keys.Write(dir / "key-visemes.json");
+  const fs::path face = kSource / "fixtures/face/default-face.glb";
+  const auto truth = FaceModel::Load(face).MarkerVertices("DefaultFace");
+  std::vector<std::string> args = {"place", "--face", face.string(), "--visemes",
+                                   (dir / "key-visemes.json").string()};
+  for (const auto& [label, where] : LandmarksOf(truth))
+    args.push_back("--landmark=" + label + "=" + std::to_string(std::get<int>(where)));
+  auto with = [&](std::vector<std::string> more, const std::string& out) {
+    std::vector<std::string> a = args;
+    a.insert(a.end(), more.begin(), more.end());
+    a.push_back("-o");
+    a.push_back((dir / out).string());
+    return facemo::testing::RunFacemo("face", a);
+  };
+  const auto ok = with({}, "placed.json");
+  ASSERT_EQ(ok.exit_code, 0) << ok.err;
+  EXPECT_NE(ok.err.find("36 markers on mesh DefaultFace"), std::string::npos) << ok.err;
+  const auto map = ReadMarkerVertices(dir / "placed.json");
+  EXPECT_EQ(map.vertices, truth);
+  EXPECT_EQ(map.mesh, "DefaultFace");
+  const auto again = with({}, "placed.json");
+  EXPECT_EQ(again.exit_code, 1);
+  EXPECT_NE(again.err.find("nothing is overwritten"), std::string::npos) << again.err;
+  const struct {
+    std::vector<std::string> more;
+    int exit_code;
+    std::string message;
+  } bad[] = {
+      {{"--landmark", "NOSE_TIP=99999"}, 1, "vertex 99999 is not in mesh DefaultFace"},
+      {{"--landmark", "NOSE_TIP=5,5,5"}, 1, "off the surface of mesh DefaultFace"},
+      {{"--landmark", "NOSE=3"}, 1, "landmark NOSE is not a marker of the key visemes"},
+      {{"--landmark", "NOSE_TIP=three"}, 2, "expected a vertex index"},
+      {{"--mesh", "Teeth"}, 1, "--mesh Teeth is not a mesh with morph targets"},
+      {{"--targets", "smile"}, 1, "--targets smile is not a morph target"},
+  };
+  for (const auto& c : bad) {
+    // The first NOSE_TIP wins in the list; the bad one replaces it here.
+    std::vector<std::string> a;
+    for (const auto& x : args)
+      if (x.rfind("--landmark=NOSE_TIP=", 0) != 0) a.push_back(x);
+    a.insert(a.end(), c.more.begin(), c.more.end());
+    if (c.more[0] != "--landmark")
+      a.push_back("--landmark=NOSE_TIP=" + std::to_string(truth.at("NOSE_TIP")));
+    a.push_back("-o");
+    a.push_back((dir / "bad.json").string());
+    const auto r = facemo::testing::RunFacemo("face", a);
+    EXPECT_EQ(r.exit_code, c.exit_code) << r.err;
+    EXPECT_NE(r.err.find(c.message), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(dir / "bad.json")) << c.message;
+  }
+  const auto few = facemo::testing::RunFacemo(
+      "face",
+      {"place", "--face", face.string(), "--visemes", (dir / "key-visemes.json").string(),
+       "--landmark", "NOSE_TIP=1", "--landmark", "CHIN=2", "-o", (dir / "few.json").string()});
+  EXPECT_EQ(few.exit_code, 2) << few.err;
+  EXPECT_NE(few.err.find("at least 4 landmarks"), std::string::npos) << few.err;
+  std::ofstream(dir / "plain.gltf")
+      << R"({"asset": {"version": "2.0"}, "scenes": [{"nodes": []}]})";
+  std::vector<std::string> plain = args;
+  plain[2] = (dir / "plain.gltf").string();
+  plain.insert(plain.end(), {"-o", (dir / "plain.json").string()});
+  const auto no_targets = facemo::testing::RunFacemo("face", plain);
+  EXPECT_EQ(no_targets.exit_code, 1) << no_targets.err;
+  EXPECT_NE(no_targets.err.find("plain.gltf"), std::string::npos) << no_targets.err;
+  EXPECT_FALSE(fs::exists(dir / "plain.json"));
 }
 
 TEST(Preview, RenderedFaceMovesWithItsWeights) {

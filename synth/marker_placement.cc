@@ -1,0 +1,435 @@
+#include "synth/marker_placement.h"
+
+#include <Eigen/Dense>
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <limits>
+#include <nlohmann/json.hpp>
+#include <set>
+
+#include "core/error.h"
+#include "core/json_io.h"
+#include "core/numbers.h"
+#include "core/options.h"
+#include "learn/key_visemes.h"
+
+namespace facemo::synth {
+namespace {
+
+// Ericson, Real-Time Collision Detection (2005) 5.1.5: the point of triangle abc nearest p.
+Eigen::Vector3d ClosestPointOnTriangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
+                                       const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
+  const Eigen::Vector3d ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0 && d2 <= 0) return a;
+  const Eigen::Vector3d bp = p - b;
+  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0 && d4 <= d3) return b;
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) return a + d1 / (d1 - d3) * ab;
+  const Eigen::Vector3d cp = p - c;
+  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0 && d5 <= d6) return c;
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) return a + d2 / (d2 - d6) * ac;
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0)
+    return b + (d4 - d3) / ((d4 - d3) + (d5 - d6)) * (c - b);
+  const double denom = 1.0 / (va + vb + vc);
+  return a + ab * (vb * denom) + ac * (vc * denom);
+}
+
+// The surface point of the mesh nearest p (every triangle; heads have a few thousand) and the
+// index of its triangle.
+std::pair<Eigen::Vector3d, size_t> NearestSurfacePoint(const FaceMeshGeometry& mesh,
+                                                       const Eigen::Vector3d& p) {
+  Eigen::Vector3d best = p;
+  size_t triangle = 0;
+  double best_d = std::numeric_limits<double>::infinity();
+  for (size_t i = 0; i < mesh.triangles.size(); ++i) {
+    const auto& t = mesh.triangles[i];
+    const Eigen::Vector3d q =
+        ClosestPointOnTriangle(p, mesh.rest.row(t[0]).transpose().cast<double>(),
+                               mesh.rest.row(t[1]).transpose().cast<double>(),
+                               mesh.rest.row(t[2]).transpose().cast<double>());
+    const double d = (q - p).squaredNorm();
+    if (d < best_d) {
+      best_d = d;
+      best = q;
+      triangle = i;
+    }
+  }
+  return {best, triangle};
+}
+
+// A thin-plate spline in 3-D (kernel |x - c|, with an affine part when the centres span space)
+// through displacement values at the centres.
+struct Spline {
+  Eigen::MatrixXd centres;  // 3 x n
+  Eigen::MatrixXd weights;  // n x 3
+  Eigen::Matrix<double, 4, 3> affine = Eigen::Matrix<double, 4, 3>::Zero();
+
+  Eigen::Vector3d operator()(const Eigen::Vector3d& x) const {
+    Eigen::Vector3d out = affine.row(0).transpose() + affine.bottomRows(3).transpose() * x;
+    for (Eigen::Index i = 0; i < centres.cols(); ++i)
+      out += (x - centres.col(i)).norm() * weights.row(i).transpose();
+    return out;
+  }
+};
+
+Spline FitSpline(const Eigen::MatrixXd& centres, const Eigen::MatrixXd& values) {
+  const Eigen::Index n = centres.cols();
+  Spline s;
+  s.centres = centres;
+  Eigen::MatrixXd k(n, n);
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (Eigen::Index j = 0; j < n; ++j) k(i, j) = (centres.col(i) - centres.col(j)).norm();
+  Eigen::MatrixXd p(n, 4);
+  p.col(0).setOnes();
+  p.rightCols(3) = centres.transpose();
+  Eigen::FullPivHouseholderQR<Eigen::MatrixXd> qr_p(p);
+  if (n >= 5 && qr_p.rank() == 4) {
+    Eigen::MatrixXd a = Eigen::MatrixXd::Zero(n + 4, n + 4);
+    a.topLeftCorner(n, n) = k;
+    a.topRightCorner(n, 4) = p;
+    a.bottomLeftCorner(4, n) = p.transpose();
+    Eigen::MatrixXd b = Eigen::MatrixXd::Zero(n + 4, 3);
+    b.topRows(n) = values;
+    const Eigen::MatrixXd x = a.fullPivLu().solve(b);
+    s.weights = x.topRows(n);
+    s.affine = x.bottomRows(4);
+  } else {
+    s.weights = k.fullPivLu().solve(values);
+  }
+  return s;
+}
+
+std::string Mm(double v) { return FormatFixed(v, 1) + " mm"; }
+
+}  // namespace
+
+std::pair<std::string, Landmark> ParseLandmark(const std::string& text) {
+  const size_t eq = text.find('=');
+  const std::string expected =
+      "LABEL=VERTEX or LABEL=X,Y,Z (a marker label, then a vertex index or a position in the "
+      "mesh's coordinates)";
+  if (eq == std::string::npos || eq == 0 || eq + 1 == text.size())
+    throw UsageError("--landmark " + text + ": expected " + expected);
+  const std::string label = text.substr(0, eq), value = text.substr(eq + 1);
+  std::vector<std::string> parts;
+  size_t start = 0;
+  while (true) {
+    const size_t comma = value.find(',', start);
+    parts.push_back(value.substr(start, comma - start));
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  if (parts.size() == 1) {
+    double v = 0;
+    if (!ParseNumber(parts[0], v) || v < 0 || v != std::floor(v) ||
+        v > std::numeric_limits<int>::max())
+      throw UsageError("--landmark " + text + ": expected a vertex index >= 0 after '='");
+    return {label, static_cast<int>(v)};
+  }
+  if (parts.size() == 3) {
+    Eigen::Vector3d p;
+    for (int c = 0; c < 3; ++c) {
+      double v = 0;
+      if (!ParseNumber(parts[static_cast<size_t>(c)], v) || !std::isfinite(v))
+        throw UsageError("--landmark " + text + ": expected three numbers X,Y,Z after '='");
+      p[c] = v;
+    }
+    return {label, p};
+  }
+  throw UsageError("--landmark " + text + ": expected " + expected);
+}
+
+void PlaceMarkersOptions::Check() const {
+  if (landmarks.size() < 4)
+    throw UsageError(
+        "--landmark: expected at least 4 landmarks (e.g. NOSE_TIP, EYE_OUT_L, "
+        "EYE_OUT_R, LCL, LCR, CHIN), found " +
+        std::to_string(landmarks.size()));
+  CheckOption(max_landmark_offset_mm > 0, "--max-landmark-offset", max_landmark_offset_mm,
+              "a distance > 0 mm");
+}
+
+PlaceMarkersSummary PlaceMarkers(const FaceMeshGeometry& mesh,
+                                 const std::vector<std::string>& markers,
+                                 const Eigen::VectorXd& rest_mm,
+                                 const std::map<std::string, Landmark>& landmarks,
+                                 double max_landmark_offset_mm, const std::string& source) {
+  const auto n = static_cast<Eigen::Index>(markers.size());
+  if (rest_mm.size() != 3 * n) throw Error(source + ": the rest shape needs 3 values per marker");
+  PlaceMarkersSummary s;
+  s.mesh = mesh.name;
+  s.map.mesh = mesh.name;
+  const Eigen::Index vertices = mesh.rest.rows();
+  auto vertex_position = [&](int v) { return Eigen::Vector3d(mesh.rest.row(v).cast<double>()); };
+  auto index_of = [&](const std::string& label) -> Eigen::Index {
+    const auto it = std::find(markers.begin(), markers.end(), label);
+    return it == markers.end() ? -1 : it - markers.begin();
+  };
+  // The landmarks on the head.
+  std::vector<Eigen::Index> lm_marker;
+  std::vector<Eigen::Vector3d> lm_point;
+  std::map<std::string, int> lm_vertex;
+  for (const auto& [label, where] : landmarks) {
+    const Eigen::Index k = index_of(label);
+    if (k < 0) {
+      std::string known;
+      for (const auto& m : markers) known += (known.empty() ? "" : ", ") + m;
+      throw Error(source + ": landmark " + label + " is not a marker of the key visemes (" + known +
+                  ")");
+    }
+    Eigen::Vector3d point;
+    if (const int* v = std::get_if<int>(&where)) {
+      if (*v >= vertices)
+        throw Error(source + ": landmark " + label + ": vertex " + std::to_string(*v) +
+                    " is not in mesh " + mesh.name + " (" + std::to_string(vertices) +
+                    " vertices)");
+      point = vertex_position(*v);
+      lm_vertex[label] = *v;
+    } else {
+      point = std::get<Eigen::Vector3d>(where);
+    }
+    lm_marker.push_back(k);
+    lm_point.push_back(point);
+  }
+  // 1. The similarity from the markers' rest positions to the landmarks.
+  const auto m = static_cast<Eigen::Index>(lm_marker.size());
+  Eigen::MatrixXd src(3, m), dst(3, m);
+  for (Eigen::Index i = 0; i < m; ++i) {
+    src.col(i) = rest_mm.segment<3>(3 * lm_marker[static_cast<size_t>(i)]);
+    dst.col(i) = lm_point[static_cast<size_t>(i)];
+  }
+  const Eigen::MatrixXd centred = src.colwise() - src.rowwise().mean();
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(centred);
+  if (m < 3 || svd.singularValues()(1) < 1.0)
+    throw Error(source +
+                ": the landmarks fix no similarity: they lie on one line in the rest "
+                "shape (give landmarks spread over the face: nose tip, eye corners, "
+                "mouth corners, chin)");
+  const Eigen::Matrix4d sim = Eigen::umeyama(src, dst, true);
+  const Eigen::Matrix3d sr = sim.block<3, 3>(0, 0);
+  const Eigen::Vector3d st = sim.block<3, 1>(0, 3);
+  s.scale = std::cbrt(sr.determinant());
+  auto similar = [&](const Eigen::Vector3d& x) -> Eigen::Vector3d { return sr * x + st; };
+  // Position landmarks lie on the surface, within the tolerance (in marker mm).
+  for (size_t i = 0; i < lm_point.size(); ++i) {
+    const std::string& label = markers[static_cast<size_t>(lm_marker[i])];
+    if (lm_vertex.count(label)) continue;
+    const Eigen::Vector3d q = NearestSurfacePoint(mesh, lm_point[i]).first;
+    const double off = (q - lm_point[i]).norm() / s.scale;
+    if (off > max_landmark_offset_mm)
+      throw Error(source + ": landmark " + label + " (" + FormatFixed(lm_point[i].x(), 4) + ", " +
+                  FormatFixed(lm_point[i].y(), 4) + ", " + FormatFixed(lm_point[i].z(), 4) +
+                  ") is " + Mm(off) + " off the surface of mesh " + mesh.name + " (at most " +
+                  Mm(max_landmark_offset_mm) +
+                  "): give a point on the head, in the mesh's coordinates, or a vertex index");
+  }
+  double sq = 0;
+  Eigen::MatrixXd residual(m, 3);
+  for (Eigen::Index i = 0; i < m; ++i) {
+    residual.row(i) = (dst.col(i) - similar(src.col(i))).transpose();
+    sq += residual.row(i).squaredNorm();
+  }
+  s.similarity_rms_mm = std::sqrt(sq / static_cast<double>(m)) / s.scale;
+  // 2. The spline through the residuals, on the similarity's image of the landmarks.
+  Eigen::MatrixXd mapped(3, m);
+  for (Eigen::Index i = 0; i < m; ++i) mapped.col(i) = similar(src.col(i));
+  const Spline spline = FitSpline(mapped, residual);
+  auto warp = [&](const Eigen::Vector3d& x) -> Eigen::Vector3d {
+    const Eigen::Vector3d y = similar(x);
+    return y + spline(y);
+  };
+  // Which vertices ride the jaw: those jawOpen moves by a quarter of its largest displacement.
+  // A marker takes a vertex of the kind its surface point's triangle is (the majority of its
+  // corners), so that a marker on the upper lip never takes the lower lip's vertex beside it.
+  std::vector<bool> vertex_rides;
+  const auto jaw = std::find(mesh.target_names.begin(), mesh.target_names.end(), "jawOpen");
+  if (jaw != mesh.target_names.end()) {
+    const Eigen::MatrixX3f& d = mesh.deltas[static_cast<size_t>(jaw - mesh.target_names.begin())];
+    const Eigen::VectorXf norms = d.rowwise().norm();
+    const float top = norms.maxCoeff();
+    for (Eigen::Index v = 0; v < vertices; ++v) vertex_rides.push_back(norms(v) >= 0.25f * top);
+  }
+  std::vector<int> marker_class(static_cast<size_t>(n), 0);  // 1 rides, -1 still, 0 either
+  auto allowed = [&](Eigen::Index k, Eigen::Index v) {
+    const int c = marker_class[static_cast<size_t>(k)];
+    return c == 0 || (c == 1) == vertex_rides[static_cast<size_t>(v)];
+  };
+  std::set<int> taken;
+  std::function<int(Eigen::Index, const Eigen::Vector3d&)> nearest_vertex =
+      [&](Eigen::Index k, const Eigen::Vector3d& p) {
+        int best = -1;
+        double best_d = std::numeric_limits<double>::infinity();
+        for (Eigen::Index v = 0; v < vertices; ++v) {
+          if (taken.count(static_cast<int>(v)) || !allowed(k, v)) continue;
+          const double d = (vertex_position(static_cast<int>(v)) - p).squaredNorm();
+          if (d < best_d) {
+            best_d = d;
+            best = static_cast<int>(v);
+          }
+        }
+        if (best < 0 && marker_class[static_cast<size_t>(k)] != 0) {
+          // No free vertex of its kind (a coarse head): any free vertex.
+          const int kind = marker_class[static_cast<size_t>(k)];
+          marker_class[static_cast<size_t>(k)] = 0;
+          const int any = nearest_vertex(k, p);
+          marker_class[static_cast<size_t>(k)] = kind;
+          return any;
+        }
+        if (best < 0)
+          throw Error(source + ": mesh " + mesh.name + " has no free vertex left for marker " +
+                      markers[static_cast<size_t>(k)] + " (" + std::to_string(vertices) +
+                      " vertices for " + std::to_string(n) + " markers)");
+        return best;
+      };
+  // Mirror partners: the marker nearest the rest position mirrored across x = 0, within 5 mm.
+  std::vector<Eigen::Index> partner(static_cast<size_t>(n), -1);
+  for (Eigen::Index k = 0; k < n; ++k) {
+    Eigen::Vector3d mirrored = rest_mm.segment<3>(3 * k);
+    if (std::abs(mirrored.x()) < 2.0) continue;
+    mirrored.x() = -mirrored.x();
+    double best = 5.0;
+    for (Eigen::Index j = 0; j < n; ++j) {
+      const double d = (rest_mm.segment<3>(3 * j) - mirrored).norm();
+      if (j != k && d < best) {
+        best = d;
+        partner[static_cast<size_t>(k)] = j;
+      }
+    }
+  }
+  // The head's mid-sagittal plane: the image of the rest shape's x = 0 plane.
+  const Eigen::Vector3d plane_normal = (sr * Eigen::Vector3d::UnitX()).normalized();
+  const Eigen::Vector3d plane_point = warp(Eigen::Vector3d::Zero());
+  auto mirror = [&](const Eigen::Vector3d& p) -> Eigen::Vector3d {
+    return p - 2 * (p - plane_point).dot(plane_normal) * plane_normal;
+  };
+  // 3. Surface points, then vertices: landmarks first, the left side and the midline, then the
+  // right side as mirrors of their partners.
+  s.markers.resize(static_cast<size_t>(n));
+  std::vector<Eigen::Vector3d> surface(static_cast<size_t>(n));
+  for (Eigen::Index k = 0; k < n; ++k) {
+    PlacedMarker& pm = s.markers[static_cast<size_t>(k)];
+    pm.label = markers[static_cast<size_t>(k)];
+    const Eigen::Vector3d w = warp(rest_mm.segment<3>(3 * k));
+    const auto [point, triangle] = NearestSurfacePoint(mesh, w);
+    surface[static_cast<size_t>(k)] = point;
+    pm.surface_mm = (point - w).norm() / s.scale;
+    if (!vertex_rides.empty()) {
+      int corner = mesh.triangles[triangle][0];
+      for (int c = 1; c < 3; ++c)
+        if ((vertex_position(mesh.triangles[triangle][c]) - point).norm() <
+            (vertex_position(corner) - point).norm())
+          corner = mesh.triangles[triangle][c];
+      marker_class[static_cast<size_t>(k)] = vertex_rides[static_cast<size_t>(corner)] ? 1 : -1;
+    }
+    pm.rides_jaw = marker_class[static_cast<size_t>(k)] == 1;
+    pm.landmark = landmarks.count(pm.label) > 0;
+  }
+  auto take = [&](Eigen::Index k, int v) {
+    PlacedMarker& pm = s.markers[static_cast<size_t>(k)];
+    pm.vertex = v;
+    pm.vertex_mm = (vertex_position(v) - surface[static_cast<size_t>(k)]).norm() / s.scale;
+    taken.insert(v);
+    s.map.vertices[pm.label] = v;
+  };
+  for (Eigen::Index k = 0; k < n; ++k) {
+    const std::string& label = markers[static_cast<size_t>(k)];
+    if (lm_vertex.count(label)) take(k, lm_vertex[label]);
+  }
+  for (Eigen::Index k = 0; k < n; ++k) {
+    const std::string& label = markers[static_cast<size_t>(k)];
+    if (lm_vertex.count(label)) continue;
+    if (landmarks.count(label)) {
+      take(k, nearest_vertex(k, std::get<Eigen::Vector3d>(landmarks.at(label))));
+      continue;
+    }
+    const bool right = rest_mm(3 * k) < 0 && partner[static_cast<size_t>(k)] >= 0;
+    if (!right) take(k, nearest_vertex(k, surface[static_cast<size_t>(k)]));
+  }
+  for (Eigen::Index k = 0; k < n; ++k) {
+    PlacedMarker& pm = s.markers[static_cast<size_t>(k)];
+    if (pm.vertex >= 0) continue;
+    const Eigen::Index j = partner[static_cast<size_t>(k)];
+    const int left = s.markers[static_cast<size_t>(j)].vertex;
+    marker_class[static_cast<size_t>(k)] = marker_class[static_cast<size_t>(j)];
+    pm.rides_jaw = marker_class[static_cast<size_t>(k)] == 1;
+    take(k, nearest_vertex(k, mirror(vertex_position(left))));
+    s.markers[static_cast<size_t>(k)].mirror_of = markers[static_cast<size_t>(j)];
+  }
+  return s;
+}
+
+PlaceMarkersSummary RunPlaceMarkers(const PlaceMarkersOptions& o) {
+  o.Check();
+  if (std::filesystem::exists(o.out))
+    throw Error(o.out.string() + ": exists (nothing is overwritten)");
+  const FaceModel face = FaceModel::Load(o.face);
+  std::string mesh = o.mesh;
+  if (mesh.empty()) {
+    Eigen::Index most = -1;
+    for (const auto& name : face.morph_meshes()) {
+      const auto rows = face.Geometry(name).rest.rows();
+      if (rows > most) {
+        most = rows;
+        mesh = name;
+      }
+    }
+  }
+  const auto meshes = face.morph_meshes();
+  if (std::find(meshes.begin(), meshes.end(), mesh) == meshes.end()) {
+    std::string known;
+    for (const auto& name : meshes) known += (known.empty() ? "" : ", ") + name;
+    throw Error(o.face.string() + ": --mesh " + mesh + " is not a mesh with morph targets (" +
+                known + ")");
+  }
+  const FaceMeshGeometry g = face.Geometry(mesh);
+  const learn::KeyVisemes keys = learn::KeyVisemes::Read(o.visemes);
+  // The rest shape synthesis fits the face to (synth/stage.cc).
+  const auto sil = keys.visemes.find("sil");
+  const Eigen::VectorXd rest =
+      sil != keys.visemes.end() ? sil->second.mean_mm : keys.neutral_mean_mm;
+  PlaceMarkersSummary s =
+      PlaceMarkers(g, keys.markers, rest, o.landmarks, o.max_landmark_offset_mm, o.face.string());
+  s.map.targets = o.targets;
+  if (s.map.targets.empty() &&
+      std::find(g.target_names.begin(), g.target_names.end(), "jawOpen") != g.target_names.end())
+    for (const auto& t : g.target_names)
+      if (t.rfind("viseme_", 0) != 0) s.map.targets.push_back(t);
+  for (const auto& t : s.map.targets)
+    if (std::find(g.target_names.begin(), g.target_names.end(), t) == g.target_names.end())
+      throw Error(o.face.string() + ": --targets " + t + " is not a morph target of mesh " + mesh);
+  nlohmann::json placed = nlohmann::json::object();
+  for (const auto& pm : s.markers) {
+    nlohmann::json e = {{"vertex", pm.vertex},
+                        {"surface_mm", std::round(pm.surface_mm * 100) / 100},
+                        {"vertex_mm", std::round(pm.vertex_mm * 100) / 100}};
+    if (pm.landmark) e["landmark"] = true;
+    if (pm.rides_jaw) e["rides_jaw"] = true;
+    if (!pm.mirror_of.empty()) e["mirror_of"] = pm.mirror_of;
+    placed[pm.label] = e;
+  }
+  nlohmann::json vertices = nlohmann::json::object();
+  for (const auto& [label, v] : s.map.vertices) vertices[label] = v;
+  nlohmann::json j = {
+      {"format", "facemo-marker-vertices"},
+      {"version", 1},
+      {"face", o.face.filename().string()},
+      {"mesh", mesh},
+      {"vertices", vertices},
+      {"note", "Placed by facemo-face place from " + std::to_string(o.landmarks.size()) +
+                   " landmarks and the rest shape of " + o.visemes.filename().string() +
+                   " (docs/formats/marker-vertices.md, \"Making one\")."},
+      {"placement",
+       {{"similarity_rms_mm", std::round(s.similarity_rms_mm * 100) / 100}, {"markers", placed}}}};
+  if (!s.map.targets.empty()) j["targets"] = s.map.targets;
+  WriteJsonFile(o.out, j);
+  return s;
+}
+
+}  // namespace facemo::synth
