@@ -4,9 +4,11 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <fstream>
 #include <limits>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <string_view>
@@ -179,10 +181,17 @@ Eigen::MatrixXd ReadAccessor(const tinygltf::Model& m, const std::string& file, 
   return out;
 }
 
+// mesh.extras.targetNames, else (as UniVRM and other exporters write them) the first
+// primitive's extras.targetNames.
 std::vector<std::string> TargetNamesOf(const tinygltf::Mesh& mesh) {
   std::vector<std::string> names;
-  if (!mesh.extras.Has("targetNames")) return names;
-  const tinygltf::Value& v = mesh.extras.Get("targetNames");
+  const tinygltf::Value* holder = nullptr;
+  if (mesh.extras.Has("targetNames"))
+    holder = &mesh.extras;
+  else if (!mesh.primitives.empty() && mesh.primitives[0].extras.Has("targetNames"))
+    holder = &mesh.primitives[0].extras;
+  if (holder == nullptr) return names;
+  const tinygltf::Value& v = holder->Get("targetNames");
   for (size_t i = 0; i < v.ArrayLen(); ++i) {
     const tinygltf::Value& s = v.Get(static_cast<int>(i));
     names.push_back(s.IsString() ? s.Get<std::string>() : "target" + std::to_string(i));
@@ -346,6 +355,117 @@ void FaceModel::Index() {
   }
   if (names_.empty())
     throw Error(file + ": expected meshes with morph targets named in mesh.extras.targetNames");
+  ReadExpressions();
+}
+
+namespace {
+
+// VRM 0.x preset names in VRM 1.0's words (docs/formats/face-glb.md, "VRM heads").
+std::string Vrm1Name(const std::string& preset) {
+  static const std::map<std::string, std::string> kRenamed = {{"a", "aa"},
+                                                              {"i", "ih"},
+                                                              {"u", "ou"},
+                                                              {"e", "ee"},
+                                                              {"o", "oh"},
+                                                              {"joy", "happy"},
+                                                              {"sorrow", "sad"},
+                                                              {"fun", "relaxed"},
+                                                              {"blink_l", "blinkLeft"},
+                                                              {"blink_r", "blinkRight"},
+                                                              {"lookup", "lookUp"},
+                                                              {"lookdown", "lookDown"},
+                                                              {"lookleft", "lookLeft"},
+                                                              {"lookright", "lookRight"}};
+  const auto it = kRenamed.find(preset);
+  return it == kRenamed.end() ? preset : it->second;
+}
+
+double NumberOf(const tinygltf::Value& v) {
+  return v.IsNumber() ? v.GetNumberAsDouble() : (v.IsInt() ? v.Get<int>() : std::nan(""));
+}
+
+}  // namespace
+
+void FaceModel::ReadExpressions() {
+  const std::string file = path_.string();
+  expressions_.clear();
+  expressions_source_.clear();
+  auto bind = [&](const std::string& field, int mesh, const tinygltf::Value& index, double weight,
+                  double full) {
+    const double t = NumberOf(index);
+    if (mesh < 0 || static_cast<size_t>(mesh) >= model_->meshes.size())
+      ThrowFieldError(file, field, "a mesh of the file", std::to_string(mesh));
+    const size_t n = TargetCount(model_->meshes[static_cast<size_t>(mesh)]);
+    if (!(t >= 0 && t < static_cast<double>(n) && t == std::floor(t)))
+      ThrowFieldError(
+          file, field + ".index",
+          "a morph target of mesh " + std::to_string(mesh) + " (it has " + std::to_string(n) + ")",
+          FormatFixed(t, 0));
+    if (!(weight >= 0 && weight <= 1.5 * full))
+      ThrowFieldError(file, field + ".weight", "a weight from 0 to " + FormatFixed(full, 0),
+                      FormatFixed(weight, 3));
+    return FaceExpression::Bind{mesh, static_cast<int>(t), weight / full};
+  };
+  const auto vrm1 = model_->extensions.find("VRMC_vrm");
+  const auto vrm0 = model_->extensions.find("VRM");
+  if (vrm1 != model_->extensions.end() && vrm1->second.Has("expressions")) {
+    expressions_source_ = "VRM 1.0";
+    const tinygltf::Value& all = vrm1->second.Get("expressions");
+    for (const char* group : {"preset", "custom"}) {
+      if (!all.Has(group) || !all.Get(group).IsObject()) continue;
+      const tinygltf::Value& g = all.Get(group);
+      for (const auto& key : g.Keys()) {
+        const tinygltf::Value& e = g.Get(key);
+        FaceExpression x;
+        x.name = key;
+        x.binary = e.Has("isBinary") && e.Get("isBinary").IsBool() && e.Get("isBinary").Get<bool>();
+        const std::string at = "extensions.VRMC_vrm.expressions." + std::string(group) + "." + key;
+        if (e.Has("morphTargetBinds")) {
+          const tinygltf::Value& binds = e.Get("morphTargetBinds");
+          for (size_t b = 0; b < binds.ArrayLen(); ++b) {
+            const tinygltf::Value& v = binds.Get(static_cast<int>(b));
+            const std::string field = at + ".morphTargetBinds[" + std::to_string(b) + "]";
+            const double node = v.Has("node") ? NumberOf(v.Get("node")) : -1;
+            if (!(node >= 0 && node < static_cast<double>(model_->nodes.size())))
+              ThrowFieldError(file, field + ".node", "a node of the file", FormatFixed(node, 0));
+            const int mesh = model_->nodes[static_cast<size_t>(node)].mesh;
+            x.binds.push_back(bind(field, mesh, v.Get("index"),
+                                   v.Has("weight") ? NumberOf(v.Get("weight")) : 1.0, 1.0));
+          }
+        }
+        expressions_.push_back(std::move(x));
+      }
+    }
+  } else if (vrm0 != model_->extensions.end() && vrm0->second.Has("blendShapeMaster")) {
+    expressions_source_ = "VRM 0.x";
+    const tinygltf::Value& groups = vrm0->second.Get("blendShapeMaster").Get("blendShapeGroups");
+    for (size_t i = 0; i < groups.ArrayLen(); ++i) {
+      const tinygltf::Value& e = groups.Get(static_cast<int>(i));
+      const std::string preset = e.Has("presetName") && e.Get("presetName").IsString()
+                                     ? e.Get("presetName").Get<std::string>()
+                                     : "unknown";
+      FaceExpression x;
+      x.name = preset != "unknown" && !preset.empty()
+                   ? Vrm1Name(preset)
+                   : (e.Has("name") && e.Get("name").IsString() ? e.Get("name").Get<std::string>()
+                                                                : "group" + std::to_string(i));
+      x.binary = e.Has("isBinary") && e.Get("isBinary").IsBool() && e.Get("isBinary").Get<bool>();
+      const std::string at =
+          "extensions.VRM.blendShapeMaster.blendShapeGroups[" + std::to_string(i) + "]";
+      if (e.Has("binds")) {
+        const tinygltf::Value& binds = e.Get("binds");
+        for (size_t b = 0; b < binds.ArrayLen(); ++b) {
+          const tinygltf::Value& v = binds.Get(static_cast<int>(b));
+          const std::string field = at + ".binds[" + std::to_string(b) + "]";
+          const double mesh = v.Has("mesh") ? NumberOf(v.Get("mesh")) : -1;
+          x.binds.push_back(bind(field, std::isfinite(mesh) ? static_cast<int>(mesh) : -1,
+                                 v.Get("index"),
+                                 v.Has("weight") ? NumberOf(v.Get("weight")) : 100.0, 100.0));
+        }
+      }
+      expressions_.push_back(std::move(x));
+    }
+  }
 }
 
 std::vector<std::string> FaceModel::morph_meshes() const {
@@ -450,6 +570,22 @@ FaceMeshGeometry FaceModel::Geometry(const std::string& mesh_name) const {
       d.middleRows(row, part.rows()) = part.cast<float>();
       row += part.rows();
     }
+    g.deltas.push_back(d);
+  }
+  // The expressions that bind this mesh's targets, as further deltas.
+  g.own_targets = g.target_names.size();
+  for (const auto& e : expressions_) {
+    if (std::find(g.target_names.begin(), g.target_names.end(), e.name) != g.target_names.end())
+      continue;
+    Eigen::MatrixX3f d = Eigen::MatrixX3f::Zero(offset, 3);
+    bool binds_here = false;
+    for (const auto& b : e.binds)
+      if (b.mesh == index) {
+        d += static_cast<float>(b.weight) * g.deltas[static_cast<size_t>(b.target)];
+        binds_here = true;
+      }
+    if (!binds_here) continue;
+    g.target_names.push_back(e.name);
     g.deltas.push_back(d);
   }
   // Where the mesh sits in the scene at rest. Unskinned: the world transform of the node carrying
@@ -589,6 +725,24 @@ int FaceModel::AddWeightsAnimation(const std::string& name, const std::vector<st
           out(static_cast<Eigen::Index>(k * n + tg), 0) =
               weights(row, static_cast<Eigen::Index>(k));
       }
+      // Rows named after expressions drive their binds (a target of the same name wins).
+      bool driven = false;
+      for (const auto& e : expressions_) {
+        const auto f = std::find(names.begin(), names.end(), e.name);
+        if (f == names.end() ||
+            std::find(mesh_names.begin(), mesh_names.end(), e.name) != mesh_names.end())
+          continue;
+        const auto row = f - names.begin();
+        for (const auto& b : e.binds) {
+          if (b.mesh != mi) continue;
+          animated.insert(e.name);
+          driven = true;
+          for (size_t k = 0; k < times_s.size(); ++k)
+            out(static_cast<Eigen::Index>(k * n + static_cast<size_t>(b.target)), 0) +=
+                static_cast<float>(b.weight) * weights(row, static_cast<Eigen::Index>(k));
+        }
+      }
+      if (driven) out = out.cwiseMax(0.0f).cwiseMin(1.0f);
       it = output_of_mesh.emplace(mi, AppendFloatAccessor(m, out, 0)).first;
     }
     tinygltf::AnimationSampler s;

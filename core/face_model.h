@@ -21,14 +21,33 @@ class Model;
 namespace facemo {
 
 // The geometry of one mesh with morph targets, all primitives concatenated, in the mesh's own
-// coordinates (for a skinned mesh: the bind pose).
+// coordinates (for a skinned mesh: the bind pose). The head's expressions that bind targets of the
+// mesh follow its own targets as further deltas (each the weighted sum of its binds' deltas),
+// unless a target has the same name.
 struct FaceMeshGeometry {
   std::string name;
-  std::vector<std::string> target_names;  // one per delta
+  std::vector<std::string> target_names;  // one per delta: the mesh's targets, then expressions
+  size_t own_targets = 0;                 // how many of them are the mesh's own morph targets
   Eigen::MatrixX3f rest;                  // vertices x 3
   std::vector<Eigen::MatrixX3f> deltas;   // one per target, vertices x 3
   std::vector<Eigen::Vector3i> triangles;
   Eigen::Matrix4d world_from_mesh = Eigen::Matrix4d::Identity();  // node transform (unskinned)
+};
+
+// A named expression of the head (VRM 1.0 `VRMC_vrm.expressions`, VRM 0.x
+// `VRM.blendShapeMaster.blendShapeGroups`): morph targets of meshes with weights. Named in VRM
+// 1.0's vocabulary (VRM 0.x presets renamed: a -> aa, i -> ih, u -> ou, e -> ee, o -> oh,
+// joy -> happy, sorrow -> sad, fun -> relaxed, blink_l -> blinkLeft, ...; custom ones keep
+// their names).
+struct FaceExpression {
+  struct Bind {
+    int mesh = -1;      // meshes[]
+    int target = -1;    // the mesh's morph target
+    double weight = 0;  // 0..1 (VRM 0.x's 0..100 divided by 100)
+  };
+  std::string name;
+  std::vector<Bind> binds;
+  bool binary = false;  // isBinary: the runtime rounds the weight to 0 or 1
 };
 
 class FaceModel {
@@ -48,6 +67,9 @@ class FaceModel {
   // Names of the meshes with morph targets.
   std::vector<std::string> morph_meshes() const;
   FaceMeshGeometry Geometry(const std::string& mesh) const;  // throws if absent
+  // The head's VRM expressions (empty for plain glTF); "VRM 1.0", "VRM 0.x" or "".
+  const std::vector<FaceExpression>& expressions() const { return expressions_; }
+  const std::string& expressions_source() const { return expressions_source_; }
   // mesh.extras.facemo_marker_vertices of a mesh (label -> vertex), empty when it has none.
   std::map<std::string, int> MarkerVertices(const std::string& mesh) const;
   int animation_count() const;
@@ -60,7 +82,9 @@ class FaceModel {
 
   // Adds an animation `name` sampling every morphable node's weights at times_s (increasing)
   // from weights (names.size() x times): a target takes the row of its name, targets not in
-  // `names` keep 0. Returns the number of target names of the face that were animated.
+  // `names` keep 0; a row named after an expression adds its weight times each bind's to the
+  // bound targets (clamped to [0, 1]). Returns the number of target and expression names of the
+  // face that were animated.
   int AddWeightsAnimation(const std::string& name, const std::vector<std::string>& names,
                           const std::vector<float>& times_s, const Eigen::MatrixXf& weights);
 
@@ -80,6 +104,9 @@ class FaceModel {
   std::unique_ptr<tinygltf::Model> model_;
   std::vector<std::string> names_;
   std::vector<std::string> decompressed_;
+  std::vector<FaceExpression> expressions_;
+  std::string expressions_source_;
+  void ReadExpressions();  // from the VRM extensions, checked against the meshes
 };
 
 // Bytes of one component of a glTF componentType (5120..5126), 0 for another value.

@@ -199,11 +199,20 @@ nlohmann::json DescribeFace(const std::filesystem::path& path) {
   nlohmann::json meshes = nlohmann::json::array();
   for (const auto& name : face.morph_meshes()) {
     const FaceMeshGeometry g = face.Geometry(name);
-    meshes.push_back({{"name", name},
-                      {"vertices", g.rest.rows()},
-                      {"triangles", g.triangles.size()},
-                      {"targets", g.target_names},
-                      {"marker_vertices", face.MarkerVertices(name).size()}});
+    meshes.push_back(
+        {{"name", name},
+         {"vertices", g.rest.rows()},
+         {"triangles", g.triangles.size()},
+         {"targets", std::vector<std::string>(
+                         g.target_names.begin(),
+                         g.target_names.begin() + static_cast<std::ptrdiff_t>(g.own_targets))},
+         {"marker_vertices", face.MarkerVertices(name).size()}});
+  }
+  nlohmann::json expressions = nlohmann::json::array();
+  for (const auto& e : face.expressions()) {
+    nlohmann::json binds = nlohmann::json::array();
+    for (const auto& b : e.binds) binds.push_back({b.mesh, b.target, b.weight});
+    expressions.push_back({{"name", e.name}, {"binds", binds}, {"binary", e.binary}});
   }
   return {{"kind", "face"},
           {"meshes", meshes},
@@ -213,7 +222,9 @@ nlohmann::json DescribeFace(const std::filesystem::path& path) {
           {"skins", face.skin_count()},
           {"extensions_used", face.extensions_used()},
           {"extensions_required", face.extensions_required()},
-          {"extensions_decoded", face.decompressed_extensions()}};
+          {"extensions_decoded", face.decompressed_extensions()},
+          {"expressions", expressions},
+          {"expressions_source", face.expressions_source()}};
 }
 
 bool IsMediaExtension(const std::string& ext) {
@@ -451,6 +462,15 @@ std::string FormatInfo(const nlohmann::json& j, bool verbose) {
         for (const auto& t : m["targets"]) o << " " << t.get<std::string>();
         o << "\n";
       }
+    }
+    const auto& expressions = j.value("expressions", nlohmann::json::array());
+    if (!expressions.empty()) {
+      std::string names;
+      for (const auto& e : expressions)
+        names += (names.empty() ? "" : ", ") + e["name"].get<std::string>() + " (" +
+                 std::to_string(e["binds"].size()) + ")";
+      o << "  expressions  " << j["expressions_source"].get<std::string>() << ", "
+        << expressions.size() << " (binds): " << names << "\n";
     }
   } else if (kind == "labels") {
     o << "  labels       " << j["items"].get<size_t>() << " (" << j["distinct_labels"].get<size_t>()

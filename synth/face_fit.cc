@@ -82,7 +82,7 @@ FaceFit PrepareFaceFit(const FaceMeshGeometry& mesh, const MarkerVertices& map,
   // Each target's displacement at the marked vertices, brought into marker space.
   std::vector<size_t> used;
   if (map.targets.empty()) {
-    for (size_t t = 0; t < mesh.deltas.size(); ++t) used.push_back(t);
+    for (size_t t = 0; t < mesh.own_targets; ++t) used.push_back(t);
   } else {
     for (const auto& name : map.targets) {
       const auto it = std::find(mesh.target_names.begin(), mesh.target_names.end(), name);

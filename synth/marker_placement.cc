@@ -396,11 +396,18 @@ PlaceMarkersSummary RunPlaceMarkers(const PlaceMarkersOptions& o) {
       sil != keys.visemes.end() ? sil->second.mean_mm : keys.neutral_mean_mm;
   PlaceMarkersSummary s =
       PlaceMarkers(g, keys.markers, rest, o.landmarks, o.max_landmark_offset_mm, o.face.string());
+  // The targets synthesis fits: on a VRM head its expressions (what VRM runtimes drive); with
+  // jawOpen (an ARKit set) its own targets but the Oculus viseme_* ones; else every target (the
+  // file names none).
   s.map.targets = o.targets;
-  if (s.map.targets.empty() &&
-      std::find(g.target_names.begin(), g.target_names.end(), "jawOpen") != g.target_names.end())
-    for (const auto& t : g.target_names)
-      if (t.rfind("viseme_", 0) != 0) s.map.targets.push_back(t);
+  const auto own_end = g.target_names.begin() + static_cast<std::ptrdiff_t>(g.own_targets);
+  if (s.map.targets.empty() && own_end != g.target_names.end()) {
+    s.map.targets.assign(own_end, g.target_names.end());
+  } else if (s.map.targets.empty() &&
+             std::find(g.target_names.begin(), own_end, "jawOpen") != own_end) {
+    for (auto t = g.target_names.begin(); t != own_end; ++t)
+      if (t->rfind("viseme_", 0) != 0) s.map.targets.push_back(*t);
+  }
   for (const auto& t : s.map.targets)
     if (std::find(g.target_names.begin(), g.target_names.end(), t) == g.target_names.end())
       throw Error(o.face.string() + ": --targets " + t + " is not a morph target of mesh " + mesh);

@@ -80,7 +80,7 @@ facemo_add_test(face
   DEPS facemo::synth facemo::fixtures
   LABELS sanitize)
 target_compile_definitions(test_face PRIVATE FACEMO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-add_dependencies(test_face facemo-face)
+add_dependencies(test_face facemo-face facemo-info)
 
 facemo_add_test(synth
   SOURCES synth/synth_test.cc

@@ -10,6 +10,7 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <random>
+#include <set>
 
 #include "core/error.h"
 #include "core/face_model.h"
@@ -612,6 +613,73 @@ TEST(MarkerPlacement, RecoversTheRealHeadsFileFromItsLandmarksWithinAFewMm) {
   EXPECT_GE(mine.jaw_open_corr, 0.9);
 }
 
+// The bundled face as a VRM head, as VRoid Studio and UniVRM write them: VRM 1.0 expressions bind
+// nodes' morph targets with weights 0..1; VRM 0.x blend shape groups bind meshes' with weights
+// 0..100 and keep the target names in the primitive's extras. Five expressions: the viseme aa
+// (jawOpen and half of mouthOpen), oh (mouthPucker), happy (mouthSmile, 0.6 cheekSquint), blink
+// (binary) and a custom browsUp.
+fs::path WriteVrmFace(const fs::path& dir, int version) {
+  std::string bin;
+  nlohmann::json j = GlbJson(kSource / "fixtures/face/default-face.glb", &bin);
+  const nlohmann::json names = j["meshes"][0]["extras"]["targetNames"];
+  auto target = [&](const std::string& name) {
+    for (size_t i = 0; i < names.size(); ++i)
+      if (names[i] == name) return static_cast<int>(i);
+    ADD_FAILURE() << name;
+    return 0;
+  };
+  int node = 0;
+  for (size_t i = 0; i < j["nodes"].size(); ++i)
+    if (j["nodes"][i].value("mesh", -1) == 0) node = static_cast<int>(i);
+  const std::vector<
+      std::tuple<std::string, std::string, std::vector<std::pair<std::string, double>>, bool>>
+      groups = {{"aa", "a", {{"jawOpen", 1.0}, {"mouthOpen", 0.5}}, false},
+                {"oh", "o", {{"mouthPucker", 1.0}}, false},
+                {"happy", "joy", {{"mouthSmile", 1.0}, {"cheekSquint", 0.6}}, false},
+                {"blink", "blink", {{"eyeBlink", 1.0}}, true},
+                {"browsUp", "unknown", {{"browInnerUp", 1.0}, {"browOuterUp", 1.0}}, false}};
+  const nlohmann::json meta = {{"name", "facemo default face"},
+                               {"version", "1"},
+                               {"authors", {"facemo tests"}},
+                               {"licenseUrl", "https://vrm.dev/licenses/1.0/"}};
+  if (version == 1) {
+    nlohmann::json preset = nlohmann::json::object(), custom = nlohmann::json::object();
+    for (const auto& [name, v0, binds, binary] : groups) {
+      nlohmann::json e = {{"isBinary", binary}, {"morphTargetBinds", nlohmann::json::array()}};
+      for (const auto& [t, w] : binds)
+        e["morphTargetBinds"].push_back({{"node", node}, {"index", target(t)}, {"weight", w}});
+      (v0 == "unknown" ? custom : preset)[name] = e;
+    }
+    j["extensions"]["VRMC_vrm"] = {{"specVersion", "1.0"},
+                                   {"meta", meta},
+                                   {"humanoid", {{"humanBones", {{"head", {{"node", node}}}}}}},
+                                   {"expressions", {{"preset", preset}, {"custom", custom}}}};
+    j["extensionsUsed"] = {"VRMC_vrm"};
+  } else {
+    nlohmann::json list = nlohmann::json::array();
+    for (const auto& [name, v0, binds, binary] : groups) {
+      nlohmann::json g = {{"name", name},
+                          {"presetName", v0},
+                          {"isBinary", binary},
+                          {"binds", nlohmann::json::array()},
+                          {"materialValues", nlohmann::json::array()}};
+      for (const auto& [t, w] : binds)
+        g["binds"].push_back({{"mesh", 0}, {"index", target(t)}, {"weight", 100 * w}});
+      list.push_back(g);
+    }
+    j["extensions"]["VRM"] = {{"specVersion", "0.0"},
+                              {"meta", {{"title", "facemo default face"}}},
+                              {"blendShapeMaster", {{"blendShapeGroups", list}}}};
+    j["extensionsUsed"] = {"VRM"};
+    // UniVRM keeps the names on the primitive.
+    j["meshes"][0]["primitives"][0]["extras"]["targetNames"] = names;
+    j["meshes"][0].erase("extras");
+  }
+  const fs::path out = dir / ("face-vrm" + std::to_string(version) + ".vrm");
+  std::ofstream(out, std::ios::binary) << MakeGlb(j.dump(), bin);
+  return out;
+}
+
 // facemo-face place end to end: the file it writes is what synthesis reads; bad input exits 1
 // naming what is wrong and leaves no file.
 TEST(FaceTool, PlaceWritesAMarkerVertexFileAndRefusesBadInput) {
@@ -643,6 +711,15 @@ TEST(FaceTool, PlaceWritesAMarkerVertexFileAndRefusesBadInput) {
   const auto map = ReadMarkerVertices(dir / "placed.json");
   EXPECT_EQ(map.vertices, truth);
   EXPECT_EQ(map.mesh, "DefaultFace");
+  EXPECT_EQ(map.targets, FaceModel::Load(face).target_names());  // no viseme_* to leave out
+  // On a VRM head the file names its expressions, which synthesis then fits and animates.
+  std::vector<std::string> vrm_args = args;
+  vrm_args[2] = WriteVrmFace(dir.path(), 1).string();
+  vrm_args.insert(vrm_args.end(), {"-o", (dir / "vrm.json").string()});
+  const auto vrm = facemo::testing::RunFacemo("face", vrm_args);
+  ASSERT_EQ(vrm.exit_code, 0) << vrm.err;
+  EXPECT_EQ(ReadMarkerVertices(dir / "vrm.json").targets,
+            (std::vector<std::string>{"aa", "blink", "happy", "oh", "browsUp"}));
   const auto again = with({}, "placed.json");
   EXPECT_EQ(again.exit_code, 1);
   EXPECT_NE(again.err.find("nothing is overwritten"), std::string::npos) << again.err;
@@ -688,6 +765,124 @@ TEST(FaceTool, PlaceWritesAMarkerVertexFileAndRefusesBadInput) {
   EXPECT_EQ(no_targets.exit_code, 1) << no_targets.err;
   EXPECT_NE(no_targets.err.find("plain.gltf"), std::string::npos) << no_targets.err;
   EXPECT_FALSE(fs::exists(dir / "plain.json"));
+}
+
+TEST(VrmHeads, ExpressionsAreReadAnimatedAndWrittenValid) {
+  ScratchDir dir;
+  const FaceModel plain = FaceModel::Load(kSource / "fixtures/face/default-face.glb");
+  const auto base = plain.Geometry("DefaultFace");
+  auto delta = [&](const std::string& name) {
+    const auto i = std::find(base.target_names.begin(), base.target_names.end(), name) -
+                   base.target_names.begin();
+    return base.deltas[static_cast<size_t>(i)];
+  };
+  for (int version : {0, 1}) {
+    SCOPED_TRACE("VRM " + std::to_string(version));
+    const fs::path vrm = WriteVrmFace(dir.path(), version);
+    FaceModel face = FaceModel::Load(vrm);
+    EXPECT_EQ(face.expressions_source(), version == 1 ? "VRM 1.0" : "VRM 0.x");
+    std::set<std::string> names;
+    for (const auto& e : face.expressions()) names.insert(e.name);
+    EXPECT_EQ(names, (std::set<std::string>{"aa", "oh", "happy", "blink", "browsUp"}));
+    EXPECT_EQ(face.target_names(), plain.target_names());  // VRM 0.x: from the primitive
+    const auto info = facemo::testing::RunFacemo("info", {vrm.string()});
+    EXPECT_EQ(info.exit_code, 0) << info.err;
+    EXPECT_NE(info.out.find(std::string("expressions  ") + (version == 1 ? "VRM 1.0" : "VRM 0.x") +
+                            ", 5 (binds): "),
+              std::string::npos)
+        << info.out;
+    EXPECT_NE(info.out.find("aa (2)"), std::string::npos) << info.out;
+    // The expressions follow the targets as deltas: each the weighted sum of its binds'.
+    const auto g = face.Geometry("DefaultFace");
+    EXPECT_EQ(g.own_targets, base.target_names.size());
+    ASSERT_EQ(g.target_names.size(), base.target_names.size() + 5);
+    const auto aa = std::find(g.target_names.begin(), g.target_names.end(), "aa");
+    ASSERT_NE(aa, g.target_names.end());
+    const Eigen::MatrixX3f want = delta("jawOpen") + 0.5f * delta("mouthOpen");
+    EXPECT_LT((g.deltas[static_cast<size_t>(aa - g.target_names.begin())] - want).norm(), 1e-6f);
+    // Animated by expression: the written weights are the binds' (aa 0.6: jawOpen 0.6 and
+    // mouthOpen 0.3; happy 0.5: mouthSmile 0.5, cheekSquint 0.3).
+    Eigen::MatrixXf w(2, 2);
+    w << 0.6f, 0.6f, 0.5f, 0.5f;
+    EXPECT_EQ(face.AddWeightsAnimation("speech", {"aa", "happy"}, {0.f, 1.f}, w), 2);
+    const fs::path out = dir / ("out" + std::to_string(version) + ".vrm");
+    face.WriteGlb(out);
+    std::string bin;
+    const nlohmann::json j = GlbJson(out, &bin);
+    EXPECT_TRUE(j["extensions"].contains(version == 1 ? "VRMC_vrm" : "VRM"));
+    const auto& sampler = j["animations"].back()["samplers"][0];
+    const auto& acc = j["accessors"][sampler["output"].get<size_t>()];
+    const auto& view = j["bufferViews"][acc["bufferView"].get<size_t>()];
+    std::vector<float> values(acc["count"].get<size_t>());
+    std::memcpy(
+        values.data(),
+        bin.data() + view.value("byteOffset", size_t{0}) + acc.value("byteOffset", size_t{0}),
+        values.size() * 4);
+    const size_t n = base.target_names.size();
+    auto at = [&](const std::string& t) {
+      return values[static_cast<size_t>(
+          std::find(base.target_names.begin(), base.target_names.end(), t) -
+          base.target_names.begin())];
+    };
+    EXPECT_EQ(values.size(), 2 * n);
+    EXPECT_FLOAT_EQ(at("jawOpen"), 0.6f);
+    EXPECT_FLOAT_EQ(at("mouthOpen"), 0.3f);
+    EXPECT_FLOAT_EQ(at("mouthSmile"), 0.5f);
+    EXPECT_FLOAT_EQ(at("cheekSquint"), 0.3f);
+    EXPECT_FLOAT_EQ(at("eyeBlink"), 0.0f);
+    const auto before = Validate(vrm);
+    if (!before) continue;
+    const auto after = Validate(out);
+    EXPECT_EQ((*after)["errors"], 0) << after->dump();
+    EXPECT_EQ((*before)["codes"], (*after)["codes"]) << before->dump() << after->dump();
+  }
+}
+
+// The fit drives a VRM head by its expressions: markers made by aa 0.6 and happy 0.4 are fitted
+// back by those two, which is what VRM runtimes then play.
+TEST(VrmHeads, TheFitRecoversExpressionWeights) {
+  ScratchDir dir;
+  const FaceModel face = FaceModel::Load(WriteVrmFace(dir.path(), 1));
+  const auto g = face.Geometry("DefaultFace");
+  const auto vertices = face.MarkerVertices("DefaultFace");
+  const auto [labels, rest] = LayoutRest();
+  MarkerVertices map;
+  map.mesh = "DefaultFace";
+  map.vertices = vertices;
+  map.targets = {"aa", "oh", "happy", "blink", "browsUp"};
+  FitOptions plain;
+  plain.priors = false;
+  const FaceFit fit = PrepareFaceFit(g, map, labels, rest, plain);
+  auto column = [&](const std::string& name) {
+    return static_cast<size_t>(std::find(g.target_names.begin(), g.target_names.end(), name) -
+                               g.target_names.begin());
+  };
+  // The markers: the vertices under them at aa 0.6 + happy 0.4, in the layout's frame (mm).
+  const Eigen::MatrixX3f moved =
+      g.rest + 0.6f * g.deltas[column("aa")] + 0.4f * g.deltas[column("happy")];
+  // The default face is the layout in metres: markers = vertex * 1000.
+  Eigen::MatrixXd markers(rest.size(), 1);
+  markers.col(0) = rest;
+  for (const auto& [label, v] : vertices) {
+    const auto k = std::find(labels.begin(), labels.end(), label) - labels.begin();
+    markers.block<3, 1>(3 * k, 0) =
+        rest.segment<3>(3 * k) + 1000.0 * (moved.row(v) - g.rest.row(v)).transpose().cast<double>();
+  }
+  const Eigen::MatrixXd w = FitFaceWeights(fit, markers, 120.0);
+  auto solved = [&](const std::string& name) {
+    return w(std::find(fit.targets.begin(), fit.targets.end(), name) - fit.targets.begin(), 0);
+  };
+  EXPECT_NEAR(solved("aa"), 0.6, 0.02);
+  EXPECT_NEAR(solved("happy"), 0.4, 0.02);
+  EXPECT_NEAR(solved("oh"), 0.0, 0.02);
+  // A bind to a target the mesh does not have names its field.
+  std::string bin;
+  nlohmann::json j = GlbJson(WriteVrmFace(dir.path(), 1), &bin);
+  j["extensions"]["VRMC_vrm"]["expressions"]["preset"]["aa"]["morphTargetBinds"][0]["index"] = 99;
+  std::ofstream(dir / "bad.vrm", std::ios::binary) << MakeGlb(j.dump(), bin);
+  const std::string m = facemo::testing::ErrorMessage([&] { FaceModel::Load(dir / "bad.vrm"); });
+  EXPECT_NE(m.find("bad.vrm"), std::string::npos) << m;
+  EXPECT_NE(m.find("expressions.preset.aa.morphTargetBinds[0].index"), std::string::npos) << m;
 }
 
 TEST(Preview, RenderedFaceMovesWithItsWeights) {
