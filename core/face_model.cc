@@ -4,6 +4,7 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -761,10 +762,86 @@ int FaceModel::AddWeightsAnimation(const std::string& name, const std::vector<st
   return static_cast<int>(animated.size());
 }
 
+namespace {
+
+// An image's media type from its file name, else from its first bytes ("" when neither says).
+std::string ImageMimeType(const std::string& uri, const std::vector<unsigned char>& bytes) {
+  std::string ext = std::filesystem::path(uri).extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return std::tolower(c); });
+  if (ext == ".png") return "image/png";
+  if (ext == ".jpg" || ext == ".jpeg") return "image/jpeg";
+  if (ext == ".ktx2") return "image/ktx2";
+  if (ext == ".webp") return "image/webp";
+  auto starts = [&](std::initializer_list<int> magic) {
+    size_t i = 0;
+    for (int b : magic)
+      if (i >= bytes.size() || bytes[i++] != b) return false;
+    return true;
+  };
+  if (starts({0x89, 'P', 'N', 'G'})) return "image/png";
+  if (starts({0xFF, 0xD8, 0xFF})) return "image/jpeg";
+  if (starts({0xAB, 'K', 'T', 'X', ' ', '2', '0'})) return "image/ktx2";
+  if (bytes.size() > 12 && starts({'R', 'I', 'F', 'F'}) && bytes[8] == 'W' && bytes[9] == 'E')
+    return "image/webp";
+  return "";
+}
+
+// A GLB keeps its data in one binary chunk: the buffers of a .gltf (files beside it or data
+// URIs) are appended to buffer 0, and every image read from a file or a data URI becomes a
+// buffer view of it, its bytes as they were.
+void PackIntoOneBuffer(tinygltf::Model& m) {
+  if (m.buffers.empty()) m.buffers.emplace_back();
+  auto& bin = m.buffers[0].data;
+  std::vector<size_t> base(m.buffers.size(), 0);
+  for (size_t b = 1; b < m.buffers.size(); ++b) {
+    while (bin.size() % 8) bin.push_back(0);
+    base[b] = bin.size();
+    bin.insert(bin.end(), m.buffers[b].data.begin(), m.buffers[b].data.end());
+  }
+  for (auto& v : m.bufferViews)
+    if (v.buffer > 0 && static_cast<size_t>(v.buffer) < base.size()) {
+      v.byteOffset += base[static_cast<size_t>(v.buffer)];
+      v.buffer = 0;
+    }
+  m.buffers.resize(1);
+  m.buffers[0].uri.clear();
+  for (auto& image : m.images) {
+    if (image.bufferView >= 0 || image.image.empty()) continue;
+    const std::string mime = ImageMimeType(image.uri, image.image);
+    if (mime.empty()) continue;  // written as the file had it
+    while (bin.size() % 4) bin.push_back(0);
+    tinygltf::BufferView view;
+    view.buffer = 0;
+    view.byteOffset = bin.size();
+    view.byteLength = image.image.size();
+    bin.insert(bin.end(), image.image.begin(), image.image.end());
+    m.bufferViews.push_back(view);
+    image.bufferView = static_cast<int>(m.bufferViews.size() - 1);
+    image.mimeType = mime;
+    image.uri.clear();
+    image.image.clear();
+  }
+}
+
+}  // namespace
+
 void FaceModel::WriteGlb(const std::filesystem::path& path) const {
+  // Only a face read from a .gltf (or made in memory) has more than the one buffer or images
+  // outside it; it is packed on a copy, so the face stays as it was read.
+  bool packed =
+      model_->buffers.size() <= 1 && (model_->buffers.empty() || model_->buffers[0].uri.empty());
+  for (const auto& image : model_->images)
+    if (image.bufferView < 0) packed = false;
+  std::unique_ptr<tinygltf::Model> copy;
+  if (!packed) {
+    copy = std::make_unique<tinygltf::Model>(*model_);
+    PackIntoOneBuffer(*copy);
+  }
+  const tinygltf::Model* model = packed ? model_.get() : copy.get();
   WriteAtomically(path, [&](const std::filesystem::path& temp) {
     tinygltf::TinyGLTF writer;
-    if (!writer.WriteGltfSceneToFile(model_.get(), temp.string(), /*embedImages=*/true,
+    if (!writer.WriteGltfSceneToFile(model, temp.string(), /*embedImages=*/true,
                                      /*embedBuffers=*/true, /*prettyPrint=*/false,
                                      /*writeBinary=*/true))
       throw Error(path.string() + ": tinygltf could not write the GLB");

@@ -30,6 +30,12 @@
 #include "synth/retarget_recovery.h"
 #include "tests/support/testing.h"
 
+// tinygltf's base64 encoder, which its header declares only inside TINYGLTF_IMPLEMENTATION (the
+// library exports it): the data URI of a buffer, as glTF writers make them.
+namespace tinygltf {
+std::string base64_encode(unsigned char const* bytes, unsigned int length);
+}
+
 namespace facemo::synth {
 namespace {
 
@@ -326,7 +332,8 @@ TEST(GltfExport, BadFacesNameTheProblem) {
 // gltf-transform (npm @gltf-transform/cli, which ./facemo installs in .tools/) compresses a head
 // as artists' delivery pipelines do: "meshopt" (EXT_meshopt_compression over
 // KHR_mesh_quantization, vertices reordered), "draco" (KHR_draco_mesh_compression; sequential
-// encoding when there are morph targets) and "quantize". False (the test skips) without it.
+// encoding when there are morph targets), "quantize", and "copy" (to a .gltf: buffers and images
+// in files beside it). False (the test skips) without it.
 bool CompressHead(const std::string& verb, const fs::path& in, const fs::path& out) {
   const fs::path cli = kSource / ".tools/node_modules/.bin/gltf-transform";
   if (!ProgramAvailable("node") || !fs::exists(cli)) return false;
@@ -883,6 +890,76 @@ TEST(VrmHeads, TheFitRecoversExpressionWeights) {
   const std::string m = facemo::testing::ErrorMessage([&] { FaceModel::Load(dir / "bad.vrm"); });
   EXPECT_NE(m.find("bad.vrm"), std::string::npos) << m;
   EXPECT_NE(m.find("expressions.preset.aa.morphTargetBinds[0].index"), std::string::npos) << m;
+}
+
+// A head as a .gltf with its buffer and textures in files beside it (gltf-transform copy), and
+// with its buffer in a data URI: read, animated and written as one GLB that holds everything
+// (buffers merged, every texture a buffer view with its bytes unchanged), valid with no validator
+// message the input did not have.
+void ExpectGltfWrittenAsOneGlb(const fs::path& head) {
+  ScratchDir dir;
+  const fs::path gltf = dir / "split/head.gltf";
+  fs::create_directories(gltf.parent_path());
+  ASSERT_TRUE(CompressHead("copy", head, gltf));
+  std::set<std::string> textures;
+  for (const auto& e : fs::directory_iterator(gltf.parent_path()))
+    if (e.path().extension() == ".png" || e.path().extension() == ".jpg")
+      textures.insert(facemo::testing::ReadFileBytes(e.path()));
+  const FaceModel original = FaceModel::Load(head);
+  FaceModel face = FaceModel::Load(gltf);
+  const auto names = face.target_names();
+  Eigen::MatrixXf w = Eigen::MatrixXf::Constant(static_cast<Eigen::Index>(names.size()), 2, 0.3f);
+  EXPECT_GT(face.AddWeightsAnimation("test", names, {0.f, 1.f}, w), 0);
+  face.WriteGlb(dir / "out.glb");
+  std::string bin;
+  const nlohmann::json j = GlbJson(dir / "out.glb", &bin);
+  EXPECT_EQ(j["buffers"].size(), 1u);
+  EXPECT_FALSE(j["buffers"][0].contains("uri"));
+  std::set<std::string> embedded;
+  for (const auto& image : j.value("images", nlohmann::json::array())) {
+    EXPECT_FALSE(image.contains("uri")) << image.dump();
+    const auto& v = j["bufferViews"][image["bufferView"].get<size_t>()];
+    embedded.insert(bin.substr(v.value("byteOffset", size_t{0}), v["byteLength"].get<size_t>()));
+  }
+  EXPECT_EQ(embedded, textures);
+  const FaceModel back = FaceModel::Load(dir / "out.glb");
+  for (const auto& mesh : original.morph_meshes())
+    EXPECT_TRUE(back.Geometry(mesh).rest.isApprox(original.Geometry(mesh).rest)) << mesh;
+  // The buffer as a data URI in the .gltf itself.
+  nlohmann::json inline_gltf = nlohmann::json::parse(facemo::testing::ReadFileBytes(gltf));
+  const std::string data = facemo::testing::ReadFileBytes(
+      gltf.parent_path() / inline_gltf["buffers"][0]["uri"].get<std::string>());
+  inline_gltf["buffers"][0]["uri"] =
+      "data:application/octet-stream;base64," +
+      tinygltf::base64_encode(reinterpret_cast<const unsigned char*>(data.data()),
+                              static_cast<unsigned int>(data.size()));
+  std::ofstream(gltf.parent_path() / "inline.gltf") << inline_gltf.dump();
+  FaceModel from_uri = FaceModel::Load(gltf.parent_path() / "inline.gltf");
+  from_uri.WriteGlb(dir / "inline.glb");
+  EXPECT_TRUE(FaceModel::Load(dir / "inline.glb")
+                  .Geometry(original.morph_meshes()[0])
+                  .rest.isApprox(original.Geometry(original.morph_meshes()[0]).rest));
+  const auto before = Validate(gltf);
+  if (!before) return;
+  for (const char* out : {"out.glb", "inline.glb"}) {
+    const auto after = Validate(dir / out);
+    EXPECT_EQ((*after)["errors"], 0) << out << after->dump();
+    for (const auto& [code, count] : (*after)["codes"].items())
+      EXPECT_TRUE(before->at("codes").contains(code)) << out << " " << code << after->dump();
+  }
+}
+
+TEST(GltfExport, TheBundledFaceAsGltfWithAnExternalBufferIsWrittenAsOneValidGlb) {
+  ScratchDir probe;
+  FACEMO_COMPRESS("copy", kSource / "fixtures/face/default-face.glb", probe / "probe.gltf");
+  ExpectGltfWrittenAsOneGlb(kSource / "fixtures/face/default-face.glb");
+}
+
+TEST(GltfExport, ARealHeadAsGltfWithExternalTexturesIsWrittenAsOneValidGlb) {
+  FACEMO_REQUIRE_SHARED(source, "face/brunette-t.glb");
+  ScratchDir probe;
+  FACEMO_COMPRESS("copy", kSource / "fixtures/face/default-face.glb", probe / "probe.gltf");
+  ExpectGltfWrittenAsOneGlb(source);
 }
 
 TEST(Preview, RenderedFaceMovesWithItsWeights) {
