@@ -206,7 +206,8 @@ nlohmann::json DescribeFace(const std::filesystem::path& path) {
          {"targets", std::vector<std::string>(
                          g.target_names.begin(),
                          g.target_names.begin() + static_cast<std::ptrdiff_t>(g.own_targets))},
-         {"marker_vertices", face.MarkerVertices(name).size()}});
+         {"marker_vertices", face.MarkerVertices(name).size()},
+         {"marker_vertex_table", face.MarkerVertices(name)}});
   }
   nlohmann::json expressions = nlohmann::json::array();
   for (const auto& e : face.expressions()) {
@@ -461,6 +462,12 @@ std::string FormatInfo(const nlohmann::json& j, bool verbose) {
         o << "    targets:";
         for (const auto& t : m["targets"]) o << " " << t.get<std::string>();
         o << "\n";
+        if (!m["marker_vertex_table"].empty()) {
+          o << "    marker vertices:";
+          for (const auto& [label, v] : m["marker_vertex_table"].items())
+            o << " " << label << "=" << v.get<int>();
+          o << "\n";
+        }
       }
     }
     const auto& expressions = j.value("expressions", nlohmann::json::array());

@@ -325,8 +325,17 @@ TEST(GltfExport, BadFacesNameTheProblem) {
       facemo::testing::ErrorMessage([&] { FaceModel::Load(with_required("EXT_made_up")); });
   EXPECT_NE(unknown.find("EXT_made_up, an extension facemo does not know"), std::string::npos)
       << unknown;
-  EXPECT_EQ(FaceModel::Load(with_required("KHR_texture_transform")).target_names().size(),
+  FaceModel transformed = FaceModel::Load(with_required("KHR_texture_transform"));
+  EXPECT_EQ(transformed.target_names().size(),
             FaceModel::Load(kSource / "fixtures/face/default-face.glb").target_names().size());
+  // ... and written back with it, valid.
+  transformed.WriteGlb(dir / "transformed-out.glb");
+  EXPECT_EQ(GlbJson(dir / "transformed-out.glb", nullptr)["extensionsRequired"],
+            nlohmann::json({"KHR_texture_transform"}));
+  const auto written = Validate(dir / "transformed-out.glb");
+  if (written) {
+    EXPECT_EQ((*written)["errors"], 0) << written->dump();
+  }
 }
 
 // gltf-transform (npm @gltf-transform/cli, which ./facemo installs in .tools/) compresses a head
@@ -600,8 +609,12 @@ TEST(MarkerPlacement, RecoversTheRealHeadsFileFromItsLandmarksWithinAFewMm) {
   EXPECT_LE(errors.back(), 15.0);  // JAW, the marker farthest outside the landmarks
   // Markers on the lower lip and chin ride the jaw, the upper lip and the nose do not.
   for (const auto& m : s.markers) {
-    if (m.label == "LL" || m.label == "LLL" || m.label == "CHIN") EXPECT_TRUE(m.rides_jaw);
-    if (m.label == "UL" || m.label == "ULL" || m.label == "NOSE_TIP") EXPECT_FALSE(m.rides_jaw);
+    if (m.label == "LL" || m.label == "LLL" || m.label == "CHIN") {
+      EXPECT_TRUE(m.rides_jaw) << m.label;
+    }
+    if (m.label == "UL" || m.label == "ULL" || m.label == "NOSE_TIP") {
+      EXPECT_FALSE(m.rides_jaw) << m.label;
+    }
   }
   // What the file is for: the retargeting solve recovers a known performance (3 s, a seed the
   // strengths were not chosen on) as well with the placed file as with the scratch one.
