@@ -518,15 +518,21 @@ void SetEventParameters(C3dParameters& params, const std::vector<Event>& events,
 // Interprets the fourth word of a point (spec: high byte camera mask, low byte residual in units
 // of |POINT:SCALE|; a negative word marks an invalid point). facemo's own files carry the
 // provenance flags in the mask byte of zero-residual (computed) points: see docs/formats/c3d.md.
+//
+// Integer files: the word is an int16, negative (sign bit set) when invalid. Floating-point files
+// store the same word as a REAL: the specification says it is converted to an integer before its
+// bytes are read, and a negative value marks an invalid point. So any value >= 0 is valid, also
+// 32768 and above (camera bit 7: ezc3d writes 63488.0 = 0xF800 for measured points), and only
+// its low 16 bits are the word; this is how ezc3d, BTK and the `c3d` package decide.
 inline void DecodeResidualWord(float word, float residual_unit, bool facemo_flags, float* residual,
                                uint8_t* mask, uint8_t* flags) {
-  if (!(word > -32769.0f && word < 32768.0f) || word < 0.0f) {
+  if (!(word >= 0.0f && word < 4294967296.0f)) {  // negative, NaN or beyond any integer word
     *residual = -1.0f;
     *mask = 0;
     *flags = kSampleOccluded;
     return;
   }
-  const int w = static_cast<int>(word);
+  const int w = static_cast<int>(static_cast<uint32_t>(word) & 0xffffu);
   const int res = w & 0xff;
   *mask = static_cast<uint8_t>((w >> 8) & 0xff);
   *residual = static_cast<float>(res) * residual_unit;
@@ -539,6 +545,40 @@ inline void DecodeResidualWord(float word, float residual_unit, bool facemo_flag
   } else {
     *flags = 0;  // measured
   }
+}
+
+// FACEMO:FLAGS_IN_MASK says the mask byte of every zero-residual sample holds SampleFlag bits. A
+// file rewritten by another tool may keep the parameter while its samples no longer follow it (a
+// tool that zeroes the residual bytes turns every camera mask into "flags"). So the flags are
+// believed only when every such sample carries defined bits (1 | 2 | 4 | 8) that say how it was
+// computed (filled, interpolated or a replaced spike); otherwise they are read as camera masks
+// of measured samples, as in any other file, with a warning.
+void CheckProvenanceFlags(C3dFile& file) {
+  constexpr uint8_t kDefined = kSampleOccluded | kSampleFilled | kSampleInterpolated | kSampleSpike;
+  constexpr uint8_t kComputed = kSampleFilled | kSampleInterpolated | kSampleSpike;
+  MarkerTrajectories& p = file.points;
+  size_t undefined = 0, uncomputed = 0, computed = 0;
+  for (size_t s = 0; s < p.flags.size(); ++s) {
+    if (p.residuals_mm[s] != 0.0f || p.flags[s] == 0) continue;  // measured, or mask 0
+    if (p.flags[s] & ~kDefined)
+      ++undefined;
+    else if (!(p.flags[s] & kComputed))
+      ++uncomputed;
+    else
+      ++computed;
+  }
+  if (undefined == 0 && uncomputed == 0) return;
+  for (size_t s = 0; s < p.flags.size(); ++s) {
+    if (p.residuals_mm[s] != 0.0f || p.flags[s] == 0) continue;
+    p.camera_masks[s] = p.flags[s];
+    p.flags[s] = 0;
+  }
+  file.warnings.push_back(
+      "FACEMO:FLAGS_IN_MASK is set, but " + std::to_string(undefined + uncomputed) + " of " +
+      std::to_string(undefined + uncomputed + computed) +
+      " zero-residual samples carry mask bits that are no facemo provenance flags (the file "
+      "was rewritten by another tool?): the masks are read as camera masks, every sample as "
+      "measured");
 }
 
 // Returns how many points had a valid residual but non-finite coordinates (float files only):
@@ -1028,6 +1068,7 @@ C3dFile ReadC3dFrom(InFile& in, const C3dReadOptions& options) {
                            " points with a valid residual but non-finite coordinates (NaN or "
                            "infinite) are read as gaps");
   }
+  if (facemo_flags) CheckProvenanceFlags(out);
   // ANALOG:FORMAT "UNSIGNED": int16 words hold unsigned values.
   if (const C3dParameter* fmt = params.Find("ANALOG", "FORMAT");
       fmt && !is_float && !fmt->AsStrings().empty() && IEquals(fmt->AsStrings()[0], "UNSIGNED")) {
@@ -1050,12 +1091,23 @@ AnalogChannels DecodeAnalog(const C3dFile& file) {
   std::vector<std::string> l = labels ? labels->AsStrings() : std::vector<std::string>{};
   std::vector<std::string> u = units ? units->AsStrings() : std::vector<std::string>{};
   const double gen_scale = NumberOr(params, "ANALOG", "GEN_SCALE", 1.0);
+  // ANALOG:FORMAT "UNSIGNED": the samples are unsigned counts, and so are the offsets stored
+  // beside them in 16-bit words (-32768 in the parameter's int16 is the offset 32768), as the
+  // specification's unsigned storage and ezc3d and BTK read them.
+  const C3dParameter* fmt = params.Find("ANALOG", "FORMAT");
+  const bool unsigned_format =
+      fmt && !fmt->AsStrings().empty() && IEquals(fmt->AsStrings()[0], "UNSIGNED");
+  const C3dParameter* offsets = params.Find("ANALOG", "OFFSET");
+  const std::vector<uint32_t> unsigned_offsets =
+      unsigned_format && offsets && offsets->type == C3dType::kInt16 ? offsets->AsUnsigned()
+                                                                     : std::vector<uint32_t>{};
   std::vector<double> scale(channels), offset(channels);
   for (size_t c = 0; c < channels; ++c) {
     a.labels.push_back(c < l.size() ? l[c] : "Analog" + std::to_string(c + 1));
     a.units.push_back(c < u.size() ? u[c] : "");
     scale[c] = NumberOr(params, "ANALOG", "SCALE", 1.0, c) * gen_scale;
-    offset[c] = NumberOr(params, "ANALOG", "OFFSET", 0.0, c);
+    offset[c] = c < unsigned_offsets.size() ? unsigned_offsets[c]
+                                            : NumberOr(params, "ANALOG", "OFFSET", 0.0, c);
   }
   a.values.resize(file.analog_raw.size());
   for (size_t i = 0; i < a.values.size(); ++i) {

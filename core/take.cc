@@ -40,6 +40,34 @@ void Verify(const std::filesystem::path& folder, const std::string& role, const 
   }
 }
 
+// take.json's clean record (facemo-clean: one entry per gap or spike it filled, with its
+// frames) against the samples the C3D's flags say were computed: when they disagree, the flags
+// are not believed (the markers file was changed after clean wrote it) and every sample is read
+// as measured, with a warning.
+void CheckFlagsAgainstCleanRecord(const TakeManifest& manifest, const std::string& markers_name,
+                                  C3dFile& c3d) {
+  if (!manifest.extra.contains("clean") || !manifest.extra["clean"].is_object()) return;
+  const nlohmann::json& gaps = manifest.extra["clean"].value("gaps", nlohmann::json());
+  if (!gaps.is_array()) return;
+  int64_t recorded = 0;
+  for (const auto& g : gaps)  // gaps left unfilled (method "none") computed nothing
+    if (g.is_object() && g.contains("frames") && g["frames"].is_number_integer() &&
+        g.value("method", std::string()) != "none")
+      recorded += g["frames"].get<int64_t>();
+  constexpr uint8_t kComputed = kSampleFilled | kSampleInterpolated | kSampleSpike;
+  auto computed = [](uint8_t f) { return (f & kComputed) != 0 && SampleHasPosition(f); };
+  int64_t flagged = 0;
+  for (uint8_t f : c3d.points.flags) flagged += computed(f);
+  if (flagged == recorded) return;
+  for (uint8_t& f : c3d.points.flags)
+    if (computed(f)) f = 0;
+  c3d.warnings.push_back("its provenance flags mark " + std::to_string(flagged) +
+                         " samples computed where take.json's clean record filled " +
+                         std::to_string(recorded) + " (" + markers_name +
+                         " changed after facemo-clean wrote it?): every sample is read as "
+                         "measured");
+}
+
 }  // namespace
 
 Take ReadTakeFolder(const std::filesystem::path& folder, const TakeReadOptions& options) {
@@ -53,6 +81,7 @@ Take ReadTakeFolder(const std::filesystem::path& folder, const TakeReadOptions& 
     const std::string markers_name =
         markers_it != take.manifest.files.end() ? markers_it->second.path : kMarkersName;
     C3dFile c3d = ReadC3d(folder / markers_name);
+    CheckFlagsAgainstCleanRecord(take.manifest, markers_name, c3d);
     for (const auto& w : c3d.warnings) LogWarning((folder / markers_name).string() + ": " + w);
     take.markers = std::move(c3d.points);
     take.analog = DecodeAnalog(c3d);

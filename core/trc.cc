@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "core/atomic_file.h"
+#include "core/cli.h"
 #include "core/error.h"
 #include "core/memory_input.h"
 #include "core/numbers.h"
@@ -177,6 +178,7 @@ MarkerTrajectories ReadTrc(std::istream& in, uintmax_t file_bytes, const std::st
     const std::string msg = "NumFrames is " + std::to_string(frames) + " but the file holds " +
                             std::to_string(row) + " data rows";
     if (!options.allow_truncated) throw Error(name + ": " + msg + " (file truncated?)");
+    LogWarning(name + ": " + msg + "; the " + std::to_string(row) + " complete rows are kept");
     MarkerTrajectories cut = m;
     cut.Resize(row);
     std::copy_n(m.positions_mm.begin(), cut.positions_mm.size(), cut.positions_mm.begin());

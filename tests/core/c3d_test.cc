@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <fstream>
 
 #include "core/error.h"
@@ -160,6 +161,92 @@ TEST(C3dReal, ParameterOverflowAndDecFirstFrameZero) {
   const C3dFile f = ReadC3d(dec0);
   EXPECT_EQ(f.processor, C3dProcessor::kDec);
   EXPECT_EQ(f.points.first_frame, 0);
+}
+
+// A float file as ezc3d rewrites it: the fourth word of a measured point is a REAL of 32768 and
+// above when camera bit 7 is set (63488.0 = 0xF800). The specification: the word is converted to
+// an integer, negative means invalid; so these are measured, as in the original (Eb015pr, PC
+// float: 226 of 11700 samples are gaps, 1.9 %).
+TEST(C3dReal, FloatResidualWordsOf32768AndAboveAreMeasured) {
+  FACEMO_REQUIRE_SHARED(source, "c3d/Eb015pr.c3d");
+  std::string bytes = facemo::testing::ReadFileBytes(source);
+  auto u16 = [&](size_t at) {
+    uint16_t v;
+    std::memcpy(&v, bytes.data() + at, 2);
+    return size_t{v};
+  };
+  const size_t points = u16(2), analog = u16(4), frames = u16(8) - u16(6) + 1;
+  const size_t data = (u16(16) - 1) * 512, frame_words = 4 * points + analog;
+  size_t patched = 0;
+  for (size_t f = 0; f < frames; ++f)
+    for (size_t m = 0; m < points; ++m) {
+      const size_t at = data + 4 * (f * frame_words + 4 * m + 3);
+      float w;
+      std::memcpy(&w, bytes.data() + at, 4);
+      if (w < 0) continue;
+      w = static_cast<float>(0xF800 | (static_cast<int>(w) & 0xff));
+      std::memcpy(bytes.data() + at, &w, 4);
+      ++patched;
+    }
+  ScratchDir dir;
+  std::ofstream(dir / "ezc3d-shape.c3d", std::ios::binary) << bytes;
+  const C3dFile original = ReadC3d(source), rewritten = ReadC3d(dir / "ezc3d-shape.c3d");
+  size_t gaps = 0;
+  for (size_t s = 0; s < original.points.flags.size(); ++s) {
+    gaps += (original.points.flags[s] & kSampleOccluded) != 0;
+    EXPECT_EQ(rewritten.points.flags[s], original.points.flags[s]) << s;
+    EXPECT_EQ(rewritten.points.residuals_mm[s], original.points.residuals_mm[s]) << s;
+    if (!(original.points.flags[s] & kSampleOccluded))
+      EXPECT_EQ(rewritten.points.camera_masks[s], 0xF8) << s;
+  }
+  EXPECT_EQ(gaps, 226u);
+  EXPECT_EQ(patched, 11700u - 226u);
+}
+
+// ANALOG:FORMAT UNSIGNED with ANALOG:OFFSET -32768 in its int16 words (parameterOverflow.c3d):
+// the offset is the unsigned 32768. PF1Fz's first sample, counts 32835: -2.99 N, as ezc3d
+// reads it (not -2932 N, the signed offset's 65536 counts off).
+TEST(C3dReal, UnsignedAnalogFormatHasUnsignedOffsets) {
+  FACEMO_REQUIRE_SHARED(source, "c3d/parameterOverflow.c3d");
+  const C3dFile f = ReadC3d(source);
+  const AnalogChannels a = DecodeAnalog(f);
+  const auto c = std::find(a.labels.begin(), a.labels.end(), "PF1Fz") - a.labels.begin();
+  ASSERT_LT(static_cast<size_t>(c), a.labels.size());
+  EXPECT_EQ(f.analog_raw[static_cast<size_t>(c)], 32835.0f);
+  EXPECT_NEAR(a.values[static_cast<size_t>(c)], -2.99, 0.01);
+}
+
+// A facemo C3D (FACEMO:FLAGS_IN_MASK = 1) rewritten by a tool that zeroes the residual bytes and
+// keeps the camera masks: the masks must not be read as provenance flags. Every sample comes
+// back measured, with its camera mask, and a warning says why.
+TEST(C3d, ProvenanceFlagsThatNoLongerFollowTheParameterAreNotBelieved) {
+  ScratchDir dir;
+  const C3dFile original = MakeSynthetic(3, 200, 0);
+  WriteC3d(dir / "facemo.c3d", original);
+  ASSERT_TRUE(ReadC3d(dir / "facemo.c3d").warnings.empty());
+  std::string bytes = facemo::testing::ReadFileBytes(dir / "facemo.c3d");
+  uint16_t data_start = 0;
+  std::memcpy(&data_start, bytes.data() + 16, 2);
+  const size_t data = (size_t{data_start} - 1) * 512;
+  for (size_t s = 0; s < original.points.flags.size(); ++s) {
+    const size_t at = data + 16 * s + 12;
+    float w;
+    std::memcpy(&w, bytes.data() + at, 4);
+    if (w < 0) continue;
+    w = static_cast<float>(static_cast<int>(w) & 0xff00);
+    std::memcpy(bytes.data() + at, &w, 4);
+  }
+  std::ofstream(dir / "rewritten.c3d", std::ios::binary) << bytes;
+  const C3dFile back = ReadC3d(dir / "rewritten.c3d");
+  ASSERT_EQ(back.warnings.size(), 1u);
+  EXPECT_NE(back.warnings[0].find("no facemo provenance flags"), std::string::npos)
+      << back.warnings[0];
+  for (size_t s = 0; s < original.points.flags.size(); ++s) {
+    if (original.points.flags[s] == kSampleOccluded) continue;  // a gap stays a gap
+    EXPECT_EQ(back.points.flags[s], 0) << s;
+    if (original.points.flags[s] == 0)
+      EXPECT_EQ(back.points.camera_masks[s], original.points.camera_masks[s] & 0x7f) << s;
+  }
 }
 
 // Read and rewrite keeps every parameter group and parameter; values stay identical.

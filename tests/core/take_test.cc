@@ -109,6 +109,31 @@ TEST(Take, ChecksumMismatchIsCaught) {
   }
 }
 
+// take.json's clean record says how many samples facemo-clean computed; flags that disagree
+// (the markers changed after clean wrote them) are not believed: every sample reads as measured,
+// with a warning naming the file. A record that agrees changes nothing.
+TEST(Take, ProvenanceFlagsAreCheckedAgainstTheCleanRecord) {
+  ScratchDir scratch;
+  Take t = MakeTake();  // one interpolated sample
+  t.manifest.extra["clean"] = {{"gaps", {{{"marker", "LL"}, {"frames", 1}}}}};
+  WriteTakeFolder(scratch / "agrees", t);
+  ::testing::internal::CaptureStderr();
+  const Take agrees = ReadTakeFolder(scratch / "agrees");
+  EXPECT_EQ(::testing::internal::GetCapturedStderr(), "");
+  EXPECT_EQ(agrees.markers.flags[agrees.markers.sample_index(30, 1)],
+            kSampleOccluded | kSampleInterpolated);
+  t.manifest.extra["clean"]["gaps"][0]["frames"] = 12;
+  WriteTakeFolder(scratch / "disagrees", t);
+  ::testing::internal::CaptureStderr();
+  const Take disagrees = ReadTakeFolder(scratch / "disagrees");
+  const std::string err = ::testing::internal::GetCapturedStderr();
+  EXPECT_NE(err.find("take.c3d: its provenance flags mark 1 samples computed where take.json's "
+                     "clean record filled 12"),
+            std::string::npos)
+      << err;
+  EXPECT_EQ(disagrees.markers.flags[disagrees.markers.sample_index(30, 1)], 0);
+}
+
 TEST(Manifest, UnknownFieldsKeptAndVersionsChecked) {
   ScratchDir scratch;
   nlohmann::json j = ManifestToJson(MakeTake().manifest);
