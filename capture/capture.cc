@@ -120,7 +120,8 @@ class JournalWriter {
 
 // The take folder from the journal's messages.
 CaptureStats Finalise(const fs::path& partial, const fs::path& folder, CaptureStats stats,
-                      const std::vector<std::string>& notes, const fs::path& video) {
+                      const std::vector<std::string>& notes, const fs::path& video,
+                      const nlohmann::json& trigger) {
   const fs::path journal = partial / "journal.mks";
   // Two passes over the journal, reading it in pieces: the first finds the frame range (and
   // keeps the small messages), the second fills the trajectories. Memory: the take, not the file.
@@ -318,6 +319,7 @@ CaptureStats Finalise(const fs::path& partial, const fs::path& folder, CaptureSt
   if (!damage.empty()) cap["journal_damage"] = damage;
   if (!usb_timecode.empty()) cap["usb_timecode"] = usb_timecode;
   if (!device_notes.empty()) cap["device_notes"] = device_notes;
+  if (!trigger.is_null()) cap["trigger"] = trigger;
   man.extra["capture"] = cap;
   take.attachments["journal"] = "journal.mks";
   if (!video.empty()) {
@@ -540,7 +542,8 @@ CaptureStats Capture(MarkerSource& source, const CaptureOptions& o, const std::a
     fs::remove_all(partial, ec);
     throw Error(source.name() + ": no frame arrived (" + stats.stopped_by + ")");
   }
-  return Finalise(partial, folder, stats, notes, o.video);
+  return Finalise(partial, folder, stats, notes, o.video,
+                  o.trigger_record ? o.trigger_record() : nlohmann::json());
 }
 
 CaptureStats Recover(const fs::path& partial_folder, const fs::path& video) {
@@ -563,7 +566,8 @@ CaptureStats Recover(const fs::path& partial_folder, const fs::path& video) {
   CaptureStats stats;
   stats.stopped_by = "recovered from the journal";
   return Finalise(p, folder, stats,
-                  {"recovered after an interrupted capture: latency not measured"}, video);
+                  {"recovered after an interrupted capture: latency not measured"}, video,
+                  nlohmann::json());
 }
 
 }  // namespace facemo::capture

@@ -8,7 +8,9 @@
 
 #include <atomic>
 #include <filesystem>
+#include <functional>
 #include <mutex>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -50,6 +52,8 @@ struct CaptureOptions {
   int stall_ms = 0;
   // What `stop` means when it is set (the manifest's stopped_by): a signal, or the caller's reason.
   const std::atomic<bool>* stopped_by_broadcast = nullptr;
+  // The capture trigger's record for take.json's capture.trigger (who was refused), if any.
+  std::function<nlohmann::json()> trigger_record;
   ExternalEvents* external = nullptr;  // device events to place on the frames, if any
 };
 

@@ -7,6 +7,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -17,6 +18,12 @@
 
 namespace facemo::drivers {
 namespace {
+
+std::string Join(const std::vector<std::string>& v) {
+  std::string out;
+  for (const auto& s : v) out += (out.empty() ? "" : ", ") + s;
+  return out;
+}
 
 std::string Escape(const std::string& s) {
   std::string o;
@@ -139,7 +146,46 @@ void SendCaptureBroadcast(const std::string& host, int port, const CaptureBroadc
                 ": cannot send the capture broadcast: " + std::strerror(err));
 }
 
-CaptureBroadcastListener::CaptureBroadcastListener(int port) {
+ViconTrigger ParseViconTrigger(const std::string& text) {
+  const std::string expected = "--trigger " + text + ": expected vicon[:PORT][@HOST[,HOST...]]";
+  ViconTrigger t;
+  std::string spec = text;
+  if (const size_t at = spec.find('@'); at != std::string::npos) {
+    const std::string hosts = spec.substr(at + 1);
+    spec = spec.substr(0, at);
+    for (size_t start = 0; start <= hosts.size();) {
+      const size_t comma = std::min(hosts.find(',', start), hosts.size());
+      if (comma == start) throw UsageError(expected);
+      t.hosts.push_back(hosts.substr(start, comma - start));
+      start = comma + 1;
+    }
+  }
+  if (spec != "vicon" && spec.rfind("vicon:", 0) != 0) throw UsageError(expected);
+  double port = 30;
+  if (spec != "vicon" && !ParseNumber(spec.substr(6), port))
+    throw UsageError("--trigger " + text + ": expected a UDP port 1..65535 after vicon:");
+  if (!(port >= 1 && port <= 65535 && port == std::floor(port)))
+    throw UsageError("--trigger " + text + ": expected a UDP port 1..65535");
+  t.port = static_cast<int>(port);
+  return t;
+}
+
+CaptureBroadcastListener::CaptureBroadcastListener(int port,
+                                                   const std::vector<std::string>& accept_from)
+    : accept_names_(accept_from) {
+  for (const auto& host : accept_from) {
+    addrinfo hints{};
+    hints.ai_family = AF_INET;
+    hints.ai_socktype = SOCK_DGRAM;
+    addrinfo* res = nullptr;
+    const int rc = getaddrinfo(host.c_str(), nullptr, &hints, &res);
+    if (rc != 0 || res == nullptr)
+      throw Error("--trigger: cannot resolve the accepted host '" + host +
+                  "': " + gai_strerror(rc));
+    for (addrinfo* r = res; r != nullptr; r = r->ai_next)
+      accept_.push_back(reinterpret_cast<sockaddr_in*>(r->ai_addr)->sin_addr.s_addr);
+    freeaddrinfo(res);
+  }
   fd_ = socket(AF_INET, SOCK_DGRAM, 0);
   if (fd_ < 0) throw Error("UDP socket: " + std::string(std::strerror(errno)));
   const int one = 1;
@@ -176,6 +222,25 @@ std::optional<CaptureBroadcast> CaptureBroadcastListener::Next(const std::atomic
     if (n <= 0) continue;
     char ip[INET_ADDRSTRLEN] = "?";
     inet_ntop(AF_INET, &from.sin_addr, ip, sizeof ip);
+    const bool accepted = accept_.empty() ? (ntohl(from.sin_addr.s_addr) >> 24) == 127
+                                          : std::find(accept_.begin(), accept_.end(),
+                                                      from.sin_addr.s_addr) != accept_.end();
+    if (!accepted) {
+      bool first = false;
+      {
+        std::lock_guard<std::mutex> lock(mutex_);
+        ++refused_;
+        first = refused_from_.insert(ip).second;
+      }
+      if (first)
+        LogWarning(std::string("capture broadcast from ") + ip +
+                   " refused: not an accepted host (" +
+                   (accept_names_.empty() ? std::string("loopback only; --trigger vicon:PORT@HOST "
+                                                        "accepts others")
+                                          : "--trigger accepts " + Join(accept_names_)) +
+                   "); further datagrams from it are counted in the take's manifest");
+      continue;
+    }
     try {
       return DecodeCaptureBroadcast(std::string(buf, static_cast<size_t>(n)),
                                     std::string("capture broadcast from ") + ip);
@@ -184,6 +249,15 @@ std::optional<CaptureBroadcast> CaptureBroadcastListener::Next(const std::atomic
     }
   }
   return std::nullopt;
+}
+
+nlohmann::json CaptureBroadcastListener::Record() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return {
+      {"port", port_},
+      {"accept_from", accept_names_.empty() ? std::vector<std::string>{"loopback"} : accept_names_},
+      {"refused_datagrams", refused_},
+      {"refused_from", std::vector<std::string>(refused_from_.begin(), refused_from_.end())}};
 }
 
 }  // namespace facemo::drivers

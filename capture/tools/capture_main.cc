@@ -5,6 +5,7 @@
 #include <atomic>
 #include <cstdio>
 #include <memory>
+#include <optional>
 #include <thread>
 
 #include "capture/capture.h"
@@ -69,8 +70,9 @@ int main(int argc, char** argv) {
   app.add_option("--pedal", usb_pedal,
                  "usb-hid[:VID:PID]: a USB footswitch (boot keyboard); each press is a mark");
   app.add_option("--trigger", trigger,
-                 "vicon[:PORT]: start at a Vicon CaptureStart broadcast (UDP, port 30 by default; "
-                 "the take is named after it unless --take is given) and stop at its CaptureStop");
+                 "vicon[:PORT][@HOST[,HOST]]: start at a Vicon CaptureStart broadcast (UDP, port "
+                 "30 by default; the take is named after it unless --take is given) and stop at "
+                 "its CaptureStop, believing only the hosts given (default: loopback)");
   AddNegatedFlag(app, "--no-status", o.status, "no live status line");
 
   return cli.Run(argc, argv, [&] {
@@ -88,14 +90,8 @@ int main(int argc, char** argv) {
         throw UsageError("--take '" + t + "': expected a folder name");
     };
     if (!take.empty()) check_name(take);
-    int trigger_port = 0;
-    if (!trigger.empty()) {
-      if (trigger != "vicon" && trigger.rfind("vicon:", 0) != 0)
-        throw UsageError("--trigger " + trigger + ": expected vicon or vicon:PORT");
-      trigger_port = trigger == "vicon" ? 30 : std::atoi(trigger.c_str() + 6);
-      if (trigger_port <= 0 || trigger_port > 65535)
-        throw UsageError("--trigger " + trigger + ": expected a UDP port 1..65535");
-    }
+    const auto trigger_spec =
+        trigger.empty() ? std::nullopt : std::optional(drivers::ParseViconTrigger(trigger));
     o.session = session;
     o.take = take;
     o.video = video;
@@ -147,13 +143,18 @@ int main(int argc, char** argv) {
     for (auto& r : usb) r->Start();
     if (!usb.empty()) o.external = &external;
     std::unique_ptr<drivers::CaptureBroadcastListener> listener;
-    if (trigger_port) listener = std::make_unique<drivers::CaptureBroadcastListener>(trigger_port);
+    if (trigger_spec) {
+      listener = std::make_unique<drivers::CaptureBroadcastListener>(trigger_spec->port,
+                                                                     trigger_spec->hosts);
+      o.trigger_record = [&listener] { return listener->Record(); };
+    }
     auto source = drivers::OpenSource(
         source_uri, pace == "fast" ? drivers::Pace::kFast : drivers::Pace::kRealtime, reconnect_s);
     std::atomic<bool> stop{false}, by_broadcast{false}, done{false};
     std::thread watcher;
     if (listener) {
-      LogInfo("waiting for a capture start broadcast on UDP port " + std::to_string(trigger_port));
+      LogInfo("waiting for a capture start broadcast on UDP port " +
+              std::to_string(trigger_spec->port));
       const auto start = listener->Next(g_stop);
       if (!start) throw Error("interrupted before a capture start broadcast arrived");
       if (!start->start) throw Error("a capture stop broadcast arrived before any start");

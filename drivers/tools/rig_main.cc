@@ -204,8 +204,8 @@ int main(int argc, char** argv) {
     const int listener = TcpListen(host, port, &bound);
     std::printf("%s://%s:%d\n", protocol.c_str(), host.c_str(), bound);
     std::fflush(stdout);
-    LogInfo("serving " + std::to_string(takes.size()) + " takes on mks1://" + host + ":" +
-            std::to_string(bound));
+    LogInfo("serving " + std::to_string(takes.size()) + " takes on " + protocol + "://" + host +
+            ":" + std::to_string(bound));
     std::mt19937_64 rng(1);
     std::uniform_real_distribution<double> jitter(0, jitter_ms / 1000.0);
     while (!g_stop) {
