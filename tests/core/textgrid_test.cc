@@ -2,8 +2,10 @@
 
 #include <cmath>
 #include <fstream>
+#include <sstream>
 
 #include "core/error.h"
+#include "core/subprocess.h"
 #include "tests/support/testing.h"
 
 namespace facemo {
@@ -71,6 +73,57 @@ TEST(TextGrid, RoundTripQuotesPointsAndUtf16) {
   }
   std::ofstream(scratch / "u.TextGrid", std::ios::binary) << utf16;
   EXPECT_EQ(ReadTextGrid(scratch / "u.TextGrid").tiers[0].items[2].label, "naïve");
+}
+
+// Praat itself (Debian's praat, headless with tests/core/dump_textgrid.praat) opens the TextGrid
+// facemo writes with the same tiers, intervals, points, times and labels: quotes, UTF-8 and empty
+// labels included. Also the aligner's kind of file: many short intervals with float times.
+TEST(TextGridInterop, PraatReadsWhatFacemoWrites) {
+  if (!ProgramAvailable("praat")) GTEST_SKIP() << "praat is not installed (./facemo installs it)";
+  ScratchDir scratch;
+  TextGrid g;
+  g.xmax_s = 3.1;
+  g.tiers.push_back({"words",
+                     true,
+                     0.0,
+                     3.1,
+                     {{0.0, 0.215963, ""},
+                      {0.215963, 1.1, "say \"cheese\""},
+                      {1.1, 2.5, "naïve café"},
+                      {2.5, 3.1, ""}}});
+  TextGridTier phones{"phones", true, 0.0, 3.1, {}};
+  for (int i = 0; i < 31; ++i) phones.items.push_back({i * 0.1, (i + 1) * 0.1, i % 2 ? "AH" : "T"});
+  phones.items.back().end_s = 3.1;
+  g.tiers.push_back(phones);
+  g.tiers.push_back({"events", false, 0.0, 3.1, {{0.75, 0.75, "blink"}, {2.0, 2.0, "mark 2"}}});
+  WriteTextGrid(scratch / "a.TextGrid", g);
+  const auto r = RunProcess(
+      {"praat", "--run",
+       (std::filesystem::path(FACEMO_SOURCE_DIR) / "tests/core/dump_textgrid.praat").string(),
+       std::filesystem::absolute(scratch / "a.TextGrid").string()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::istringstream out(r.out);
+  std::string line;
+  std::getline(out, line);
+  EXPECT_EQ(line, "tiers 3");
+  for (const auto& tier : g.tiers) {
+    std::getline(out, line);
+    EXPECT_EQ(line, std::string(tier.interval ? "tier " : "points ") + tier.name + " " +
+                        std::to_string(tier.items.size()));
+    for (const auto& item : tier.items) {
+      std::getline(out, line);
+      std::istringstream fields(line);
+      double a = 0, b = 0;
+      fields >> a;
+      if (tier.interval) fields >> b;
+      std::string label;
+      std::getline(fields, label);
+      if (!label.empty() && label[0] == ' ') label.erase(0, 1);
+      EXPECT_NEAR(a, item.start_s, 1e-6) << line;
+      if (tier.interval) EXPECT_NEAR(b, item.end_s, 1e-6) << line;
+      EXPECT_EQ(label, item.label) << line;
+    }
+  }
 }
 
 TEST(TextGrid, BadFilesNameWhatWasExpected) {

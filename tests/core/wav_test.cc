@@ -2,8 +2,11 @@
 
 #include <cmath>
 #include <fstream>
+#include <nlohmann/json.hpp>
 
 #include "core/error.h"
+#include "core/media.h"
+#include "core/subprocess.h"
 #include "tests/support/testing.h"
 
 namespace facemo {
@@ -75,6 +78,50 @@ TEST(Wav, BroadcastTimeReferenceRoundTrips) {
   WriteWav(scratch / "c.wav", a);
   EXPECT_EQ(ReadAudio(scratch / "c.wav").bext->time_reference, (1ull << 32) + 7);
   EXPECT_FALSE(ReadAudio(scratch / "c.wav").bext->coding_history.empty());
+}
+
+// mediainfo (Debian's mediainfo) reports the time references facemo writes as facemo reads
+// them: a Broadcast WAV's bext TimeReference (its "Delay", seconds since midnight, from samples)
+// and an MP4's tmcd timecode (the performer's video, written through FFmpeg).
+TEST(MediaInterop, MediainfoReadsTheBwfTimeReferenceAndTheMp4Timecode) {
+  if (!ProgramAvailable("mediainfo"))
+    GTEST_SKIP() << "mediainfo is not installed (./facemo installs it)";
+  ScratchDir scratch;
+  auto report = [](const std::filesystem::path& file) {
+    const auto r = RunProcess({"mediainfo", "--Output=JSON", file.string()});
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    return nlohmann::json::parse(r.out)["media"]["track"];
+  };
+  auto track = [](const nlohmann::json& tracks, const std::string& type) {
+    for (const auto& t : tracks)
+      if (t.value("@type", "") == type) return t;
+    return nlohmann::json();
+  };
+  // 10:00:00 and an odd one (13:46:40.1234 at 44.1 kHz), each written by facemo's WriteWav.
+  for (const auto& [rate, reference] :
+       std::vector<std::pair<int, uint64_t>>{{48000, 1728000000}, {44100, 2186502345}}) {
+    Audio a;
+    a.sample_rate_hz = rate;
+    a.samples.assign(static_cast<size_t>(rate) / 10, 0.25f);
+    a.bext = BroadcastInfo{};
+    a.bext->time_reference = reference;
+    a.bext->originator = "facemo-capture";
+    const auto path = scratch / ("bwf" + std::to_string(rate) + ".wav");
+    WriteWav(path, a);
+    const auto audio = track(report(path), "Audio");
+    ASSERT_TRUE(audio.contains("Delay")) << audio.dump();
+    EXPECT_EQ(audio.value("Delay_Source", ""), "Container (bext)");
+    EXPECT_NEAR(std::stod(audio["Delay"].get<std::string>()), static_cast<double>(reference) / rate,
+                1e-3)
+        << audio.dump();
+    EXPECT_DOUBLE_EQ(ReadMediaTimecode(path)->audio_start_s, static_cast<double>(reference) / rate);
+  }
+  const std::filesystem::path video =
+      std::filesystem::path(FACEMO_SOURCE_DIR) / "fixtures/session/s026_neutral/video.mp4";
+  const auto other = track(report(video), "Other");
+  const auto ours = ReadMediaTimecode(video);
+  ASSERT_TRUE(ours);
+  EXPECT_EQ(other.value("TimeCode_FirstFrame", ""), ours->label) << other.dump();
 }
 
 TEST(WavReal, ReadsRealRecordings) {
