@@ -101,33 +101,28 @@ std::string EncodeQtmData(const QtmFrame& f) {
   std::string body;
   Put<int64_t>(body, f.timestamp_us);
   Put<uint32_t>(body, f.frame_number);
-  const uint32_t count = 2 + (f.timecode ? 1 : 0) + (f.has_analog ? 1 : 0);
+  const uint32_t count = static_cast<uint32_t>(f.point_components.size()) + (f.timecode ? 1 : 0) +
+                         (f.has_analog ? 1 : 0);
   Put<uint32_t>(body, count);
   auto component = [&](uint32_t type, const std::string& data) {
     Put<uint32_t>(body, static_cast<uint32_t>(data.size() + 8));
     Put<uint32_t>(body, type);
     body += data;
   };
-  {
+  for (const uint32_t type : f.point_components) {
+    const bool labelled = type == kQtm3d || type == kQtm3dRes;
+    const bool residual = type == kQtm3dRes || type == kQtm3dNoLabelsRes;
+    const std::vector<float>& points = labelled ? f.labelled : f.unlabelled;
     std::string c;
-    Put<uint32_t>(c, static_cast<uint32_t>(f.labelled.size() / 4));
+    Put<uint32_t>(c, static_cast<uint32_t>(points.size() / 4));
     Put<uint16_t>(c, 0);  // 2D drop rate
     Put<uint16_t>(c, 0);  // out-of-sync rate
-    c.append(reinterpret_cast<const char*>(f.labelled.data()), f.labelled.size() * 4);
-    component(kQtm3dRes, c);
-  }
-  {
-    std::string c;
-    Put<uint32_t>(c, static_cast<uint32_t>(f.unlabelled.size() / 4));
-    Put<uint16_t>(c, 0);
-    Put<uint16_t>(c, 0);
-    for (size_t i = 0; i + 3 < f.unlabelled.size(); i += 4) {
-      Put<float>(c, f.unlabelled[i]), Put<float>(c, f.unlabelled[i + 1]);
-      Put<float>(c, f.unlabelled[i + 2]);
-      Put<uint32_t>(c, static_cast<uint32_t>(i / 4 + 1));  // id
-      Put<float>(c, f.unlabelled[i + 3]);
+    for (size_t i = 0; i + 3 < points.size(); i += 4) {
+      Put<float>(c, points[i]), Put<float>(c, points[i + 1]), Put<float>(c, points[i + 2]);
+      if (!labelled) Put<uint32_t>(c, static_cast<uint32_t>(i / 4 + 1));  // id
+      if (residual) Put<float>(c, points[i + 3]);
     }
-    component(kQtm3dNoLabelsRes, c);
+    component(type, c);
   }
   if (f.timecode) {
     std::string c;

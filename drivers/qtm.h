@@ -80,6 +80,9 @@ struct QtmFrame {
   std::vector<float> analog;            // the first analog device's first channel
   uint32_t analog_first_sample = 0;
   bool has_analog = false;
+  // The marker components to encode, in order (kQtm3d, kQtm3dRes, kQtm3dNoLabels,
+  // kQtm3dNoLabelsRes); the variants without "Res" leave the residuals out.
+  std::vector<uint32_t> point_components = {kQtm3dRes, kQtm3dNoLabelsRes};
 };
 
 std::string EncodeQtmData(const QtmFrame& frame);

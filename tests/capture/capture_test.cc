@@ -3,6 +3,7 @@
 // faults a rig shows: dropped frames, a disconnect, a malformed message, kill -9 then --recover.
 #include <arpa/inet.h>
 #include <netinet/in.h>
+#include <poll.h>
 #include <signal.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
@@ -15,6 +16,7 @@
 #include <cstring>
 #include <fstream>
 #include <limits>
+#include <optional>
 #include <random>
 #include <thread>
 
@@ -394,6 +396,133 @@ TEST(Qtm, DataPacketsRoundTripAndBadSizesAreNamed) {
     EXPECT_NE(std::string(e.what()).find("Analog/Device/Frequency"), std::string::npos) << e.what();
   }
   EXPECT_THROW(OpenSource("qtm://127.0.0.1:22x", Pace::kFast, 1), UsageError);
+}
+
+// A QTM RT client as Qualisys' C++ SDK behaves (commands and the answers it checks), on loopback.
+class QtmTestClient {
+ public:
+  explicit QtmTestClient(const std::string& uri) : reader_("rig") {
+    const auto colon = uri.rfind(':');
+    fd_ = TcpConnect("127.0.0.1", std::stoi(uri.substr(colon + 1)));
+  }
+  ~QtmTestClient() {
+    if (fd_ >= 0) close(fd_);
+  }
+  bool Send(const std::string& command) {
+    return SendAll(fd_, EncodeQtmPacket(kQtmCommand, QtmString(command)));
+  }
+  bool SendRaw(const std::string& bytes) { return SendAll(fd_, bytes); }
+  // The next packet within timeout_ms; nullopt when none came (or the rig closed: closed_).
+  std::optional<QtmPacket> Next(int timeout_ms = 2000) {
+    const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
+    while (true) {
+      if (auto p = reader_.Next()) return p;
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+                            until - std::chrono::steady_clock::now())
+                            .count();
+      pollfd p{fd_, POLLIN, 0};
+      if (left <= 0 || poll(&p, 1, static_cast<int>(left)) <= 0) return std::nullopt;
+      char buf[65536];
+      const ssize_t n = recv(fd_, buf, sizeof buf, 0);
+      if (n <= 0) {
+        closed_ = true;
+        return std::nullopt;
+      }
+      reader_.Feed(buf, static_cast<size_t>(n));
+    }
+  }
+  // A command and its answer's text (command, error or XML packet), "" when none came.
+  std::pair<uint32_t, std::string> Ask(const std::string& command) {
+    Send(command);
+    const auto p = Next();
+    if (!p) return {99, ""};
+    return {p->type, p->body.substr(0, p->body.find('\0'))};
+  }
+  bool closed() const { return closed_; }
+
+ private:
+  int fd_ = -1;
+  QtmReader reader_;
+  bool closed_ = false;
+};
+
+// What the SDK's Connect, GetState, TakeControl, GetParameters, GetCurrentFrame, StreamFrames
+// with a rate and components, and StreamFrames Stop expect, for two clients at once; a third
+// client's malformed packet closes that client only.
+TEST(Qtm, TheRigAnswersAsQtmDoesToSeveralClients) {
+  ScratchDir dir;
+  Rig rig({"--protocol", "qtm", "--pace", "realtime"}, dir.path(), /*once=*/false);
+  ASSERT_EQ(rig.uri.rfind("qtm://", 0), 0u) << rig.uri;
+  QtmTestClient a(rig.uri), b(rig.uri);
+  for (QtmTestClient* c : {&a, &b}) {  // both greeted at once, neither waits for the other
+    const auto hello = c->Next(1000);
+    ASSERT_TRUE(hello);
+    EXPECT_EQ(hello->body.substr(0, hello->body.find('\0')), "QTM RT Interface connected");
+  }
+  // Version negotiation as the SDK does it: high to low until one is set.
+  EXPECT_EQ(a.Ask("Version 1.28"),
+            std::make_pair(uint32_t{kQtmError}, std::string("Version NOT supported")));
+  EXPECT_EQ(a.Ask("Version 2.0").first, kQtmError);
+  EXPECT_EQ(a.Ask("Version abc").first, kQtmError);
+  EXPECT_EQ(a.Ask("Version 1.99").first, kQtmError);
+  EXPECT_EQ(a.Ask("Version 1.25"),
+            std::make_pair(uint32_t{kQtmCommand}, std::string("Version set to 1.25")));
+  EXPECT_EQ(b.Ask("Version 1.24").second, "Version set to 1.24");
+  // GetState: an event packet, answered at once (the SDK's Connect waits for it).
+  const auto state = a.Ask("GetState");
+  EXPECT_EQ(state.first, kQtmEvent);
+  EXPECT_EQ(a.Ask("TakeControl").second, "You are now master");
+  EXPECT_EQ(a.Ask("TakeControl").second, "You are already master");
+  EXPECT_EQ(a.Ask("ReleaseControl").second, "You are now a regular client");
+  EXPECT_EQ(a.Ask("GetParameters Bogus").first, kQtmError);
+  const auto xml = a.Ask("GetParameters General 3D");
+  EXPECT_EQ(xml.first, kQtmXml);
+  EXPECT_NE(xml.second.find("<The_3D>"), std::string::npos) << xml.second.substr(0, 200);
+  // GetCurrentFrame: one data packet with what was asked.
+  a.Send("GetCurrentFrame 3D");
+  auto current = a.Next();
+  ASSERT_TRUE(current);
+  ASSERT_EQ(current->type, kQtmData);
+  // StreamFrames with a divisor and one component: every tenth frame, 3D only.
+  a.Send("StreamFrames FrequencyDivisor:10 3D");
+  auto started = a.Next();
+  ASSERT_TRUE(started);
+  EXPECT_EQ(started->type, kQtmEvent);
+  std::vector<uint32_t> numbers;
+  while (numbers.size() < 4) {
+    const auto p = a.Next();
+    ASSERT_TRUE(p);
+    if (p->type != kQtmData) continue;
+    uint32_t number = 0, components = 0, type = 0;
+    std::memcpy(&number, p->body.data() + 8, 4);
+    std::memcpy(&components, p->body.data() + 12, 4);
+    std::memcpy(&type, p->body.data() + 20, 4);
+    EXPECT_EQ(components, 1u);
+    EXPECT_EQ(type, kQtm3d);
+    numbers.push_back(number);
+  }
+  for (size_t i = 1; i < numbers.size(); ++i) EXPECT_EQ(numbers[i] - numbers[i - 1], 10u);
+  // StreamFrames Stop mid-stream: no answer, and the frames stop.
+  a.Send("StreamFrames Stop");
+  while (a.Next(300)) {
+  }
+  EXPECT_FALSE(a.Next(500)) << "frames after StreamFrames Stop";
+  EXPECT_FALSE(a.closed());
+  // A third client sends a packet that declares 4 bytes: it is closed, the others go on.
+  {
+    QtmTestClient c(rig.uri);
+    ASSERT_TRUE(c.Next(1000));
+    std::string bad(8, '\0');
+    bad[0] = 4;
+    c.SendRaw(bad);
+    while (c.Next(1000)) {
+    }
+    EXPECT_TRUE(c.closed());
+  }
+  EXPECT_EQ(b.Ask("GetState").first, kQtmEvent);
+  EXPECT_EQ(a.Ask("QTMVersion").second, "QTM Version is facemo-rig (simulator)");
+  EXPECT_EQ(b.Ask("StreamFrames AllFrames UDP:4545 3D").first, kQtmError);
+  EXPECT_EQ(b.Ask("StreamFrames AllFrames Skeleton").first, kQtmError);
 }
 
 TEST(Qtm, CaptureFromTheRigOverTheQtmProtocol) {

@@ -24,7 +24,9 @@ inline const std::string kBin = FACEMO_BIN_DIR;
 struct Rig {
   pid_t pid = -1;
   std::string uri;
-  explicit Rig(const std::vector<std::string>& args, const std::filesystem::path& dir) {
+  // once: serve one client, then exit (--once); false: serve until stopped.
+  explicit Rig(const std::vector<std::string>& args, const std::filesystem::path& dir,
+               bool once = true) {
     // Removed before the child starts: a second rig in the same folder must not have its URI
     // read from the first one's output before its child rewrites it (a loaded machine showed that
     // race: "connection refused" on the first rig's closed port).
@@ -33,7 +35,8 @@ struct Rig {
     pid = fork();
     if (pid == 0) {
       std::vector<std::string> argv = {
-          kBin + "/facemo-rig", "--session", kTake.string(), "--once", "--port", "0", "-q"};
+          kBin + "/facemo-rig", "--session", kTake.string(), "--port", "0", "-q"};
+      if (once) argv.push_back("--once");
       argv.insert(argv.end(), args.begin(), args.end());
       std::vector<char*> c;
       for (auto& a : argv) c.push_back(a.data());
