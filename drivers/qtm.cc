@@ -1,5 +1,7 @@
 #include "drivers/qtm.h"
 
+#include <algorithm>
+
 #include <poll.h>
 #include <sys/socket.h>
 #include <unistd.h>
@@ -232,16 +234,63 @@ QtmFrame DecodeQtmData(const std::string& body, const std::string& where) {
 }
 
 std::string QtmParametersXml(double frequency_hz, const std::vector<std::string>& labels,
-                             int analog_rate_hz) {
-  std::string x = "<QTM_Parameters_Ver_1.25>\n<General>\n<Frequency>" +
-                  std::to_string(static_cast<int>(std::lround(frequency_hz))) +
-                  "</Frequency>\n<Capture_Time>0</Capture_Time>\n</General>\n<The_3D>\n"
-                  "<AxisUpwards>+Z</AxisUpwards>\n<Labels>" +
-                  std::to_string(labels.size()) + "</Labels>\n";
-  for (const auto& l : labels)
-    x += "<Label>\n<Name>" + l + "</Name>\n<RGBColor>65280</RGBColor>\n</Label>\n";
-  x += "</The_3D>\n";
-  if (analog_rate_hz > 0) {
+                             int analog_rate_hz, const std::vector<std::string>& sections,
+                             const std::string& calibration_time) {
+  auto wanted = [&](const char* name) {
+    if (sections.empty()) return true;
+    for (const auto& s : sections) {
+      std::string l = s;
+      std::transform(l.begin(), l.end(), l.begin(),
+                     [](unsigned char c) { return std::tolower(c); });
+      if (l == "all" || l == name) return true;
+    }
+    return false;
+  };
+  std::string x = "<QTM_Parameters_Ver_1.25>\n";
+  if (wanted("general")) {
+    // Every element Qualisys' SDK requires of a General section (ReadGeneralSettings fails
+    // without one), with the values of a system that records on its own clock.
+    const std::string actions_common =
+        "<PreProcessing2D>True</PreProcessing2D>\n<Tracking>3D</Tracking>\n";
+    const std::string stored =
+        "<TwinSystemMerge>False</TwinSystemMerge>\n<SplineFill>False</SplineFill>\n";
+    const std::string processing =
+        "<AIM>False</AIM>\n<Track6DOF>False</Track6DOF>\n<ForceData>False</ForceData>\n"
+        "<GazeVector>False</GazeVector>\n";
+    const std::string exports =
+        "<ExportTSV>False</ExportTSV>\n<ExportC3D>False</ExportC3D>\n"
+        "<ExportMatlabFile>False</ExportMatlabFile>\n<ExportAviFile>False</ExportAviFile>\n";
+    x += "<General>\n<Frequency>" + std::to_string(static_cast<int>(std::lround(frequency_hz))) +
+         "</Frequency>\n<Capture_Time>0</Capture_Time>\n"
+         "<Start_On_External_Trigger>False</Start_On_External_Trigger>\n"
+         "<Start_On_Trigger_NO>False</Start_On_Trigger_NO>\n"
+         "<Start_On_Trigger_NC>False</Start_On_Trigger_NC>\n"
+         "<Start_On_Trigger_Software>False</Start_On_Trigger_Software>\n"
+         "<External_Time_Base>\n<Enabled>False</Enabled>\n<Signal_Source>Control "
+         "port</Signal_Source>\n"
+         "<Signal_Mode>Periodic</Signal_Mode>\n<Frequency_Multiplier>1</Frequency_Multiplier>\n"
+         "<Frequency_Divisor>1</Frequency_Divisor>\n<Frequency_Tolerance>1000</"
+         "Frequency_Tolerance>\n"
+         "<Nominal_Frequency>None</Nominal_Frequency>\n<Signal_Edge>Negative</Signal_Edge>\n"
+         "<Signal_Shutter_Delay>0</Signal_Shutter_Delay>\n"
+         "<Non_Periodic_Timeout>1</Non_Periodic_Timeout>\n</External_Time_Base>\n"
+         "<External_Timestamp>\n<Enabled>False</Enabled>\n<Type>SMPTE</Type>\n"
+         "<Frequency>30</Frequency>\n</External_Timestamp>\n"
+         "<Processing_Actions>\n" +
+         actions_common + stored + processing + exports +
+         "</Processing_Actions>\n<RealTime_Processing_Actions>\n" + actions_common + processing +
+         "</RealTime_Processing_Actions>\n<Reprocessing_Actions>\n" + actions_common + stored +
+         processing + exports + "</Reprocessing_Actions>\n</General>\n";
+  }
+  if (wanted("3d")) {
+    x += "<The_3D>\n<AxisUpwards>+Z</AxisUpwards>\n<CalibrationTime>" +
+         (calibration_time.empty() ? std::string("1970-01-01 00:00:00") : calibration_time) +
+         "</CalibrationTime>\n<Labels>" + std::to_string(labels.size()) + "</Labels>\n";
+    for (const auto& l : labels)
+      x += "<Label>\n<Name>" + l + "</Name>\n<RGBColor>65280</RGBColor>\n</Label>\n";
+    x += "<Bones>\n</Bones>\n</The_3D>\n";
+  }
+  if (wanted("analog") && analog_rate_hz > 0) {
     x += "<Analog>\n<Device>\n<Device_ID>1</Device_ID>\n<Device_Name>scratch audio</Device_Name>\n"
          "<Channels>1</Channels>\n<Frequency>" +
          std::to_string(analog_rate_hz) +

@@ -89,9 +89,11 @@ std::string EncodeQtmData(const QtmFrame& frame);
 // Throws facemo::Error (naming `where`) when a component's size or counts do not fit the packet.
 QtmFrame DecodeQtmData(const std::string& body, const std::string& where);
 
-// The XML QTM answers to "GetParameters General 3D Analog".
+// The XML QTM answers to "GetParameters SECTIONS" (General, 3D, Analog, All; empty: all), with
+// every element Qualisys' SDK requires of General and The_3D (docs/formats/qtm-rt.md).
 std::string QtmParametersXml(double frequency_hz, const std::vector<std::string>& labels,
-                             int analog_rate_hz);
+                             int analog_rate_hz, const std::vector<std::string>& sections = {},
+                             const std::string& calibration_time = "");
 struct QtmParameters {
   double frequency_hz = 0;
   std::vector<std::string> labels;

@@ -211,8 +211,12 @@ bool Answer(Client& c, const std::string& command, const Take& take, bool stream
       if (std::find(std::begin(kServed), std::end(kServed), Lower(words[i])) == std::end(kServed))
         return c.Refuse("GetParameters: " + words[i] +
                         " is not served (General, 3D, Analog or All)");
-    return c.Send(kQtmXml, QtmString(QtmParametersXml(
-                               m.rate_hz, m.labels, take.audio ? take.audio->sample_rate_hz : 0)));
+    std::string calibrated = take.manifest.created_utc.substr(0, 19);
+    std::replace(calibrated.begin(), calibrated.end(), 'T', ' ');
+    return c.Send(kQtmXml,
+                  QtmString(QtmParametersXml(
+                      m.rate_hz, m.labels, take.audio ? take.audio->sample_rate_hz : 0,
+                      std::vector<std::string>(words.begin() + 1, words.end()), calibrated)));
   }
   if (verb == "getcurrentframe") {
     StreamRequest r;

@@ -478,6 +478,50 @@ TEST(Qtm, TheRigAnswersAsQtmDoesToSeveralClients) {
   const auto xml = a.Ask("GetParameters General 3D");
   EXPECT_EQ(xml.first, kQtmXml);
   EXPECT_NE(xml.second.find("<The_3D>"), std::string::npos) << xml.second.substr(0, 200);
+  // Every element the SDK's ReadGeneralSettings and Read3DSettings require (they fail on the
+  // first one missing), and only the sections asked for.
+  const auto general = a.Ask("GetParameters General").second;
+  for (const char* e : {"Frequency",
+                        "Capture_Time",
+                        "Start_On_External_Trigger",
+                        "Start_On_Trigger_NO",
+                        "Start_On_Trigger_NC",
+                        "Start_On_Trigger_Software",
+                        "External_Time_Base",
+                        "Enabled",
+                        "Signal_Source",
+                        "Signal_Mode",
+                        "Frequency_Multiplier",
+                        "Frequency_Divisor",
+                        "Frequency_Tolerance",
+                        "Nominal_Frequency",
+                        "Signal_Edge",
+                        "Signal_Shutter_Delay",
+                        "Non_Periodic_Timeout",
+                        "Processing_Actions",
+                        "RealTime_Processing_Actions",
+                        "Reprocessing_Actions",
+                        "PreProcessing2D",
+                        "Tracking",
+                        "TwinSystemMerge",
+                        "SplineFill",
+                        "AIM",
+                        "Track6DOF",
+                        "ForceData",
+                        "GazeVector",
+                        "ExportTSV",
+                        "ExportC3D",
+                        "ExportMatlabFile",
+                        "ExportAviFile"})
+    EXPECT_NE(general.find(std::string("<") + e + ">"), std::string::npos) << e;
+  EXPECT_EQ(general.find("<The_3D>"), std::string::npos);
+  const auto three_d = a.Ask("GetParameters 3D").second;
+  EXPECT_EQ(three_d.find("<General>"), std::string::npos);
+  for (const char* e : {"AxisUpwards", "CalibrationTime", "Labels", "Label", "Name"})
+    EXPECT_NE(three_d.find(std::string("<") + e + ">"), std::string::npos) << e;
+  const Take served = ReadTakeFolder(kTake);
+  EXPECT_NE(three_d.find("<Labels>" + std::to_string(served.markers.marker_count()) + "</Labels>"),
+            std::string::npos);
   // GetCurrentFrame: one data packet with what was asked.
   a.Send("GetCurrentFrame 3D");
   auto current = a.Next();
