@@ -581,6 +581,33 @@ void CheckProvenanceFlags(C3dFile& file) {
       "measured");
 }
 
+// POINT:UNITS says the length unit of the coordinates (and residuals); facemo holds mm. "m" and
+// "cm" are converted; an absent or empty one is taken as mm (what the specification's examples
+// and every capture system here write); any other unit is kept as it is, with a warning.
+void ConvertToMillimetres(const C3dParameters& params, C3dFile& file) {
+  const C3dParameter* units = params.Find("POINT", "UNITS");
+  if (units == nullptr || units->AsStrings().empty()) return;
+  std::string u = units->AsStrings()[0];
+  u.erase(u.find_last_not_of(' ') + 1);
+  u.erase(0, u.find_first_not_of(' ') == std::string::npos ? u.size() : u.find_first_not_of(' '));
+  std::transform(u.begin(), u.end(), u.begin(), [](unsigned char c) { return std::tolower(c); });
+  double to_mm = 1;
+  if (u == "m")
+    to_mm = 1000;
+  else if (u == "cm")
+    to_mm = 10;
+  else if (u != "mm" && !u.empty()) {
+    file.warnings.push_back("POINT:UNITS '" + units->AsStrings()[0] +
+                            "' is not mm, cm or m: the coordinates are kept as they are stored");
+    return;
+  }
+  if (to_mm == 1) return;
+  MarkerTrajectories& p = file.points;
+  for (float& v : p.positions_mm) v = static_cast<float>(v * to_mm);
+  for (float& r : p.residuals_mm)
+    if (r > 0) r = static_cast<float>(r * to_mm);
+}
+
 // Returns how many points had a valid residual but non-finite coordinates (float files only):
 // those are read as gaps, never passed on as numbers.
 template <C3dProcessor kProc, bool kFloat>
@@ -1069,6 +1096,7 @@ C3dFile ReadC3dFrom(InFile& in, const C3dReadOptions& options) {
                            "infinite) are read as gaps");
   }
   if (facemo_flags) CheckProvenanceFlags(out);
+  ConvertToMillimetres(params, out);
   // ANALOG:FORMAT "UNSIGNED": int16 words hold unsigned values.
   if (const C3dParameter* fmt = params.Find("ANALOG", "FORMAT");
       fmt && !is_float && !fmt->AsStrings().empty() && IEquals(fmt->AsStrings()[0], "UNSIGNED")) {
@@ -1184,12 +1212,20 @@ void WriteC3d(const std::filesystem::path& path, const C3dFile& file,
       params.Set("POINT", C3dParameter::Strings("LABELS" + std::to_string(k), part, width));
     }
   }
-  if (channels > 0 || params.FindGroup("ANALOG") != nullptr) {
-    params.Set("ANALOG",
-               C3dParameter::Int16s("USED", {static_cast<int>(static_cast<int16_t>(channels))}));
-    params.Set("ANALOG", C3dParameter::Floats(
-                             "RATE", {static_cast<float>(pts.rate_hz * static_cast<double>(spf))}));
-  }
+  // The coordinates are mm, whatever the file read had; every point has a description (blank
+  // unless the file had them), as readers of the specification expect.
+  params.Set("POINT", C3dParameter::Strings("UNITS", {"mm"}));
+  if (params.Find("POINT", "DESCRIPTIONS") == nullptr)
+    params.Set("POINT",
+               C3dParameter::Strings(
+                   "DESCRIPTIONS", std::vector<std::string>(std::min<size_t>(points, 255), ""), 1));
+  // The ANALOG group always, with no channel too (USED 0): readers look for ANALOG:RATE.
+  params.Set("ANALOG",
+             C3dParameter::Int16s("USED", {static_cast<int>(static_cast<int16_t>(channels))}));
+  params.Set("ANALOG",
+             C3dParameter::Floats(
+                 "RATE", {static_cast<float>(pts.rate_hz *
+                                             static_cast<double>(std::max<size_t>(spf, 1)))}));
   const int64_t last = pts.first_frame + frames - 1;
   if (last > 65535 || params.Find("TRIAL", "ACTUAL_START_FIELD") != nullptr) {
     auto two_words = [](int64_t v) {
@@ -1293,7 +1329,7 @@ void WriteC3d(const std::filesystem::path& path, const C3dFile& file,
         const bool computed = (fl & (kSampleFilled | kSampleInterpolated)) != 0;
         int res = computed ? 0 : static_cast<int>(std::lround(pts.residuals_mm[s] / residual_unit));
         // A measured point keeps a residual of at least one unit: zero means "computed" in C3D.
-        if (!computed) res = std::clamp(res, write_flags ? 1 : 0, 255);
+        if (!computed) res = std::clamp(res, 1, 255);
         const int mask = computed && write_flags ? fl : pts.camera_masks[s];
         const float w = static_cast<float>(((mask & 0x7f) << 8) | res);
         for (int k = 0; k < 3; ++k) put(dst, options.float_data ? p[k] : p[k] * inv_scale);

@@ -249,6 +249,42 @@ TEST(C3d, ProvenanceFlagsThatNoLongerFollowTheParameterAreNotBelieved) {
   }
 }
 
+// What facemo writes is what the specification and the common readers expect: POINT:UNITS "mm",
+// a POINT:DESCRIPTIONS entry per point, the ANALOG group with USED 0 when there are no channels,
+// and no measured sample with residual 0 (which the specification reads as "computed"). A file in
+// metres (POINT:UNITS "m") is read in mm.
+TEST(C3d, WritesUnitsDescriptionsAnalogAndMeasuredResiduals) {
+  ScratchDir dir;
+  C3dFile f = MakeSynthetic(3, 50, 0);
+  for (auto& fl : f.points.flags)
+    if (fl != kSampleOccluded) fl = 0;             // a raw take: every sample measured
+  for (auto& r : f.points.residuals_mm) r = 0.0f;  // ... with residuals a rig reported as 0
+  WriteC3d(dir / "raw.c3d", f);
+  const C3dFile back = ReadC3d(dir / "raw.c3d");
+  EXPECT_EQ(back.parameters.Find("POINT", "UNITS")->AsStrings(), std::vector<std::string>{"mm"});
+  EXPECT_EQ(back.parameters.Find("POINT", "DESCRIPTIONS")->AsStrings().size(), 3u);
+  ASSERT_NE(back.parameters.Find("ANALOG", "USED"), nullptr);
+  EXPECT_EQ(back.parameters.Find("ANALOG", "USED")->AsNumbers(), std::vector<double>{0});
+  EXPECT_NE(back.parameters.Find("ANALOG", "RATE"), nullptr);
+  EXPECT_EQ(back.parameters.Find("FACEMO", "FLAGS_IN_MASK"), nullptr);
+  for (size_t s = 0; s < back.points.flags.size(); ++s) {
+    if (back.points.flags[s] == kSampleOccluded) continue;
+    EXPECT_EQ(back.points.flags[s], 0) << s;
+    EXPECT_GT(back.points.residuals_mm[s], 0.0f) << s << ": a measured sample written as computed";
+  }
+  // The same file saying metres: coordinates come back x 1000.
+  std::string bytes = facemo::testing::ReadFileBytes(dir / "raw.c3d");
+  const size_t name = bytes.find("UNITS");
+  ASSERT_NE(name, std::string::npos);
+  const size_t value = bytes.find("mm", name + 5);
+  ASSERT_NE(value, std::string::npos);
+  bytes[value + 1] = ' ';
+  std::ofstream(dir / "metres.c3d", std::ios::binary) << bytes;
+  const C3dFile metres = ReadC3d(dir / "metres.c3d");
+  for (size_t i = 0; i < back.points.positions_mm.size(); i += 17)
+    EXPECT_FLOAT_EQ(metres.points.positions_mm[i], 1000.0f * back.points.positions_mm[i]) << i;
+}
+
 // Read and rewrite keeps every parameter group and parameter; values stay identical.
 TEST(C3dReal, RewriteKeepsEveryGroup) {
   FACEMO_REQUIRE_SHARED(dir, "c3d");
