@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -91,8 +92,8 @@ std::string ParseStreamFrames(const std::vector<std::string>& words, double rate
 // One client's connection: its packets in, its answers out.
 class Client {
  public:
-  Client(int fd, std::string who, const QtmServeOptions& o, const std::atomic<bool>& stop)
-      : fd_(fd), who_(std::move(who)), o_(o), stop_(stop), reader_(who_) {}
+  Client(int fd, std::string who, const std::atomic<bool>& stop)
+      : fd_(fd), who_(std::move(who)), stop_(stop), reader_(who_) {}
 
   bool Send(uint32_t type, const std::string& body) {
     return SendAll(fd_, EncodeQtmPacket(type, body));
@@ -135,7 +136,6 @@ class Client {
  private:
   int fd_;
   std::string who_;
-  const QtmServeOptions& o_;
   const std::atomic<bool>& stop_;
   QtmReader reader_;
   bool gone_ = false;
@@ -246,7 +246,7 @@ int QtmServedMinorVersion(const std::string& command) {
 void ServeQtmClient(int fd, const std::string& who, const std::vector<std::filesystem::path>& takes,
                     const QtmServeOptions& o, const std::atomic<bool>& stop,
                     const std::function<void(bool, const std::string&)>& notify) {
-  Client c(fd, who, o, stop);
+  Client c(fd, who, stop);
   bool master = false;
   if (!c.Say("QTM RT Interface connected")) c.Leave();
   std::mt19937_64 rng(1);

@@ -198,6 +198,13 @@ PlaceMarkersSummary PlaceMarkers(const FaceMeshGeometry& mesh,
     lm_marker.push_back(k);
     lm_point.push_back(point);
   }
+  // Two landmarks on one point of the head (the same vertex given twice) fix nothing between them.
+  for (size_t i = 0; i < lm_point.size(); ++i)
+    for (size_t j = i + 1; j < lm_point.size(); ++j)
+      if ((lm_point[i] - lm_point[j]).norm() <= 1e-9 * (1 + lm_point[i].norm()))
+        throw Error(source + ": landmarks " + markers[static_cast<size_t>(lm_marker[i])] + " and " +
+                    markers[static_cast<size_t>(lm_marker[j])] +
+                    " are the same point of the head: give each marker its own vertex");
   // 1. The similarity from the markers' rest positions to the landmarks.
   const auto m = static_cast<Eigen::Index>(lm_marker.size());
   Eigen::MatrixXd src(3, m), dst(3, m);

@@ -751,6 +751,7 @@ TEST(FaceTool, PlaceWritesAMarkerVertexFileAndRefusesBadInput) {
       {{"--landmark", "NOSE_TIP=99999"}, 1, "vertex 99999 is not in mesh DefaultFace"},
       {{"--landmark", "NOSE_TIP=5,5,5"}, 1, "off the surface of mesh DefaultFace"},
       {{"--landmark", "NOSE=3"}, 1, "landmark NOSE is not a marker of the key visemes"},
+      {{"--landmark", "NOSE_TIP=" + std::to_string(truth.at("CHIN"))}, 1, "are the same point"},
       {{"--landmark", "NOSE_TIP=three"}, 2, "expected a vertex index"},
       {{"--mesh", "Teeth"}, 1, "--mesh Teeth is not a mesh with morph targets"},
       {{"--targets", "smile"}, 1, "--targets smile is not a morph target"},
