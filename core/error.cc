@@ -80,10 +80,4 @@ std::string FormatErrorChain(const std::exception& e) {
 
 bool IsUsageError(const std::exception& e) { return ChainHasUsage(e); }
 
-void CheckFailed(const char* expr, const char* file, int line, const std::string& msg) {
-  std::fprintf(stderr, "facemo: internal check failed at %s:%d: %s (%s)\n", file, line, expr,
-               msg.c_str());
-  std::abort();
-}
-
 }  // namespace facemo

@@ -2,8 +2,9 @@
 //
 // Bad input or bad files throw facemo::Error naming the file, the field and what was expected.
 // Callers add context on the way up with WithContext / Rethrow; main prints the chain once.
-// Usage mistakes throw facemo::UsageError (exit code 2). Broken invariants use FACEMO_CHECK,
-// which aborts with file:line: those are bugs, never bad input.
+// Usage mistakes throw facemo::UsageError (exit code 2). A caller breaking a function's contract
+// (arrays of mismatched sizes, say) throws facemo::Error naming the function: a bug, reported
+// like any other error, never an abort that loses the outputs of a long run.
 #pragma once
 
 #include <cstdio>
@@ -46,11 +47,4 @@ std::string FormatErrorChain(const std::exception& e);
 // True if e or any exception nested in it is a UsageError.
 bool IsUsageError(const std::exception& e);
 
-[[noreturn]] void CheckFailed(const char* expr, const char* file, int line, const std::string& msg);
-
 }  // namespace facemo
-
-#define FACEMO_CHECK(expr, msg)                                           \
-  do {                                                                    \
-    if (!(expr)) ::facemo::CheckFailed(#expr, __FILE__, __LINE__, (msg)); \
-  } while (0)
