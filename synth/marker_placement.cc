@@ -167,6 +167,9 @@ PlaceMarkersSummary PlaceMarkers(const FaceMeshGeometry& mesh,
   s.mesh = mesh.name;
   s.map.mesh = mesh.name;
   const Eigen::Index vertices = mesh.rest.rows();
+  if (mesh.triangles.empty())
+    throw Error(source + ": mesh " + mesh.name +
+                " has no triangles: markers are placed on a surface (give a triangle mesh)");
   auto vertex_position = [&](int v) { return Eigen::Vector3d(mesh.rest.row(v).cast<double>()); };
   auto index_of = [&](const std::string& label) -> Eigen::Index {
     const auto it = std::find(markers.begin(), markers.end(), label);
