@@ -385,27 +385,44 @@ double NumberOf(const tinygltf::Value& v) {
   return v.IsNumber() ? v.GetNumberAsDouble() : (v.IsInt() ? v.Get<int>() : std::nan(""));
 }
 
+// Members of a VRM JSON object, with what an absent or mistyped one stands for.
+double NumberMember(const tinygltf::Value& v, const char* key, double absent) {
+  return v.Has(key) ? NumberOf(v.Get(key)) : absent;
+}
+bool BoolMember(const tinygltf::Value& v, const char* key) {
+  return v.Has(key) && v.Get(key).IsBool() && v.Get(key).Get<bool>();
+}
+std::string StringMember(const tinygltf::Value& v, const char* key, const std::string& absent) {
+  return v.Has(key) && v.Get(key).IsString() ? v.Get(key).Get<std::string>() : absent;
+}
+
+// A whole number in [0, size).
+bool IsIndex(double v, size_t size) {
+  return v >= 0 && v < static_cast<double>(size) && v == std::floor(v);
+}
+
 }  // namespace
 
 void FaceModel::ReadExpressions() {
   const std::string file = path_.string();
   expressions_.clear();
   expressions_source_.clear();
-  auto bind = [&](const std::string& field, int mesh, const tinygltf::Value& index, double weight,
+  auto bind = [&](const std::string& field, double mesh, const tinygltf::Value& bind_value,
                   double full) {
-    const double t = NumberOf(index);
-    if (mesh < 0 || static_cast<size_t>(mesh) >= model_->meshes.size())
-      ThrowFieldError(file, field, "a mesh of the file", std::to_string(mesh));
+    if (!IsIndex(mesh, model_->meshes.size()))
+      ThrowFieldError(file, field, "a mesh of the file", FormatFixed(mesh, 0));
     const size_t n = TargetCount(model_->meshes[static_cast<size_t>(mesh)]);
-    if (!(t >= 0 && t < static_cast<double>(n) && t == std::floor(t)))
+    const double t = NumberMember(bind_value, "index", -1);
+    if (!IsIndex(t, n))
       ThrowFieldError(
           file, field + ".index",
-          "a morph target of mesh " + std::to_string(mesh) + " (it has " + std::to_string(n) + ")",
+          "a morph target of mesh " + FormatFixed(mesh, 0) + " (it has " + std::to_string(n) + ")",
           FormatFixed(t, 0));
-    if (!(weight >= 0 && weight <= 1.5 * full))
+    const double weight = NumberMember(bind_value, "weight", full);
+    if (!(weight >= 0 && weight <= full))
       ThrowFieldError(file, field + ".weight", "a weight from 0 to " + FormatFixed(full, 0),
                       FormatFixed(weight, 3));
-    return FaceExpression::Bind{mesh, static_cast<int>(t), weight / full};
+    return FaceExpression::Bind{static_cast<int>(mesh), static_cast<int>(t), weight / full};
   };
   const auto vrm1 = model_->extensions.find("VRMC_vrm");
   const auto vrm0 = model_->extensions.find("VRM");
@@ -419,19 +436,17 @@ void FaceModel::ReadExpressions() {
         const tinygltf::Value& e = g.Get(key);
         FaceExpression x;
         x.name = key;
-        x.binary = e.Has("isBinary") && e.Get("isBinary").IsBool() && e.Get("isBinary").Get<bool>();
+        x.binary = BoolMember(e, "isBinary");
         const std::string at = "extensions.VRMC_vrm.expressions." + std::string(group) + "." + key;
         if (e.Has("morphTargetBinds")) {
           const tinygltf::Value& binds = e.Get("morphTargetBinds");
           for (size_t b = 0; b < binds.ArrayLen(); ++b) {
             const tinygltf::Value& v = binds.Get(static_cast<int>(b));
             const std::string field = at + ".morphTargetBinds[" + std::to_string(b) + "]";
-            const double node = v.Has("node") ? NumberOf(v.Get("node")) : -1;
-            if (!(node >= 0 && node < static_cast<double>(model_->nodes.size())))
+            const double node = NumberMember(v, "node", -1);
+            if (!IsIndex(node, model_->nodes.size()))
               ThrowFieldError(file, field + ".node", "a node of the file", FormatFixed(node, 0));
-            const int mesh = model_->nodes[static_cast<size_t>(node)].mesh;
-            x.binds.push_back(bind(field, mesh, v.Get("index"),
-                                   v.Has("weight") ? NumberOf(v.Get("weight")) : 1.0, 1.0));
+            x.binds.push_back(bind(field, model_->nodes[static_cast<size_t>(node)].mesh, v, 1.0));
           }
         }
         expressions_.push_back(std::move(x));
@@ -442,15 +457,12 @@ void FaceModel::ReadExpressions() {
     const tinygltf::Value& groups = vrm0->second.Get("blendShapeMaster").Get("blendShapeGroups");
     for (size_t i = 0; i < groups.ArrayLen(); ++i) {
       const tinygltf::Value& e = groups.Get(static_cast<int>(i));
-      const std::string preset = e.Has("presetName") && e.Get("presetName").IsString()
-                                     ? e.Get("presetName").Get<std::string>()
-                                     : "unknown";
+      const std::string preset = StringMember(e, "presetName", "unknown");
       FaceExpression x;
       x.name = preset != "unknown" && !preset.empty()
                    ? Vrm1Name(preset)
-                   : (e.Has("name") && e.Get("name").IsString() ? e.Get("name").Get<std::string>()
-                                                                : "group" + std::to_string(i));
-      x.binary = e.Has("isBinary") && e.Get("isBinary").IsBool() && e.Get("isBinary").Get<bool>();
+                   : StringMember(e, "name", "group" + std::to_string(i));
+      x.binary = BoolMember(e, "isBinary");
       const std::string at =
           "extensions.VRM.blendShapeMaster.blendShapeGroups[" + std::to_string(i) + "]";
       if (e.Has("binds")) {
@@ -458,10 +470,7 @@ void FaceModel::ReadExpressions() {
         for (size_t b = 0; b < binds.ArrayLen(); ++b) {
           const tinygltf::Value& v = binds.Get(static_cast<int>(b));
           const std::string field = at + ".binds[" + std::to_string(b) + "]";
-          const double mesh = v.Has("mesh") ? NumberOf(v.Get("mesh")) : -1;
-          x.binds.push_back(bind(field, std::isfinite(mesh) ? static_cast<int>(mesh) : -1,
-                                 v.Get("index"),
-                                 v.Has("weight") ? NumberOf(v.Get("weight")) : 100.0, 100.0));
+          x.binds.push_back(bind(field, NumberMember(v, "mesh", -1), v, 100.0));
         }
       }
       expressions_.push_back(std::move(x));
