@@ -244,7 +244,7 @@ int QtmServedMinorVersion(const std::string& command) {
 }
 
 void ServeQtmClient(int fd, const std::string& who, const std::vector<std::filesystem::path>& takes,
-                    const QtmServeOptions& o, const std::atomic<bool>& stop,
+                    const RigServeOptions& o, const std::atomic<bool>& stop,
                     const std::function<void(bool, const std::string&)>& notify) {
   Client c(fd, who, stop);
   bool master = false;

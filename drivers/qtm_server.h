@@ -16,20 +16,15 @@
 #include <string>
 #include <vector>
 
-namespace facemo::drivers {
+#include "drivers/rig_serve.h"
 
-struct QtmServeOptions {
-  bool realtime = true;  // the recorded pace; false: as fast as the client reads
-  // Faults: never send every Nth frame; random extra delay; a stall; a corrupt packet.
-  int drop_every = 0, stall_at = -1, stall_ms = 0, malformed_at = -1;
-  double jitter_ms = 0;
-};
+namespace facemo::drivers {
 
 // Serves the takes, in order, to the client on `fd` until the last take has ended, the client
 // leaves or misbehaves, or `stop` is set; closes fd. `notify(start, take_id)` runs around each
 // take (the Vicon broadcast). `who` names the client in the log.
 void ServeQtmClient(int fd, const std::string& who, const std::vector<std::filesystem::path>& takes,
-                    const QtmServeOptions& options, const std::atomic<bool>& stop,
+                    const RigServeOptions& options, const std::atomic<bool>& stop,
                     const std::function<void(bool, const std::string&)>& notify);
 
 // The protocol versions served: 1.23, 1.24 and 1.25 (the data packets facemo writes are those

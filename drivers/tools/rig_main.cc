@@ -2,24 +2,19 @@
 // or the QTM RT protocol (drivers/qtm_server.h, several clients at once) on TCP, at the recorded
 // pace or as fast as the client reads, with faults on request: dropped frames, jitter, a stall, a
 // disconnect, a malformed message.
-#include <poll.h>
 #include <signal.h>
-#include <sys/socket.h>
 #include <unistd.h>
 
 #include <atomic>
-#include <chrono>
 #include <cstdio>
-#include <cstring>
 #include <functional>
-#include <limits>
 #include <mutex>
-#include <random>
 #include <thread>
 
 #include "core/cli.h"
 #include "core/error.h"
 #include "core/take.h"
+#include "drivers/mks1_server.h"
 #include "drivers/qtm_server.h"
 #include "drivers/sources.h"
 #include "drivers/vicon_broadcast.h"
@@ -107,8 +102,8 @@ int main(int argc, char** argv) {
     std::fflush(stdout);
     LogInfo("serving " + std::to_string(takes.size()) + " takes on " + protocol + "://" + host +
             ":" + std::to_string(bound));
-    std::mt19937_64 rng(1);
-    std::uniform_real_distribution<double> jitter(0, jitter_ms / 1000.0);
+    const RigServeOptions faults{pace == "realtime", drop_every,    stall_at, stall_ms,
+                                 malformed_at,       disconnect_at, jitter_ms};
     int clients = 0;
     std::vector<std::thread> qtm_clients;
     std::mutex notify_mutex;
@@ -123,8 +118,6 @@ int main(int argc, char** argv) {
       if (protocol == "qtm") {
         // Each client its own thread and stream state: a studio's rig is watched by several
         // programs at once.
-        const QtmServeOptions faults{pace == "realtime", drop_every,   stall_at,
-                                     stall_ms,           malformed_at, jitter_ms};
         const std::string who = "QTM client " + std::to_string(++clients);
         LogInfo(who + " connected");
         qtm_clients.emplace_back([&, fd, who, faults] {
@@ -134,61 +127,7 @@ int main(int argc, char** argv) {
         if (once) break;
         continue;
       }
-      for (const auto& path : takes) {
-        const Take take = ReadTakeFolder(path);
-        const double start = WallSeconds();
-        const auto messages = TakeToMessages(
-            take, "facemo-rig (simulator) serving " + path.filename().string(), start);
-        const Hello hello = std::get<Hello>(messages[0]);
-        const Describe describe = std::get<Describe>(messages[1]);
-        uint64_t seq = 0;
-        auto send = [&](const Message& m) { return SendAll(fd, EncodeMks1(m, seq++)); };
-        notify(true, take.manifest.take_id);
-        bool alive = SendAll(fd, Mks1StreamHeader());
-        int64_t index = -1;
-        double skip_until = -1;  // after a disconnect: frames captured before this are lost
-        for (const auto& m : messages) {
-          if (g_stop) break;
-          if (const auto* f = std::get_if<Frame>(&m)) {
-            ++index;
-            if (f->capture_time_s < skip_until) continue;
-            if (pace == "realtime") {
-              const double due = f->capture_time_s + jitter(rng);
-              while (!g_stop && WallSeconds() < due)
-                std::this_thread::sleep_for(
-                    std::chrono::duration<double>(std::min(0.005, due - WallSeconds())));
-            }
-            if (index == stall_at) std::this_thread::sleep_for(std::chrono::milliseconds(stall_ms));
-            if (index == disconnect_at) {
-              close(fd);
-              LogInfo("fault: disconnected at frame index " + std::to_string(index));
-              fd = TcpAccept(listener, g_stop);  // the rig goes on; frames meanwhile are lost
-              if (fd < 0) break;
-              seq = 0;
-              alive = SendAll(fd, Mks1StreamHeader()) && send(hello) && send(describe);
-              // Realtime: what was captured while nobody listened is gone; fast: ten frames.
-              skip_until =
-                  pace == "realtime" ? WallSeconds() : f->capture_time_s + 10 / hello.frame_rate_hz;
-              continue;
-            }
-            if (drop_every > 0 && index % drop_every == drop_every - 1) {
-              ++seq;  // lost on the way: the sequence shows it
-              continue;
-            }
-            Frame copy = *f;
-            copy.send_time_s = WallSeconds();
-            std::string bytes = EncodeMks1(copy, seq++);
-            if (index == malformed_at) bytes[bytes.size() - 1] ^= 0x5a;  // a bad CRC
-            alive = alive && SendAll(fd, bytes);
-          } else {
-            alive = alive && send(m);
-          }
-          if (!alive) break;
-        }
-        notify(false, take.manifest.take_id);
-        if (!alive || g_stop) break;
-      }
-      if (fd >= 0) close(fd);
+      ServeMks1Client(fd, listener, takes, faults, g_stop, notify);
       if (once) break;
     }
     for (auto& t : qtm_clients) t.join();
