@@ -9,10 +9,10 @@
 #include <thread>
 
 #include "capture/capture.h"
+#include "capture/devices.h"
 #include "core/cli.h"
 #include "core/error.h"
 #include "core/numbers.h"
-#include "drivers/usb.h"
 #include "drivers/vicon_broadcast.h"
 
 using namespace facemo;
@@ -103,43 +103,7 @@ int main(int argc, char** argv) {
     signal(SIGXFSZ, SIG_IGN);  // a file-size limit (a full quota) fails the write, not the process
     // USB devices beside the stream: their events are placed on the frames and journalled.
     capture::ExternalEvents external;
-    std::vector<std::unique_ptr<drivers::UsbInputReader>> usb;
-    auto status_fn = [&](const std::string& which) {
-      return [&external, which](const std::string& line, double t) {
-        external.Push(3, "usb " + which + ": " + line, t);
-        LogInfo(which + ": " + line);
-      };
-    };
-    auto mtc = std::make_shared<drivers::MtcDecoder>();
-    if (!usb_timecode.empty()) {
-      const auto sel = drivers::UsbSelector::Parse(usb_timecode);
-      if (sel.kind != drivers::UsbSelector::Kind::kMidi)
-        throw UsageError("--timecode " + usb_timecode + ": expected usb-midi[:VID:PID]");
-      usb.push_back(std::make_unique<drivers::UsbInputReader>(
-          sel,
-          [&external, mtc](const uint8_t* d, int n, double t) {
-            for (int i = 0; i + 3 < n; i += 4) mtc->FeedUsbMidiPacket(d + i, t);
-            for (const auto& r : mtc->Take())
-              external.Push(3,
-                            "usb timecode " + r.timecode.ToString() + " " +
-                                TimecodeStandardName(r.timecode.standard),
-                            r.host_time_s);
-          },
-          status_fn(sel.ToString())));
-    }
-    if (!usb_pedal.empty()) {
-      const auto sel = drivers::UsbSelector::Parse(usb_pedal);
-      if (sel.kind != drivers::UsbSelector::Kind::kHidKeyboard)
-        throw UsageError("--pedal " + usb_pedal + ": expected usb-hid[:VID:PID]");
-      auto pedal = std::make_shared<drivers::PedalDecoder>();
-      usb.push_back(std::make_unique<drivers::UsbInputReader>(
-          sel,
-          [&external, pedal](const uint8_t* d, int n, double t) {
-            for (auto key : pedal->Feed(d, n))
-              external.Push(2, "pedal (key " + std::to_string(key) + ")", t);
-          },
-          status_fn(sel.ToString())));
-    }
+    auto usb = capture::OpenUsbDevices(usb_timecode, usb_pedal, external);
     for (auto& r : usb) r->Start();
     if (!usb.empty()) o.external = &external;
     std::unique_ptr<drivers::CaptureBroadcastListener> listener;
