@@ -13,7 +13,7 @@
 #include <mutex>
 #include <thread>
 
-#include "core/cli.h"
+#include "core/log.h"
 #include "core/error.h"
 #include "core/numbers.h"
 #include "core/take.h"

@@ -1,6 +1,6 @@
 #include "capture/devices.h"
 
-#include "core/cli.h"
+#include "core/log.h"
 #include "core/error.h"
 #include "core/timecode.h"
 

@@ -11,7 +11,7 @@ find_package(meshoptimizer REQUIRED)
 find_package(draco REQUIRED)
 facemo_add_library(core
   SOURCES
-    atomic_file.cc c3d.cc checksum.cc cli.cc error.cc face_model.cc gltf_compression.cc info.cc json_io.cc labels.cc manifest.cc markers.cc media.cc
+    atomic_file.cc base64.cc c3d.cc checksum.cc cli.cc error.cc face_model.cc gltf_compression.cc info.cc json_io.cc labels.cc log.cc manifest.cc markers.cc media.cc
     nnls.cc numbers.cc options.cc output_folder.cc phonesets.cc plot.cc
     progress.cc subprocess.cc take.cc textgrid.cc timecode.cc trc.cc video.cc visemes.cc wav.cc
   DEPS

@@ -16,21 +16,10 @@
 
 #include <CLI/CLI.hpp>
 
+#include "core/log.h"
 #include "core/progress.h"
 
 namespace facemo {
-
-enum class LogLevel { kQuiet, kNormal, kVerbose };
-
-// Diagnostics go to stderr; data goes to stdout or -o.
-void SetLogLevel(LogLevel level);
-LogLevel GetLogLevel();
-void LogInfo(const std::string& message);     // hidden by --quiet
-void LogVerbose(const std::string& message);  // shown by --verbose
-void LogWarning(const std::string& message);  // always shown
-
-// "facemo 0.1.0 (git abc1234)"
-std::string VersionString();
 
 // docs/CONVENTIONS.md, "Exit codes": 2 only for a command line the tool cannot act on (with the
 // help trailer), 1 for everything else (files, their contents, outputs that exist).

@@ -14,7 +14,7 @@ extern "C" {
 #include <cmath>
 #include <memory>
 
-#include "core/cli.h"
+#include "core/log.h"
 #include "core/error.h"
 #include "core/numbers.h"
 #include "core/wav.h"

@@ -5,7 +5,7 @@
 #include <sstream>
 
 #include "core/atomic_file.h"
-#include "core/cli.h"
+#include "core/log.h"
 #include "core/error.h"
 #include "core/numbers.h"
 #include "core/subprocess.h"

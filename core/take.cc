@@ -5,7 +5,7 @@
 
 #include "core/c3d.h"
 #include "core/checksum.h"
-#include "core/cli.h"
+#include "core/log.h"
 #include "core/error.h"
 #include "core/numbers.h"
 

@@ -8,7 +8,7 @@
 #include <sstream>
 
 #include "core/atomic_file.h"
-#include "core/cli.h"
+#include "core/log.h"
 #include "core/error.h"
 #include "core/memory_input.h"
 #include "core/numbers.h"

@@ -8,7 +8,7 @@
 #include <span>
 
 #include "core/atomic_file.h"
-#include "core/cli.h"
+#include "core/log.h"
 #include "core/error.h"
 
 namespace facemo {

@@ -9,7 +9,7 @@
 #include <thread>
 #include <variant>
 
-#include "core/cli.h"
+#include "core/log.h"
 #include "core/take.h"
 #include "drivers/mks1.h"
 #include "drivers/sources.h"

@@ -10,7 +10,6 @@
 #include <cstring>
 #include <limits>
 
-#include "core/cli.h"
 #include "core/error.h"
 #include "core/numbers.h"
 

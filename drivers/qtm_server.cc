@@ -14,7 +14,7 @@
 #include <sstream>
 #include <thread>
 
-#include "core/cli.h"
+#include "core/log.h"
 #include "core/error.h"
 #include "core/numbers.h"
 #include "core/take.h"

@@ -14,7 +14,7 @@
 #include <fstream>
 #include <thread>
 
-#include "core/cli.h"
+#include "core/log.h"
 #include "core/error.h"
 #include "core/numbers.h"
 #include "drivers/qtm.h"

@@ -12,7 +12,7 @@
 #include <cmath>
 #include <cstring>
 
-#include "core/cli.h"
+#include "core/log.h"
 #include "core/error.h"
 #include "core/numbers.h"
 

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <sstream>
 
-#include "core/cli.h"
+#include "core/log.h"
 #include "core/error.h"
 #include "core/numbers.h"
 #include "core/plot.h"

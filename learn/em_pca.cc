@@ -86,7 +86,7 @@ Pca SvdPca(const Eigen::MatrixXd& data, int k) {
   Pca pca;
   pca.mean = data.rowwise().mean();
   const Eigen::MatrixXd y = data.colwise() - pca.mean;
-  Eigen::BDCSVD<Eigen::MatrixXd> svd(y, Eigen::ComputeThinU);
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(y, Eigen::ComputeThinU);
   Finish(y, svd.matrixU().leftCols(k), pca);
   return pca;
 }

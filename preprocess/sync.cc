@@ -7,7 +7,7 @@
 
 #include <opencv2/core.hpp>
 
-#include "core/cli.h"
+#include "core/log.h"
 #include "core/error.h"
 #include "core/json_io.h"
 #include "core/media.h"
