@@ -20,6 +20,7 @@
 #include "core/numbers.h"
 
 namespace facemo {
+
 namespace {
 
 // Images are kept as the bytes they are (the writer puts the same buffer view back): nothing is
@@ -220,6 +221,87 @@ Eigen::Matrix4d NodeMatrix(const tinygltf::Node& n) {
                  .normalized());
   if (n.scale.size() == 3) t.scale(Eigen::Vector3d(n.scale[0], n.scale[1], n.scale[2]));
   return t.matrix();
+}
+
+// An image's media type from its file name, else from its first bytes ("" when neither says).
+std::string ImageMimeType(const std::string& uri, const std::vector<unsigned char>& bytes) {
+  std::string ext = std::filesystem::path(uri).extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return std::tolower(c); });
+  if (ext == ".png") return "image/png";
+  if (ext == ".jpg" || ext == ".jpeg") return "image/jpeg";
+  if (ext == ".ktx2") return "image/ktx2";
+  if (ext == ".webp") return "image/webp";
+  auto starts = [&](std::initializer_list<int> magic) {
+    size_t i = 0;
+    for (int b : magic)
+      if (i >= bytes.size() || bytes[i++] != b) return false;
+    return true;
+  };
+  if (starts({0x89, 'P', 'N', 'G'})) return "image/png";
+  if (starts({0xFF, 0xD8, 0xFF})) return "image/jpeg";
+  if (starts({0xAB, 'K', 'T', 'X', ' ', '2', '0'})) return "image/ktx2";
+  if (bytes.size() > 12 && starts({'R', 'I', 'F', 'F'}) && bytes[8] == 'W' && bytes[9] == 'E')
+    return "image/webp";
+  return "";
+}
+
+// Where a node's mesh sits in the scene at rest. Unskinned: the world transform of the node.
+// Skinned: a joint's world transform times its inverse bind matrix (identity when the skin has
+// none), which is the mesh's bind-shape placement for every joint of a skin at rest; it carries,
+// for example, the dequantisation KHR_mesh_quantization writers fold into the skin.
+Eigen::Matrix4d MeshPlacement(const tinygltf::Model& model, const std::string& file, int node) {
+  std::vector<int> parent(model.nodes.size(), -1);
+  for (size_t i = 0; i < model.nodes.size(); ++i)
+    for (int c : model.nodes[i].children)
+      if (c >= 0 && static_cast<size_t>(c) < parent.size())
+        parent[static_cast<size_t>(c)] = static_cast<int>(i);
+  auto world = [&](int start) {
+    Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
+    std::set<int> visited;
+    for (int k = start;
+         k >= 0 && static_cast<size_t>(k) < parent.size() && visited.insert(k).second;
+         k = parent[static_cast<size_t>(k)])
+      m = NodeMatrix(model.nodes[static_cast<size_t>(k)]) * m;
+    return m;
+  };
+  const auto& n = model.nodes[static_cast<size_t>(node)];
+  if (n.skin < 0) return world(node);
+  if (static_cast<size_t>(n.skin) >= model.skins.size() ||
+      model.skins[static_cast<size_t>(n.skin)].joints.empty())
+    return Eigen::Matrix4d::Identity();
+  const tinygltf::Skin& skin = model.skins[static_cast<size_t>(n.skin)];
+  Eigen::Matrix4d ibm = Eigen::Matrix4d::Identity();
+  if (skin.inverseBindMatrices >= 0) {
+    const Eigen::MatrixXd m = ReadAccessor(model, file, skin.inverseBindMatrices);
+    if (m.rows() < 1 || m.cols() != 16)
+      ThrowFieldError(file, "skins[" + std::to_string(n.skin) + "].inverseBindMatrices",
+                      "a MAT4 accessor", std::to_string(m.cols()) + " components");
+    for (int k = 0; k < 16; ++k) ibm(k % 4, k / 4) = m(0, k);
+  }
+  return world(skin.joints[0]) * ibm;
+}
+
+// The expressions binding targets of mesh `mesh`, appended to its deltas (each the weighted sum
+// of its binds' deltas), unless a target has the same name.
+void AppendExpressionDeltas(const std::vector<FaceExpression>& expressions, int mesh,
+                            std::vector<std::string>& names,
+                            std::vector<Eigen::MatrixX3f>& deltas) {
+  const size_t own = deltas.size();
+  for (const auto& e : expressions) {
+    if (std::find(names.begin(), names.end(), e.name) != names.end()) continue;
+    if (own == 0) return;
+    Eigen::MatrixX3f d = Eigen::MatrixX3f::Zero(deltas[0].rows(), 3);
+    bool binds_here = false;
+    for (const auto& b : e.binds)
+      if (b.mesh == mesh && b.target >= 0 && static_cast<size_t>(b.target) < own) {
+        d += static_cast<float>(b.weight) * deltas[static_cast<size_t>(b.target)];
+        binds_here = true;
+      }
+    if (!binds_here) continue;
+    names.push_back(e.name);
+    deltas.push_back(d);
+  }
 }
 
 }  // namespace
@@ -584,58 +666,118 @@ FaceMeshGeometry FaceModel::Geometry(const std::string& mesh_name) const {
   }
   // The expressions that bind this mesh's targets, as further deltas.
   g.own_targets = g.target_names.size();
-  for (const auto& e : expressions_) {
-    if (std::find(g.target_names.begin(), g.target_names.end(), e.name) != g.target_names.end())
-      continue;
-    Eigen::MatrixX3f d = Eigen::MatrixX3f::Zero(offset, 3);
-    bool binds_here = false;
-    for (const auto& b : e.binds)
-      if (b.mesh == index) {
-        d += static_cast<float>(b.weight) * g.deltas[static_cast<size_t>(b.target)];
-        binds_here = true;
-      }
-    if (!binds_here) continue;
-    g.target_names.push_back(e.name);
-    g.deltas.push_back(d);
-  }
-  // Where the mesh sits in the scene at rest. Unskinned: the world transform of the node carrying
-  // it. Skinned: a joint's world transform times its inverse bind matrix (identity when the skin
-  // has none), which is the mesh's bind-shape placement for every joint of a skin at rest; it
-  // carries, for example, the dequantisation KHR_mesh_quantization writers fold into the skin.
-  std::vector<int> parent(model_->nodes.size(), -1);
-  for (size_t i = 0; i < model_->nodes.size(); ++i)
-    for (int c : model_->nodes[i].children)
-      if (c >= 0 && static_cast<size_t>(c) < parent.size())
-        parent[static_cast<size_t>(c)] = static_cast<int>(i);
-  auto world = [&](int node) {
-    Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
-    std::set<int> visited;
-    for (int k = node; k >= 0 && static_cast<size_t>(k) < parent.size() && visited.insert(k).second;
-         k = parent[static_cast<size_t>(k)])
-      m = NodeMatrix(model_->nodes[static_cast<size_t>(k)]) * m;
-    return m;
-  };
+  AppendExpressionDeltas(expressions_, index, g.target_names, g.deltas);
   for (size_t i = 0; i < model_->nodes.size(); ++i) {
-    const auto& node = model_->nodes[i];
-    if (node.mesh != index) continue;
-    if (node.skin < 0) {
-      g.world_from_mesh = world(static_cast<int>(i));
-    } else if (static_cast<size_t>(node.skin) < model_->skins.size() &&
-               !model_->skins[static_cast<size_t>(node.skin)].joints.empty()) {
-      const tinygltf::Skin& skin = model_->skins[static_cast<size_t>(node.skin)];
-      Eigen::Matrix4d ibm = Eigen::Matrix4d::Identity();
-      if (skin.inverseBindMatrices >= 0) {
-        const Eigen::MatrixXd m = ReadAccessor(*model_, file, skin.inverseBindMatrices);
-        if (m.rows() < 1 || m.cols() != 16)
-          ThrowFieldError(file, "skins[" + std::to_string(node.skin) + "].inverseBindMatrices",
-                          "a MAT4 accessor", std::to_string(m.cols()) + " components");
-        for (int k = 0; k < 16; ++k) ibm(k % 4, k / 4) = m(0, k);
-      }
-      g.world_from_mesh = world(skin.joints[0]) * ibm;
-    }
+    if (model_->nodes[i].mesh != index) continue;
+    g.world_from_mesh = MeshPlacement(*model_, file, static_cast<int>(i));
     break;
   }
   return g;
+}
+
+FaceScene FaceModel::Scene() const {
+  const std::string file = path_.string();
+  const tinygltf::Model& m = *model_;
+  FaceScene scene;
+  for (const auto& mat : m.materials) {
+    FaceMaterial f;
+    f.name = mat.name;
+    const auto& factor = mat.pbrMetallicRoughness.baseColorFactor;
+    if (factor.size() == 4)
+      f.base_colour = Eigen::Vector4d(factor[0], factor[1], factor[2], factor[3]).cast<float>();
+    if (mat.alphaMode == "MASK") f.alpha = FaceMaterial::Alpha::kMask;
+    if (mat.alphaMode == "BLEND") f.alpha = FaceMaterial::Alpha::kBlend;
+    f.alpha_cutoff = static_cast<float>(mat.alphaCutoff);
+    const int tex = mat.pbrMetallicRoughness.baseColorTexture.index;
+    if (tex >= 0 && static_cast<size_t>(tex) < m.textures.size()) {
+      const int source = m.textures[static_cast<size_t>(tex)].source;
+      if (source >= 0 && static_cast<size_t>(source) < m.images.size()) {
+        const tinygltf::Image& image = m.images[static_cast<size_t>(source)];
+        if (image.bufferView >= 0) {
+          const size_t length =
+              static_cast<size_t>(image.bufferView) < m.bufferViews.size()
+                  ? m.bufferViews[static_cast<size_t>(image.bufferView)].byteLength
+                  : 0;
+          size_t stride = 0;
+          const unsigned char* bytes = ViewBytes(m, file, image.bufferView, 0, length, 1, &stride,
+                                                 "images[" + std::to_string(source) + "]");
+          f.image.assign(bytes, bytes + length);
+        } else {
+          f.image = image.image;
+        }
+        f.image_mime = image.mimeType.empty() ? ImageMimeType(image.uri, f.image) : image.mimeType;
+      }
+    }
+    scene.materials.push_back(std::move(f));
+  }
+  for (size_t node = 0; node < m.nodes.size(); ++node) {
+    const int mesh_index = m.nodes[node].mesh;
+    if (mesh_index < 0 || static_cast<size_t>(mesh_index) >= m.meshes.size()) continue;
+    const tinygltf::Mesh& mesh = m.meshes[static_cast<size_t>(mesh_index)];
+    const Eigen::Matrix4d placement = MeshPlacement(m, file, static_cast<int>(node));
+    const std::vector<std::string> names = TargetNamesOf(mesh);
+    for (size_t pi = 0; pi < mesh.primitives.size(); ++pi) {
+      const tinygltf::Primitive& p = mesh.primitives[pi];
+      const auto pos = p.attributes.find("POSITION");
+      if (pos == p.attributes.end() || !(p.mode == TINYGLTF_MODE_TRIANGLES || p.mode == -1))
+        continue;
+      const std::string what =
+          "meshes[" + std::to_string(mesh_index) + "].primitives[" + std::to_string(pi) + "]";
+      FacePrimitive f;
+      f.mesh = mesh.name;
+      f.world_from_mesh = placement;
+      f.material =
+          p.material >= 0 && static_cast<size_t>(p.material) < m.materials.size() ? p.material : -1;
+      const Eigen::MatrixXd rest = ReadAccessor(m, file, pos->second);
+      if (rest.cols() != 3) ThrowFieldError(file, what + " POSITION", "VEC3", "other");
+      f.positions = rest.cast<float>();
+      const int set = f.material >= 0 ? m.materials[static_cast<size_t>(f.material)]
+                                            .pbrMetallicRoughness.baseColorTexture.texCoord
+                                      : 0;
+      const auto uv = p.attributes.find("TEXCOORD_" + std::to_string(set));
+      if (uv != p.attributes.end()) {
+        const Eigen::MatrixXd t = ReadAccessor(m, file, uv->second);
+        if (t.rows() != rest.rows() || t.cols() != 2)
+          ThrowFieldError(file, what + " TEXCOORD_" + std::to_string(set),
+                          std::to_string(rest.rows()) + " VEC2", std::to_string(t.rows()));
+        f.uv = t.cast<float>();
+      }
+      Eigen::MatrixXd idx;
+      if (p.indices >= 0) {
+        idx = ReadAccessor(m, file, p.indices);
+      } else {
+        idx.resize(rest.rows(), 1);
+        for (Eigen::Index i = 0; i < rest.rows(); ++i) idx(i, 0) = static_cast<double>(i);
+      }
+      for (Eigen::Index k = 0; k + 2 < idx.rows(); k += 3) {
+        for (int c = 0; c < 3; ++c) {
+          const double v = idx(k + c, 0);
+          if (!(v >= 0 && v < static_cast<double>(rest.rows())))
+            ThrowFieldError(file, what + " indices",
+                            "vertex indices below the vertex count " + std::to_string(rest.rows()),
+                            FormatFixed(v, 0));
+        }
+        f.triangles.emplace_back(static_cast<int>(idx(k, 0)), static_cast<int>(idx(k + 1, 0)),
+                                 static_cast<int>(idx(k + 2, 0)));
+      }
+      for (size_t t = 0; t < p.targets.size(); ++t) {
+        const auto tp = p.targets[t].find("POSITION");
+        Eigen::MatrixX3f d = Eigen::MatrixX3f::Zero(rest.rows(), 3);
+        if (tp != p.targets[t].end()) {
+          const Eigen::MatrixXd read = ReadAccessor(m, file, tp->second);
+          if (read.rows() != rest.rows() || read.cols() != 3)
+            ThrowFieldError(file, what + " morph target " + std::to_string(t) + " POSITION",
+                            std::to_string(rest.rows()) + " VEC3", std::to_string(read.rows()));
+          d = read.cast<float>();
+        }
+        f.target_names.push_back(t < names.size() ? names[t] : "target" + std::to_string(t));
+        f.deltas.push_back(std::move(d));
+      }
+      AppendExpressionDeltas(expressions_, mesh_index, f.target_names, f.deltas);
+      scene.primitives.push_back(std::move(f));
+    }
+  }
+  return scene;
 }
 
 // Appends `bytes` to buffer 0 (4-byte aligned) as a new buffer view; returns the view's index.
@@ -772,29 +914,6 @@ int FaceModel::AddWeightsAnimation(const std::string& name, const std::vector<st
 }
 
 namespace {
-
-// An image's media type from its file name, else from its first bytes ("" when neither says).
-std::string ImageMimeType(const std::string& uri, const std::vector<unsigned char>& bytes) {
-  std::string ext = std::filesystem::path(uri).extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(),
-                 [](unsigned char c) { return std::tolower(c); });
-  if (ext == ".png") return "image/png";
-  if (ext == ".jpg" || ext == ".jpeg") return "image/jpeg";
-  if (ext == ".ktx2") return "image/ktx2";
-  if (ext == ".webp") return "image/webp";
-  auto starts = [&](std::initializer_list<int> magic) {
-    size_t i = 0;
-    for (int b : magic)
-      if (i >= bytes.size() || bytes[i++] != b) return false;
-    return true;
-  };
-  if (starts({0x89, 'P', 'N', 'G'})) return "image/png";
-  if (starts({0xFF, 0xD8, 0xFF})) return "image/jpeg";
-  if (starts({0xAB, 'K', 'T', 'X', ' ', '2', '0'})) return "image/ktx2";
-  if (bytes.size() > 12 && starts({'R', 'I', 'F', 'F'}) && bytes[8] == 'W' && bytes[9] == 'E')
-    return "image/webp";
-  return "";
-}
 
 // A GLB keeps its data in one binary chunk: the buffers of a .gltf (files beside it or data
 // URIs) are appended to buffer 0, and every image read from a file or a data URI becomes a

@@ -34,6 +34,34 @@ struct FaceMeshGeometry {
   Eigen::Matrix4d world_from_mesh = Eigen::Matrix4d::Identity();  // node transform (unskinned)
 };
 
+// Everything a renderer needs to draw the head as its file shows it (FaceModel::Scene): every
+// triangle primitive of every mesh node, placed at rest, with its material.
+struct FacePrimitive {
+  std::string mesh;                        // the mesh's name
+  Eigen::MatrixX3f positions;              // rest, mesh coordinates (a skinned mesh: bind pose)
+  Eigen::MatrixX2f uv;                     // the base colour texture's TEXCOORD_n; empty if none
+  std::vector<Eigen::Vector3i> triangles;  // into positions
+  // As FaceMeshGeometry: the mesh's own targets, then the expressions binding them.
+  std::vector<std::string> target_names;
+  std::vector<Eigen::MatrixX3f> deltas;
+  Eigen::Matrix4d world_from_mesh = Eigen::Matrix4d::Identity();
+  int material = -1;  // FaceScene::materials, -1: glTF's default material
+};
+
+struct FaceMaterial {
+  std::string name;
+  Eigen::Vector4f base_colour = Eigen::Vector4f::Ones();  // baseColorFactor, linear RGBA
+  std::string image_mime;                                 // the base colour texture, encoded
+  std::vector<uint8_t> image;                             // (PNG, JPEG, ...); empty if none
+  enum class Alpha { kOpaque, kMask, kBlend } alpha = Alpha::kOpaque;
+  float alpha_cutoff = 0.5f;
+};
+
+struct FaceScene {
+  std::vector<FacePrimitive> primitives;
+  std::vector<FaceMaterial> materials;
+};
+
 // A named expression of the head (VRM 1.0 `VRMC_vrm.expressions`, VRM 0.x
 // `VRM.blendShapeMaster.blendShapeGroups`): morph targets of meshes with weights. Named in VRM
 // 1.0's vocabulary (VRM 0.x presets renamed: a -> aa, i -> ih, u -> ou, e -> ee, o -> oh,
@@ -67,6 +95,8 @@ class FaceModel {
   // Names of the meshes with morph targets.
   std::vector<std::string> morph_meshes() const;
   FaceMeshGeometry Geometry(const std::string& mesh) const;  // throws if absent
+  // Every mesh node's triangles with their materials, for drawing (throws as Geometry does).
+  FaceScene Scene() const;
   // The head's VRM expressions (empty for plain glTF); "VRM 1.0", "VRM 0.x" or "".
   const std::vector<FaceExpression>& expressions() const { return expressions_; }
   const std::string& expressions_source() const { return expressions_source_; }

@@ -111,8 +111,8 @@ FaceFit PrepareFaceFit(const FaceMeshGeometry& mesh, const MarkerVertices& map,
   };
   for (const auto& [a, b] : AntagonisticPairs(fit.targets))
     fit.antagonists.emplace_back(column(a), column(b));
-  for (const auto& [l, r] : MirroredPairs(fit.targets))
-    fit.mirrored.emplace_back(column(l), column(r));
+  for (const auto& [left, right] : MirroredPairs(fit.targets))
+    fit.mirrored.emplace_back(column(left), column(right));
   return fit;
 }
 

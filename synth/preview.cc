@@ -2,13 +2,16 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <numeric>
 #include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
+#include "core/log.h"
 #include "core/numbers.h"
 #include "core/video.h"
+#include "synth/render_gl.h"
 
 namespace facemo::synth {
 namespace {
@@ -122,20 +125,57 @@ void RenderFace(const std::vector<FaceMeshGeometry>& meshes, const std::vector<s
   Render(meshes, RowsOf(meshes, names), weights, FitView(meshes, size_px), img);
 }
 
-int64_t WritePreview(const std::filesystem::path& path, const std::vector<FaceMeshGeometry>& meshes,
-                     const std::vector<std::string>& names, const Eigen::MatrixXd& weights,
-                     double rate_hz, const std::vector<TimedLabel>& phones, const Audio& audio,
-                     const PreviewOptions& options) {
+struct PreviewRenderer::State {
+  std::unique_ptr<FaceRenderer> gl;
+  std::vector<FaceMeshGeometry> meshes;  // the sketch's
+  std::vector<std::vector<int>> rows;
+  View view;
+  int size = 480;
+};
+
+PreviewRenderer::PreviewRenderer(const FaceModel& face, const std::vector<std::string>& names,
+                                 int size_px, const std::string& renderer)
+    : state_(std::make_unique<State>()) {
+  if (renderer != "gl" && renderer != "sketch")
+    throw UsageError("--renderer: expected gl or sketch, found '" + renderer + "'");
+  state_->size = size_px;
+  if (renderer == "gl") {
+    try {
+      state_->gl = std::make_unique<FaceRenderer>(face.Scene(), names, size_px, size_px);
+      description_ = "OpenGL ES (" + state_->gl->description() + ")";
+      return;
+    } catch (const Error& e) {
+      LogWarning(std::string(e.what()) + ": drawing with the sketch renderer instead");
+    }
+  }
+  for (const auto& m : face.morph_meshes()) state_->meshes.push_back(face.Geometry(m));
+  state_->rows = RowsOf(state_->meshes, names);
+  state_->view = FitView(state_->meshes, size_px);
+  description_ = "sketch (flat-shaded morphable meshes, painter's order)";
+}
+
+PreviewRenderer::~PreviewRenderer() = default;
+
+void PreviewRenderer::Render(const Eigen::VectorXd& weights, unsigned char* bgr) {
+  if (state_->gl) return state_->gl->Render(weights, bgr);
+  cv::Mat img(state_->size, state_->size, CV_8UC3, bgr);
+  facemo::synth::Render(state_->meshes, state_->rows, weights, state_->view, img);
+}
+
+PreviewSummary WritePreview(const std::filesystem::path& path, const FaceModel& face,
+                            const std::vector<std::string>& names, const Eigen::MatrixXd& weights,
+                            double rate_hz, const std::vector<TimedLabel>& phones,
+                            const Audio& audio, const PreviewOptions& options) {
   if (weights.cols() == 0) throw Error(path.string() + ": no frames to render");
   const double duration = (weights.cols() - 1) / rate_hz;
   const auto frames = static_cast<int64_t>(std::floor(duration * options.fps)) + 1;
-  const View view = FitView(meshes, options.size_px);
-  const auto rows = RowsOf(meshes, names);
+  PreviewRenderer renderer(face, names, options.size_px, options.renderer);
   VideoSpec spec;
   spec.width = spec.height = options.size_px;
   spec.rate_num = static_cast<int>(std::lround(options.fps * 1000));
   spec.rate_den = 1000;
   spec.crf = 23;
+  double render_s = 0;
   WriteMp4(
       path, spec, frames,
       [&](int64_t k, unsigned char* bgr) {
@@ -146,7 +186,9 @@ int64_t WritePreview(const std::filesystem::path& path, const std::vector<FaceMe
         const auto i0 = static_cast<Eigen::Index>(std::floor(x));
         const Eigen::Index i1 = std::min<Eigen::Index>(i0 + 1, weights.cols() - 1);
         const Eigen::VectorXd w = weights.col(i0) + (x - i0) * (weights.col(i1) - weights.col(i0));
-        Render(meshes, rows, w, view, img);
+        const auto start = std::chrono::steady_clock::now();
+        renderer.Render(w, bgr);
+        render_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
         std::string phone;
         for (const auto& p : phones)
           if (t >= p.start_s && t < p.end_s) phone = p.label;
@@ -158,7 +200,11 @@ int64_t WritePreview(const std::filesystem::path& path, const std::vector<FaceMe
                     cv::FONT_HERSHEY_SIMPLEX, fs * 1.4, cv::Scalar(230, 230, 230), 1, cv::LINE_AA);
       },
       audio);
-  return frames;
+  PreviewSummary summary;
+  summary.frames = frames;
+  summary.renderer = renderer.description();
+  summary.render_ms = 1000.0 * render_s / static_cast<double>(frames);
+  return summary;
 }
 
 }  // namespace facemo::synth

@@ -1,10 +1,13 @@
-// The preview video: the animated face rendered per frame with OpenCV (flat-shaded
-// triangles, painter's order, a front view fitted to the morphable meshes) with the time, the
-// phone and the expression written on it, encoded to MP4 with the speech muxed in sync.
+// The preview video: the animated face rendered per frame with the time, the phone and the
+// expression written on it, encoded to H.264 MP4 with the speech muxed in sync (AAC). Drawn by
+// OpenGL ES (synth/render_gl.h: every mesh with its colours and textures, depth-tested, smooth,
+// lit); the sketch renderer (flat-shaded morphable meshes in painter's order, OpenCV) is what
+// facemo drew before, kept for comparison and for machines with no EGL.
 #pragma once
 
 #include <Eigen/Core>
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -15,19 +18,43 @@
 namespace facemo::synth {
 
 struct PreviewOptions {
-  int size_px = 480;    // square frame
-  double fps = 30.0;    // frames per second of the video (the weights are resampled)
-  std::string caption;  // first line, e.g. "happy, intensity 1"
+  int size_px = 480;            // square frame
+  double fps = 30.0;            // frames per second of the video (the weights are resampled)
+  std::string caption;          // first line, e.g. "happy, intensity 1"
+  std::string renderer = "gl";  // gl, or sketch (the old flat-shaded drawing)
 };
 
-// meshes: the face's morphable meshes; names/weights: weight curves (names x frames at rate_hz);
-// phones: written under the face at their times. Returns the number of video frames.
-int64_t WritePreview(const std::filesystem::path& path, const std::vector<FaceMeshGeometry>& meshes,
-                     const std::vector<std::string>& names, const Eigen::MatrixXd& weights,
-                     double rate_hz, const std::vector<TimedLabel>& phones, const Audio& audio,
-                     const PreviewOptions& options);
+struct PreviewSummary {
+  int64_t frames = 0;
+  std::string renderer;  // what drew it: the GL renderer's description, or "sketch (...)"
+  double render_ms = 0;  // per frame, drawing only (not encoding)
+};
 
-// One frame of the face at the given weights (BGR, size x size), for tests and thumbnails.
+// A face drawn at given weights by either renderer, for the preview and single frames.
+class PreviewRenderer {
+ public:
+  // renderer "gl" falls back to "sketch" (with a warning naming why) when no OpenGL ES context
+  // can be made; any other value than gl and sketch is a facemo::UsageError.
+  PreviewRenderer(const FaceModel& face, const std::vector<std::string>& names, int size_px,
+                  const std::string& renderer);
+  ~PreviewRenderer();
+  void Render(const Eigen::VectorXd& weights, unsigned char* bgr);  // size x size x 3
+  const std::string& description() const { return description_; }
+
+ private:
+  struct State;
+  std::unique_ptr<State> state_;
+  std::string description_;
+};
+
+// names/weights: weight curves (names x frames at rate_hz); phones: written under the face at
+// their times.
+PreviewSummary WritePreview(const std::filesystem::path& path, const FaceModel& face,
+                            const std::vector<std::string>& names, const Eigen::MatrixXd& weights,
+                            double rate_hz, const std::vector<TimedLabel>& phones,
+                            const Audio& audio, const PreviewOptions& options);
+
+// One frame of the face at the given weights by the sketch renderer (BGR, size x size).
 void RenderFace(const std::vector<FaceMeshGeometry>& meshes, const std::vector<std::string>& names,
                 const Eigen::VectorXd& weights, int size_px, unsigned char* bgr);
 

@@ -9,10 +9,10 @@
 
 #include "core/atomic_file.h"
 #include "core/c3d.h"
-#include "core/cli.h"
 #include "core/error.h"
 #include "core/face_model.h"
 #include "core/labels.h"
+#include "core/log.h"
 #include "core/numbers.h"
 #include "core/options.h"
 #include "core/output_folder.h"
@@ -25,6 +25,7 @@
 #include "synth/face_fit.h"
 #include "synth/preview.h"
 #include "synth/quality.h"
+#include "synth/viewer.h"
 
 namespace facemo::synth {
 namespace {
@@ -230,6 +231,8 @@ std::string SpeechNote(const learn::CoartFile& file, learn::CoartKind kind,
 void SynthOptions::Check() const {
   CheckOption(rate > 0 && rate <= 1000, "--rate", rate, "0 < Hz <= 1000");
   CheckOption(gltf_rate > 0 && gltf_rate <= 1000, "--gltf-rate", gltf_rate, "0 < Hz <= 1000");
+  if (renderer != "gl" && renderer != "sketch")
+    throw UsageError("--renderer: expected gl or sketch, found '" + renderer + "'");
   if (expression.empty() != expression_space.empty()) {
     throw UsageError("--expression and --expression-space go together");
   }
@@ -277,13 +280,13 @@ SynthSummary RunSynth(const SynthOptions& o, Progress& progress) {
   } else if (o.phones.empty()) {
     phones = TimedFromText(o.text, keys, &timing_note);
   }
-  // The sound of the preview: the speech given (any format facemo-align read; WAV here).
+  // The sound of the preview and the viewer: the speech given (any format facemo-align read).
   Audio audio;
-  if (!o.audio.empty() && o.preview) {
+  if (!o.audio.empty() && (o.preview || o.viewer)) {
     try {
       audio = ReadAudio(o.audio);
     } catch (const Error& e) {
-      LogWarning(std::string(e.what()) + ": the preview stays silent");
+      LogWarning(std::string(e.what()) + ": the preview and the viewer stay silent");
     }
   }
   const double duration = phones.back().end_s;
@@ -431,18 +434,52 @@ SynthSummary RunSynth(const SynthOptions& o, Progress& progress) {
   const Eigen::MatrixXf keyed = Resampled(weights, o.rate, o.gltf_rate, &key_times);
   animated = face.AddWeightsAnimation(o.expression.empty() ? "speech" : o.expression, weight_names,
                                       key_times, keyed);
+  const std::string animation_name = o.expression.empty() ? "speech" : o.expression;
   face.WriteGlb(partial / "face.glb");
   mapping_note += " face.glb animates " + std::to_string(animated) + " of the face's " +
                   std::to_string(face.target_names().size()) + " targets at " +
                   FormatFixed(o.gltf_rate, 0) + " keys/s.";
+  const std::string caption =
+      o.expression.empty() ? "neutral speech" : o.expression + ", intensity " + o.intensity;
+  bool wrote_viewer = false;
+  if (o.viewer && !ViewerAvailable()) {
+    LogWarning(
+        "this facemo-synth was built without three.js: no viewer.html (./facemo installs three.js "
+        "and esbuild into .tools/ and rebuilds)");
+  } else if (o.viewer) {
+    progress.Begin("writing the viewer", 0);
+    ViewerContent vc;
+    vc.title = caption + (o.text.empty() ? "" : ": \"" + o.text + "\"");
+    vc.glb = partial / "face.glb";
+    if (audio.frame_count() > 0) {
+      // The speech beside the animation (16-bit WAV every browser and DCC tool plays).
+      Audio speech_wav = audio;
+      speech_wav.encoding = SampleEncoding::kPcm16;
+      speech_wav.bext.reset();
+      WriteWav(partial / "speech.wav", speech_wav);
+      vc.wav = partial / "speech.wav";
+    }
+    vc.animation = animation_name;
+    vc.duration_s = duration;
+    vc.phones = phones;
+    vc.curve_rate_hz = o.gltf_rate;
+    const std::vector<int> top = MostActiveRows(keyed, 8);
+    vc.curves.resize(static_cast<Eigen::Index>(top.size()), keyed.cols());
+    for (size_t k = 0; k < top.size(); ++k) {
+      vc.curve_names.push_back(weight_names[static_cast<size_t>(top[k])]);
+      vc.curves.row(static_cast<Eigen::Index>(k)) = keyed.row(top[k]);
+    }
+    WriteViewer(partial / "viewer.html", vc);
+    wrote_viewer = true;
+  }
+  PreviewSummary preview;
   if (o.preview) {
     progress.Begin("rendering the preview video", 0);
-    std::vector<FaceMeshGeometry> meshes;
-    for (const auto& m : face.morph_meshes()) meshes.push_back(face.Geometry(m));
     PreviewOptions vo;
-    vo.caption =
-        o.expression.empty() ? "neutral speech" : o.expression + ", intensity " + o.intensity;
-    WritePreview(partial / "preview.mp4", meshes, weight_names, weights, o.rate, phones, audio, vo);
+    vo.caption = caption;
+    vo.renderer = o.renderer;
+    preview = WritePreview(partial / "preview.mp4", face, weight_names, weights, o.rate, phones,
+                           audio, vo);
   }
 
   progress.End();
@@ -526,8 +563,15 @@ SynthSummary RunSynth(const SynthOptions& o, Progress& progress) {
   }
   report << "\nFace " << o.face << ": " << mapping_note << "\n"
          << "\nFiles: synth.c3d (markers, head frame, mm), curves.csv, weights.csv, face.glb"
-         << (o.preview ? ", preview.mp4" : "") << ", plots/synth.png.\n\n"
-         << "![synthesis](plots/synth.png)\n";
+         << (wrote_viewer ? ", viewer.html (open it in a browser: the face with its speech, "
+                            "phones and curves)"
+                          : "")
+         << (wrote_viewer && audio.frame_count() > 0 ? ", speech.wav" : "")
+         << (o.preview ? ", preview.mp4" : "") << ", plots/synth.png.\n\n";
+  if (o.preview)
+    report << "The preview is drawn by " << preview.renderer << ", "
+           << FormatFixed(preview.render_ms, 1) << " ms a frame.\n\n";
+  report << "![synthesis](plots/synth.png)\n";
   WriteTextFileAtomically(partial / "report.md", report.str());
   folder.Commit();
   SynthSummary summary;

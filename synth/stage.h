@@ -27,6 +27,8 @@ struct SynthOptions {
   PatchOptions patch;
   std::string face, rbf, marker_vertices;  // the face and how markers map onto it
   bool preview = true;
+  std::string renderer = "gl";  // the preview's: gl or sketch (synth/preview.h)
+  bool viewer = true;           // viewer.html (synth/viewer.h), and speech.wav when there is speech
   bool strict = false;  // quality warnings (synth/quality.h) make RunSynth throw, output kept
   std::filesystem::path out;
   void Check() const;  // throws facemo::UsageError naming the option

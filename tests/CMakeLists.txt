@@ -76,14 +76,14 @@ add_dependencies(test_learn_session facemo-learn facemo-fixture facemo-clean fac
 
 # The face: the glTF reader and writer, the morph-target fit, the preview (no session needed).
 facemo_add_test(face
-  SOURCES synth/face_test.cc
+  SOURCES synth/face_test.cc synth/render_test.cc
   DEPS facemo::synth facemo::fixtures
   LABELS sanitize)
 target_compile_definitions(test_face PRIVATE FACEMO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_dependencies(test_face facemo-face facemo-info)
 
 facemo_add_test(synth
-  SOURCES synth/synth_test.cc
+  SOURCES synth/synth_test.cc synth/viewer_test.cc
   DEPS facemo::synth facemo::fixtures
   PROPERTIES FIXTURES_REQUIRED learn_session)
 target_compile_definitions(test_synth PRIVATE FACEMO_LEARN_SESSION="${FACEMO_LEARN_SESSION}"

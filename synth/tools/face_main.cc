@@ -1,10 +1,12 @@
 // facemo-face: work on a head before synthesis animates it (docs/synth.md, "A new head").
 // Subcommand place: a marker-vertex file from a few landmarks (synth/marker_placement.h).
+// Subcommand render: frames of a synthesis as PNGs (synth/frames.h).
 #include <cstdio>
 
 #include "core/cli.h"
 #include "core/error.h"
 #include "core/numbers.h"
+#include "synth/frames.h"
 #include "synth/marker_placement.h"
 
 using namespace facemo;
@@ -45,7 +47,34 @@ int main(int argc, char** argv) {
                    "how far a position landmark may be off the surface, mm of the speaker")
       ->capture_default_str();
   place->add_option("-o,--out", out, "the marker-vertex file to write")->required();
+  auto* render = cli.AddSubcommand(
+      "render", "draw a synthesis's face at chosen moments as PNGs (the preview's renderer)");
+  RenderFramesOptions r;
+  std::string render_out;
+  render->add_option("--face", r.face, "the head to draw (a synthesis's face.glb)")->required();
+  render->add_option("--weights", r.weights, "the synthesis's weights.csv")->required();
+  render->add_option("--phones", r.phones,
+                     "its phones.TextGrid or label file (closures are then taken on p, b, m)");
+  render
+      ->add_option("--at", r.at,
+                   "closure, open, smile or seconds, repeated; each makes NAME.png "
+                   "(t1.250.png)")
+      ->capture_default_str();
+  render->add_option("--renderer", r.renderer, "gl (OpenGL ES) or sketch (flat, painter's order)")
+      ->check(CLI::IsMember({"gl", "sketch"}))
+      ->capture_default_str();
+  render->add_option("--size", r.size_px, "pixels a side")->capture_default_str();
+  render->add_option("-o,--out", render_out, "the folder for the PNGs")->required();
   return cli.Run(argc, argv, [&] {
+    if (render->parsed()) {
+      r.out = render_out;
+      const RenderFramesSummary s = RunRenderFrames(r);
+      for (const auto& f : s.frames)
+        std::printf("%s\t%s s\n", f.png.string().c_str(), FormatFixed(f.time_s, 3).c_str());
+      LogInfo(std::to_string(s.frames.size()) + " frames drawn by " + s.renderer + ", " +
+              FormatFixed(s.render_ms, 1) + " ms each");
+      return;
+    }
     o.face = face;
     o.visemes = visemes;
     o.out = out;

@@ -28,7 +28,7 @@ int main(int argc, char** argv) {
   synth::SynthOptions o;
   o.face = DefaultFacePath();
   std::string out;
-  bool no_preview = false;
+  bool no_preview = false, no_viewer = false;
   auto& app = cli.app();
   app.add_option("--phones", o.phones, "phones with times: TextGrid, or 'start end label' lines");
   app.add_option("--text", o.text,
@@ -74,6 +74,10 @@ int main(int argc, char** argv) {
   app.add_option("--gltf-rate", o.gltf_rate, "animation keys per second in face.glb")
       ->capture_default_str();
   app.add_flag("--no-preview", no_preview, "skip the preview video");
+  app.add_option("--renderer", o.renderer, "what draws the preview: gl (OpenGL ES) or sketch")
+      ->check(CLI::IsMember({"gl", "sketch"}))
+      ->capture_default_str();
+  app.add_flag("--no-viewer", no_viewer, "skip viewer.html (the page that plays the animation)");
   app.add_flag("--strict", o.strict,
                "exit 1 when the result looks broken (quality warnings, docs/synth.md); the output "
                "is still written");
@@ -82,6 +86,7 @@ int main(int argc, char** argv) {
   return cli.Run(argc, argv, [&] {
     o.out = out;
     o.preview = !no_preview;
+    o.viewer = !no_viewer;
     const synth::SynthSummary s = synth::RunSynth(o, cli.progress());
     std::printf("%s\n", out.c_str());
     std::string speech =

@@ -1,0 +1,92 @@
+// The synthesis viewer (synth/viewer.h) in a real browser: facemo-synth's viewer.html opened from
+// disk in Debian's chromium, headless, driven by playwright-core (tests/synth/viewer_check.cjs):
+// it loads with no console error, the morph weights three.js applies at t = 1.0 s are
+// weights.csv's there, the speech is attached and plays as long as speech.wav, and the face at
+// the widest opening differs, around the mouth, from the face at a closure.
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include "core/subprocess.h"
+#include "core/take.h"
+#include "core/wav.h"
+#include "tests/support/testing.h"
+
+namespace facemo::synth {
+namespace {
+
+namespace fs = std::filesystem;
+using facemo::testing::ScratchDir;
+const fs::path kSource = FACEMO_SOURCE_DIR;
+
+TEST(Viewer, PlaysTheSynthesisInARealBrowser) {
+  const fs::path modules = kSource / ".tools/node_modules";
+  const fs::path chromium = "/usr/bin/chromium";
+  if (!ProgramAvailable("node") || !fs::exists(modules / "playwright-core") ||
+      !fs::exists(chromium))
+    GTEST_SKIP() << "node, npm playwright-core (in .tools/) or Debian's chromium is not installed "
+                    "(./facemo installs them)";
+  ScratchDir dir;
+  const auto session = std::string(FACEMO_LEARN_SESSION);
+  for (const char* what : {"coart", "visemes"}) {
+    auto r = facemo::testing::RunFacemo("learn",
+                                        {what, session, "-o", (dir.path() / what).string(), "-q"});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+  }
+  const auto take = ListTakeFolders(session).back();
+  const Take folder = ReadTakeFolder(take);
+  const fs::path out = dir.path() / "synth";
+  auto r = facemo::testing::RunFacemo(
+      "synth", {"--text", folder.manifest.sentence, "--audio", (take / "take.wav").string(),
+                "--coart", (dir.path() / "coart/coart.json").string(), "--visemes",
+                (dir.path() / "visemes/key-visemes.json").string(), "--no-preview", "-q", "-o",
+                out.string()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  ASSERT_TRUE(fs::exists(out / "viewer.html")) << r.err;
+  // One file: nothing it needs is beside it or on the network (the check fails on any request
+  // that does not succeed, and the page is opened from a folder holding nothing else).
+  const fs::path alone = dir.path() / "alone";
+  fs::create_directories(alone / "shots");
+  fs::copy_file(out / "viewer.html", alone / "viewer.html");
+  const auto check = RunProcess({"env", "NODE_PATH=" + modules.string(), "node",
+                                 (kSource / "tests/synth/viewer_check.cjs").string(),
+                                 (alone / "viewer.html").string(), (out / "weights.csv").string(),
+                                 (alone / "shots").string()});
+  ASSERT_EQ(check.exit_code, 0) << check.err;
+  const nlohmann::json seen = nlohmann::json::parse(check.out);
+  EXPECT_TRUE(seen["errors"].empty()) << seen["errors"].dump(1);
+  ASSERT_TRUE(seen["ready"].get<bool>()) << seen["error"];
+  // three.js's influences at 1.0 s against weights.csv: the animation keys are 30 a second, so
+  // 1.0 s is a key; weights.csv has 5 decimals and the glTF keys are float32.
+  const auto& weights = seen["weights_at_1s"];
+  EXPECT_GE(weights.size(), 10u) << weights.dump();
+  double moving = 0;
+  for (const auto& [name, pair] : weights.items()) {
+    EXPECT_NEAR(pair[0].get<double>(), pair[1].get<double>(), 2e-5) << name;
+    moving += pair[1].get<double>();
+  }
+  EXPECT_GT(moving, 0.05) << "the face should be moving at 1.0 s: " << weights.dump();
+  // The speech: embedded, decoded by the browser, as long as speech.wav.
+  const Audio speech = ReadAudio(out / "speech.wav");
+  ASSERT_TRUE(seen["audio"].is_object()) << check.out;
+  EXPECT_EQ(seen["audio"]["scheme"], "data:audio/wav;base64,");
+  EXPECT_GE(seen["audio"]["readyState"].get<int>(), 1);
+  EXPECT_NEAR(seen["audio"]["duration"].get<double>(), speech.duration_s(), 0.01);
+  // An open vowel and a closure look different, around the mouth; the same moment twice does not.
+  EXPECT_GT(seen["jaw_open"][0].get<double>(), seen["jaw_open"][1].get<double>() + 0.2);
+  EXPECT_GT(seen["mouth_changed_fraction"].get<double>(), 0.02) << check.out;
+  EXPECT_LT(seen["changed_fraction"].get<double>(), 0.2) << check.out;
+  EXPECT_LT(seen["same_changed_fraction"].get<double>(), 0.001) << check.out;
+  EXPECT_TRUE(fs::exists(alone / "shots/open.png") && fs::exists(alone / "shots/closed.png"));
+  // With --no-viewer the page is not written.
+  r = facemo::testing::RunFacemo(
+      "synth",
+      {"--text", folder.manifest.sentence, "--coart", (dir.path() / "coart/coart.json").string(),
+       "--visemes", (dir.path() / "visemes/key-visemes.json").string(), "--no-preview",
+       "--no-viewer", "-q", "-o", (dir.path() / "none").string()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_FALSE(fs::exists(dir.path() / "none/viewer.html"));
+}
+
+}  // namespace
+}  // namespace facemo::synth
