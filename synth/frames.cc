@@ -47,7 +47,7 @@ Eigen::Index ArgBest(const WeightCurves& w, const Eigen::VectorXd& score, bool l
 Eigen::VectorXd Row(const WeightCurves& w, const std::string& name, const std::string& why) {
   const auto it = std::find(w.names.begin(), w.names.end(), name);
   if (it == w.names.end())
-    throw Error("weights.csv: " + why + " needs a column " + name + ", which the face lacks");
+    throw Error(w.source + ": --at " + why + " needs a column " + name + ", which it lacks");
   return w.values.row(it - w.names.begin()).transpose();
 }
 
@@ -117,6 +117,7 @@ WeightCurves ReadWeightsCsv(const std::filesystem::path& path) {
   std::istringstream lines(text);
   std::string line;
   WeightCurves w;
+  w.source = file;
   if (!std::getline(lines, line))
     ThrowFieldError(file, "line 1", "a header time_s,NAME,...", "nothing");
   if (!line.empty() && line.back() == '\r') line.pop_back();

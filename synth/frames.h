@@ -13,6 +13,7 @@ namespace facemo::synth {
 // weights.csv as facemo-synth writes it (docs/formats/weights-csv.md): a header "time_s,NAME,...",
 // then one row a frame, times increasing.
 struct WeightCurves {
+  std::string source;  // the file, for messages
   std::vector<std::string> names;
   std::vector<double> times_s;
   Eigen::MatrixXd values;  // names x frames

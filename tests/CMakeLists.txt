@@ -22,7 +22,7 @@ target_compile_definitions(test_core PRIVATE FACEMO_SOURCE_DIR="${CMAKE_SOURCE_D
 if(NOT FACEMO_SANITIZE)  # the benchmarks are not built with the sanitizers
   add_dependencies(test_core facemo-bench-c3d facemo-bench-sync facemo-bench-clean
     facemo-bench-align facemo-bench-learn facemo-bench-synth facemo-bench-capture
-    facemo-bench-retarget)
+    facemo-bench-retarget facemo-bench-render)
   target_compile_definitions(test_core PRIVATE FACEMO_BENCH_DIR="${CMAKE_BINARY_DIR}/bench")
 endif()
 

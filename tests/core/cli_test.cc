@@ -44,7 +44,7 @@ TEST(Cli, BenchmarksLiveOutsideBinAndAnswerHelp) {
   for (const auto& e : std::filesystem::directory_iterator(facemo::testing::BinDir()))
     EXPECT_NE(e.path().filename().string().rfind("facemo-bench-", 0), 0u) << e.path();
   for (const char* name :
-       {"c3d", "sync", "clean", "align", "learn", "synth", "capture", "retarget"}) {
+       {"c3d", "sync", "clean", "align", "learn", "synth", "capture", "retarget", "render"}) {
     const auto exe = bench / (std::string("facemo-bench-") + name);
     ASSERT_TRUE(std::filesystem::exists(exe)) << exe;  // test_core depends on every benchmark
     const ProcessResult r = RunProcess(std::vector<std::string>{exe.string(), "--help"});
@@ -130,7 +130,9 @@ TEST(Cli, InfoOnMediaAndLabelFiles) {
       const auto& a = j["streams"][i];
       const auto& b = p["streams"][i];
       EXPECT_EQ(a["type"], b["codec_type"]);
-      if (b.contains("codec_name")) EXPECT_EQ(a["codec"], b["codec_name"]);
+      if (b.contains("codec_name")) {
+        EXPECT_EQ(a["codec"], b["codec_name"]);
+      }
       if (b["codec_type"] == "video") {
         EXPECT_EQ(a["width"], b["width"]);
         EXPECT_EQ(a["height"], b["height"]);

@@ -449,6 +449,29 @@ TEST_F(BadInput, TheOtherExecutables) {
   Expect("face", "wrong format", place(dir_ / "text.glb"), "text.glb", dir_ / "mv.json");
   Write(dir_ / "plain.gltf", R"({"asset": {"version": "2.0"}, "scenes": [{"nodes": []}]})");
   Expect("face", "no morph targets", place(dir_ / "plain.gltf"), "plain.gltf", dir_ / "mv.json");
+  // facemo-face render: weights it cannot read (the weights are read before the face).
+  auto render = [&](const fs::path& weights) {
+    return std::vector<std::string>{
+        "render",         "--face", (dir_ / "nope.glb").string(), "--weights",
+        weights.string(), "-o",     (dir_ / "frames").string()};
+  };
+  Expect("face", "missing file (render)", render(dir_ / "nope.csv"), "nope.csv",
+         dir_ / "frames/closure.png");
+  Write(dir_ / "w_header.csv", "frame,jawOpen\n0,0.5\n");
+  Expect("face", "wrong format (render)", render(dir_ / "w_header.csv"), "w_header.csv: line 1",
+         dir_ / "frames/closure.png");
+  Write(dir_ / "w_short.csv", "time_s,jawOpen,mouthSmile\n0.0,0.1,0.2\n0.1,0.3\n");
+  Expect("face", "truncated file (render)", render(dir_ / "w_short.csv"), "w_short.csv: line 3",
+         dir_ / "frames/closure.png");
+  Write(dir_ / "w_nan.csv", "time_s,jawOpen\n0.0,0.1\n0.1,nan\n");
+  Expect("face", "non-finite value (render)", render(dir_ / "w_nan.csv"), "line 3 jawOpen",
+         dir_ / "frames/closure.png");
+  Write(dir_ / "w_back.csv", "time_s,jawOpen\n0.2,0.1\n0.1,0.1\n");
+  Expect("face", "times out of order (render)", render(dir_ / "w_back.csv"), "line 3 time_s",
+         dir_ / "frames/closure.png");
+  Write(dir_ / "w_nojaw.csv", "time_s,browInnerUp\n0.0,0.1\n0.1,0.1\n");
+  Expect("face", "no jawOpen (render)", render(dir_ / "w_nojaw.csv"), "jawOpen",
+         dir_ / "frames/closure.png");
   // facemo-info on files of every kind it reads.
   Expect("info", "wrong format", {(dir_ / "text.glb").string()}, "text.glb", {});
   Write(dir_ / "bad.json", "{\"format\": \"facemo-coart-model\", \"version\": 1, \"pca\": [1, 2");

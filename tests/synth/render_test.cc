@@ -6,11 +6,13 @@
 #include <gtest/gtest.h>
 #include <tiny_gltf.h>
 
+#include <fstream>
 #include <iostream>
 #include <opencv2/imgcodecs.hpp>
 #include <set>
 
 #include "core/face_model.h"
+#include "synth/frames.h"
 #include "synth/preview.h"
 #include "tests/support/testing.h"
 
@@ -188,6 +190,21 @@ TEST(GlRenderer, RealHeadWithItsTexturesOpensItsMouth) {
   sketch.Render(w, flat.data());
   std::cerr << "distinct colours: gl " << colours(open) << ", sketch " << colours(flat) << "\n";
   EXPECT_GT(colours(open), 2 * colours(flat));
+}
+
+TEST(WeightsCsv, ReadsWhatSynthWritesAndInterpolates) {
+  facemo::testing::ScratchDir dir;
+  {
+    std::ofstream(dir / "w.csv") << "time_s,jawOpen,mouthSmileLeft\r\n0.000000,0.00000,0.50000\r\n"
+                                    "0.100000,0.40000,0.25000\r\n\r\n";
+  }
+  const WeightCurves w = ReadWeightsCsv(dir / "w.csv");
+  EXPECT_EQ(w.names, (std::vector<std::string>{"jawOpen", "mouthSmileLeft"}));
+  ASSERT_EQ(w.times_s.size(), 2u);
+  EXPECT_NEAR(w.At(0.025)(0), 0.1, 1e-12);
+  EXPECT_NEAR(w.At(0.025)(1), 0.4375, 1e-12);
+  EXPECT_EQ(w.At(-1)(0), 0.0);  // held at the ends
+  EXPECT_EQ(w.At(5)(1), 0.25);
 }
 
 }  // namespace
