@@ -13,8 +13,9 @@
 #include <mutex>
 #include <thread>
 
-#include "core/log.h"
+#include "capture/finalise.h"
 #include "core/error.h"
+#include "core/log.h"
 #include "core/numbers.h"
 #include "core/take.h"
 
@@ -118,220 +119,101 @@ class JournalWriter {
   std::string error_;
 };
 
-// The take folder from the journal's messages.
-CaptureStats Finalise(const fs::path& partial, const fs::path& folder, CaptureStats stats,
-                      const std::vector<std::string>& notes, const fs::path& video,
-                      const nlohmann::json& trigger) {
-  const fs::path journal = partial / "journal.mks";
-  // Two passes over the journal, reading it in pieces: the first finds the frame range (and
-  // keeps the small messages), the second fills the trajectories. Memory: the take, not the file.
-  std::string damage;
-  size_t tail = 0;
-  auto for_each = [&](const std::function<void(DecodedMessage&)>& fn) {
-    Mks1Decoder decoder(journal.string());
-    std::ifstream in(journal, std::ios::binary);
-    std::vector<char> buf(1 << 16);
-    damage.clear();
-    try {
-      while (in) {
-        in.read(buf.data(), static_cast<std::streamsize>(buf.size()));
-        decoder.Feed(buf.data(), static_cast<size_t>(in.gcount()));
-        while (auto d = decoder.Next()) fn(*d);
-      }
-    } catch (const Error& e) {
-      damage = e.what();  // a crash mid-write: everything before it is used
+// The receiving side's view of the frames as they come: latency (receive minus send, the rig's
+// clock offset by the minimum), drops in the frame numbers, silences of the source, the status
+// line once a second; at the end the take's notes and the latency percentiles.
+class FrameMonitor {
+ public:
+  FrameMonitor(const CaptureOptions& o, std::string source, CaptureStats& stats)
+      : o_(o), source_(std::move(source)), stats_(stats) {}
+
+  // False when --duration is reached with this frame (it is journalled and counted).
+  bool OnFrame(const Frame& f, double rate_hz) {
+    ++stats_.frames;
+    if (last_frame_ != std::numeric_limits<int64_t>::min() && f.frame_number > last_frame_ + 1)
+      drops_ += f.frame_number - last_frame_ - 1;
+    last_frame_ = std::max(last_frame_, f.frame_number);
+    const double delta = f.receive_time_s - f.send_time_s;
+    min_delta_ = std::min(min_delta_, delta);
+    latency_.push_back(delta);
+    if (first_receive_ == 0) first_receive_ = last_status_ = f.receive_time_s;
+    const double silence = f.receive_time_s - last_receive_;
+    if (last_receive_ > 0 && rate_hz > 0 && silence > std::max(0.5, 20.0 / rate_hz)) {
+      ++stats_.source_silences;
+      stats_.longest_silence_s = std::max(stats_.longest_silence_s, silence);
+      char line[160];
+      std::snprintf(line, sizeof line, "the source sent no frame for %.2f s before frame %lld",
+                    silence, static_cast<long long>(f.frame_number));
+      if (o_.status) std::fprintf(stderr, "\n");
+      LogWarning(source_ + ": " + line);
+      if (silence_notes_.size() < 20) silence_notes_.push_back(line);
     }
-    tail = decoder.pending();
-  };
-  std::optional<Hello> hello;
-  std::optional<Describe> describe;
-  std::vector<int64_t> numbers;
-  int64_t first_number = 0;
-  int32_t first_tc = -1;
-  uint8_t first_sub = 0;
-  std::vector<AudioChunk> audio;
-  std::vector<StreamEvent> events;
-  for_each([&](DecodedMessage& d) {
-    if (auto* h = std::get_if<Hello>(&d.message)) hello = *h;
-    if (auto* s = std::get_if<Describe>(&d.message)) describe = *s;
-    if (auto* f = std::get_if<Frame>(&d.message)) {
-      if (numbers.empty() || f->frame_number < first_number)
-        first_number = f->frame_number, first_tc = f->timecode_frame, first_sub = f->subframe;
-      numbers.push_back(f->frame_number);
+    last_receive_ = f.receive_time_s;
+    if (o_.duration_s > 0 && f.receive_time_s - first_receive_ >= o_.duration_s) return false;
+    for (size_t k = 3; k < f.labelled.size(); k += 4) {
+      ++status_samples_;
+      status_labelled_ += f.labelled[k] >= 0;
     }
-    if (auto* a = std::get_if<AudioChunk>(&d.message)) audio.push_back(std::move(*a));
-    if (auto* e = std::get_if<StreamEvent>(&d.message)) events.push_back(*e);
-  });
-  if (tail)
-    damage += (damage.empty() ? "" : "; ") + std::to_string(tail) +
-              " bytes at the end are not a whole message";
-  if (!hello || !describe || numbers.empty())
-    throw Error(journal.string() + ": no frames to make a take from" +
-                (damage.empty() ? "" : " (" + damage + ")"));
-  std::sort(numbers.begin(), numbers.end());
-  numbers.erase(std::unique(numbers.begin(), numbers.end()), numbers.end());
-  Take take;
-  auto& m = take.markers;
-  m.labels = describe->labels;
-  m.rate_hz = hello->frame_rate_hz;
-  m.first_frame = numbers.front();
-  const int64_t span = numbers.back() - m.first_frame + 1;
-  if (span > static_cast<int64_t>(numbers.size()) * 64 + 1000000)
-    throw Error(journal.string() + ": frame numbers span " + std::to_string(span) + " frames for " +
-                std::to_string(numbers.size()) + " received (impossible)");
-  m.Resize(span);  // every sample occluded until a frame fills it
-  stats.dropped_frames.clear();
-  for (size_t i = 1; i < numbers.size(); ++i)
-    for (int64_t k = numbers[i - 1] + 1; k < numbers[i]; ++k) stats.dropped_frames.push_back(k);
-  int64_t labelled = 0, seen = 0;
-  const std::string first_damage = damage;
-  for_each([&](DecodedMessage& d) {
-    const auto* f = std::get_if<Frame>(&d.message);
-    if (f == nullptr) return;
-    const int64_t fi = f->frame_number - m.first_frame;
-    for (int k = 0; k < m.marker_count(); ++k) {
-      const float* p = &f->labelled[static_cast<size_t>(k) * 4];
-      ++seen;
-      if (p[3] < 0) continue;
-      ++labelled;
-      m.set_position(fi, k, Eigen::Vector3f(p[0], p[1], p[2]));
-      m.flags[m.sample_index(fi, k)] = 0;  // measured
-      m.residuals_mm[m.sample_index(fi, k)] = p[3];
+    if (o_.status && f.receive_time_s - last_status_ >= 1.0) Status(f);
+    return true;
+  }
+
+  // The notes of the take (the source's, then the monitor's), and the latency into the stats.
+  std::vector<std::string> Finish(std::vector<std::string> notes) {
+    if (stats_.stopped_by == "silence timeout") {
+      char line[160];
+      std::snprintf(line, sizeof line,
+                    "the take ended when the source had sent no frame for %.2f s (silence "
+                    "timeout)",
+                    o_.silence_timeout_s);
+      LogWarning(source_ + ": " + line);
+      notes.push_back(line);
     }
-  });
-  damage = first_damage;
-  const std::vector<int64_t>& frames = numbers;
-  stats.frames = static_cast<int64_t>(frames.size());
-  stats.labelled_share = seen ? static_cast<double>(labelled) / seen : 0.0;
-  // Audio: the chunks in place; samples that never arrived are silence (and counted).
-  int64_t audio_missing = 0;
-  if (!audio.empty()) {
-    Audio a;
-    a.sample_rate_hz = static_cast<int>(audio.front().sample_rate_hz);
-    a.channels = audio.front().channels;
-    int64_t end = 0;
-    for (const auto& c : audio)
-      end = std::max<int64_t>(end,
-                              c.first_sample + static_cast<int64_t>(c.samples.size() / c.channels));
-    a.samples.assign(static_cast<size_t>(end * a.channels), 0.0f);
-    int64_t have = 0;
-    for (const auto& c : audio) {
-      if (c.channels != a.channels) continue;
-      for (size_t i = 0; i < c.samples.size(); ++i)
-        a.samples[static_cast<size_t>(c.first_sample * a.channels) + i] = c.samples[i] / 32768.0f;
-      have += static_cast<int64_t>(c.samples.size() / c.channels);
+    notes.insert(notes.end(), silence_notes_.begin(), silence_notes_.end());
+    if (stats_.source_silences > static_cast<int>(silence_notes_.size()))
+      notes.push_back(std::to_string(stats_.source_silences - silence_notes_.size()) +
+                      " more silences of the source");
+    if (!latency_.empty() && min_delta_ < -0.001) {
+      // Frames arrived before their own capture time: a replay faster than real time.
+      notes.push_back(
+          "the source ran ahead of its capture clock (a fast replay): latency not measured");
+      latency_.clear();
     }
-    audio_missing = end - have;
-    take.audio = a;
-  }
-  auto& man = take.manifest;
-  man.take_id = folder.filename().string();
-  man.subject = describe->subject;
-  man.sentence = describe->sentence;
-  man.expression = describe->expression;
-  man.rig = hello->rig;
-  man.devices.push_back({"marker-stream", hello->rig, "", "mks1"});
-  man.dropped_frames = stats.dropped_frames;
-  nlohmann::json usb_timecode = nlohmann::json::array();
-  std::vector<std::string> device_notes;
-  std::optional<std::pair<int64_t, Timecode>> first_usb_tc;
-  for (const auto& e : events) {
-    if (e.kind == 3 && e.label.rfind("usb timecode ", 0) == 0) {
-      // "usb timecode HH:MM:SS:FF STANDARD": one sample a second into the manifest.
-      const std::string text = e.label.substr(13);
-      const auto space = text.find(' ');
-      const auto standard = TimecodeStandardFromName(text.substr(space + 1));
-      if (space == std::string::npos || !standard) continue;
-      try {
-        const Timecode tc = Timecode::Parse(text.substr(0, space), *standard);
-        if (!first_usb_tc) first_usb_tc = std::make_pair(e.frame_number, tc);
-        if (usb_timecode.empty() || tc.seconds != usb_timecode.back()["second"].get<int>())
-          usb_timecode.push_back(
-              {{"frame", e.frame_number}, {"timecode", tc.ToString()}, {"second", tc.seconds}});
-      } catch (const Error&) {
-      }
-      continue;
+    if (!latency_.empty()) {
+      stats_.latency_p50_ms = 1000 * Percentile(latency_, 0.5);
+      stats_.latency_p99_ms = 1000 * Percentile(latency_, 0.99);
+      stats_.latency_max_ms = 1000 * *std::max_element(latency_.begin(), latency_.end());
+      stats_.clock_offset_ms = 1000 * min_delta_;
     }
-    if (e.kind == 3 && e.label.rfind("usb ", 0) == 0) {
-      device_notes.push_back("frame " + std::to_string(e.frame_number) + ": " + e.label);
-      continue;
-    }
-    Event ev;
-    ev.kind = e.kind == 0   ? EventKind::kTakeStart
-              : e.kind == 1 ? EventKind::kTakeStop
-              : e.kind == 2 ? EventKind::kMark
-                            : EventKind::kOther;
-    ev.time_s = (e.frame_number - m.first_frame) / m.rate_hz;
-    ev.label = e.label;
-    man.events.push_back(ev);
+    return notes;
   }
-  for (auto& u : usb_timecode) u.erase("second");
-  if (first_usb_tc && !(hello->timecode_standard > 0 && first_tc >= 0)) {
-    // The take's timecode from the USB reader: its first reading, moved back to frame 0.
-    const auto& [frame, tc] = *first_usb_tc;
-    const double fps = FramesPerSecond(tc.standard);
-    const int64_t tc_frames =
-        tc.ToFrameNumber() - std::llround((frame - m.first_frame) / m.rate_hz * fps);
-    Timecode t0 = Timecode::FromFrameNumber(std::max<int64_t>(0, tc_frames), tc.standard);
-    t0.subframes_per_frame = std::max(1, static_cast<int>(std::lround(m.rate_hz / fps)));
-    man.timecode = t0;
-    man.devices.push_back({"timecode", "USB-MIDI timecode (MTC)", "", ""});
+
+ private:
+  void Status(const Frame& f) {
+    const double fps = (stats_.frames - status_frames_) / (f.receive_time_s - last_status_);
+    int gaps = 0;  // markers not seen in this frame
+    for (size_t k = 3; k < f.labelled.size(); k += 4) gaps += f.labelled[k] < 0;
+    std::fprintf(stderr,
+                 "\rfacemo-capture: %lld frames, %.0f fps, latency p50 %.2f ms p99 %.2f "
+                 "ms, %lld dropped, %.1f %% labelled, %d markers in gaps now   ",
+                 static_cast<long long>(stats_.frames), fps, 1000 * Percentile(latency_, 0.5),
+                 1000 * Percentile(latency_, 0.99), static_cast<long long>(drops_),
+                 status_samples_ ? 100.0 * status_labelled_ / status_samples_ : 0.0, gaps);
+    status_samples_ = status_labelled_ = 0;
+    last_status_ = f.receive_time_s;
+    status_frames_ = stats_.frames;
   }
-  if (hello->timecode_standard > 0 && first_tc >= 0) {
-    static const TimecodeStandard standards[] = {
-        TimecodeStandard::k24, TimecodeStandard::k25, TimecodeStandard::k2997Drop,
-        TimecodeStandard::k2997NonDrop, TimecodeStandard::k30};
-    Timecode tc = Timecode::FromFrameNumber(first_tc, standards[hello->timecode_standard - 1]);
-    tc.subframes_per_frame = hello->subframes_per_frame;
-    tc.subframe = first_sub;
-    man.timecode = tc;
-  }
-  if (take.audio && man.timecode) {
-    // The take's timecode goes into take.wav as a Broadcast WAV time reference (samples since
-    // midnight of its first sample, which is the first frame's), so that facemo-sync and any
-    // BWF-aware tool place the audio by timecode.
-    BroadcastInfo bext;
-    bext.description = man.take_id + (man.sentence.empty() ? "" : ": " + man.sentence);
-    bext.originator = "facemo-capture";
-    bext.origination_time = man.timecode->ToString().substr(0, 8);
-    bext.time_reference =
-        static_cast<uint64_t>(std::llround(man.timecode->ToSeconds() * take.audio->sample_rate_hz));
-    bext.coding_history = "A=PCM,F=" + std::to_string(take.audio->sample_rate_hz) +
-                          ",W=16,M=" + (take.audio->channels == 1 ? "mono" : "multi") +
-                          ",T=" + hello->rig;
-    take.audio->bext = bext;
-  }
-  nlohmann::json cap = {{"frames_received", stats.frames},
-                        {"dropped_frame_count", stats.dropped_frames.size()},
-                        {"lost_messages", stats.lost_messages},
-                        {"reconnects", stats.reconnects},
-                        {"latency_p50_ms", stats.latency_p50_ms},
-                        {"latency_p99_ms", stats.latency_p99_ms},
-                        {"latency_max_ms", stats.latency_max_ms},
-                        {"clock_offset_ms", stats.clock_offset_ms},
-                        {"labelled_share", stats.labelled_share},
-                        {"audio_samples_missing", audio_missing},
-                        {"stopped_by", stats.stopped_by},
-                        {"max_writer_queue", stats.max_queue},
-                        {"source_silences", stats.source_silences},
-                        {"longest_silence_s", stats.longest_silence_s},
-                        {"notes", notes}};
-  if (!damage.empty()) cap["journal_damage"] = damage;
-  if (!usb_timecode.empty()) cap["usb_timecode"] = usb_timecode;
-  if (!device_notes.empty()) cap["device_notes"] = device_notes;
-  if (!trigger.is_null()) cap["trigger"] = trigger;
-  man.extra["capture"] = cap;
-  take.attachments["journal"] = "journal.mks";
-  if (!video.empty()) {
-    const fs::path copy = partial / ("video" + video.extension().string());
-    fs::copy_file(video, copy, fs::copy_options::overwrite_existing);
-    take.video = copy;
-    man.devices.push_back({"video", video.filename().string(), "", "reference video"});
-  }
-  WriteTakeFolder(partial, take);
-  fs::rename(partial, folder);
-  return stats;
-}
+
+  const CaptureOptions& o_;
+  std::string source_;
+  CaptureStats& stats_;
+  std::vector<double> latency_;
+  double min_delta_ = 1e300;
+  double first_receive_ = 0, last_status_ = 0, last_receive_ = 0;
+  int64_t last_frame_ = std::numeric_limits<int64_t>::min(), drops_ = 0;
+  std::vector<std::string> silence_notes_;
+  int64_t status_frames_ = 0, status_samples_ = 0, status_labelled_ = 0;
+};
 
 }  // namespace
 
@@ -365,17 +247,12 @@ CaptureStats Capture(MarkerSource& source, const CaptureOptions& o, const std::a
     throw Error("--video " + o.video.string() + ": no such file");
   fs::create_directories(partial);
   CaptureStats stats;
-  std::vector<double> latency;
-  double min_delta = 1e300;
+  FrameMonitor monitor(o, source.name(), stats);
   std::optional<uint64_t> last_seq;
-  double first_receive = 0, last_status = 0, last_receive = 0;
-  std::vector<std::string> silence_notes;
-  int64_t status_frames = 0, status_samples = 0, status_labelled = 0;
   {
     JournalWriter journal(partial / "journal.mks", o.sync_interval_s, o.stall_at_s, o.stall_ms);
     journal.Push(Mks1StreamHeader());
     uint64_t seq = 0;
-    int64_t last_frame = std::numeric_limits<int64_t>::min(), drops = 0;
     bool have_hello = false, have_describe = false;
     double rate_hz = 0;
     // The source is read with `halt`, which a watchdog sets when `stop` is set or, with a silence
@@ -444,49 +321,10 @@ CaptureStats Capture(MarkerSource& source, const CaptureOptions& o, const std::a
         }
         if (const auto* h = std::get_if<Hello>(&d->message)) rate_hz = h->frame_rate_hz;
         if (const auto* f = std::get_if<Frame>(&d->message)) {
-          ++stats.frames;
-          if (last_frame != std::numeric_limits<int64_t>::min() && f->frame_number > last_frame + 1)
-            drops += f->frame_number - last_frame - 1;
-          last_frame = std::max(last_frame, f->frame_number);
-          const double delta = f->receive_time_s - f->send_time_s;
-          min_delta = std::min(min_delta, delta);
-          latency.push_back(delta);
-          if (first_receive == 0) first_receive = last_status = f->receive_time_s;
-          const double silence = f->receive_time_s - last_receive;
-          if (last_receive > 0 && rate_hz > 0 && silence > std::max(0.5, 20.0 / rate_hz)) {
-            ++stats.source_silences;
-            stats.longest_silence_s = std::max(stats.longest_silence_s, silence);
-            char line[160];
-            std::snprintf(line, sizeof line,
-                          "the source sent no frame for %.2f s before frame %lld", silence,
-                          static_cast<long long>(f->frame_number));
-            if (o.status) std::fprintf(stderr, "\n");
-            LogWarning(source.name() + ": " + line);
-            if (silence_notes.size() < 20) silence_notes.push_back(line);
-          }
-          last_receive = f->receive_time_s;
           last_frame_at = WallSeconds();
-          if (o.duration_s > 0 && f->receive_time_s - first_receive >= o.duration_s) {
+          if (!monitor.OnFrame(*f, rate_hz)) {
             stats.stopped_by = "duration";
             break;
-          }
-          for (size_t k = 3; k < f->labelled.size(); k += 4) {
-            ++status_samples;
-            status_labelled += f->labelled[k] >= 0;
-          }
-          if (o.status && f->receive_time_s - last_status >= 1.0) {
-            const double fps = (stats.frames - status_frames) / (f->receive_time_s - last_status);
-            int gaps = 0;  // markers not seen in this frame
-            for (size_t k = 3; k < f->labelled.size(); k += 4) gaps += f->labelled[k] < 0;
-            std::fprintf(stderr,
-                         "\rfacemo-capture: %lld frames, %.0f fps, latency p50 %.2f ms p99 %.2f "
-                         "ms, %lld dropped, %.1f %% labelled, %d markers in gaps now   ",
-                         static_cast<long long>(stats.frames), fps, 1000 * Percentile(latency, 0.5),
-                         1000 * Percentile(latency, 0.99), static_cast<long long>(drops),
-                         status_samples ? 100.0 * status_labelled / status_samples : 0.0, gaps);
-            status_samples = status_labelled = 0;
-            last_status = f->receive_time_s;
-            status_frames = stats.frames;
           }
         }
         if (const auto* e = std::get_if<StreamEvent>(&d->message); e && e->kind == 1) {
@@ -508,35 +346,17 @@ CaptureStats Capture(MarkerSource& source, const CaptureOptions& o, const std::a
     }
     journal.Close();
     stats.max_queue = journal.max_queue();
-    if (!journal.error().empty()) LogWarning(partial.string() + ": " + journal.error());
+    if (!journal.error().empty()) {
+      LogWarning(partial.string() + ": " + journal.error());
+      // The writer can fail after the last message was received (a fast source queues the whole
+      // take before the disk fills): the take then lacks what the journal could not hold, and
+      // says so as an error whatever ended the stream.
+      if (stats.stopped_by.rfind("error", 0) != 0) stats.stopped_by = "error: " + journal.error();
+    }
     if (o.status && stats.frames) std::fprintf(stderr, "\n");
   }
   stats.reconnects = source.reconnects();
-  std::vector<std::string> notes = source.notes;
-  if (stats.stopped_by == "silence timeout") {
-    char line[160];
-    std::snprintf(line, sizeof line,
-                  "the take ended when the source had sent no frame for %.2f s (silence timeout)",
-                  o.silence_timeout_s);
-    LogWarning(source.name() + ": " + line);
-    notes.push_back(line);
-  }
-  notes.insert(notes.end(), silence_notes.begin(), silence_notes.end());
-  if (stats.source_silences > static_cast<int>(silence_notes.size()))
-    notes.push_back(std::to_string(stats.source_silences - silence_notes.size()) +
-                    " more silences of the source");
-  if (!latency.empty() && min_delta < -0.001) {
-    // Frames arrived before their own capture time: a replay faster than real time.
-    notes.push_back(
-        "the source ran ahead of its capture clock (a fast replay): latency not measured");
-    latency.clear();
-  }
-  if (!latency.empty()) {
-    stats.latency_p50_ms = 1000 * Percentile(latency, 0.5);
-    stats.latency_p99_ms = 1000 * Percentile(latency, 0.99);
-    stats.latency_max_ms = 1000 * *std::max_element(latency.begin(), latency.end());
-    stats.clock_offset_ms = 1000 * min_delta;
-  }
+  const std::vector<std::string> notes = monitor.Finish(source.notes);
   if (stats.frames == 0) {
     std::error_code ec;
     fs::remove_all(partial, ec);

@@ -241,7 +241,7 @@ void SetBounds(json& accessor, const std::string& data, size_t points, size_t st
 
 // Float skin weights quantised by Draco no longer sum to 1, as glTF requires of them: each
 // vertex's weights are divided by their sum again (as renderers do when they load them).
-void NormaliseWeights(std::string& data, size_t points, size_t stride, int n) {
+void NormalizeWeights(std::string& data, size_t points, size_t stride, int n) {
   for (size_t i = 0; i < points; ++i) {
     float w[4] = {};
     std::memcpy(w, data.data() + i * stride, sizeof(float) * static_cast<size_t>(n));
@@ -324,7 +324,7 @@ void DecodeDracoPrimitive(Plain& p, json& prim, const std::string& file, const s
                         "Draco data type " + std::to_string(att->data_type()));
     if (component == TINYGLTF_COMPONENT_TYPE_FLOAT && name == "WEIGHTS_0" &&
         !prim["attributes"].contains("WEIGHTS_1"))
-      NormaliseWeights(data, points, stride, n);
+      NormalizeWeights(data, points, stride, n);
     // Draco's quantisation moves values: the bounds the accessor declares are those decoded.
     if (a.contains("min") || a.contains("max")) SetBounds(a, data, points, stride, component, n);
     a["bufferView"] = AddView(p, std::move(data), 34962, stride == element ? 0 : stride);

@@ -382,154 +382,194 @@ nlohmann::json DescribePath(const std::filesystem::path& path) {
   return j;
 }
 
+namespace {
+
+void FormatC3dInfo(const nlohmann::json& j, std::ostringstream& o) {
+  o << "  encoding     " << j["processor"].get<std::string>() << ", "
+    << j["data"].get<std::string>() << " (POINT:SCALE " << j["point_scale"].get<double>() << ")\n";
+  FormatMarkers(j, o);
+  const auto& a = j["analog"];
+  o << "  analog       " << a["channels"].get<int>() << " channels";
+  if (a["channels"].get<int>() > 0) {
+    o << " at " << Fixed(a["rate_hz"].get<double>(), 2) << " Hz, " << a["samples"].get<int64_t>()
+      << " samples: " << LabelList(a["labels"]);
+  }
+  o << "\n";
+  FormatEvents(j["events"], o);
+  o << "  parameters   ";
+  for (size_t i = 0; i < j["parameter_groups"].size(); ++i) {
+    const auto& g = j["parameter_groups"][i];
+    o << (i ? ", " : "") << g["name"].get<std::string>() << "(" << g["parameters"].size() << ")";
+  }
+  o << "\n";
+  for (const auto& w : j["warnings"]) o << "  warning      " << w.get<std::string>() << "\n";
+}
+
+void FormatTrcInfo(const nlohmann::json& j, std::ostringstream& o) { FormatMarkers(j, o); }
+
+void FormatAudioFileInfo(const nlohmann::json& j, std::ostringstream& o) {
+  FormatAudio(j, o, "  ");
+}
+
+void FormatTakeFolderInfo(const nlohmann::json& j, std::ostringstream& o) {
+  // A field the take does not have reads "-", not a blank a reader could take for a gap.
+  auto text = [&](const char* key) {
+    const std::string v = j[key].get<std::string>();
+    return v.empty() ? std::string("-") : v;
+  };
+  o << "  take         " << text("take_id") << "  subject " << text("subject") << "  expression "
+    << text("expression") << "\n";
+  o << "  sentence     " << text("sentence") << "\n";
+  o << "  rig          " << text("rig") << "  timecode " << text("timecode") << "  dropped frames "
+    << j["dropped_frames"].get<size_t>() << "\n";
+  FormatMarkers(j, o);
+  FormatEvents(j["events"], o);
+  if (j.contains("audio")) FormatAudio(j["audio"], o, "  ");
+  o << "  files        ";
+  bool first = true;
+  for (const auto& [role, f] : j["files"].items()) {
+    o << (first ? "" : ", ") << role << "=" << f["path"].get<std::string>();
+    first = false;
+  }
+  o << "  (checksums " << j["checksums"].get<std::string>() << ")\n";
+}
+
+void FormatTextGridInfo(const nlohmann::json& j, bool verbose, std::ostringstream& o) {
+  o << "  span         " << Fixed(j["xmin_s"].get<double>(), 3) << " .. "
+    << Fixed(j["xmax_s"].get<double>(), 3) << " s\n";
+  for (const auto& t : j["tiers"]) {
+    o << "  tier         " << t["name"].get<std::string>() << " (" << t["class"].get<std::string>()
+      << "): " << t["items"].get<size_t>() << " items\n";
+    if (verbose && t.contains("intervals")) FormatIntervals(t["intervals"], o);
+  }
+}
+
+void FormatFaceInfo(const nlohmann::json& j, bool verbose, std::ostringstream& o) {
+  o << "  face         " << j["targets"].get<size_t>() << " morph targets in " << j["meshes"].size()
+    << " meshes, " << j["skins"].get<int>() << " skins, " << j["animations"].get<int>()
+    << " animations";
+  std::string names;
+  for (const auto& a : j["animation_names"])
+    names +=
+        (names.empty() ? "" : ", ") + (a.get<std::string>().empty() ? "-" : a.get<std::string>());
+  o << (names.empty() ? "" : " (" + names + ")") << "\n";
+  std::string used;
+  for (const auto& e : j.value("extensions_decoded", nlohmann::json::array()))
+    used += (used.empty() ? "" : ", ") + e.get<std::string>() + " (decoded)";
+  for (const auto& e : j["extensions_used"])
+    used += (used.empty() ? "" : ", ") + e.get<std::string>();
+  o << "  extensions   " << (used.empty() ? "-" : used) << "\n";
+  for (const auto& m : j["meshes"]) {
+    o << "  mesh         " << m["name"].get<std::string>() << ": " << m["vertices"].get<int64_t>()
+      << " vertices, " << m["triangles"].get<size_t>() << " triangles, " << m["targets"].size()
+      << " targets, " << m["marker_vertices"].get<size_t>() << " marked vertices\n";
+    if (verbose) {
+      o << "    targets:";
+      for (const auto& t : m["targets"]) o << " " << t.get<std::string>();
+      o << "\n";
+      if (!m["marker_vertex_table"].empty()) {
+        o << "    marker vertices:";
+        for (const auto& [label, v] : m["marker_vertex_table"].items())
+          o << " " << label << "=" << v.get<int>();
+        o << "\n";
+      }
+    }
+  }
+  const auto& expressions = j.value("expressions", nlohmann::json::array());
+  if (!expressions.empty()) {
+    std::string list;
+    for (const auto& e : expressions)
+      list += (list.empty() ? "" : ", ") + e["name"].get<std::string>() + " (" +
+              std::to_string(e["binds"].size()) + ")";
+    o << "  expressions  " << j["expressions_source"].get<std::string>() << ", "
+      << expressions.size() << " (binds): " << list << "\n";
+  }
+}
+
+void FormatLabelsInfo(const nlohmann::json& j, bool verbose, std::ostringstream& o) {
+  o << "  labels       " << j["items"].get<size_t>() << " (" << j["distinct_labels"].get<size_t>()
+    << " distinct, " << j["pauses"].get<size_t>() << " pauses), "
+    << Fixed(j["start_s"].get<double>(), 3) << " .. " << Fixed(j["end_s"].get<double>(), 3)
+    << " s\n";
+  if (verbose) FormatIntervals(j["intervals"], o);
+}
+
+void FormatMediaInfo(const nlohmann::json& j, std::ostringstream& o) {
+  o << "  container    " << j["container"].get<std::string>() << ", "
+    << Fixed(j["duration_s"].get<double>(), 3) << " s, " << j["bytes"].get<int64_t>()
+    << " bytes; audio " << (j["audio"].get<bool>() ? "yes" : "none") << ", video "
+    << (j["video"].get<bool>() ? "yes" : "none") << "\n";
+  for (const auto& s : j["streams"]) {
+    o << "  stream " << s["index"].get<int>() << "     " << s["type"].get<std::string>() << " "
+      << s["codec"].get<std::string>();
+    if (s["type"] == "video")
+      o << ", " << s["width"].get<int>() << " x " << s["height"].get<int>() << ", "
+        << Fixed(s["frame_rate"].get<double>(), 3) << " fps";
+    if (s["type"] == "audio")
+      o << ", " << s["channels"].get<int>() << " ch at " << s["sample_rate_hz"].get<int>() << " Hz";
+    o << "\n";
+  }
+  o << "  timecode     ";
+  if (j.contains("timecode")) {
+    const auto& t = j["timecode"];
+    o << (t["label"].get<std::string>().empty() ? "-" : t["label"].get<std::string>()) << " ("
+      << t["source"].get<std::string>() << "): audio starts "
+      << Fixed(t["audio_start_s"].get<double>(), 3) << " s after midnight\n";
+  } else {
+    o << "-\n";
+  }
+}
+
+void FormatJsonFileInfo(const nlohmann::json& j, std::ostringstream& o) {
+  o << "  format       " << j["format"].get<std::string>() << " version " << j["version"].dump()
+    << "\n";
+  for (const auto& [key, value] : j["fields"].items()) {
+    if (key == "format" || key == "version") continue;
+    char label[32];
+    std::snprintf(label, sizeof label, "  %-18s ", key.c_str());
+    std::string text = value.is_string() ? value.get<std::string>() : value.dump();
+    if (const size_t nl = text.find('\n'); nl != std::string::npos) {
+      text = text.substr(0, nl) + " ...";  // a text block (a table): its first line
+    }
+    o << label << text << "\n";
+  }
+}
+
+void FormatSessionInfo(const nlohmann::json& j, std::ostringstream& o) {
+  o << "  takes        " << j["takes"].size() << "\n";
+  for (const auto& t : j["takes"]) {
+    o << "    " << t["take"].get<std::string>() << "  " << t["expression"].get<std::string>()
+      << "  " << t["frames"].get<int64_t>() << " frames  " << t["sentence"].get<std::string>()
+      << "\n";
+  }
+}
+
+}  // namespace
+
 std::string FormatInfo(const nlohmann::json& j, bool verbose) {
   std::ostringstream o;
   const std::string kind = j["kind"];
   o << j["path"].get<std::string>() << "  (" << kind << ")\n";
   if (kind == "c3d") {
-    o << "  encoding     " << j["processor"].get<std::string>() << ", "
-      << j["data"].get<std::string>() << " (POINT:SCALE " << j["point_scale"].get<double>()
-      << ")\n";
-    FormatMarkers(j, o);
-    const auto& a = j["analog"];
-    o << "  analog       " << a["channels"].get<int>() << " channels";
-    if (a["channels"].get<int>() > 0) {
-      o << " at " << Fixed(a["rate_hz"].get<double>(), 2) << " Hz, " << a["samples"].get<int64_t>()
-        << " samples: " << LabelList(a["labels"]);
-    }
-    o << "\n";
-    FormatEvents(j["events"], o);
-    o << "  parameters   ";
-    for (size_t i = 0; i < j["parameter_groups"].size(); ++i) {
-      const auto& g = j["parameter_groups"][i];
-      o << (i ? ", " : "") << g["name"].get<std::string>() << "(" << g["parameters"].size() << ")";
-    }
-    o << "\n";
-    for (const auto& w : j["warnings"]) o << "  warning      " << w.get<std::string>() << "\n";
+    FormatC3dInfo(j, o);
   } else if (kind == "trc") {
-    FormatMarkers(j, o);
+    FormatTrcInfo(j, o);
   } else if (kind == "audio") {
-    FormatAudio(j, o, "  ");
+    FormatAudioFileInfo(j, o);
   } else if (kind == "take") {
-    // A field the take does not have reads "-", not a blank a reader could take for a gap.
-    auto text = [&](const char* key) {
-      const std::string v = j[key].get<std::string>();
-      return v.empty() ? std::string("-") : v;
-    };
-    o << "  take         " << text("take_id") << "  subject " << text("subject") << "  expression "
-      << text("expression") << "\n";
-    o << "  sentence     " << text("sentence") << "\n";
-    o << "  rig          " << text("rig") << "  timecode " << text("timecode")
-      << "  dropped frames " << j["dropped_frames"].get<size_t>() << "\n";
-    FormatMarkers(j, o);
-    FormatEvents(j["events"], o);
-    if (j.contains("audio")) FormatAudio(j["audio"], o, "  ");
-    o << "  files        ";
-    bool first = true;
-    for (const auto& [role, f] : j["files"].items()) {
-      o << (first ? "" : ", ") << role << "=" << f["path"].get<std::string>();
-      first = false;
-    }
-    o << "  (checksums " << j["checksums"].get<std::string>() << ")\n";
+    FormatTakeFolderInfo(j, o);
   } else if (kind == "textgrid") {
-    o << "  span         " << Fixed(j["xmin_s"].get<double>(), 3) << " .. "
-      << Fixed(j["xmax_s"].get<double>(), 3) << " s\n";
-    for (const auto& t : j["tiers"]) {
-      o << "  tier         " << t["name"].get<std::string>() << " ("
-        << t["class"].get<std::string>() << "): " << t["items"].get<size_t>() << " items\n";
-      if (verbose && t.contains("intervals")) FormatIntervals(t["intervals"], o);
-    }
+    FormatTextGridInfo(j, verbose, o);
   } else if (kind == "face") {
-    o << "  face         " << j["targets"].get<size_t>() << " morph targets in "
-      << j["meshes"].size() << " meshes, " << j["skins"].get<int>() << " skins, "
-      << j["animations"].get<int>() << " animations";
-    std::string names;
-    for (const auto& a : j["animation_names"])
-      names +=
-          (names.empty() ? "" : ", ") + (a.get<std::string>().empty() ? "-" : a.get<std::string>());
-    o << (names.empty() ? "" : " (" + names + ")") << "\n";
-    std::string used;
-    for (const auto& e : j.value("extensions_decoded", nlohmann::json::array()))
-      used += (used.empty() ? "" : ", ") + e.get<std::string>() + " (decoded)";
-    for (const auto& e : j["extensions_used"])
-      used += (used.empty() ? "" : ", ") + e.get<std::string>();
-    o << "  extensions   " << (used.empty() ? "-" : used) << "\n";
-    for (const auto& m : j["meshes"]) {
-      o << "  mesh         " << m["name"].get<std::string>() << ": " << m["vertices"].get<int64_t>()
-        << " vertices, " << m["triangles"].get<size_t>() << " triangles, " << m["targets"].size()
-        << " targets, " << m["marker_vertices"].get<size_t>() << " marked vertices\n";
-      if (verbose) {
-        o << "    targets:";
-        for (const auto& t : m["targets"]) o << " " << t.get<std::string>();
-        o << "\n";
-        if (!m["marker_vertex_table"].empty()) {
-          o << "    marker vertices:";
-          for (const auto& [label, v] : m["marker_vertex_table"].items())
-            o << " " << label << "=" << v.get<int>();
-          o << "\n";
-        }
-      }
-    }
-    const auto& expressions = j.value("expressions", nlohmann::json::array());
-    if (!expressions.empty()) {
-      std::string names;
-      for (const auto& e : expressions)
-        names += (names.empty() ? "" : ", ") + e["name"].get<std::string>() + " (" +
-                 std::to_string(e["binds"].size()) + ")";
-      o << "  expressions  " << j["expressions_source"].get<std::string>() << ", "
-        << expressions.size() << " (binds): " << names << "\n";
-    }
+    FormatFaceInfo(j, verbose, o);
   } else if (kind == "labels") {
-    o << "  labels       " << j["items"].get<size_t>() << " (" << j["distinct_labels"].get<size_t>()
-      << " distinct, " << j["pauses"].get<size_t>() << " pauses), "
-      << Fixed(j["start_s"].get<double>(), 3) << " .. " << Fixed(j["end_s"].get<double>(), 3)
-      << " s\n";
-    if (verbose) FormatIntervals(j["intervals"], o);
+    FormatLabelsInfo(j, verbose, o);
   } else if (kind == "media") {
-    o << "  container    " << j["container"].get<std::string>() << ", "
-      << Fixed(j["duration_s"].get<double>(), 3) << " s, " << j["bytes"].get<int64_t>()
-      << " bytes; audio " << (j["audio"].get<bool>() ? "yes" : "none") << ", video "
-      << (j["video"].get<bool>() ? "yes" : "none") << "\n";
-    for (const auto& s : j["streams"]) {
-      o << "  stream " << s["index"].get<int>() << "     " << s["type"].get<std::string>() << " "
-        << s["codec"].get<std::string>();
-      if (s["type"] == "video")
-        o << ", " << s["width"].get<int>() << " x " << s["height"].get<int>() << ", "
-          << Fixed(s["frame_rate"].get<double>(), 3) << " fps";
-      if (s["type"] == "audio")
-        o << ", " << s["channels"].get<int>() << " ch at " << s["sample_rate_hz"].get<int>()
-          << " Hz";
-      o << "\n";
-    }
-    o << "  timecode     ";
-    if (j.contains("timecode")) {
-      const auto& t = j["timecode"];
-      o << (t["label"].get<std::string>().empty() ? "-" : t["label"].get<std::string>()) << " ("
-        << t["source"].get<std::string>() << "): audio starts "
-        << Fixed(t["audio_start_s"].get<double>(), 3) << " s after midnight\n";
-    } else {
-      o << "-\n";
-    }
+    FormatMediaInfo(j, o);
   } else if (kind == "json") {
-    o << "  format       " << j["format"].get<std::string>() << " version " << j["version"].dump()
-      << "\n";
-    for (const auto& [key, value] : j["fields"].items()) {
-      if (key == "format" || key == "version") continue;
-      char label[32];
-      std::snprintf(label, sizeof label, "  %-18s ", key.c_str());
-      std::string text = value.is_string() ? value.get<std::string>() : value.dump();
-      if (const size_t nl = text.find('\n'); nl != std::string::npos) {
-        text = text.substr(0, nl) + " ...";  // a text block (a table): its first line
-      }
-      o << label << text << "\n";
-    }
+    FormatJsonFileInfo(j, o);
   } else if (kind == "session") {
-    o << "  takes        " << j["takes"].size() << "\n";
-    for (const auto& t : j["takes"]) {
-      o << "    " << t["take"].get<std::string>() << "  " << t["expression"].get<std::string>()
-        << "  " << t["frames"].get<int64_t>() << " frames  " << t["sentence"].get<std::string>()
-        << "\n";
-    }
+    FormatSessionInfo(j, o);
   }
   return o.str();
 }

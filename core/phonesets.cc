@@ -54,7 +54,7 @@ const std::map<std::string, std::string>& Table(PhoneSet s) {
   return none;
 }
 
-std::optional<std::string> NormaliseArpabet(std::string p) {
+std::optional<std::string> NormalizeArpabet(std::string p) {
   static const char* const arpabet[] = {"AA", "AE", "AH", "AO", "AW", "AY", "B",  "CH", "D",  "DH",
                                         "EH", "ER", "EY", "F",  "G",  "HH", "IH", "IY", "JH", "K",
                                         "L",  "M",  "N",  "NG", "OW", "OY", "P",  "R",  "S",  "SH",
@@ -118,7 +118,7 @@ std::optional<std::string> ToArpabet(PhoneSet s, const std::string& phone) {
   const auto& table = Table(s);
   if (auto it = table.find(phone); it != table.end()) return it->second;
   if (s == PhoneSet::kSampa || s == PhoneSet::kMocha) return std::nullopt;  // case matters in SAMPA
-  return NormaliseArpabet(phone);  // ARPAbet, and the sets that extend it (Festival, TIMIT)
+  return NormalizeArpabet(phone);  // ARPAbet, and the sets that extend it (Festival, TIMIT)
 }
 
 const char* ArpabetClass(const std::string& phone) {

@@ -14,7 +14,7 @@ std::optional<PhoneSet> PhoneSetFromName(const std::string& name);
 std::vector<std::string> PhoneSetNames();  // every name PhoneSetFromName takes (for --help)
 
 // The ARPAbet phone of `phone` in set `s`; nullopt if the table has no entry. ARPAbet input is
-// normalised (stress digits dropped, upper case; "sp", "pau", "SIL" -> "sil").
+// normalized (stress digits dropped, upper case; "sp", "pau", "SIL" -> "sil").
 std::optional<std::string> ToArpabet(PhoneSet s, const std::string& phone);
 
 // Whether a label is a pause as aligners and labellers spell it: "", "sil" (any case, "sil0"),

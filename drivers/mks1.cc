@@ -5,10 +5,28 @@ extern "C" {
 }
 
 #include <cstring>
+#include <iterator>
 
 #include "core/error.h"
 
 namespace facemo::drivers {
+
+namespace {
+constexpr TimecodeStandard kMks1Standards[] = {
+    TimecodeStandard::k24, TimecodeStandard::k25, TimecodeStandard::k2997Drop,
+    TimecodeStandard::k2997NonDrop, TimecodeStandard::k30};
+}  // namespace
+
+uint8_t Mks1TimecodeCode(std::optional<TimecodeStandard> standard) {
+  for (uint8_t k = 0; standard && k < std::size(kMks1Standards); ++k)
+    if (kMks1Standards[k] == *standard) return static_cast<uint8_t>(k + 1);
+  return 0;
+}
+
+std::optional<TimecodeStandard> Mks1TimecodeStandard(uint8_t code) {
+  if (code == 0 || code > std::size(kMks1Standards)) return std::nullopt;
+  return kMks1Standards[code - 1];
+}
 namespace {
 
 constexpr uint16_t kHello = 1, kDescribe = 2, kFrame = 3, kAudio = 4, kEvent = 5, kEnd = 6;
@@ -199,7 +217,8 @@ std::optional<DecodedMessage> Mks1Decoder::Next() {
         m.timecode_standard = r.Get<uint8_t>();
         m.subframes_per_frame = r.Get<uint8_t>();
         m.rig = r.Str();
-        if (!(m.frame_rate_hz > 0 && m.frame_rate_hz <= 100000) || m.timecode_standard > 5 ||
+        if (!(m.frame_rate_hz > 0 && m.frame_rate_hz <= 100000) ||
+            !(m.timecode_standard == 0 || Mks1TimecodeStandard(m.timecode_standard)) ||
             m.subframes_per_frame == 0)
           throw Error(where +
                       ": HELLO: expected a rate in (0, 100000] Hz, a known timecode "

@@ -9,13 +9,19 @@
 #include <variant>
 #include <vector>
 
+#include "core/timecode.h"
+
 namespace facemo::drivers {
 
 inline constexpr uint32_t kMks1MaxPayload = 16u << 20;
 
+// HELLO's timecode_standard: 0 none, 1 24, 2 25, 3 29.97 drop, 4 29.97 non-drop, 5 30 fps.
+uint8_t Mks1TimecodeCode(std::optional<TimecodeStandard> standard);
+std::optional<TimecodeStandard> Mks1TimecodeStandard(uint8_t code);  // nullopt: 0 or unknown
+
 struct Hello {
   double frame_rate_hz = 0.0;
-  uint8_t timecode_standard = 0;  // 0 none, 1 24, 2 25, 3 29.97 df, 4 29.97 ndf, 5 30
+  uint8_t timecode_standard = 0;  // Mks1TimecodeCode
   uint8_t subframes_per_frame = 1;
   std::string rig;
 };

@@ -453,7 +453,8 @@ class QtmSource : public MarkerSource {
     analog_rate_ = params.analog_rate_hz;
     Hello h;
     h.frame_rate_hz = params.frequency_hz;
-    h.timecode_standard = 5;  // QTM's SMPTE entries carry no rate: 30 fps numbering assumed
+    h.timecode_standard = Mks1TimecodeCode(
+        TimecodeStandard::k30);  // QTM's SMPTE entries carry no rate: 30 fps numbering assumed
     h.subframes_per_frame =
         static_cast<uint8_t>(std::max(1.0, std::round(params.frequency_hz / 30)));
     h.rig = "Qualisys QTM RT protocol 1.25 at " + host_ + ":" + std::to_string(port_);

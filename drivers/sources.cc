@@ -14,30 +14,13 @@
 #include <fstream>
 #include <thread>
 
-#include "core/log.h"
 #include "core/error.h"
+#include "core/log.h"
 #include "core/numbers.h"
 #include "drivers/qtm.h"
 
 namespace facemo::drivers {
 namespace {
-
-uint8_t StandardCode(const std::optional<Timecode>& tc) {
-  if (!tc) return 0;
-  switch (tc->standard) {
-    case TimecodeStandard::k24:
-      return 1;
-    case TimecodeStandard::k25:
-      return 2;
-    case TimecodeStandard::k2997Drop:
-      return 3;
-    case TimecodeStandard::k2997NonDrop:
-      return 4;
-    case TimecodeStandard::k30:
-      return 5;
-  }
-  return 0;
-}
 
 // Messages from a file or a take folder, paced by their capture times.
 class ReplaySource : public MarkerSource {
@@ -186,7 +169,8 @@ std::vector<Message> TakeToMessages(const Take& take, const std::string& rig, do
   std::vector<Message> out;
   Hello hello;
   hello.frame_rate_hz = m.rate_hz;
-  hello.timecode_standard = StandardCode(take.manifest.timecode);
+  hello.timecode_standard = Mks1TimecodeCode(
+      take.manifest.timecode ? std::optional(take.manifest.timecode->standard) : std::nullopt);
   hello.subframes_per_frame =
       take.manifest.timecode ? static_cast<uint8_t>(take.manifest.timecode->subframes_per_frame)
                              : 1;

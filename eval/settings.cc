@@ -5,9 +5,9 @@
 #include <sstream>
 
 #include "core/atomic_file.h"
-#include "core/log.h"
 #include "core/error.h"
 #include "core/json_io.h"
+#include "core/log.h"
 #include "core/numbers.h"
 #include "core/plot.h"
 #include "core/take.h"
@@ -195,7 +195,7 @@ EvalSummary RunEval(const EvalOptions& o, Progress& progress) {
     return s;
   };
   if (!o.performer.empty()) {
-    // The performer's head frame after normalisation: z up, y backwards (docs/performer.md).
+    // The performer's head frame after normalization: z up, y backwards (docs/performer.md).
     const auto lips = learn::DefaultLipMarkers();
     std::vector<std::string> folders;
     for (const auto& f : ListTakeFolders(o.performer)) folders.push_back(f.string());
@@ -298,10 +298,189 @@ EvalSummary RunEval(const EvalOptions& o, Progress& progress) {
   return summary;
 }
 
+namespace {
+
+// One setting's entry of summary.json (docs/formats/eval-summary.md).
+nlohmann::ordered_json SettingJson(const SettingResult& r) {
+  nlohmann::ordered_json s;
+  for (const std::string& m : EvalMethods()) s[m] = ScoreJson(r.scores.at(m), r.sensors);
+  s["description"] = r.description;
+  s["folds"] = r.folds;
+  nlohmann::ordered_json rmse = nlohmann::ordered_json::object(), velocity = rmse, score = rmse;
+  for (const auto& [m, e] : r.selection)
+    rmse[m] = e.rmse_mm, velocity[m] = e.velocity_rmse_mm_s, score[m] = e.score_mm;
+  s["learned_model"] = {
+      {"method", r.learned}, {"per_fold", r.learned_per_fold},    {"folds", r.selection_folds},
+      {"cv_rmse_mm", rmse},  {"cv_velocity_rmse_mm_s", velocity}, {"cv_score_mm", score}};
+  // learned / each other method over the paired test units, with a bootstrap 95 % interval.
+  auto ratios_of = [](const std::map<std::string, std::vector<std::pair<double, double>>>& u) {
+    nlohmann::ordered_json ratios = nlohmann::ordered_json::object();
+    for (const char* base :
+         {"linear", "cosine", "dominance", "deng2006", "trajectory", "window", "fusion"}) {
+      if (!u.count("learned") || !u.count(base)) continue;
+      const RatioInterval ri = BootstrapRmseRatio(u.at("learned"), u.at(base));
+      ratios[base] = {{"ratio", ri.ratio}, {"ci95", {ri.low, ri.high}}, {"units", ri.units}};
+    }
+    return ratios;
+  };
+  s["learned_ratio"] = ratios_of(r.units);
+  if (r.scores.count(kSameWords)) {
+    // The reference where the train takes say the test's words (eval/same_words.h).
+    nlohmann::ordered_json same = ScoreJson(r.scores.at(kSameWords), r.sensors);
+    same["description"] =
+        "the train takes that say the same words, time-warped onto the test's phone "
+        "boundaries and averaged: the error the speaker's own variation leaves";
+    for (const char* m : {"learned", "dominance"}) {
+      const RatioInterval ri = BootstrapRmseRatio(r.units.at(m), r.units.at(kSameWords));
+      same[std::string(m) + "_ratio"] = {
+          {"ratio", ri.ratio}, {"ci95", {ri.low, ri.high}}, {"units", ri.units}};
+    }
+    s[kSameWords] = same;
+  }
+  nlohmann::ordered_json units = {{"names", r.unit_names}};
+  for (const std::string& m : EvalMethods()) {
+    std::vector<double> e;
+    for (const auto& [sq, n] : r.units.at(m)) e.push_back(n > 0 ? std::sqrt(sq / n) : NAN);
+    units[m] = e;
+  }
+  s["unit_rmse_mm"] = units;
+  nlohmann::ordered_json predicted = nlohmann::ordered_json::object();
+  for (const std::string& m : EvalMethods()) {
+    const Score& sc = r.predicted.at(m);
+    predicted[m] = {{"rmse_mm", sc.rmse_mm},
+                    {"velocity_rmse_mm_s", sc.velocity_rmse_mm_s},
+                    {"correlation", sc.correlation},
+                    {"phone_classes", ClassesJson(sc)}};
+  }
+  predicted["learned_ratio"] = ratios_of(r.predicted_units);
+  s["predicted_durations"] = predicted;
+  s["learned_joins"] = {{"triphones", r.learned_stats.triphones},
+                        {"diphones", r.learned_stats.diphones},
+                        {"cosine", r.learned_stats.cosine}};
+  nlohmann::ordered_json alpha = nlohmann::ordered_json::object();
+  for (const auto& [k, v] : r.dominance.alpha) alpha[k] = v;
+  s["dominance_fit"] = {{"theta", r.dominance.theta}, {"c", r.dominance.c}, {"alpha", alpha}};
+  s["notes"] = r.notes;
+  return s;
+}
+
+// One setting's section of report.md, with its plots (written into dir/plots).
+void SettingMarkdown(const SettingResult& r, const fs::path& dir,
+                     const std::map<std::string, std::string>& plot_sensor,
+                     std::ostringstream& md) {
+  md << "## " << r.name << "\n\n"
+     << r.description << ".\n\n"
+     << "| method | RMSE mm | velocity RMSE mm/s | correlation | worst phones "
+        "|\n|---|---|---|---|---|\n";
+  for (const std::string& m : EvalMethods()) {
+    const Score& sc = r.scores.at(m);
+    md << "| " << m << " | " << FormatFixed(sc.rmse_mm, 3) << " | "
+       << FormatFixed(sc.velocity_rmse_mm_s, 1) << " | " << FormatFixed(sc.correlation, 3) << " | ";
+    for (size_t k = 0; k < std::min<size_t>(3, sc.worst_phones.size()); ++k)
+      md << (k ? ", " : "") << sc.worst_phones[k].first << " "
+         << FormatFixed(sc.worst_phones[k].second, 2);
+    md << " |\n";
+  }
+  if (r.scores.count(kSameWords)) {
+    const Score& sc = r.scores.at(kSameWords);
+    md << "| *same words (reference)* | " << FormatFixed(sc.rmse_mm, 3) << " | "
+       << FormatFixed(sc.velocity_rmse_mm_s, 1) << " | " << FormatFixed(sc.correlation, 3)
+       << " | |\n\n*Same words*: the train takes that say the test's words, time-warped onto "
+          "its phone boundaries and averaged; no model, so its error is what the speaker's own "
+          "variation between renditions leaves to every phone-driven method.\n";
+  }
+  md << "\nFolds: " << r.folds << ".\n";
+  md << "\nlearned = " << r.learned << ", chosen by cross-validation on the train takes only ("
+     << r.selection_folds << "; held-out score, learn/coart_select.h";
+  for (const auto& [m, e] : r.selection) md << " " << m << " " << FormatFixed(e.score_mm, 3);
+  md << " mm). deng2006 joins on the test phones: " << r.learned_stats.triphones << " triphones, "
+     << r.learned_stats.diphones << " diphones, " << r.learned_stats.cosine
+     << " cosine. Dominance fit: theta " << FormatFixed(r.dominance.theta, 1) << ", c "
+     << FormatFixed(r.dominance.c, 2) << ".\n";
+  // Ratios with intervals, natural and predicted durations.
+  md << "\n\n| learned / | natural durations | predicted durations |\n|---|---|---|\n";
+  for (const char* base :
+       {"dominance", "linear", "cosine", "deng2006", "trajectory", "window", "fusion"}) {
+    auto cell = [&](const std::map<std::string, std::vector<std::pair<double, double>>>& u) {
+      if (!u.count("learned") || !u.count(base)) return std::string("-");
+      const RatioInterval ri = BootstrapRmseRatio(u.at("learned"), u.at(base));
+      return FormatFixed(ri.ratio, 3) + " [" + FormatFixed(ri.low, 3) + ", " +
+             FormatFixed(ri.high, 3) + "] over " + std::to_string(ri.units);
+    };
+    md << "| " << base << " | " << cell(r.units) << " | " << cell(r.predicted_units) << " |\n";
+  }
+  // Errors by phone class.
+  md << "\n| method | RMSE, predicted durations mm |";
+  for (const auto& c : PhoneClassNames()) md << " " << c << " mm |";
+  md << "\n|---|---|";
+  for (size_t k = 0; k < PhoneClassNames().size(); ++k) md << "---|";
+  md << "\n";
+  for (const std::string& m : EvalMethods()) {
+    md << "| " << m << " | " << FormatFixed(r.predicted.at(m).rmse_mm, 3) << " |";
+    const Score& sc = r.scores.at(m);
+    for (const auto& c : PhoneClassNames()) {
+      const auto it = sc.classes.find(c);
+      md << " "
+         << (it == sc.classes.end() ? std::string("-")
+                                    : FormatFixed(it->second.MeanAbs(), 2) + " (bias " +
+                                          FormatFixed(it->second.Bias(), 2) + ", n " +
+                                          std::to_string(it->second.count) + ")")
+         << " |";
+    }
+    md << "\n";
+  }
+  md << "\nPhone classes: the mean absolute error (natural durations) of lip aperture at the "
+        "middles of P B M and of open vowels, of lip protrusion at UW W, of mouth width at IY; "
+        "bias = synthesised - recorded.\n";
+  for (const auto& n : r.notes) md << "\n- " << n;
+  const std::string png = "plots/" + r.name + ".png";
+  if (!r.test.phones.empty()) {
+    const int axis = r.lips.vertical_axis;
+    PlotSetting(r, dir / png, plot_sensor.at(r.name), axis, EvalMethods());
+    if (fs::exists(dir / png)) md << "\n\n![" << r.name << "](" << png << ")\n";
+    md << "\nEach method alone:";
+    for (const std::string& m : EvalMethods()) {
+      const std::string one = "plots/" + r.name + "_" + m + ".png";
+      PlotSetting(r, dir / one, plot_sensor.at(r.name), axis, {m});
+      if (fs::exists(dir / one)) md << " [" << m << "](" << one << ")";
+    }
+    md << "\n";
+  }
+  md << "\n\n";
+}
+
+// The performer learning curve: its table in report.md, its plot; returns its summary.json entry.
+nlohmann::ordered_json LearningCurve(const std::vector<LearningCurvePoint>& points,
+                                     const fs::path& dir, std::ostringstream& md) {
+  nlohmann::ordered_json curve = nlohmann::ordered_json::array();
+  md << "## performer learning curve\n\n| train sentences | learned model |";
+  for (const auto& m : EvalMethods()) md << " " << m << " |";
+  md << "\n|---|---|";
+  for (size_t k = 0; k < EvalMethods().size(); ++k) md << "---|";
+  md << "\n";
+  for (const auto& p : points) {
+    nlohmann::ordered_json rm = nlohmann::ordered_json::object();
+    md << "| " << p.train << " | " << p.learned << " |";
+    for (const auto& m : EvalMethods()) {
+      rm[m] = p.rmse_mm.at(m);
+      md << " " << FormatFixed(p.rmse_mm.at(m), 3) << " |";
+    }
+    md << "\n";
+    curve.push_back({{"train_sentences", p.train},
+                     {"test_sentences", p.test},
+                     {"learned_model", p.learned},
+                     {"rmse_mm", rm}});
+  }
+  PlotLearningCurve(points, dir / "plots/learning_curve.png");
+  if (fs::exists(dir / "plots/learning_curve.png"))
+    md << "\n![learning curve](plots/learning_curve.png)\n";
+  return curve;
+}
+
+}  // namespace
+
 void WriteEvalOutputs(const EvalSummary& summary_in, const fs::path& out) {
   const fs::path& dir = out;
-  const auto& results = summary_in.settings;
-  const auto& plot_of = summary_in.plot_sensor;
   fs::create_directories(dir / "plots");
   nlohmann::ordered_json summary;
   summary["format"] = "facemo-eval-summary";
@@ -312,174 +491,13 @@ void WriteEvalOutputs(const EvalSummary& summary_in, const fs::path& out) {
         "sensor and frame, from the first to the last phone middle of the test take; every "
         "method uses the same key shapes (mean of the train takes' phone-middle frames per "
         "phone label) and the test take's phone timing.\n\n";
-  for (const auto& r : results) {
-    nlohmann::ordered_json s;
-    for (const std::string& m : EvalMethods()) s[m] = ScoreJson(r.scores.at(m), r.sensors);
-    s["description"] = r.description;
-    s["folds"] = r.folds;
-    nlohmann::ordered_json rmse = nlohmann::ordered_json::object(), velocity = rmse, score = rmse;
-    for (const auto& [m, e] : r.selection)
-      rmse[m] = e.rmse_mm, velocity[m] = e.velocity_rmse_mm_s, score[m] = e.score_mm;
-    s["learned_model"] = {
-        {"method", r.learned}, {"per_fold", r.learned_per_fold},    {"folds", r.selection_folds},
-        {"cv_rmse_mm", rmse},  {"cv_velocity_rmse_mm_s", velocity}, {"cv_score_mm", score}};
-    // learned / each other method over the paired test units, with a bootstrap 95 % interval.
-    auto ratios_of = [](const std::map<std::string, std::vector<std::pair<double, double>>>& u) {
-      nlohmann::ordered_json ratios = nlohmann::ordered_json::object();
-      for (const char* base :
-           {"linear", "cosine", "dominance", "deng2006", "trajectory", "window", "fusion"}) {
-        if (!u.count("learned") || !u.count(base)) continue;
-        const RatioInterval ri = BootstrapRmseRatio(u.at("learned"), u.at(base));
-        ratios[base] = {{"ratio", ri.ratio}, {"ci95", {ri.low, ri.high}}, {"units", ri.units}};
-      }
-      return ratios;
-    };
-    s["learned_ratio"] = ratios_of(r.units);
-    if (r.scores.count(kSameWords)) {
-      // The reference where the train takes say the test's words (eval/same_words.h).
-      nlohmann::ordered_json same = ScoreJson(r.scores.at(kSameWords), r.sensors);
-      same["description"] =
-          "the train takes that say the same words, time-warped onto the test's phone "
-          "boundaries and averaged: the error the speaker's own variation leaves";
-      for (const char* m : {"learned", "dominance"}) {
-        const RatioInterval ri = BootstrapRmseRatio(r.units.at(m), r.units.at(kSameWords));
-        same[std::string(m) + "_ratio"] = {
-            {"ratio", ri.ratio}, {"ci95", {ri.low, ri.high}}, {"units", ri.units}};
-      }
-      s[kSameWords] = same;
-    }
-    nlohmann::ordered_json units = {{"names", r.unit_names}};
-    for (const std::string& m : EvalMethods()) {
-      std::vector<double> e;
-      for (const auto& [sq, n] : r.units.at(m)) e.push_back(n > 0 ? std::sqrt(sq / n) : NAN);
-      units[m] = e;
-    }
-    s["unit_rmse_mm"] = units;
-    nlohmann::ordered_json predicted = nlohmann::ordered_json::object();
-    for (const std::string& m : EvalMethods()) {
-      const Score& sc = r.predicted.at(m);
-      predicted[m] = {{"rmse_mm", sc.rmse_mm},
-                      {"velocity_rmse_mm_s", sc.velocity_rmse_mm_s},
-                      {"correlation", sc.correlation},
-                      {"phone_classes", ClassesJson(sc)}};
-    }
-    predicted["learned_ratio"] = ratios_of(r.predicted_units);
-    s["predicted_durations"] = predicted;
-    s["learned_joins"] = {{"triphones", r.learned_stats.triphones},
-                          {"diphones", r.learned_stats.diphones},
-                          {"cosine", r.learned_stats.cosine}};
-    nlohmann::ordered_json alpha = nlohmann::ordered_json::object();
-    for (const auto& [k, v] : r.dominance.alpha) alpha[k] = v;
-    s["dominance_fit"] = {{"theta", r.dominance.theta}, {"c", r.dominance.c}, {"alpha", alpha}};
-    s["notes"] = r.notes;
-    settings[r.name] = s;
-    md << "## " << r.name << "\n\n"
-       << r.description << ".\n\n"
-       << "| method | RMSE mm | velocity RMSE mm/s | correlation | worst phones "
-          "|\n|---|---|---|---|---|\n";
-    for (const std::string& m : EvalMethods()) {
-      const Score& sc = r.scores.at(m);
-      md << "| " << m << " | " << FormatFixed(sc.rmse_mm, 3) << " | "
-         << FormatFixed(sc.velocity_rmse_mm_s, 1) << " | " << FormatFixed(sc.correlation, 3)
-         << " | ";
-      for (size_t k = 0; k < std::min<size_t>(3, sc.worst_phones.size()); ++k)
-        md << (k ? ", " : "") << sc.worst_phones[k].first << " "
-           << FormatFixed(sc.worst_phones[k].second, 2);
-      md << " |\n";
-    }
-    if (r.scores.count(kSameWords)) {
-      const Score& sc = r.scores.at(kSameWords);
-      md << "| *same words (reference)* | " << FormatFixed(sc.rmse_mm, 3) << " | "
-         << FormatFixed(sc.velocity_rmse_mm_s, 1) << " | " << FormatFixed(sc.correlation, 3)
-         << " | |\n\n*Same words*: the train takes that say the test's words, time-warped onto "
-            "its phone boundaries and averaged; no model, so its error is what the speaker's own "
-            "variation between renditions leaves to every phone-driven method.\n";
-    }
-    md << "\nFolds: " << r.folds << ".\n";
-    md << "\nlearned = " << r.learned << ", chosen by cross-validation on the train takes only ("
-       << r.selection_folds << "; held-out score, learn/coart_select.h";
-    for (const auto& [m, e] : r.selection) md << " " << m << " " << FormatFixed(e.score_mm, 3);
-    md << " mm). deng2006 joins on the test phones: " << r.learned_stats.triphones << " triphones, "
-       << r.learned_stats.diphones << " diphones, " << r.learned_stats.cosine
-       << " cosine. Dominance fit: theta " << FormatFixed(r.dominance.theta, 1) << ", c "
-       << FormatFixed(r.dominance.c, 2) << ".\n";
-    // Ratios with intervals, natural and predicted durations.
-    md << "\n\n| learned / | natural durations | predicted durations |\n|---|---|---|\n";
-    for (const char* base :
-         {"dominance", "linear", "cosine", "deng2006", "trajectory", "window", "fusion"}) {
-      auto cell = [&](const std::map<std::string, std::vector<std::pair<double, double>>>& u) {
-        if (!u.count("learned") || !u.count(base)) return std::string("-");
-        const RatioInterval ri = BootstrapRmseRatio(u.at("learned"), u.at(base));
-        return FormatFixed(ri.ratio, 3) + " [" + FormatFixed(ri.low, 3) + ", " +
-               FormatFixed(ri.high, 3) + "] over " + std::to_string(ri.units);
-      };
-      md << "| " << base << " | " << cell(r.units) << " | " << cell(r.predicted_units) << " |\n";
-    }
-    // Errors by phone class.
-    md << "\n| method | RMSE, predicted durations mm |";
-    for (const auto& c : PhoneClassNames()) md << " " << c << " mm |";
-    md << "\n|---|---|";
-    for (size_t k = 0; k < PhoneClassNames().size(); ++k) md << "---|";
-    md << "\n";
-    for (const std::string& m : EvalMethods()) {
-      md << "| " << m << " | " << FormatFixed(r.predicted.at(m).rmse_mm, 3) << " |";
-      const Score& sc = r.scores.at(m);
-      for (const auto& c : PhoneClassNames()) {
-        const auto it = sc.classes.find(c);
-        md << " "
-           << (it == sc.classes.end() ? std::string("-")
-                                      : FormatFixed(it->second.MeanAbs(), 2) + " (bias " +
-                                            FormatFixed(it->second.Bias(), 2) + ", n " +
-                                            std::to_string(it->second.count) + ")")
-           << " |";
-      }
-      md << "\n";
-    }
-    md << "\nPhone classes: the mean absolute error (natural durations) of lip aperture at the "
-          "middles of P B M and of open vowels, of lip protrusion at UW W, of mouth width at IY; "
-          "bias = synthesised - recorded.\n";
-    for (const auto& n : r.notes) md << "\n- " << n;
-    const std::string png = "plots/" + r.name + ".png";
-    if (!r.test.phones.empty()) {
-      const int axis = r.lips.vertical_axis;
-      PlotSetting(r, dir / png, plot_of.at(r.name), axis, EvalMethods());
-      if (fs::exists(dir / png)) md << "\n\n![" << r.name << "](" << png << ")\n";
-      md << "\nEach method alone:";
-      for (const std::string& m : EvalMethods()) {
-        const std::string one = "plots/" + r.name + "_" + m + ".png";
-        PlotSetting(r, dir / one, plot_of.at(r.name), axis, {m});
-        if (fs::exists(dir / one)) md << " [" << m << "](" << one << ")";
-      }
-      md << "\n";
-    }
-    md << "\n\n";
+  for (const auto& r : summary_in.settings) {
+    settings[r.name] = SettingJson(r);
+    SettingMarkdown(r, dir, summary_in.plot_sensor, md);
   }
   summary["settings"] = settings;
-  if (!summary_in.learning_curve.empty()) {
-    nlohmann::ordered_json curve = nlohmann::ordered_json::array();
-    md << "## performer learning curve\n\n| train sentences | learned model |";
-    for (const auto& m : EvalMethods()) md << " " << m << " |";
-    md << "\n|---|---|";
-    for (size_t k = 0; k < EvalMethods().size(); ++k) md << "---|";
-    md << "\n";
-    for (const auto& p : summary_in.learning_curve) {
-      nlohmann::ordered_json rm = nlohmann::ordered_json::object();
-      md << "| " << p.train << " | " << p.learned << " |";
-      for (const auto& m : EvalMethods()) {
-        rm[m] = p.rmse_mm.at(m);
-        md << " " << FormatFixed(p.rmse_mm.at(m), 3) << " |";
-      }
-      md << "\n";
-      curve.push_back({{"train_sentences", p.train},
-                       {"test_sentences", p.test},
-                       {"learned_model", p.learned},
-                       {"rmse_mm", rm}});
-    }
-    summary["learning_curve"] = curve;
-    PlotLearningCurve(summary_in.learning_curve, dir / "plots/learning_curve.png");
-    if (fs::exists(dir / "plots/learning_curve.png"))
-      md << "\n![learning curve](plots/learning_curve.png)\n";
-  }
+  if (!summary_in.learning_curve.empty())
+    summary["learning_curve"] = LearningCurve(summary_in.learning_curve, dir, md);
   WriteTextFileAtomically(dir / "summary.json", summary.dump(2) + "\n");
   WriteTextFileAtomically(dir / "report.md", md.str());
 }

@@ -4,8 +4,8 @@
 #include <cmath>
 #include <sstream>
 
-#include "core/log.h"
 #include "core/error.h"
+#include "core/log.h"
 #include "core/numbers.h"
 #include "core/plot.h"
 
@@ -30,7 +30,7 @@ void PlotCurves(const CurveModel& m, const fs::path& path) {
   for (const auto& p : m.phones) name += (name.empty() ? "" : "-") + p;
   panel.title = (m.phones.size() == 2 ? "diphone " : "triphone ") + name + ": " +
                 std::to_string(m.instances) + " segments, weight curves with NNLS weights";
-  panel.xlabel = "normalised time t";
+  panel.xlabel = "normalized time t";
   panel.ylabel = "weight";
   const char* colors[] = {"#1f77b4", "#d62728", "#2ca02c"};
   for (size_t p = 0; p < m.phones.size(); ++p) {
@@ -100,9 +100,10 @@ std::string ModelCard(const CoartFile& file, const std::vector<std::string>& tra
          "RMSE)^2): of two that place the lips equally well, the one that does not jitter):\n\n"
          "| candidate | held-out RMSE (mm) | velocity RMSE (mm/s) | score (mm) "
          "|\n|---|---|---|---|\n";
-    for (const auto& [name, e] : file.selection)
-      o << "| " << name << " | " << FormatFixed(e.rmse_mm, 3) << " | "
-        << FormatFixed(e.velocity_rmse_mm_s, 1) << " | " << FormatFixed(e.score_mm, 3) << " |\n";
+    for (const auto& [name, score] : file.selection)
+      o << "| " << name << " | " << FormatFixed(score.rmse_mm, 3) << " | "
+        << FormatFixed(score.velocity_rmse_mm_s, 1) << " | " << FormatFixed(score.score_mm, 3)
+        << " |\n";
   }
   if (file.kind != CoartKind::kDeng2006) {
     o << "\nThe " << CoartKindName(file.kind)

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 #include <nlohmann/json.hpp>
+#include <optional>
 
 #include "core/atomic_file.h"
 #include "core/error.h"
@@ -147,10 +148,11 @@ ProjectedTake Project(const Pca& pca, const LipTake& take) {
   return p;
 }
 
-CoarticulationModel LearnCoarticulation(const std::vector<LipTake>& takes, const CoartOptions& o) {
-  if (takes.empty()) throw Error("co-articulation: no neutral takes to learn from");
-  CoarticulationModel model;
-  // 1. EM-PCA over every valid frame.
+namespace {
+
+// Step 1: EM-PCA over every valid frame of every take.
+void LearnPca(const std::vector<LipTake>& takes, const CoartOptions& o,
+              CoarticulationModel& model) {
   Eigen::Index total = 0;
   for (const auto& t : takes) total += std::count(t.valid.begin(), t.valid.end(), true);
   const Eigen::Index d = takes.front().frames.rows();
@@ -165,9 +167,39 @@ CoarticulationModel LearnCoarticulation(const std::vector<LipTake>& takes, const
   model.pca = EmPca(data, o.dimensions);
   model.neutral_takes = static_cast<int>(takes.size());
   model.frames = static_cast<int>(total);
+}
 
-  // 2. Phoneme samples and the diphone / triphone instances.
-  std::map<std::string, Collected> di, tri;
+// One diphone (len 2) or triphone (len 3) instance from phone i of a projected take: the NNLS
+// weights of every frame between the first and the last phone's middles (Eq. 1-2 / 5-6); nullopt
+// when a phone has no sample or the span is empty.
+std::optional<Instance> CollectInstance(const LipTake& t, const ProjectedTake& p, size_t i,
+                                        size_t len, int dimensions) {
+  for (size_t k = 0; k < len; ++k)
+    if (!p.phone_samples[i + k].allFinite()) return std::nullopt;
+  const double ts = p.phone_middles_s[i], te = p.phone_middles_s[i + len - 1];
+  if (!(te > ts)) return std::nullopt;
+  Eigen::MatrixXd a(dimensions, static_cast<Eigen::Index>(len));
+  for (size_t k = 0; k < len; ++k) a.col(static_cast<Eigen::Index>(k)) = p.phone_samples[i + k];
+  Instance inst;
+  const int64_t f0 = static_cast<int64_t>(std::ceil(ts * t.rate_hz - 1e-9));
+  const int64_t f1 = static_cast<int64_t>(std::floor(te * t.rate_hz + 1e-9));
+  for (int64_t f = std::max<int64_t>(f0, 0); f <= f1 && f < p.coefficients.cols(); ++f) {
+    const Eigen::VectorXd x = p.coefficients.col(f);
+    if (!x.allFinite()) continue;
+    const Eigen::VectorXd w = Nnls(a, x);                                     // Eq. 2 / Eq. 6
+    inst.t.push_back((static_cast<double>(f) / t.rate_hz - ts) / (te - ts));  // Eq. 1 / 5
+    inst.w.push_back(w);
+    inst.frame_sq += (a * w - x).squaredNorm();
+    ++inst.frames;
+  }
+  if (inst.t.empty()) return std::nullopt;
+  return inst;
+}
+
+// Step 2: the phoneme samples (into the model) and the diphone / triphone instances.
+void CollectInstances(const std::vector<LipTake>& takes, const CoartOptions& o,
+                      CoarticulationModel& model, std::map<std::string, Collected>& di,
+                      std::map<std::string, Collected>& tri) {
   std::map<std::string, std::pair<Eigen::VectorXd, int>> sample_sum;
   for (const auto& t : takes) {
     const ProjectedTake p = Project(model.pca, t);
@@ -181,49 +213,28 @@ CoarticulationModel LearnCoarticulation(const std::vector<LipTake>& takes, const
     }
     for (size_t len = 2; len <= 3; ++len) {
       for (size_t i = 0; i + len <= n; ++i) {
+        auto inst = CollectInstance(t, p, i, len, o.dimensions);
+        if (!inst) continue;
         std::vector<std::string> phones;
-        bool ok = true;
-        for (size_t k = 0; k < len; ++k) {
-          phones.push_back(t.phones[i + k].label);
-          ok &= p.phone_samples[i + k].allFinite();
-        }
-        if (!ok) continue;
-        const double ts = p.phone_middles_s[i], te = p.phone_middles_s[i + len - 1];
-        if (!(te > ts)) continue;
-        Eigen::MatrixXd a(o.dimensions, static_cast<Eigen::Index>(len));
-        for (size_t k = 0; k < len; ++k)
-          a.col(static_cast<Eigen::Index>(k)) = p.phone_samples[i + k];
-        Instance inst;
-        const int64_t f0 = static_cast<int64_t>(std::ceil(ts * t.rate_hz - 1e-9));
-        const int64_t f1 = static_cast<int64_t>(std::floor(te * t.rate_hz + 1e-9));
-        for (int64_t f = std::max<int64_t>(f0, 0); f <= f1 && f < p.coefficients.cols(); ++f) {
-          const Eigen::VectorXd x = p.coefficients.col(f);
-          if (!x.allFinite()) continue;
-          const Eigen::VectorXd w = Nnls(a, x);                                     // Eq. 2 / Eq. 6
-          inst.t.push_back((static_cast<double>(f) / t.rate_hz - ts) / (te - ts));  // Eq. 1 / 5
-          inst.w.push_back(w);
-          inst.frame_sq += (a * w - x).squaredNorm();
-          ++inst.frames;
-        }
-        if (inst.t.empty()) continue;
+        for (size_t k = 0; k < len; ++k) phones.push_back(t.phones[i + k].label);
         auto& c = (len == 2 ? di : tri)[Join(phones)];
         c.phones = phones;
-        c.instances.push_back(std::move(inst));
+        c.instances.push_back(std::move(*inst));
       }
     }
   }
   for (auto& [phone, s] : sample_sum) model.samples[phone] = {s.first / s.second, s.second};
+}
 
-  // 3. Degree and lambda: Eq. 7-9's cost on the training data for every (n, lambda), and the
-  // held-out error of a k-fold split of each model's instances.
-  auto& sel = model.selection;
+// Step 3: degree and lambda. Eq. 7-9's cost on the training data for every (n, lambda), and the
+// held-out error of a k-fold split of each model's instances; cross-validation decides only when
+// enough models were seen more than once.
+void SelectDegreeAndLambda(const std::vector<const Collected*>& all, const CoartOptions& o,
+                           DegreeSelection& sel) {
   sel.degrees = o.degrees;
   sel.lambdas = o.lambdas;
   sel.cost.assign(o.lambdas.size(), std::vector<double>(o.degrees.size(), 0.0));
   sel.cv_error.assign(o.lambdas.size(), std::vector<double>(o.degrees.size(), 0.0));
-  std::vector<const Collected*> all;
-  for (const auto& [k, c] : di) all.push_back(&c);
-  for (const auto& [k, c] : tri) all.push_back(&c);
   for (size_t li = 0; li < o.lambdas.size(); ++li) {
     for (size_t di_ = 0; di_ < o.degrees.size(); ++di_) {
       double cost = 0, cv = 0;
@@ -251,7 +262,6 @@ CoarticulationModel LearnCoarticulation(const std::vector<LipTake>& takes, const
       if (sel.cv_error[li][di_] < sel.cv_error[best_l][best_d]) best_l = li, best_d = di_;
     }
   }
-  // Cross-validation decides only when enough models were seen more than once.
   constexpr int kMinCrossValidated = 10;
   int repeated = 0;
   for (const Collected* c : all) repeated += c->instances.size() >= 2;
@@ -272,34 +282,48 @@ CoarticulationModel LearnCoarticulation(const std::vector<LipTake>& takes, const
   } else {
     sel.chosen_lambda = any_cv ? o.lambdas[best_l] : o.lambdas.back();
   }
+}
 
-  // 4. The final curves.
-  auto finish = [&](const std::map<std::string, Collected>& in,
+// Step 4: the final curves of every model, from all its instances.
+void FitFinalCurves(const std::map<std::string, Collected>& in, const DegreeSelection& sel,
                     std::map<std::string, CurveModel>& out) {
-    for (const auto& [key, c] : in) {
-      std::vector<size_t> every(c.instances.size());
-      for (size_t i = 0; i < every.size(); ++i) every[i] = i;
-      const FitResult f = FitCurves(c, every, sel.chosen_degree, sel.chosen_lambda);
-      CurveModel m;
-      m.phones = c.phones;
-      m.instances = static_cast<int>(c.instances.size());
-      m.points = f.points;
-      m.coefficients = f.coefficients;
-      m.weight_rmse = f.points ? std::sqrt(f.sq_error / (f.points * c.phones.size())) : 0;
-      double frame_sq = 0;
-      int frames = 0;
-      for (const auto& inst : c.instances) {
-        frame_sq += inst.frame_sq;
-        frames += inst.frames;
-        m.t.insert(m.t.end(), inst.t.begin(), inst.t.end());
-        m.weights.insert(m.weights.end(), inst.w.begin(), inst.w.end());
-      }
-      m.frame_rmse = frames ? std::sqrt(frame_sq / frames) : 0;
-      out[key] = std::move(m);
+  for (const auto& [key, c] : in) {
+    std::vector<size_t> every(c.instances.size());
+    for (size_t i = 0; i < every.size(); ++i) every[i] = i;
+    const FitResult f = FitCurves(c, every, sel.chosen_degree, sel.chosen_lambda);
+    CurveModel m;
+    m.phones = c.phones;
+    m.instances = static_cast<int>(c.instances.size());
+    m.points = f.points;
+    m.coefficients = f.coefficients;
+    m.weight_rmse = f.points ? std::sqrt(f.sq_error / (f.points * c.phones.size())) : 0;
+    double frame_sq = 0;
+    int frames = 0;
+    for (const auto& inst : c.instances) {
+      frame_sq += inst.frame_sq;
+      frames += inst.frames;
+      m.t.insert(m.t.end(), inst.t.begin(), inst.t.end());
+      m.weights.insert(m.weights.end(), inst.w.begin(), inst.w.end());
     }
-  };
-  finish(di, model.diphones);
-  finish(tri, model.triphones);
+    m.frame_rmse = frames ? std::sqrt(frame_sq / frames) : 0;
+    out[key] = std::move(m);
+  }
+}
+
+}  // namespace
+
+CoarticulationModel LearnCoarticulation(const std::vector<LipTake>& takes, const CoartOptions& o) {
+  if (takes.empty()) throw Error("co-articulation: no neutral takes to learn from");
+  CoarticulationModel model;
+  LearnPca(takes, o, model);
+  std::map<std::string, Collected> di, tri;
+  CollectInstances(takes, o, model, di, tri);
+  std::vector<const Collected*> all;
+  for (const auto& [k, c] : di) all.push_back(&c);
+  for (const auto& [k, c] : tri) all.push_back(&c);
+  SelectDegreeAndLambda(all, o, model.selection);
+  FitFinalCurves(di, model.selection, model.diphones);
+  FitFinalCurves(tri, model.selection, model.triphones);
   return model;
 }
 

@@ -2,7 +2,7 @@
 // takes (30-D frames), reduced by EM-PCA to 5 dimensions; phoneme samples at the middle of each
 // phone; for every diphone and triphone of the corpus, each frame of its span written as a
 // non-negative mix of its phonemes' samples (Eq. 1-2, 5-6) and the mixing weights fitted by
-// polynomials of the normalised time (Eq. 3-4), the degree chosen by cost (Eq. 7-9) and by
+// polynomials of the normalized time (Eq. 3-4), the degree chosen by cost (Eq. 7-9) and by
 // cross-validation. The model synthesises by Algorithm 1 (greedy triphone/diphone concatenation,
 // the rational G^n blend of Eq. 10 on triphone overlaps, cosine where no model exists).
 // File format: docs/formats/coart-model.md.

@@ -58,7 +58,7 @@ Pca EmPca(const Eigen::MatrixXd& data, int k, const EmPcaOptions& options) {
   double previous = -1;
   int it = 0;
   for (; it < options.max_iterations; ++it) {
-    // E-step and M-step; the basis is re-orthonormalised each time (same subspace, better
+    // E-step and M-step; the basis is re-orthonormalized each time (same subspace, better
     // conditioned normal equations).
     c = c.householderQr().householderQ() * Eigen::MatrixXd::Identity(y.rows(), k);
     const Eigen::MatrixXd x = c.transpose() * y;  // C orthonormal: (C^T C)^-1 = I

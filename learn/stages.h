@@ -20,7 +20,7 @@
 namespace facemo::learn {
 
 // The markers that move with speech, which the learned co-articulation model drives: every
-// marker of the take but the rigid ones normalisation fitted the head frame to (take.json
+// marker of the take but the rigid ones normalization fitted the head frame to (take.json
 // normalize.template_mm: still in the head frame) and DefaultExcludedMarkers (the eyelids: blinks
 // are not speech).
 std::vector<std::string> SpeechMarkers(const Take& take);

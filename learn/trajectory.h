@@ -63,7 +63,7 @@ class TrajectoryModel {
   int takes = 0, frames = 0;
 
   // Trajectories (dims x times.size(), mm) for phones with times (natural durations: the phone
-  // times of a take). Phones are ARPAbet (stress digits and pause spellings normalised).
+  // times of a take). Phones are ARPAbet (stress digits and pause spellings normalized).
   Eigen::MatrixXd Synthesize(const std::vector<TimedLabel>& phones,
                              const std::vector<double>& times) const;
   // The same with a second opinion on the static coordinates: `prior` (dims x times.size(), mm,

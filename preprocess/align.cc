@@ -219,7 +219,7 @@ Aligner::Aligner(Lexicon lexicon, AlignOptions options)
   if (options_.confidence) {
     free_decoder_ = std::make_unique<Decoder>(
         options_, phones_,
-        // The loop only normalises scores: every fourth frame evaluated, narrower beams.
+        // The loop only normalizes scores: every fourth frame evaluated, narrower beams.
         std::vector<std::string>{"-ds", "4", "-beam", "1e-20", "-pbeam", "1e-20", "-wbeam",
                                  "1e-15"});
   }
@@ -437,7 +437,7 @@ Alignment Aligner::Align(const std::vector<float>& samples_16k,
   }
 
   // Confidence: how often the free phone loop, over the phone's frames, hears the same phone
-  // (1) or one of its broad class (0.5). pocketsphinx normalises scores per frame by the best
+  // (1) or one of its broad class (0.5). pocketsphinx normalizes scores per frame by the best
   // active state, so forced and free acoustic scores are not comparable; their labels are.
   std::vector<double> conf(units.size(), 1.0);
   if (free_decoder_) {

@@ -1,5 +1,5 @@
 // Pronunciations for forced alignment: the CMU pronouncing dictionary as pocketsphinx ships it
-// (`word P H O N E S`, alternates as `word(2)`), transcript normalisation, and Festival's
+// (`word P H O N E S`, alternates as `word(2)`), transcript normalization, and Festival's
 // letter-to-sound rules for words the dictionary lacks. Phones are ARPAbet without stress.
 #pragma once
 

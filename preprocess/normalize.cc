@@ -21,7 +21,7 @@ bool Usable(const MarkerTrajectories& m, int64_t f, int k) {
 // Gaussian-weighted local linear regression of the good poses (sigma in frames), never across a
 // flagged frame: a weighted mean would lag the motion where the window is one-sided (the ends of
 // the take, the edges of a flagged stretch); a local line does not. Rotations are fitted on the
-// hemisphere-aligned quaternion components and renormalised (accurate for the small spread in
+// hemisphere-aligned quaternion components and renormalized (accurate for the small spread in
 // one window).
 void SmoothPoses(std::vector<HeadPose>& poses, double sigma) {
   // Where the window is one-sided the local line is fitted from half the poses and extrapolated
@@ -271,8 +271,8 @@ NormalizeSummary NormalizeTakeFolder(const std::filesystem::path& input,
           o);
     return MakeTemplate(take.markers, o);
   });
-  MarkerTrajectories normalised;
-  const std::vector<HeadPose> poses = Normalize(take.markers, tmpl, o, &normalised, progress);
+  MarkerTrajectories normalized;
+  const std::vector<HeadPose> poses = Normalize(take.markers, tmpl, o, &normalized, progress);
 
   std::filesystem::create_directories(output);
   NormalizeSummary summary;
@@ -302,7 +302,7 @@ NormalizeSummary NormalizeTakeFolder(const std::filesystem::path& input,
   WriteTextFileAtomically(output / "head_pose.csv", csv);
 
   Take out = take;
-  out.markers = normalised;
+  out.markers = normalized;
   out.attachments["head_pose"] = "head_pose.csv";
   nlohmann::json templ = nlohmann::json::object();
   for (size_t i = 0; i < tmpl.labels.size(); ++i)

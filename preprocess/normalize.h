@@ -1,4 +1,4 @@
-// Head normalisation (paper Sec. III; facemo-normalize): every frame is brought into one head
+// Head normalization (paper Sec. III; facemo-normalize): every frame is brought into one head
 // frame whose origin is the nose marker and whose axes are those of a reference frame, by a
 // least-squares rigid fit (Kabsch 1976, via SVD) of all available rigid markers onto their
 // positions in the reference frame. Frames with fewer than three rigid markers, or whose fit
@@ -55,7 +55,7 @@ struct RigidTemplate {
 // axes. Throws facemo::Error if the frame lacks the nose or has fewer than three rigid markers.
 RigidTemplate MakeTemplate(const MarkerTrajectories& markers, const NormalizeOptions& options);
 
-// Head poses of every frame against the template; markers_in_head receives the normalised
+// Head poses of every frame against the template; markers_in_head receives the normalized
 // markers (flags kept; samples of flagged frames marked occluded).
 std::vector<HeadPose> Normalize(const MarkerTrajectories& markers, const RigidTemplate& tmpl,
                                 const NormalizeOptions& options,
@@ -67,7 +67,7 @@ std::vector<HeadPose> Normalize(const MarkerTrajectories& markers, const RigidTe
 Eigen::Isometry3d FitRigid(const Eigen::Matrix3Xd& a, const Eigen::Matrix3Xd& b);
 
 // The whole stage on take folders: reads `input` (and the reference take), writes `output` with
-// normalised take.c3d, head_pose.csv, the other files copied; options recorded in take.json.
+// normalized take.c3d, head_pose.csv, the other files copied; options recorded in take.json.
 struct NormalizeSummary {
   int64_t frames = 0;
   int64_t flagged = 0;

@@ -218,17 +218,10 @@ void ComputeNormals(const Eigen::MatrixX3f& p, const FacePrimitive& f, const std
 
 }  // namespace
 
-FaceRenderer::FaceRenderer(FaceScene scene_in, const std::vector<std::string>& weight_names,
-                           int width, int height)
-    : impl_(std::make_unique<Impl>()) {
-  Impl& s = *impl_;
-  s.scene = std::move(scene_in);
-  const FaceScene& scene = s.scene;
-  if (width < 16 || height < 16 || width > 8192 || height > 8192)
-    throw Error("preview renderer: a frame of " + std::to_string(width) + " x " +
-                std::to_string(height) + " (expected 16 to 8192 pixels a side)");
-  s.width = width;
-  s.height = height;
+namespace {
+
+// An OpenGL ES 3 context on Mesa's surfaceless EGL display (no window, no X server).
+void CreateContext(FaceRenderer::Impl& s) {
   s.display = OpenDisplay();
   const EGLint config_attributes[] = {EGL_RENDERABLE_TYPE, EGL_OPENGL_ES3_BIT, EGL_NONE};
   EGLConfig config = nullptr;
@@ -243,8 +236,9 @@ FaceRenderer::FaceRenderer(FaceScene scene_in, const std::vector<std::string>& w
   s.MakeCurrent();
   s.description = std::string(reinterpret_cast<const char*>(glGetString(GL_RENDERER))) + ", " +
                   reinterpret_cast<const char*>(glGetString(GL_VERSION));
+}
 
-  // Program.
+void CreateProgram(FaceRenderer::Impl& s) {
   s.program = glCreateProgram();
   glAttachShader(s.program, Compile(GL_VERTEX_SHADER, kVertexShader));
   glAttachShader(s.program, Compile(GL_FRAGMENT_SHADER, kFragmentShader));
@@ -252,8 +246,10 @@ FaceRenderer::FaceRenderer(FaceScene scene_in, const std::vector<std::string>& w
   GLint linked = 0;
   glGetProgramiv(s.program, GL_LINK_STATUS, &linked);
   if (!linked) throw Error("preview renderer: the shaders do not link");
+}
 
-  // Render targets: 4x multisampled colour and depth, resolved into a plain colour buffer.
+// Render targets: 4x multisampled colour and depth, resolved into a plain colour buffer.
+void CreateTargets(FaceRenderer::Impl& s, int width, int height) {
   GLint max_samples = 0;
   glGetIntegerv(GL_MAX_SAMPLES, &max_samples);
   const GLsizei samples = std::min<GLint>(4, max_samples);
@@ -278,8 +274,11 @@ FaceRenderer::FaceRenderer(FaceScene scene_in, const std::vector<std::string>& w
                             s.resolve_colour);
   if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
     throw Error("preview renderer: the resolve framebuffer is incomplete");
+}
 
-  // Textures, one per material that has a decodable one.
+// Textures, one per material that has a decodable one.
+void UploadTextures(FaceRenderer::Impl& s) {
+  const FaceScene& scene = s.scene;
   std::vector<GLuint>& textures = s.textures;
   textures.assign(scene.materials.size(), 0);
   for (size_t m = 0; m < scene.materials.size(); ++m) {
@@ -306,8 +305,13 @@ FaceRenderer::FaceRenderer(FaceScene scene_in, const std::vector<std::string>& w
     glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_REPEAT);
     glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_REPEAT);
   }
+}
 
-  // Geometry, and the region the morph targets move (world), which the camera frames.
+// Geometry, and the camera: framed on the region the morph targets move (world).
+void UploadGeometry(FaceRenderer::Impl& s, const std::vector<std::string>& weight_names, int width,
+                    int height) {
+  const FaceScene& scene = s.scene;
+  const std::vector<GLuint>& textures = s.textures;
   Eigen::AlignedBox3f moving, everything;
   for (const auto& f : scene.primitives) {
     if (f.triangles.empty()) continue;
@@ -384,6 +388,25 @@ FaceRenderer::FaceRenderer(FaceScene scene_in, const std::vector<std::string>& w
   s.eye = Eigen::Vector3f(centre.x(), centre.y(), moving.max().z() + distance);
   s.clip_from_world =
       Perspective(fov, aspect, distance / 100, distance * 100) * LookAtFromFront(s.eye, centre);
+}
+
+}  // namespace
+
+FaceRenderer::FaceRenderer(FaceScene scene_in, const std::vector<std::string>& weight_names,
+                           int width, int height)
+    : impl_(std::make_unique<Impl>()) {
+  Impl& s = *impl_;
+  s.scene = std::move(scene_in);
+  if (width < 16 || height < 16 || width > 8192 || height > 8192)
+    throw Error("preview renderer: a frame of " + std::to_string(width) + " x " +
+                std::to_string(height) + " (expected 16 to 8192 pixels a side)");
+  s.width = width;
+  s.height = height;
+  CreateContext(s);
+  CreateProgram(s);
+  CreateTargets(s, width, height);
+  UploadTextures(s);
+  UploadGeometry(s, weight_names, width, height);
   s.rgba.resize(static_cast<size_t>(width) * static_cast<size_t>(height) * 4);
   // Every primitive's first positions and normals (the still ones keep them).
   Render(Eigen::VectorXd::Zero(static_cast<Eigen::Index>(weight_names.size())), nullptr);

@@ -31,8 +31,9 @@ class FaceRenderer {
   // GL_RENDERER and GL_VERSION, e.g. "llvmpipe (LLVM 15.0.6, 256 bits), OpenGL ES 3.2 Mesa 22.3.6".
   const std::string& description() const;
 
+  struct Impl;  // the EGL context, GL objects and the scene (render_gl.cc)
+
  private:
-  struct Impl;
   std::unique_ptr<Impl> impl_;
 };
 

@@ -32,7 +32,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::vector<TimedLabel> NormalisePhones(std::vector<TimedLabel> labels, const PhoneSet& set,
+std::vector<TimedLabel> NormalizePhones(std::vector<TimedLabel> labels, const PhoneSet& set,
                                         const std::string& source) {
   for (auto& l : labels) {
     if (IsPauseLabel(l.label)) {
@@ -66,7 +66,7 @@ std::vector<TimedLabel> ReadPhoneFile(const fs::path& path, const std::string& t
   } else {
     labels = ReadLabelFile(path);
   }
-  return NormalisePhones(labels, *set, path.string());
+  return NormalizePhones(labels, *set, path.string());
 }
 
 // A constant, or "time value" lines (linear between them, held at the ends), clamped to 0..1.
@@ -124,7 +124,7 @@ std::vector<TimedLabel> AlignedPhones(const std::string& text, const std::string
   const TextGrid g = ReadTextGrid(out.string() + ".TextGrid");
   const TextGridTier* t = g.Find("phones");
   if (t == nullptr) throw Error(out.string() + ".TextGrid: no phones tier");
-  return NormalisePhones(t->items, PhoneSet::kArpabet, out.string() + ".TextGrid");
+  return NormalizePhones(t->items, PhoneSet::kArpabet, out.string() + ".TextGrid");
 }
 
 // Phones of `text` (facemo-align --pronounce) timed by the learned phone durations, with the
@@ -247,54 +247,65 @@ void SynthOptions::Check() const {
                      coart_model + "'");
 }
 
-SynthSummary RunSynth(const SynthOptions& o, Progress& progress) {
-  o.Check();
-  OutputFolder folder(o.out);
-  const fs::path& partial = folder.partial();
-  std::string timing_note;
-  std::vector<TimedLabel> phones;
-  if (!o.phones.empty()) {  // the cheapest input first: its errors come before the models'
-    phones = ReadPhoneFile(o.phones, o.tier, o.phoneset);
-    timing_note = "Phones with times from " + o.phones + ".";
-  }
-  const learn::CoartFile coart = learn::CoartFile::Read(o.coart);
-  const learn::CoartKind kind = ChosenKind(coart, o.coart_model, o.coart);
-  const auto keys = learn::KeyVisemes::Read(o.visemes);
-  // Every input is read before the work starts: a wrong face or expression fails at once.
+namespace {
+
+// Everything RunSynth reads, the cheapest first, before any work: a wrong face or expression
+// fails at once. With --text and --audio the phones come from facemo-align (phones.TextGrid in
+// the output), with --text alone from the learned durations.
+struct SynthInputs {
+  learn::CoartFile coart;
+  learn::CoartKind kind = learn::CoartKind::kDeng2006;
+  learn::KeyVisemes keys;
   std::optional<learn::ExpressionSpace> space;
+  std::optional<FaceModel> face;  // always set (FaceModel has no empty state)
+  std::vector<TimedLabel> phones;
+  std::string timing_note;  // for the report: where the phones' times came from
+  Audio audio;              // the speech for the preview and the viewer; empty: silent
+};
+
+SynthInputs ReadSynthInputs(const SynthOptions& o, const fs::path& partial, Progress& progress) {
+  SynthInputs in;
+  if (!o.phones.empty()) {  // the cheapest input first: its errors come before the models'
+    in.phones = ReadPhoneFile(o.phones, o.tier, o.phoneset);
+    in.timing_note = "Phones with times from " + o.phones + ".";
+  }
+  in.coart = learn::CoartFile::Read(o.coart);
+  in.kind = ChosenKind(in.coart, o.coart_model, o.coart);
+  in.keys = learn::KeyVisemes::Read(o.visemes);
+  // Every input is read before the work starts: a wrong face or expression fails at once.
   if (!o.expression.empty()) {
-    space = learn::ExpressionSpace::Read(o.expression_space);
-    if (!space->expressions.count(o.expression)) {
+    in.space = learn::ExpressionSpace::Read(o.expression_space);
+    if (!in.space->expressions.count(o.expression)) {
       std::string names;
-      for (const auto& [n, c] : space->expressions) names += (names.empty() ? "" : ", ") + n;
+      for (const auto& [n, c] : in.space->expressions) names += (names.empty() ? "" : ", ") + n;
       throw Error("--expression " + o.expression + ": " + o.expression_space + " holds " + names);
     }
   }
-  FaceModel face = FaceModel::Load(o.face);
+  in.face = FaceModel::Load(o.face);
   if (o.phones.empty() && !o.audio.empty()) {
     progress.Begin("aligning the text to " + o.audio + " (facemo-align)", 0);
-    phones = AlignedPhones(o.text, o.audio, o.corrections, partial);
+    in.phones = AlignedPhones(o.text, o.audio, o.corrections, partial);
     fs::rename(partial / "alignment.TextGrid", partial / "phones.TextGrid");
     fs::remove(partial / "alignment.json");
-    timing_note = "Phones aligned to " + o.audio + " by facemo-align (phones.TextGrid).";
+    in.timing_note = "Phones aligned to " + o.audio + " by facemo-align (phones.TextGrid).";
   } else if (o.phones.empty()) {
-    phones = TimedFromText(o.text, keys, &timing_note);
+    in.phones = TimedFromText(o.text, in.keys, &in.timing_note);
   }
   // The sound of the preview and the viewer: the speech given (any format facemo-align read).
-  Audio audio;
   if (!o.audio.empty() && (o.preview || o.viewer)) {
     try {
-      audio = ReadAudio(o.audio);
+      in.audio = ReadAudio(o.audio);
     } catch (const Error& e) {
       LogWarning(std::string(e.what()) + ": the preview and the viewer stay silent");
     }
   }
-  const double duration = phones.back().end_s;
-  const int64_t frames = static_cast<int64_t>(std::floor(duration * o.rate)) + 1;
-  progress.Begin(std::string("neutral speech (") + learn::CoartKindName(kind) + "), " +
-                     std::to_string(frames) + " frames",
-                 0);
-  const SpeechResult speech = SynthesizeSpeech(coart, kind, keys, phones, o.rate, frames);
+  return in;
+}
+
+// What the neutral speech says about its inputs: phones without a key viseme, a paper's model
+// with no learned join.
+std::vector<QualityWarning> SpeechWarnings(const SpeechResult& speech,
+                                           const learn::KeyVisemes& keys) {
   std::vector<QualityWarning> warnings;
   if (!speech.missing_visemes.empty()) {
     std::string list;
@@ -312,21 +323,34 @@ SynthSummary RunSynth(const SynthOptions& o, Progress& progress) {
                             " markers with no learned diphone or triphone (" +
                             std::to_string(speech.stats.cosine) +
                             " cosine joins): the training takes do not cover these phone pairs"});
-  Eigen::MatrixXd motion = speech.markers_mm;
-  Eigen::MatrixXd curve;
-  PatchStats ps;
-  std::vector<double> level(static_cast<size_t>(frames), 0.0);
-  if (!o.expression.empty()) {
-    progress.Begin("expression " + o.expression + " (patch sampling in the PIEES)", 0);
-    level = Intensity(o.intensity, o.rate, frames);
-    const Eigen::MatrixXd d =
-        ExpressionDisplacements(*space, o.expression, keys.markers, frames, o.patch, &ps, &curve);
-    for (int64_t f = 0; f < frames; ++f) motion.col(f) += level[f] * d.col(f);
+  return warnings;
+}
+
+// The lips' opening (UL to LL, mm per frame; empty without those markers).
+Eigen::VectorXd LipAperture(const std::vector<std::string>& markers,
+                            const Eigen::MatrixXd& motion) {
+  const auto frames = motion.cols();
+  Eigen::VectorXd aperture;
+  const auto ul = std::find(markers.begin(), markers.end(), "UL");
+  const auto ll = std::find(markers.begin(), markers.end(), "LL");
+  if (ul != markers.end() && ll != markers.end()) {
+    const Eigen::Index u = 3 * (ul - markers.begin()), l = 3 * (ll - markers.begin());
+    aperture.resize(frames);
+    for (int64_t f = 0; f < frames; ++f)
+      aperture(f) = (motion.block<3, 1>(u, f) - motion.block<3, 1>(l, f)).norm();
   }
-  // synth.c3d: every marker of the key visemes, the rate asked for.
+  return aperture;
+}
+
+// synth.c3d (every marker of the key visemes at `rate`) and curves.csv (time, intensity, the
+// PIEES coordinates).
+void WriteMarkerFiles(const fs::path& partial, const std::vector<std::string>& markers,
+                      const Eigen::MatrixXd& motion, const std::vector<double>& level,
+                      const Eigen::MatrixXd& curve, double rate) {
+  const auto frames = static_cast<int64_t>(motion.cols());
   C3dFile c3d;
-  c3d.points.labels = keys.markers;
-  c3d.points.rate_hz = o.rate;
+  c3d.points.labels = markers;
+  c3d.points.rate_hz = rate;
   c3d.points.Resize(frames);
   for (int64_t f = 0; f < frames; ++f) {
     for (int m = 0; m < c3d.points.marker_count(); ++m) {
@@ -341,21 +365,29 @@ SynthSummary RunSynth(const SynthOptions& o, Progress& progress) {
   std::ostringstream csv;
   csv << "time_s,intensity" << (curve.size() ? ",piees_1,piees_2,piees_3" : "") << "\n";
   for (int64_t f = 0; f < frames; ++f) {
-    csv << FormatFixed(f / o.rate, 6) << "," << FormatFixed(level[f], 4);
+    csv << FormatFixed(f / rate, 6) << "," << FormatFixed(level[f], 4);
     for (Eigen::Index k = 0; k < std::min<Eigen::Index>(3, curve.rows()); ++k) {
       csv << "," << FormatFixed(curve(k, f), 5);
     }
     csv << "\n";
   }
   WriteTextFileAtomically(partial / "curves.csv", csv.str());
+}
 
-  // The face: its weights through the RBF model, or fitted to its morph targets.
-  progress.Begin("mapping to the face " + o.face, 0);
-  std::vector<std::string> weight_names;
-  Eigen::MatrixXd weights;
-  double summary_jaw_aperture_r = std::nan("");
-  int animated = 0;
-  std::string mapping_note;
+struct FaceWeights {
+  std::vector<std::string> names;
+  Eigen::MatrixXd weights;  // names x frames
+  std::string note;         // for the report
+};
+
+// The face's weights: through the RBF model, or fitted to its morph targets at the marked
+// vertices (the retargeting solve); the fit's quality warnings join `warnings`.
+FaceWeights MapToFace(const SynthOptions& o, const FaceModel& face, const learn::KeyVisemes& keys,
+                      const Eigen::MatrixXd& motion, std::vector<QualityWarning>& warnings) {
+  FaceWeights out;
+  std::vector<std::string>& weight_names = out.names;
+  Eigen::MatrixXd& weights = out.weights;
+  std::string& mapping_note = out.note;
   if (!o.rbf.empty()) {
     const auto rbf = learn::RbfModel::Read(o.rbf);
     weights = BlendshapeWeights(rbf, keys.markers, motion);
@@ -400,17 +432,206 @@ SynthSummary RunSynth(const SynthOptions& o, Progress& progress) {
     if (!fit.unmatched.empty())
       mapping_note += " Marked but not synthesised: " + std::to_string(fit.unmatched.size()) + ".";
   }
-  // The lips' opening (UL to LL, mm per frame; empty without those markers): the plot's first
-  // panel, and what jawOpen should follow.
-  Eigen::VectorXd aperture;
-  const auto ul = std::find(keys.markers.begin(), keys.markers.end(), "UL");
-  const auto ll = std::find(keys.markers.begin(), keys.markers.end(), "LL");
-  if (ul != keys.markers.end() && ll != keys.markers.end()) {
-    const Eigen::Index u = 3 * (ul - keys.markers.begin()), l = 3 * (ll - keys.markers.begin());
-    aperture.resize(frames);
-    for (int64_t f = 0; f < frames; ++f)
-      aperture(f) = (motion.block<3, 1>(u, f) - motion.block<3, 1>(l, f)).norm();
+  return out;
+}
+
+// weights.csv (docs/formats/weights-csv.md).
+void WriteWeightsCsv(const fs::path& path, const std::vector<std::string>& names,
+                     const Eigen::MatrixXd& weights, double rate) {
+  std::ostringstream wc;
+  wc << "time_s";
+  for (const auto& b : names) wc << "," << b;
+  wc << "\n";
+  for (Eigen::Index f = 0; f < weights.cols(); ++f) {
+    wc << FormatFixed(f / rate, 6);
+    for (Eigen::Index b = 0; b < weights.rows(); ++b) wc << "," << FormatFixed(weights(b, f), 5);
+    wc << "\n";
   }
+  WriteTextFileAtomically(path, wc.str());
+}
+
+// viewer.html beside face.glb (synth/viewer.h), with speech.wav when there is speech; the curves
+// drawn are the eight most active of the animation's keys.
+void WriteViewerOf(const fs::path& partial, const std::string& title, const Audio& audio,
+                   const std::string& animation_name, const std::vector<TimedLabel>& phones,
+                   const std::vector<std::string>& weight_names, const Eigen::MatrixXf& keyed,
+                   double key_rate) {
+  ViewerContent vc;
+  vc.title = title;
+  vc.glb = partial / "face.glb";
+  if (audio.frame_count() > 0) {
+    // The speech beside the animation (16-bit WAV every browser and DCC tool plays).
+    Audio speech_wav = audio;
+    speech_wav.encoding = SampleEncoding::kPcm16;
+    speech_wav.bext.reset();
+    WriteWav(partial / "speech.wav", speech_wav);
+    vc.wav = partial / "speech.wav";
+  }
+  vc.animation = animation_name;
+  vc.duration_s = phones.back().end_s;
+  vc.phones = phones;
+  vc.curve_rate_hz = key_rate;
+  const std::vector<int> top = MostActiveRows(keyed, 8);
+  vc.curves.resize(static_cast<Eigen::Index>(top.size()), keyed.cols());
+  for (size_t k = 0; k < top.size(); ++k) {
+    vc.curve_names.push_back(weight_names[static_cast<size_t>(top[k])]);
+    vc.curves.row(static_cast<Eigen::Index>(k)) = keyed.row(top[k]);
+  }
+  WriteViewer(partial / "viewer.html", vc);
+}
+
+// plots/synth.png: the lip aperture (UL - LL) with the phone middles, the expression curve in the
+// PIEES, the five most used weights.
+void WriteSynthPlot(const fs::path& path, const SynthOptions& o,
+                    const std::vector<TimedLabel>& phones, const Eigen::VectorXd& aperture,
+                    const Eigen::MatrixXd& curve, const std::vector<double>& level,
+                    const std::vector<std::string>& weight_names, const Eigen::MatrixXd& weights) {
+  const auto frames = static_cast<int64_t>(aperture.size());
+  PlotSeries opening;
+  opening.title = "UL - LL distance (mm)";
+  for (int64_t f = 0; f < frames; ++f) {
+    opening.x.push_back(f / o.rate);
+    opening.y.push_back(aperture(f));
+  }
+  PlotPanel p{"synthesised lip opening" + (o.expression.empty() ? "" : ", " + o.expression),
+              "time (s)",
+              "mm",
+              {opening},
+              false,
+              {}};
+  for (const auto& ph : phones) {
+    p.vertical_lines.push_back((ph.start_s + ph.end_s) / 2);
+    p.vertical_labels.push_back(IsPauseLabel(ph.label) ? "" : ph.label);
+  }
+  Plot plot;
+  plot.panels.push_back(p);
+  if (curve.size()) {
+    PlotPanel e{
+        "expression curve in the PIEES (patch sampling)", "time (s)", "coordinate", {}, false, {}};
+    for (Eigen::Index k = 0; k < std::min<Eigen::Index>(3, curve.rows()); ++k) {
+      PlotSeries s;
+      s.title = "PC" + std::to_string(k + 1);
+      for (int64_t f = 0; f < frames; ++f) {
+        s.x.push_back(f / o.rate);
+        s.y.push_back(curve(k, f) * level[f]);
+      }
+      e.series.push_back(s);
+    }
+    plot.panels.push_back(e);
+  }
+  // The five most used weights of the face.
+  std::vector<Eigen::Index> order(static_cast<size_t>(weights.rows()));
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(), [&](Eigen::Index a, Eigen::Index b) {
+    return weights.row(a).sum() > weights.row(b).sum();
+  });
+  PlotPanel wp{"blendshape weights (the five most used)", "time (s)", "weight", {}, false, {}};
+  for (size_t k = 0; k < std::min<size_t>(5, order.size()); ++k) {
+    PlotSeries s;
+    s.title = weight_names[static_cast<size_t>(order[k])];
+    for (int64_t f = 0; f < frames; ++f) {
+      s.x.push_back(f / o.rate);
+      s.y.push_back(weights(order[k], f));
+    }
+    wp.series.push_back(s);
+  }
+  plot.panels.push_back(wp);
+  try {
+    WritePlot(path, plot);
+  } catch (const std::exception& e) {
+    LogWarning(FormatErrorChain(e));
+  }
+}
+
+struct ReportFacts {
+  const std::vector<QualityWarning>& warnings;
+  const std::string& timing_note;
+  std::string speech_note;
+  const std::string& mapping_note;
+  const PatchStats& patches;
+  bool wrote_viewer = false, has_speech = false;
+  const PreviewSummary& preview;
+};
+
+// report.md: the warnings first, then what was done, the files, the plot.
+void WriteSynthReport(const fs::path& path, const SynthOptions& o,
+                      const std::vector<TimedLabel>& phones, int64_t frames, const ReportFacts& f) {
+  std::ostringstream report;
+  report << "# Synthesis report\n\n";
+  if (!f.warnings.empty()) {
+    report << "**Quality warnings** (docs/synth.md; `--strict` makes them exit 1):\n\n";
+    for (const auto& w : f.warnings) report << "- **" << w.code << "**: " << w.message << "\n";
+    report << "\n";
+  }
+  report << phones.size() << " phones, " << FormatFixed(phones.back().end_s, 3) << " s, " << frames
+         << " frames at " << o.rate << " Hz. " << f.timing_note << "\n\n"
+         << f.speech_note << "\n";
+  if (!o.expression.empty()) {
+    report << "\nExpression " << o.expression << " at intensity " << o.intensity << ": "
+           << f.patches.patches << " patches of " << o.patch.patch << " (boundary "
+           << o.patch.boundary << ", tolerance " << o.patch.tolerance << "), the tolerance relaxed "
+           << f.patches.relaxations << " times (largest " << FormatFixed(f.patches.max_tolerance, 3)
+           << "), seed " << o.patch.seed << ".\n";
+  }
+  report << "\nFace " << o.face << ": " << f.mapping_note << "\n"
+         << "\nFiles: synth.c3d (markers, head frame, mm), curves.csv, weights.csv, face.glb"
+         << (f.wrote_viewer ? ", viewer.html (open it in a browser: the face with its speech, "
+                              "phones and curves)"
+                            : "")
+         << (f.wrote_viewer && f.has_speech ? ", speech.wav" : "")
+         << (o.preview ? ", preview.mp4" : "") << ", plots/synth.png.\n\n";
+  if (o.preview)
+    report << "The preview is drawn by " << f.preview.renderer << ", "
+           << FormatFixed(f.preview.render_ms, 1) << " ms a frame.\n\n";
+  report << "![synthesis](plots/synth.png)\n";
+  WriteTextFileAtomically(path, report.str());
+}
+
+}  // namespace
+
+SynthSummary RunSynth(const SynthOptions& o, Progress& progress) {
+  o.Check();
+  OutputFolder folder(o.out);
+  const fs::path& partial = folder.partial();
+  SynthInputs in = ReadSynthInputs(o, partial, progress);
+  const learn::CoartFile& coart = in.coart;
+  const learn::CoartKind kind = in.kind;
+  const learn::KeyVisemes& keys = in.keys;
+  const std::vector<TimedLabel>& phones = in.phones;
+  const std::optional<learn::ExpressionSpace>& space = in.space;
+  FaceModel& face = *in.face;
+  const Audio& audio = in.audio;
+  const std::string& timing_note = in.timing_note;
+  const double duration = phones.back().end_s;
+  const int64_t frames = static_cast<int64_t>(std::floor(duration * o.rate)) + 1;
+  progress.Begin(std::string("neutral speech (") + learn::CoartKindName(kind) + "), " +
+                     std::to_string(frames) + " frames",
+                 0);
+  const SpeechResult speech = SynthesizeSpeech(coart, kind, keys, phones, o.rate, frames);
+  std::vector<QualityWarning> warnings = SpeechWarnings(speech, keys);
+  Eigen::MatrixXd motion = speech.markers_mm;
+  Eigen::MatrixXd curve;
+  PatchStats ps;
+  std::vector<double> level(static_cast<size_t>(frames), 0.0);
+  if (!o.expression.empty()) {
+    progress.Begin("expression " + o.expression + " (patch sampling in the PIEES)", 0);
+    level = Intensity(o.intensity, o.rate, frames);
+    const Eigen::MatrixXd d =
+        ExpressionDisplacements(*space, o.expression, keys.markers, frames, o.patch, &ps, &curve);
+    for (int64_t f = 0; f < frames; ++f) motion.col(f) += level[f] * d.col(f);
+  }
+  WriteMarkerFiles(partial, keys.markers, motion, level, curve, o.rate);
+
+  // The face: its weights through the RBF model, or fitted to its morph targets.
+  progress.Begin("mapping to the face " + o.face, 0);
+  FaceWeights fw = MapToFace(o, face, keys, motion, warnings);
+  const std::vector<std::string>& weight_names = fw.names;
+  const Eigen::MatrixXd& weights = fw.weights;
+  std::string& mapping_note = fw.note;
+  double summary_jaw_aperture_r = std::nan("");
+  int animated = 0;
+  // The plot's first panel, and what jawOpen should follow.
+  const Eigen::VectorXd aperture = LipAperture(keys.markers, motion);
   const auto jaw = std::find(weight_names.begin(), weight_names.end(), "jawOpen");
   if (jaw != weight_names.end() && aperture.size() > 0) {
     summary_jaw_aperture_r =
@@ -418,16 +639,7 @@ SynthSummary RunSynth(const SynthOptions& o, Progress& progress) {
     mapping_note += " jawOpen follows the lips' opening (UL to LL) with r = " +
                     FormatFixed(summary_jaw_aperture_r, 3) + ".";
   }
-  std::ostringstream wc;
-  wc << "time_s";
-  for (const auto& b : weight_names) wc << "," << b;
-  wc << "\n";
-  for (int64_t f = 0; f < frames; ++f) {
-    wc << FormatFixed(f / o.rate, 6);
-    for (Eigen::Index b = 0; b < weights.rows(); ++b) wc << "," << FormatFixed(weights(b, f), 5);
-    wc << "\n";
-  }
-  WriteTextFileAtomically(partial / "weights.csv", wc.str());
+  WriteWeightsCsv(partial / "weights.csv", weight_names, weights, o.rate);
   for (auto& w : CheckWeights(weight_names, weights, o.rate)) warnings.push_back(std::move(w));
   for (const auto& w : warnings) LogWarning(w.message + " [" + w.code + "]");
   std::vector<float> key_times;
@@ -448,28 +660,8 @@ SynthSummary RunSynth(const SynthOptions& o, Progress& progress) {
         "and esbuild into .tools/ and rebuilds)");
   } else if (o.viewer) {
     progress.Begin("writing the viewer", 0);
-    ViewerContent vc;
-    vc.title = caption + (o.text.empty() ? "" : ": \"" + o.text + "\"");
-    vc.glb = partial / "face.glb";
-    if (audio.frame_count() > 0) {
-      // The speech beside the animation (16-bit WAV every browser and DCC tool plays).
-      Audio speech_wav = audio;
-      speech_wav.encoding = SampleEncoding::kPcm16;
-      speech_wav.bext.reset();
-      WriteWav(partial / "speech.wav", speech_wav);
-      vc.wav = partial / "speech.wav";
-    }
-    vc.animation = animation_name;
-    vc.duration_s = duration;
-    vc.phones = phones;
-    vc.curve_rate_hz = o.gltf_rate;
-    const std::vector<int> top = MostActiveRows(keyed, 8);
-    vc.curves.resize(static_cast<Eigen::Index>(top.size()), keyed.cols());
-    for (size_t k = 0; k < top.size(); ++k) {
-      vc.curve_names.push_back(weight_names[static_cast<size_t>(top[k])]);
-      vc.curves.row(static_cast<Eigen::Index>(k)) = keyed.row(top[k]);
-    }
-    WriteViewer(partial / "viewer.html", vc);
+    WriteViewerOf(partial, caption + (o.text.empty() ? "" : ": \"" + o.text + "\""), audio,
+                  animation_name, phones, weight_names, keyed, o.gltf_rate);
     wrote_viewer = true;
   }
   PreviewSummary preview;
@@ -483,96 +675,18 @@ SynthSummary RunSynth(const SynthOptions& o, Progress& progress) {
   }
 
   progress.End();
-  // Plot: lip aperture (UL - LL along the vertical of the head frame) with phone middles.
-  if (aperture.size() > 0) {
-    PlotSeries opening;
-    opening.title = "UL - LL distance (mm)";
-    for (int64_t f = 0; f < frames; ++f) {
-      opening.x.push_back(f / o.rate);
-      opening.y.push_back(aperture(f));
-    }
-    PlotPanel p{"synthesised lip opening" + (o.expression.empty() ? "" : ", " + o.expression),
-                "time (s)",
-                "mm",
-                {opening},
-                false,
-                {}};
-    for (const auto& ph : phones) {
-      p.vertical_lines.push_back((ph.start_s + ph.end_s) / 2);
-      p.vertical_labels.push_back(IsPauseLabel(ph.label) ? "" : ph.label);
-    }
-    Plot plot;
-    plot.panels.push_back(p);
-    if (curve.size()) {
-      PlotPanel e{"expression curve in the PIEES (patch sampling)",
-                  "time (s)",
-                  "coordinate",
-                  {},
-                  false,
-                  {}};
-      for (Eigen::Index k = 0; k < std::min<Eigen::Index>(3, curve.rows()); ++k) {
-        PlotSeries s;
-        s.title = "PC" + std::to_string(k + 1);
-        for (int64_t f = 0; f < frames; ++f) {
-          s.x.push_back(f / o.rate);
-          s.y.push_back(curve(k, f) * level[f]);
-        }
-        e.series.push_back(s);
-      }
-      plot.panels.push_back(e);
-    }
-    // The five most used weights of the face.
-    std::vector<Eigen::Index> order(static_cast<size_t>(weights.rows()));
-    std::iota(order.begin(), order.end(), 0);
-    std::sort(order.begin(), order.end(), [&](Eigen::Index a, Eigen::Index b) {
-      return weights.row(a).sum() > weights.row(b).sum();
-    });
-    PlotPanel wp{"blendshape weights (the five most used)", "time (s)", "weight", {}, false, {}};
-    for (size_t k = 0; k < std::min<size_t>(5, order.size()); ++k) {
-      PlotSeries s;
-      s.title = weight_names[static_cast<size_t>(order[k])];
-      for (int64_t f = 0; f < frames; ++f) {
-        s.x.push_back(f / o.rate);
-        s.y.push_back(weights(order[k], f));
-      }
-      wp.series.push_back(s);
-    }
-    plot.panels.push_back(wp);
-    try {
-      WritePlot(partial / "plots/synth.png", plot);
-    } catch (const std::exception& e) {
-      LogWarning(FormatErrorChain(e));
-    }
-  }
-  std::ostringstream report;
-  report << "# Synthesis report\n\n";
-  if (!warnings.empty()) {
-    report << "**Quality warnings** (docs/synth.md; `--strict` makes them exit 1):\n\n";
-    for (const auto& w : warnings) report << "- **" << w.code << "**: " << w.message << "\n";
-    report << "\n";
-  }
-  report << phones.size() << " phones, " << FormatFixed(duration, 3) << " s, " << frames
-         << " frames at " << o.rate << " Hz. " << timing_note << "\n\n"
-         << SpeechNote(coart, kind, speech, keys.markers.size()) << "\n";
-  if (!o.expression.empty()) {
-    report << "\nExpression " << o.expression << " at intensity " << o.intensity << ": "
-           << ps.patches << " patches of " << o.patch.patch << " (boundary " << o.patch.boundary
-           << ", tolerance " << o.patch.tolerance << "), the tolerance relaxed " << ps.relaxations
-           << " times (largest " << FormatFixed(ps.max_tolerance, 3) << "), seed " << o.patch.seed
-           << ".\n";
-  }
-  report << "\nFace " << o.face << ": " << mapping_note << "\n"
-         << "\nFiles: synth.c3d (markers, head frame, mm), curves.csv, weights.csv, face.glb"
-         << (wrote_viewer ? ", viewer.html (open it in a browser: the face with its speech, "
-                            "phones and curves)"
-                          : "")
-         << (wrote_viewer && audio.frame_count() > 0 ? ", speech.wav" : "")
-         << (o.preview ? ", preview.mp4" : "") << ", plots/synth.png.\n\n";
-  if (o.preview)
-    report << "The preview is drawn by " << preview.renderer << ", "
-           << FormatFixed(preview.render_ms, 1) << " ms a frame.\n\n";
-  report << "![synthesis](plots/synth.png)\n";
-  WriteTextFileAtomically(partial / "report.md", report.str());
+  if (aperture.size() > 0)
+    WriteSynthPlot(partial / "plots/synth.png", o, phones, aperture, curve, level, weight_names,
+                   weights);
+  ReportFacts facts{warnings,
+                    timing_note,
+                    SpeechNote(coart, kind, speech, keys.markers.size()),
+                    mapping_note,
+                    ps,
+                    wrote_viewer,
+                    audio.frame_count() > 0,
+                    preview};
+  WriteSynthReport(partial / "report.md", o, phones, frames, facts);
   folder.Commit();
   SynthSummary summary;
   summary.frames = frames;

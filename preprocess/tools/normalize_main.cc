@@ -8,13 +8,13 @@ int main(int argc, char** argv) {
   facemo::Cli cli("normalize",
                   "Remove rigid head motion: a least-squares rigid fit of the rigid markers (nose, "
                   "eye corners, "
-                  "head band) onto a reference frame, per frame; writes the normalised take and "
+                  "head band) onto a reference frame, per frame; writes the normalized take and "
                   "head_pose.csv.");
   facemo::preprocess::NormalizeOptions o;
   std::string input, output, reference;
   int64_t reference_frame = -1;
   auto& app = cli.app();
-  app.add_option("take", input, "take folder to normalise")->required();
+  app.add_option("take", input, "take folder to normalize")->required();
   app.add_option("-o,--out", output, "take folder to write")->required();
   app.add_option("--reference", reference,
                  "take whose frame defines the head frame (default: the input; use a "
@@ -36,7 +36,7 @@ int main(int argc, char** argv) {
     if (!reference.empty()) ref = reference;
     const auto s = facemo::preprocess::NormalizeTakeFolder(input, output, ref, o, cli.progress());
     std::printf("%s\n", output.c_str());
-    facemo::LogInfo("normalised " + std::to_string(s.frames) + " frames (reference frame " +
+    facemo::LogInfo("normalized " + std::to_string(s.frames) + " frames (reference frame " +
                     std::to_string(s.reference_frame) + "), median fit residual " +
                     std::to_string(s.median_rms_mm) + " mm, " + std::to_string(s.flagged) +
                     " frames flagged");

@@ -18,6 +18,7 @@
 #include <limits>
 #include <optional>
 #include <random>
+#include <sstream>
 #include <thread>
 
 #include "core/error.h"
@@ -291,8 +292,16 @@ TEST(Capture, KillNineThenRecoverLosesLessThanASecond) {
       "capture", {"--source", rig.uri, "--session", session.string(), "--take", "t1", "-q"});
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.err.find("--recover"), std::string::npos) << r.err;
-  r = facemo::testing::RunFacemo("capture", {"--recover", (session / "t1.partial").string(), "-q"});
+  // The take is named as the technician asked for it (its .partial folder works too: the fault
+  // tests recover that way).
+  r = facemo::testing::RunFacemo("capture", {"--recover", (session / "t1").string(), "-q"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find((session / "t1").string()), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(session / "t1.partial"));
+  // Nothing left to recover: said, naming what was looked for.
+  r = facemo::testing::RunFacemo("capture", {"--recover", (session / "t1").string(), "-q"});
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_NE(r.err.find("t1.partial"), std::string::npos) << r.err;
   const Take got = ReadTakeFolder(session / "t1");
   // The rig sent 120 frames a second from about when capture connected.
   const double recorded = got.markers.frame_count / got.markers.rate_hz;
@@ -305,6 +314,34 @@ TEST(Capture, KillNineThenRecoverLosesLessThanASecond) {
         ASSERT_EQ(got.markers.position(f, m), source.markers.position(f, m));
       }
     }
+}
+
+// --help names every source scheme drivers::OpenSource accepts (taken from its own refusal of an
+// unknown one), every device selector and both forms --recover takes.
+TEST(Capture, HelpNamesEverySourceSchemeDeviceAndRecoverForm) {
+  std::string refusal;
+  try {
+    drivers::OpenSource("bogus://x", drivers::Pace::kFast);
+  } catch (const std::exception& e) {
+    refusal = e.what();
+  }
+  const size_t at = refusal.find("expected ");
+  ASSERT_NE(at, std::string::npos) << refusal;
+  const auto help = facemo::testing::RunFacemo("capture", {"--help"});
+  ASSERT_EQ(help.exit_code, 0) << help.err;
+  std::string schemes = refusal.substr(at + 9);
+  for (const char* sep : {", ", " or "}) {
+    for (size_t p = schemes.find(sep); p != std::string::npos; p = schemes.find(sep))
+      schemes.replace(p, std::string(sep).size(), "\n");
+  }
+  std::istringstream each(schemes);
+  int n = 0;
+  for (std::string scheme; std::getline(each, scheme); ++n)
+    EXPECT_NE(help.out.find(scheme), std::string::npos) << scheme << " is not in --help:\n"
+                                                        << help.out;
+  EXPECT_GE(n, 3) << refusal;
+  for (const char* word : {"usb-midi", "usb-hid", "vicon", "SESSION/TAKE.partial", "SESSION/TAKE"})
+    EXPECT_NE(help.out.find(word), std::string::npos) << word;
 }
 
 TEST(Capture, ReplaysATakeFolderAndAnMksFile) {

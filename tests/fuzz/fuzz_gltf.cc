@@ -1,5 +1,5 @@
 // Target faces: a GLB loaded through tinygltf and facemo's accessor reading of every morphable
-// mesh (interleaved, sparse, normalised accessors are all bounds-checked).
+// mesh (interleaved, sparse, normalized accessors are all bounds-checked).
 #include "core/face_model.h"
 #include "tests/fuzz/fuzz_util.h"
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {

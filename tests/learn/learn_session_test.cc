@@ -97,7 +97,7 @@ TEST(KeyVisemes, PerformerShapesShowTheirArticulation) {
   const KeyVisemes kv = ExtractKeyVisemes(takes, DefaultVisemeTable());
   EXPECT_TRUE(kv.unseen.empty());
   ASSERT_EQ(kv.visemes.size(), 13u);
-  // Normalised takes are in the rig's frame of the reference take: z up, the face towards -y.
+  // Normalized takes are in the rig's frame of the reference take: z up, the face towards -y.
   auto gap = [&](const std::string& cls) {  // lip aperture: UL above LL
     const auto& m = kv.visemes.at(cls).mean_mm;
     const auto ul = std::find(kv.markers.begin(), kv.markers.end(), "UL") - kv.markers.begin();

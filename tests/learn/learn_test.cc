@@ -371,8 +371,8 @@ TEST(Trajectory, HoldsCriticalCoordinatesLetsTheOthersFloatAndRoundTrips) {
   try {
     TrajectoryModel::FromJson(bad, "bad.json");
     FAIL() << "states 0 accepted";
-  } catch (const Error& e) {
-    EXPECT_NE(FormatErrorChain(e).find("states"), std::string::npos) << FormatErrorChain(e);
+  } catch (const Error& error) {
+    EXPECT_NE(FormatErrorChain(error).find("states"), std::string::npos) << FormatErrorChain(error);
   }
 }
 
@@ -490,8 +490,9 @@ TEST(Window, RecoversTheWindowThatMadeItsDataAndBeatsTheLinearJoin) {
   try {
     WindowModel::FromJson(bad, "bad.json");
     FAIL() << "a short weights table accepted";
-  } catch (const Error& e) {
-    EXPECT_NE(FormatErrorChain(e).find("weights"), std::string::npos) << FormatErrorChain(e);
+  } catch (const Error& error) {
+    EXPECT_NE(FormatErrorChain(error).find("weights"), std::string::npos)
+        << FormatErrorChain(error);
   }
 }
 

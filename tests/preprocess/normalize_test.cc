@@ -53,7 +53,7 @@ TEST(FitRigid, ExactOnNoiselessPoints) {
 }
 
 // The performer's head poses (truth/head_poses.csv) are recovered up to the one constant transform
-// between its head frame and the normalised frame (nose origin, reference-frame axes).
+// between its head frame and the normalized frame (nose origin, reference-frame axes).
 TEST(NormalizePerformer, RecoversHeadPosesAndTheHeadFreeFace) {
   const std::filesystem::path session = FACEMO_TEST_SESSION;
   if (!std::filesystem::exists(session / "performer.json"))
@@ -86,7 +86,7 @@ TEST(NormalizePerformer, RecoversHeadPosesAndTheHeadFreeFace) {
     for (size_t f = 0; f < est.size(); ++f) {
       const Eigen::Isometry3d d = mean.inverse() * c[f];  // identity for a perfect estimate
       deg.push_back(AngleDeg(d.linear()));
-      mm.push_back(d.translation().norm());  // at the nose, the normalised origin
+      mm.push_back(d.translation().norm());  // at the nose, the normalized origin
     }
     // Noise 0.25 mm per axis on 9 rigid markers some 30 mm from their centroid limits a single
     // frame's fit to ~0.25 degrees and ~0.14 mm; the pose smoothing (local lines over +-90 ms)
@@ -94,9 +94,9 @@ TEST(NormalizePerformer, RecoversHeadPosesAndTheHeadFreeFace) {
     // is one-sided and the error about twice as large: hence the 99th percentiles and looser
     // maxima.
     auto rms = [](const std::vector<double>& v) {
-      double s = 0;
-      for (double e : v) s += e * e / static_cast<double>(v.size());
-      return std::sqrt(s);
+      double sum = 0;
+      for (double e : v) sum += e * e / static_cast<double>(v.size());
+      return std::sqrt(sum);
     };
     auto p99 = [](std::vector<double> v) {
       std::sort(v.begin(), v.end());
@@ -114,8 +114,8 @@ TEST(NormalizePerformer, RecoversHeadPosesAndTheHeadFreeFace) {
     EXPECT_LT(p99(mm), 0.2);
     EXPECT_LT(*std::max_element(mm.begin(), mm.end()), 0.25);
 
-    // Normalised markers against the truth's head-free face: clean markers in the truth head
-    // frame, carried by the constant transform into the normalised frame.
+    // Normalized markers against the truth's head-free face: clean markers in the truth head
+    // frame, carried by the constant transform into the normalized frame.
     const MarkerTrajectories norm = ReadTakeFolder(out).markers;
     const MarkerTrajectories clean = ReadC3d(take / "truth" / "clean.c3d").points;
     const nlohmann::json defects = ReadJsonFile(take / "truth" / "defects.json");
