@@ -1,6 +1,7 @@
 #include "synth/frames.h"
 
 #include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>

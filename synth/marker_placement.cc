@@ -156,29 +156,27 @@ void PlaceMarkersOptions::Check() const {
               "a distance > 0 mm");
 }
 
-PlaceMarkersSummary PlaceMarkers(const FaceMeshGeometry& mesh,
-                                 const std::vector<std::string>& markers,
-                                 const Eigen::VectorXd& rest_mm,
-                                 const std::map<std::string, Landmark>& landmarks,
-                                 double max_landmark_offset_mm, const std::string& source) {
-  const auto n = static_cast<Eigen::Index>(markers.size());
-  if (rest_mm.size() != 3 * n) throw Error(source + ": the rest shape needs 3 values per marker");
-  PlaceMarkersSummary s;
-  s.mesh = mesh.name;
-  s.map.mesh = mesh.name;
+namespace {
+
+// The landmarks as points of the head (a vertex's position, or the point given), each checked:
+// a marker of the key visemes, a vertex of the mesh, no two on one point.
+struct LandmarkPoints {
+  std::vector<Eigen::Index> marker;    // index into the markers
+  std::vector<Eigen::Vector3d> point;  // mesh coordinates
+  std::map<std::string, int> vertex;   // the landmarks given as vertices
+};
+
+LandmarkPoints ResolveLandmarks(const FaceMeshGeometry& mesh,
+                                const std::vector<std::string>& markers,
+                                const std::map<std::string, Landmark>& landmarks,
+                                const std::string& source) {
+  LandmarkPoints out;
   const Eigen::Index vertices = mesh.rest.rows();
-  if (mesh.triangles.empty())
-    throw Error(source + ": mesh " + mesh.name +
-                " has no triangles: markers are placed on a surface (give a triangle mesh)");
   auto vertex_position = [&](int v) { return Eigen::Vector3d(mesh.rest.row(v).cast<double>()); };
   auto index_of = [&](const std::string& label) -> Eigen::Index {
     const auto it = std::find(markers.begin(), markers.end(), label);
     return it == markers.end() ? -1 : it - markers.begin();
   };
-  // The landmarks on the head.
-  std::vector<Eigen::Index> lm_marker;
-  std::vector<Eigen::Vector3d> lm_point;
-  std::map<std::string, int> lm_vertex;
   for (const auto& [label, where] : landmarks) {
     const Eigen::Index k = index_of(label);
     if (k < 0) {
@@ -194,26 +192,46 @@ PlaceMarkersSummary PlaceMarkers(const FaceMeshGeometry& mesh,
                     " is not in mesh " + mesh.name + " (" + std::to_string(vertices) +
                     " vertices)");
       point = vertex_position(*v);
-      lm_vertex[label] = *v;
+      out.vertex[label] = *v;
     } else {
       point = std::get<Eigen::Vector3d>(where);
     }
-    lm_marker.push_back(k);
-    lm_point.push_back(point);
+    out.marker.push_back(k);
+    out.point.push_back(point);
   }
   // Two landmarks on one point of the head (the same vertex given twice) fix nothing between them.
-  for (size_t i = 0; i < lm_point.size(); ++i)
-    for (size_t j = i + 1; j < lm_point.size(); ++j)
-      if ((lm_point[i] - lm_point[j]).norm() <= 1e-9 * (1 + lm_point[i].norm()))
-        throw Error(source + ": landmarks " + markers[static_cast<size_t>(lm_marker[i])] + " and " +
-                    markers[static_cast<size_t>(lm_marker[j])] +
+  for (size_t i = 0; i < out.point.size(); ++i)
+    for (size_t j = i + 1; j < out.point.size(); ++j)
+      if ((out.point[i] - out.point[j]).norm() <= 1e-9 * (1 + out.point[i].norm()))
+        throw Error(source + ": landmarks " + markers[static_cast<size_t>(out.marker[i])] +
+                    " and " + markers[static_cast<size_t>(out.marker[j])] +
                     " are the same point of the head: give each marker its own vertex");
-  // 1. The similarity from the markers' rest positions to the landmarks.
-  const auto m = static_cast<Eigen::Index>(lm_marker.size());
-  Eigen::MatrixXd src(3, m), dst(3, m);
+  return out;
+}
+
+// The similarity (Umeyama, with scale) from the landmarks' markers at rest to the landmarks on
+// the head; refused when the landmarks lie on a line, or a position landmark is off the surface.
+struct LandmarkSimilarity {
+  Eigen::Matrix3d sr;        // rotation times scale
+  Eigen::Vector3d st;        // translation
+  double scale = 1;          // mesh units per marker mm
+  Eigen::MatrixXd src;       // the landmarks' markers at rest, 3 x m (mm)
+  Eigen::MatrixXd residual;  // m x 3: landmark minus its similar image (mesh units)
+  double rms_mm = 0;         // of the residual, in marker mm
+};
+
+LandmarkSimilarity FitSimilarity(const FaceMeshGeometry& mesh,
+                                 const std::vector<std::string>& markers,
+                                 const Eigen::VectorXd& rest_mm, const LandmarkPoints& lm,
+                                 double max_landmark_offset_mm, const std::string& source) {
+  LandmarkSimilarity out;
+  const auto m = static_cast<Eigen::Index>(lm.marker.size());
+  Eigen::MatrixXd& src = out.src;
+  src.resize(3, m);
+  Eigen::MatrixXd dst(3, m);
   for (Eigen::Index i = 0; i < m; ++i) {
-    src.col(i) = rest_mm.segment<3>(3 * lm_marker[static_cast<size_t>(i)]);
-    dst.col(i) = lm_point[static_cast<size_t>(i)];
+    src.col(i) = rest_mm.segment<3>(3 * lm.marker[static_cast<size_t>(i)]);
+    dst.col(i) = lm.point[static_cast<size_t>(i)];
   }
   const Eigen::MatrixXd centred = src.colwise() - src.rowwise().mean();
   Eigen::JacobiSVD<Eigen::MatrixXd> svd(centred);
@@ -223,30 +241,99 @@ PlaceMarkersSummary PlaceMarkers(const FaceMeshGeometry& mesh,
                 "shape (give landmarks spread over the face: nose tip, eye corners, "
                 "mouth corners, chin)");
   const Eigen::Matrix4d sim = Eigen::umeyama(src, dst, true);
-  const Eigen::Matrix3d sr = sim.block<3, 3>(0, 0);
-  const Eigen::Vector3d st = sim.block<3, 1>(0, 3);
-  s.scale = std::cbrt(sr.determinant());
-  auto similar = [&](const Eigen::Vector3d& x) -> Eigen::Vector3d { return sr * x + st; };
+  out.sr = sim.block<3, 3>(0, 0);
+  out.st = sim.block<3, 1>(0, 3);
+  out.scale = std::cbrt(out.sr.determinant());
   // Position landmarks lie on the surface, within the tolerance (in marker mm).
-  for (size_t i = 0; i < lm_point.size(); ++i) {
-    const std::string& label = markers[static_cast<size_t>(lm_marker[i])];
-    if (lm_vertex.count(label)) continue;
-    const Eigen::Vector3d q = NearestSurfacePoint(mesh, lm_point[i]).first;
-    const double off = (q - lm_point[i]).norm() / s.scale;
+  for (size_t i = 0; i < lm.point.size(); ++i) {
+    const std::string& label = markers[static_cast<size_t>(lm.marker[i])];
+    if (lm.vertex.count(label)) continue;
+    const Eigen::Vector3d q = NearestSurfacePoint(mesh, lm.point[i]).first;
+    const double off = (q - lm.point[i]).norm() / out.scale;
     if (off > max_landmark_offset_mm)
-      throw Error(source + ": landmark " + label + " (" + FormatFixed(lm_point[i].x(), 4) + ", " +
-                  FormatFixed(lm_point[i].y(), 4) + ", " + FormatFixed(lm_point[i].z(), 4) +
+      throw Error(source + ": landmark " + label + " (" + FormatFixed(lm.point[i].x(), 4) + ", " +
+                  FormatFixed(lm.point[i].y(), 4) + ", " + FormatFixed(lm.point[i].z(), 4) +
                   ") is " + Mm(off) + " off the surface of mesh " + mesh.name + " (at most " +
                   Mm(max_landmark_offset_mm) +
                   "): give a point on the head, in the mesh's coordinates, or a vertex index");
   }
   double sq = 0;
-  Eigen::MatrixXd residual(m, 3);
+  out.residual.resize(m, 3);
   for (Eigen::Index i = 0; i < m; ++i) {
-    residual.row(i) = (dst.col(i) - similar(src.col(i))).transpose();
-    sq += residual.row(i).squaredNorm();
+    out.residual.row(i) = (dst.col(i) - (out.sr * src.col(i) + out.st)).transpose();
+    sq += out.residual.row(i).squaredNorm();
   }
-  s.similarity_rms_mm = std::sqrt(sq / static_cast<double>(m)) / s.scale;
+  out.rms_mm = std::sqrt(sq / static_cast<double>(m)) / out.scale;
+  return out;
+}
+
+// Which vertices ride the jaw: those jawOpen moves by a quarter of its largest displacement
+// (empty without a jawOpen target).
+std::vector<bool> JawRiders(const FaceMeshGeometry& mesh) {
+  std::vector<bool> vertex_rides;
+  const auto jaw = std::find(mesh.target_names.begin(), mesh.target_names.end(), "jawOpen");
+  if (jaw != mesh.target_names.end()) {
+    const Eigen::MatrixX3f& d = mesh.deltas[static_cast<size_t>(jaw - mesh.target_names.begin())];
+    const Eigen::VectorXf norms = d.rowwise().norm();
+    const float top = norms.maxCoeff();
+    for (Eigen::Index v = 0; v < mesh.rest.rows(); ++v)
+      vertex_rides.push_back(norms(v) >= 0.25f * top);
+  }
+  return vertex_rides;
+}
+
+// Mirror partners: the marker nearest the rest position mirrored across x = 0, within 5 mm
+// (-1: none, and for markers within 2 mm of the midline).
+std::vector<Eigen::Index> MirrorPartners(const Eigen::VectorXd& rest_mm) {
+  const Eigen::Index n = rest_mm.size() / 3;
+  std::vector<Eigen::Index> partner(static_cast<size_t>(n), -1);
+  for (Eigen::Index k = 0; k < n; ++k) {
+    Eigen::Vector3d mirrored = rest_mm.segment<3>(3 * k);
+    if (std::abs(mirrored.x()) < 2.0) continue;
+    mirrored.x() = -mirrored.x();
+    double best = 5.0;
+    for (Eigen::Index j = 0; j < n; ++j) {
+      const double d = (rest_mm.segment<3>(3 * j) - mirrored).norm();
+      if (j != k && d < best) {
+        best = d;
+        partner[static_cast<size_t>(k)] = j;
+      }
+    }
+  }
+  return partner;
+}
+
+}  // namespace
+
+PlaceMarkersSummary PlaceMarkers(const FaceMeshGeometry& mesh,
+                                 const std::vector<std::string>& markers,
+                                 const Eigen::VectorXd& rest_mm,
+                                 const std::map<std::string, Landmark>& landmarks,
+                                 double max_landmark_offset_mm, const std::string& source) {
+  const auto n = static_cast<Eigen::Index>(markers.size());
+  if (rest_mm.size() != 3 * n) throw Error(source + ": the rest shape needs 3 values per marker");
+  PlaceMarkersSummary s;
+  s.mesh = mesh.name;
+  s.map.mesh = mesh.name;
+  const Eigen::Index vertices = mesh.rest.rows();
+  if (mesh.triangles.empty())
+    throw Error(source + ": mesh " + mesh.name +
+                " has no triangles: markers are placed on a surface (give a triangle mesh)");
+  auto vertex_position = [&](int v) { return Eigen::Vector3d(mesh.rest.row(v).cast<double>()); };
+  const LandmarkPoints lm = ResolveLandmarks(mesh, markers, landmarks, source);
+  const std::vector<Eigen::Index>& lm_marker = lm.marker;
+  const std::map<std::string, int>& lm_vertex = lm.vertex;
+  // 1. The similarity from the markers' rest positions to the landmarks.
+  const LandmarkSimilarity sim =
+      FitSimilarity(mesh, markers, rest_mm, lm, max_landmark_offset_mm, source);
+  const Eigen::Matrix3d& sr = sim.sr;
+  const Eigen::Vector3d& st = sim.st;
+  s.scale = sim.scale;
+  s.similarity_rms_mm = sim.rms_mm;
+  const Eigen::MatrixXd& src = sim.src;
+  const Eigen::MatrixXd& residual = sim.residual;
+  const auto m = static_cast<Eigen::Index>(lm_marker.size());
+  auto similar = [&](const Eigen::Vector3d& x) -> Eigen::Vector3d { return sr * x + st; };
   // 2. The spline through the residuals, on the similarity's image of the landmarks.
   Eigen::MatrixXd mapped(3, m);
   for (Eigen::Index i = 0; i < m; ++i) mapped.col(i) = similar(src.col(i));
@@ -258,14 +345,7 @@ PlaceMarkersSummary PlaceMarkers(const FaceMeshGeometry& mesh,
   // Which vertices ride the jaw: those jawOpen moves by a quarter of its largest displacement.
   // A marker takes a vertex of the kind its surface point's triangle is (the majority of its
   // corners), so that a marker on the upper lip never takes the lower lip's vertex beside it.
-  std::vector<bool> vertex_rides;
-  const auto jaw = std::find(mesh.target_names.begin(), mesh.target_names.end(), "jawOpen");
-  if (jaw != mesh.target_names.end()) {
-    const Eigen::MatrixX3f& d = mesh.deltas[static_cast<size_t>(jaw - mesh.target_names.begin())];
-    const Eigen::VectorXf norms = d.rowwise().norm();
-    const float top = norms.maxCoeff();
-    for (Eigen::Index v = 0; v < vertices; ++v) vertex_rides.push_back(norms(v) >= 0.25f * top);
-  }
+  const std::vector<bool> vertex_rides = JawRiders(mesh);
   std::vector<int> marker_class(static_cast<size_t>(n), 0);  // 1 rides, -1 still, 0 either
   auto allowed = [&](Eigen::Index k, Eigen::Index v) {
     const int c = marker_class[static_cast<size_t>(k)];
@@ -298,21 +378,7 @@ PlaceMarkersSummary PlaceMarkers(const FaceMeshGeometry& mesh,
                       " vertices for " + std::to_string(n) + " markers)");
         return best;
       };
-  // Mirror partners: the marker nearest the rest position mirrored across x = 0, within 5 mm.
-  std::vector<Eigen::Index> partner(static_cast<size_t>(n), -1);
-  for (Eigen::Index k = 0; k < n; ++k) {
-    Eigen::Vector3d mirrored = rest_mm.segment<3>(3 * k);
-    if (std::abs(mirrored.x()) < 2.0) continue;
-    mirrored.x() = -mirrored.x();
-    double best = 5.0;
-    for (Eigen::Index j = 0; j < n; ++j) {
-      const double d = (rest_mm.segment<3>(3 * j) - mirrored).norm();
-      if (j != k && d < best) {
-        best = d;
-        partner[static_cast<size_t>(k)] = j;
-      }
-    }
-  }
+  const std::vector<Eigen::Index> partner = MirrorPartners(rest_mm);
   // The head's mid-sagittal plane: the image of the rest shape's x = 0 plane.
   const Eigen::Vector3d plane_normal = (sr * Eigen::Vector3d::UnitX()).normalized();
   const Eigen::Vector3d plane_point = warp(Eigen::Vector3d::Zero());
@@ -350,7 +416,7 @@ PlaceMarkersSummary PlaceMarkers(const FaceMeshGeometry& mesh,
   };
   for (Eigen::Index k = 0; k < n; ++k) {
     const std::string& label = markers[static_cast<size_t>(k)];
-    if (lm_vertex.count(label)) take(k, lm_vertex[label]);
+    if (lm_vertex.count(label)) take(k, lm_vertex.at(label));
   }
   for (Eigen::Index k = 0; k < n; ++k) {
     const std::string& label = markers[static_cast<size_t>(k)];

@@ -148,7 +148,8 @@ struct FaceRenderer::Impl {
       eglMakeCurrent(display, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
       eglDestroyContext(display, context);
     }
-    eglTerminate(display);
+    // No eglTerminate: the display is the process's one, shared by every renderer alive (EGL
+    // does not count initialisations), and the process's end releases it.
   }
 
   void MakeCurrent() {

@@ -96,7 +96,9 @@ void WriteViewer(const std::filesystem::path& path, const ViewerContent& c) {
   // inside what was filled in.
   Fill(page, "FACEMO_GLB", Base64Of(path, c.glb));
   Fill(page, "FACEMO_DATA", json);
-  Fill(page, "FACEMO_AUDIO", c.wav.empty() ? "" : "data:audio/wav;base64," + Base64Of(path, c.wav));
+  // No src at all without speech (an empty one would load the page itself as audio).
+  Fill(page, "FACEMO_AUDIO",
+       c.wav.empty() ? "" : " src=\"data:audio/wav;base64," + Base64Of(path, c.wav) + "\"");
   WriteTextFileAtomically(path, page);
 }
 

@@ -52,6 +52,8 @@ key.position.set(0.4, 0.6, 1.0);
 scene.add(key);
 const camera = new THREE.PerspectiveCamera(25, 1, 0.001, 100);
 const controls = new OrbitControls(camera, renderer.domElement);
+// Still frames are drawn when something changes (the camera here, the time in show()).
+controls.addEventListener('change', () => renderer.render(scene, camera));
 let mixer = null, action = null;
 let meshes = [];
 
@@ -181,7 +183,7 @@ function loop() {
     const t = api.time + (performance.now() - last) / 1000;
     show(t);
     if (t >= data.duration_s) playing = false;
-  } else renderer.render(scene, camera);
+  }
   last = performance.now();
   play.textContent = (audio.isConnected ? !audio.paused : playing) ? 'pause' : 'play';
   requestAnimationFrame(loop);

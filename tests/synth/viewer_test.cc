@@ -78,6 +78,25 @@ TEST(Viewer, PlaysTheSynthesisInARealBrowser) {
   EXPECT_LT(seen["changed_fraction"].get<double>(), 0.2) << check.out;
   EXPECT_LT(seen["same_changed_fraction"].get<double>(), 0.001) << check.out;
   EXPECT_TRUE(fs::exists(alone / "shots/open.png") && fs::exists(alone / "shots/closed.png"));
+  // Text alone: a silent viewer (no audio element left, nothing requested), playing by the
+  // page's clock.
+  r = facemo::testing::RunFacemo(
+      "synth",
+      {"--text", folder.manifest.sentence, "--coart", (dir.path() / "coart/coart.json").string(),
+       "--visemes", (dir.path() / "visemes/key-visemes.json").string(), "--no-preview", "-q", "-o",
+       (dir.path() / "silent").string()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_FALSE(fs::exists(dir.path() / "silent/speech.wav"));
+  const auto silent =
+      RunProcess({"env", "NODE_PATH=" + modules.string(), "node",
+                  (kSource / "tests/synth/viewer_check.cjs").string(),
+                  (dir.path() / "silent/viewer.html").string(),
+                  (dir.path() / "silent/weights.csv").string(), (alone / "shots").string()});
+  ASSERT_EQ(silent.exit_code, 0) << silent.err;
+  const nlohmann::json quiet = nlohmann::json::parse(silent.out);
+  EXPECT_TRUE(quiet["errors"].empty()) << quiet["errors"].dump(1);
+  EXPECT_TRUE(quiet["ready"].get<bool>()) << quiet["error"];
+  EXPECT_TRUE(quiet["audio"].is_null()) << silent.out;
   // With --no-viewer the page is not written.
   r = facemo::testing::RunFacemo(
       "synth",
