@@ -1,7 +1,7 @@
 #include "capture/devices.h"
 
-#include "core/log.h"
 #include "core/error.h"
+#include "core/log.h"
 #include "core/timecode.h"
 
 namespace facemo::capture {

@@ -14,8 +14,8 @@ extern "C" {
 #include <cmath>
 #include <memory>
 
-#include "core/log.h"
 #include "core/error.h"
+#include "core/log.h"
 #include "core/numbers.h"
 #include "core/wav.h"
 

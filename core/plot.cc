@@ -5,8 +5,8 @@
 #include <sstream>
 
 #include "core/atomic_file.h"
-#include "core/log.h"
 #include "core/error.h"
+#include "core/log.h"
 #include "core/numbers.h"
 #include "core/subprocess.h"
 

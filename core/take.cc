@@ -5,8 +5,8 @@
 
 #include "core/c3d.h"
 #include "core/checksum.h"
-#include "core/log.h"
 #include "core/error.h"
+#include "core/log.h"
 #include "core/numbers.h"
 
 namespace facemo {

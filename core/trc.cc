@@ -8,8 +8,8 @@
 #include <sstream>
 
 #include "core/atomic_file.h"
-#include "core/log.h"
 #include "core/error.h"
+#include "core/log.h"
 #include "core/memory_input.h"
 #include "core/numbers.h"
 

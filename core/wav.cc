@@ -8,8 +8,8 @@
 #include <span>
 
 #include "core/atomic_file.h"
-#include "core/log.h"
 #include "core/error.h"
+#include "core/log.h"
 
 namespace facemo {
 namespace {

@@ -14,8 +14,8 @@
 #include <sstream>
 #include <thread>
 
-#include "core/log.h"
 #include "core/error.h"
+#include "core/log.h"
 #include "core/numbers.h"
 #include "core/take.h"
 #include "drivers/qtm.h"

@@ -12,8 +12,8 @@
 #include <cmath>
 #include <cstring>
 
-#include "core/log.h"
 #include "core/error.h"
+#include "core/log.h"
 #include "core/numbers.h"
 
 namespace facemo::drivers {

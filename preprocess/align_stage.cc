@@ -5,9 +5,9 @@
 #include <sstream>
 
 #include "core/atomic_file.h"
-#include "core/log.h"
 #include "core/error.h"
 #include "core/labels.h"
+#include "core/log.h"
 #include "core/media.h"
 #include "core/numbers.h"
 #include "core/plot.h"

@@ -7,9 +7,9 @@
 
 #include <opencv2/core.hpp>
 
-#include "core/log.h"
 #include "core/error.h"
 #include "core/json_io.h"
+#include "core/log.h"
 #include "core/media.h"
 #include "core/numbers.h"
 #include "core/options.h"
