@@ -246,6 +246,48 @@ std::string ImageMimeType(const std::string& uri, const std::vector<unsigned cha
   return "";
 }
 
+// A triangle primitive's triangles (its indices, or its vertices in order), each index checked as
+// read (doubles) before it becomes an int: an index past the vertices is bad input, whatever its
+// size. `what` names the indices in messages.
+std::vector<Eigen::Vector3i> PrimitiveTriangles(const tinygltf::Model& m, const std::string& file,
+                                                const tinygltf::Primitive& p, Eigen::Index vertices,
+                                                const std::string& what) {
+  Eigen::MatrixXd idx;
+  if (p.indices >= 0) {
+    idx = ReadAccessor(m, file, p.indices);
+  } else {
+    idx.resize(vertices, 1);
+    for (Eigen::Index i = 0; i < vertices; ++i) idx(i, 0) = static_cast<double>(i);
+  }
+  std::vector<Eigen::Vector3i> triangles;
+  for (Eigen::Index k = 0; k + 2 < idx.rows(); k += 3) {
+    for (int c = 0; c < 3; ++c) {
+      const double v = idx(k + c, 0);
+      if (!(v >= 0 && v < static_cast<double>(vertices)))
+        ThrowFieldError(file, what,
+                        "vertex indices below the vertex count " + std::to_string(vertices),
+                        FormatFixed(v, 0));
+    }
+    triangles.emplace_back(static_cast<int>(idx(k, 0)), static_cast<int>(idx(k + 1, 0)),
+                           static_cast<int>(idx(k + 2, 0)));
+  }
+  return triangles;
+}
+
+// Morph target t's POSITION displacements of a primitive of `vertices` vertices (zero when the
+// target moves no position); `what` names the primitive in messages.
+Eigen::MatrixXd TargetDelta(const tinygltf::Model& m, const std::string& file,
+                            const tinygltf::Primitive& p, size_t t, Eigen::Index vertices,
+                            const std::string& what) {
+  const auto tp = p.targets[t].find("POSITION");
+  if (tp == p.targets[t].end()) return Eigen::MatrixXd::Zero(vertices, 3);
+  Eigen::MatrixXd d = ReadAccessor(m, file, tp->second);
+  if (d.rows() != vertices || d.cols() != 3)
+    ThrowFieldError(file, what + "morph target " + std::to_string(t) + " POSITION",
+                    std::to_string(vertices) + " VEC3", std::to_string(d.rows()));
+  return d;
+}
+
 // Where a node's mesh sits in the scene at rest. Unskinned: the world transform of the node.
 // Skinned: a joint's world transform times its inverse bind matrix (identity when the skin has
 // none), which is the mesh's bind-shape placement for every joint of a skin at rest; it carries,
@@ -612,39 +654,12 @@ FaceMeshGeometry FaceModel::Geometry(const std::string& mesh_name) const {
     if (pos == p.attributes.end()) continue;
     const Eigen::MatrixXd rest = ReadAccessor(*model_, file, pos->second);
     if (rest.cols() != 3) ThrowFieldError(file, "POSITION", "VEC3", std::to_string(rest.cols()));
-    for (size_t t = 0; t < n; ++t) {
-      const auto tp = p.targets[t].find("POSITION");
-      Eigen::MatrixXd d = Eigen::MatrixXd::Zero(rest.rows(), 3);
-      if (tp != p.targets[t].end()) {
-        d = ReadAccessor(*model_, file, tp->second);
-        if (d.rows() != rest.rows() || d.cols() != 3)
-          ThrowFieldError(file, "morph target " + std::to_string(t) + " POSITION",
-                          std::to_string(rest.rows()) + " VEC3", std::to_string(d.rows()));
-      }
-      delta_parts[t].push_back(d);
-    }
+    for (size_t t = 0; t < n; ++t)
+      delta_parts[t].push_back(TargetDelta(*model_, file, p, t, rest.rows(), ""));
     if (p.mode == TINYGLTF_MODE_TRIANGLES || p.mode == -1) {
-      Eigen::MatrixXd idx;
-      if (p.indices >= 0) {
-        idx = ReadAccessor(*model_, file, p.indices);
-      } else {
-        idx.resize(rest.rows(), 1);
-        for (Eigen::Index i = 0; i < rest.rows(); ++i) idx(i, 0) = static_cast<double>(i);
-      }
-      for (Eigen::Index k = 0; k + 2 < idx.rows(); k += 3) {
-        // Checked as read (doubles) before they become ints: an index past the vertices is bad
-        // input, whatever its size.
-        for (int c = 0; c < 3; ++c) {
-          const double v = idx(k + c, 0);
-          if (!(v >= 0 && v < static_cast<double>(rest.rows())))
-            ThrowFieldError(file, "indices of mesh " + mesh_name,
-                            "vertex indices below the vertex count " + std::to_string(rest.rows()),
-                            FormatFixed(v, 0));
-        }
-        Eigen::Vector3i t(static_cast<int>(idx(k, 0)), static_cast<int>(idx(k + 1, 0)),
-                          static_cast<int>(idx(k + 2, 0)));
+      for (const auto& t :
+           PrimitiveTriangles(*model_, file, p, rest.rows(), "indices of mesh " + mesh_name))
         g.triangles.push_back(t + Eigen::Vector3i::Constant(static_cast<int>(offset)));
-      }
     }
     rest_parts.push_back(rest);
     offset += rest.rows();
@@ -742,36 +757,10 @@ FaceScene FaceModel::Scene() const {
                           std::to_string(rest.rows()) + " VEC2", std::to_string(t.rows()));
         f.uv = t.cast<float>();
       }
-      Eigen::MatrixXd idx;
-      if (p.indices >= 0) {
-        idx = ReadAccessor(m, file, p.indices);
-      } else {
-        idx.resize(rest.rows(), 1);
-        for (Eigen::Index i = 0; i < rest.rows(); ++i) idx(i, 0) = static_cast<double>(i);
-      }
-      for (Eigen::Index k = 0; k + 2 < idx.rows(); k += 3) {
-        for (int c = 0; c < 3; ++c) {
-          const double v = idx(k + c, 0);
-          if (!(v >= 0 && v < static_cast<double>(rest.rows())))
-            ThrowFieldError(file, what + " indices",
-                            "vertex indices below the vertex count " + std::to_string(rest.rows()),
-                            FormatFixed(v, 0));
-        }
-        f.triangles.emplace_back(static_cast<int>(idx(k, 0)), static_cast<int>(idx(k + 1, 0)),
-                                 static_cast<int>(idx(k + 2, 0)));
-      }
+      f.triangles = PrimitiveTriangles(m, file, p, rest.rows(), what + " indices");
       for (size_t t = 0; t < p.targets.size(); ++t) {
-        const auto tp = p.targets[t].find("POSITION");
-        Eigen::MatrixX3f d = Eigen::MatrixX3f::Zero(rest.rows(), 3);
-        if (tp != p.targets[t].end()) {
-          const Eigen::MatrixXd read = ReadAccessor(m, file, tp->second);
-          if (read.rows() != rest.rows() || read.cols() != 3)
-            ThrowFieldError(file, what + " morph target " + std::to_string(t) + " POSITION",
-                            std::to_string(rest.rows()) + " VEC3", std::to_string(read.rows()));
-          d = read.cast<float>();
-        }
         f.target_names.push_back(t < names.size() ? names[t] : "target" + std::to_string(t));
-        f.deltas.push_back(std::move(d));
+        f.deltas.push_back(TargetDelta(m, file, p, t, rest.rows(), what + " ").cast<float>());
       }
       AppendExpressionDeltas(expressions_, mesh_index, f.target_names, f.deltas);
       scene.primitives.push_back(std::move(f));

@@ -119,6 +119,11 @@ struct FaceRenderer::Impl {
   EGLDisplay display = EGL_NO_DISPLAY;
   EGLContext context = EGL_NO_CONTEXT;
   int width = 0, height = 0;
+  // The program's uniforms, looked up once.
+  struct {
+    GLint clip_from_mesh, world_from_mesh, normal_matrix, eye, texture, base_colour, alpha_mode,
+        alpha_cutoff, textured;
+  } uniform{};
   GLuint program = 0, msaa_fbo = 0, msaa_colour = 0, msaa_depth = 0, resolve_fbo = 0,
          resolve_colour = 0;
   std::vector<Primitive> primitives;
@@ -247,6 +252,16 @@ void CreateProgram(FaceRenderer::Impl& s) {
   GLint linked = 0;
   glGetProgramiv(s.program, GL_LINK_STATUS, &linked);
   if (!linked) throw Error("preview renderer: the shaders do not link");
+  auto& u = s.uniform;
+  u.clip_from_mesh = glGetUniformLocation(s.program, "u_clip_from_mesh");
+  u.world_from_mesh = glGetUniformLocation(s.program, "u_world_from_mesh");
+  u.normal_matrix = glGetUniformLocation(s.program, "u_normal_matrix");
+  u.eye = glGetUniformLocation(s.program, "u_eye");
+  u.texture = glGetUniformLocation(s.program, "u_texture");
+  u.base_colour = glGetUniformLocation(s.program, "u_base_colour");
+  u.alpha_mode = glGetUniformLocation(s.program, "u_alpha_mode");
+  u.alpha_cutoff = glGetUniformLocation(s.program, "u_alpha_cutoff");
+  u.textured = glGetUniformLocation(s.program, "u_textured");
 }
 
 // Render targets: 4x multisampled colour and depth, resolved into a plain colour buffer.
@@ -449,11 +464,9 @@ void FaceRenderer::Render(const Eigen::VectorXd& weights, unsigned char* bgr) {
   glEnable(GL_DEPTH_TEST);
   glDisable(GL_CULL_FACE);
   glUseProgram(s.program);
-  const GLint clip_loc = glGetUniformLocation(s.program, "u_clip_from_mesh");
-  const GLint world_loc = glGetUniformLocation(s.program, "u_world_from_mesh");
-  const GLint normal_loc = glGetUniformLocation(s.program, "u_normal_matrix");
-  glUniform3fv(glGetUniformLocation(s.program, "u_eye"), 1, s.eye.data());
-  glUniform1i(glGetUniformLocation(s.program, "u_texture"), 0);
+  const auto& u = s.uniform;
+  glUniform3fv(u.eye, 1, s.eye.data());
+  glUniform1i(u.texture, 0);
   // Opaque and masked first, then blended ones back to front without writing depth.
   std::vector<const Primitive*> order;
   for (const auto& p : s.primitives) order.push_back(&p);
@@ -465,13 +478,13 @@ void FaceRenderer::Render(const Eigen::VectorXd& weights, unsigned char* bgr) {
     const Eigen::Matrix4f world = p->source->world_from_mesh.cast<float>();
     const Eigen::Matrix4f clip = s.clip_from_world * world;
     const Eigen::Matrix3f normal = world.block<3, 3>(0, 0).inverse().transpose();
-    glUniformMatrix4fv(clip_loc, 1, GL_FALSE, clip.data());
-    glUniformMatrix4fv(world_loc, 1, GL_FALSE, world.data());
-    glUniformMatrix3fv(normal_loc, 1, GL_FALSE, normal.data());
-    glUniform4fv(glGetUniformLocation(s.program, "u_base_colour"), 1, p->base_colour.data());
-    glUniform1i(glGetUniformLocation(s.program, "u_alpha_mode"), p->alpha_mode);
-    glUniform1f(glGetUniformLocation(s.program, "u_alpha_cutoff"), p->alpha_cutoff);
-    glUniform1i(glGetUniformLocation(s.program, "u_textured"), p->texture != 0);
+    glUniformMatrix4fv(u.clip_from_mesh, 1, GL_FALSE, clip.data());
+    glUniformMatrix4fv(u.world_from_mesh, 1, GL_FALSE, world.data());
+    glUniformMatrix3fv(u.normal_matrix, 1, GL_FALSE, normal.data());
+    glUniform4fv(u.base_colour, 1, p->base_colour.data());
+    glUniform1i(u.alpha_mode, p->alpha_mode);
+    glUniform1f(u.alpha_cutoff, p->alpha_cutoff);
+    glUniform1i(u.textured, p->texture != 0);
     glActiveTexture(GL_TEXTURE0);
     glBindTexture(GL_TEXTURE_2D, p->texture);
     if (p->alpha_mode == 2) {

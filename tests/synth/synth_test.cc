@@ -17,6 +17,7 @@
 #include "learn/coarticulation.h"
 #include "synth/quality.h"
 #include "tests/support/testing.h"
+#include "tests/synth/learned_models.h"
 
 namespace facemo::synth {
 namespace {
@@ -335,11 +336,7 @@ TEST(Quality, WarnsOnCancellingAndLopsidedWeightsAndOnALooseFit) {
 TEST(SynthTool, WritesMarkersCurvesAndReport) {
   ScratchDir dir;
   const auto session = std::string(FACEMO_LEARN_SESSION);
-  for (const char* what : {"coart", "visemes"}) {
-    auto r = facemo::testing::RunFacemo("learn",
-                                        {what, session, "-o", (dir.path() / what).string(), "-q"});
-    ASSERT_EQ(r.exit_code, 0) << r.err;
-  }
+  ASSERT_EQ(facemo::testing::LearnCoartAndVisemes(session, dir.path()), "");
   auto r = facemo::testing::RunFacemo(
       "learn", {"expr", session + "-expressions", "-o", (dir.path() / "expr").string(), "-q"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -449,11 +446,7 @@ TEST(SynthTool, WritesMarkersCurvesAndReport) {
 TEST(SynthTool, FromTextWithAndWithoutAudio) {
   ScratchDir dir;
   const auto session = std::string(FACEMO_LEARN_SESSION);
-  for (const char* what : {"coart", "visemes"}) {
-    auto r = facemo::testing::RunFacemo("learn",
-                                        {what, session, "-o", (dir.path() / what).string(), "-q"});
-    ASSERT_EQ(r.exit_code, 0) << r.err;
-  }
+  ASSERT_EQ(facemo::testing::LearnCoartAndVisemes(session, dir.path()), "");
   const auto take = ListTakeFolders(session).back();
   const Take folder = ReadTakeFolder(take);
   const std::vector<std::string> models = {

@@ -11,6 +11,7 @@
 #include "core/take.h"
 #include "core/wav.h"
 #include "tests/support/testing.h"
+#include "tests/synth/learned_models.h"
 
 namespace facemo::synth {
 namespace {
@@ -28,11 +29,7 @@ TEST(Viewer, PlaysTheSynthesisInARealBrowser) {
                     "(./facemo installs them)";
   ScratchDir dir;
   const auto session = std::string(FACEMO_LEARN_SESSION);
-  for (const char* what : {"coart", "visemes"}) {
-    auto r = facemo::testing::RunFacemo("learn",
-                                        {what, session, "-o", (dir.path() / what).string(), "-q"});
-    ASSERT_EQ(r.exit_code, 0) << r.err;
-  }
+  ASSERT_EQ(facemo::testing::LearnCoartAndVisemes(session, dir.path()), "");
   const auto take = ListTakeFolders(session).back();
   const Take folder = ReadTakeFolder(take);
   const fs::path out = dir.path() / "synth";
