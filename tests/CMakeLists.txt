@@ -155,3 +155,21 @@ set_tests_properties(Docs.CommandBlocksRunAsWritten PROPERTIES TIMEOUT 600 RESOU
 # Everything the `sanitize` tests need, built by `./facemo sanitize --subset` (CI).
 get_property(sanitize_tests GLOBAL PROPERTY FACEMO_SANITIZE_TESTS)
 add_custom_target(facemo_sanitize_tests DEPENDS ${sanitize_tests})
+
+# The batch workflow (docs/batch.md) on a generated archive of 3 sessions and 2 speakers: locally
+# (a broken take reported, the rest done, re-runs reprocess only what changed), then the same
+# archive as Slurm jobs on a single-node cluster the test starts on loopback (skips, exit 77, where
+# slurmd cannot start). Snakemake, slurmctld, slurmd and munge are Debian's.
+set(FACEMO_BATCH_TEST ${CMAKE_BINARY_DIR}/test-data/batch)
+set(batch_test ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/batch/batch_test.py)
+add_test(NAME batch_archive_setup COMMAND ${batch_test} archive ${FACEMO_BATCH_TEST} ${CMAKE_BINARY_DIR}/bin)
+add_test(NAME Batch.LocalReportsTheBrokenTakeAndRerunsOnlyWhatChanged
+         COMMAND ${batch_test} local ${FACEMO_BATCH_TEST} ${CMAKE_BINARY_DIR}/bin)
+add_test(NAME Batch.SlurmClusterGivesTheLocalOutputs
+         COMMAND ${batch_test} slurm ${FACEMO_BATCH_TEST} ${CMAKE_BINARY_DIR}/bin)
+set_tests_properties(batch_archive_setup PROPERTIES FIXTURES_SETUP batch_archive TIMEOUT 300
+  SKIP_RETURN_CODE 77)
+set_tests_properties(Batch.LocalReportsTheBrokenTakeAndRerunsOnlyWhatChanged PROPERTIES
+  FIXTURES_REQUIRED batch_archive FIXTURES_SETUP batch_local TIMEOUT 300 SKIP_RETURN_CODE 77)
+set_tests_properties(Batch.SlurmClusterGivesTheLocalOutputs PROPERTIES
+  FIXTURES_REQUIRED "batch_archive;batch_local" TIMEOUT 600 SKIP_RETURN_CODE 77)

@@ -4,6 +4,7 @@
 #include <iostream>
 
 #include "core/cli.h"
+#include "core/error.h"
 #include "core/json_io.h"
 #include "preprocess/sync.h"
 
@@ -14,7 +15,7 @@ int main(int argc, char** argv) {
       "GCC-PHAT cross-correlation, coarse to fine.");
   facemo::preprocess::SyncOptions o;
   std::string ref, other, out;
-  bool json = false, no_timecode = false;
+  bool json = false, no_timecode = false, strict = false;
   auto& app = cli.app();
   app.add_option("ref", ref, "the reference (e.g. the mocap take.wav)")->required();
   app.add_option("other", other, "the file to place in REF's time (e.g. the reference video)")
@@ -37,6 +38,9 @@ int main(int argc, char** argv) {
                  "time references are then not read)");
   app.add_option("--within", o.near_radius_s, "how far from --near to search, s")
       ->capture_default_str();
+  app.add_flag("--strict", strict,
+               "exit 1 when the offset is ambiguous (confidence below 1.5; sync.json is still "
+               "written, with its candidates)");
   return cli.Run(argc, argv, [&] {
     o.use_timecode = !no_timecode;
     const auto r = facemo::preprocess::SyncFiles(ref, other, o, cli.progress());
@@ -51,5 +55,12 @@ int main(int argc, char** argv) {
                   r.drift_measured ? "" : " (not measured)", r.confidence,
                   r.ambiguous() ? " AMBIGUOUS: see candidates" : "");
     facemo::LogInfo(line);
+    if (strict && r.ambiguous()) {
+      char why[160];
+      std::snprintf(why, sizeof why,
+                    "%s: ambiguous offset (confidence %.2f, expected at least 1.5; --strict)",
+                    other.c_str(), r.confidence);
+      throw facemo::Error(why);
+    }
   });
 }
