@@ -1,10 +1,12 @@
 #!/usr/bin/env python3
-"""run_job.py STATUS LOG -- COMMAND...: run one facemo stage for the batch workflow.
+"""run_job.py STATUS LOG -- COMMAND... [:: STATUS LOG -- COMMAND...]...: run facemo stages for the
+batch workflow, in order, stopping at the first that fails.
 
 The command's stderr (facemo's --progress=json lines, warnings and errors) and stdout go to LOG; STATUS
 receives what the summary needs whether the stage succeeded or not: exit code, wall seconds, peak
 memory and, on failure, facemo's error with its `caused by:` lines (docs/batch.md). Snakemake
-deletes a failed job's outputs but not this file. Exits with the command's exit code.
+deletes a failed job's outputs but not this file. Exits with the exit code of the last command
+run. One process for a take's chain of stages: a Python start costs about 20 ms.
 """
 
 import json
@@ -36,14 +38,11 @@ def error_of(log_path):
     return plain[-1].strip() if plain else ""
 
 
-def main(argv):
-    if len(argv) < 4 or argv[2] != "--":
-        sys.stderr.write("usage: run_job.py STATUS LOG -- COMMAND...\n")
-        return 2
-    status, log, command = argv[0], argv[1], argv[3:]
+def run_one(status, log, command):
     for p in (status, log):
         os.makedirs(os.path.dirname(p) or ".", exist_ok=True)
     started = time.time()
+    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
     with open(log, "wb") as err:
         try:
             code = subprocess.call(command, stdout=err, stderr=err)
@@ -51,7 +50,9 @@ def main(argv):
             err.write(("run_job: error: %s: %s\n" % (command[0], e)).encode())
             code = 127
     seconds = time.time() - started
-    rss_kb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    # ru_maxrss of the children is the largest of any child so far: exact for the first stage,
+    # and for a later one whenever it is the largest (else the earlier peak, an upper bound).
+    rss_kb = max(before, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)
     record = {
         "format": "facemo-batch-job",
         "version": 1,
@@ -66,6 +67,25 @@ def main(argv):
     with open(tmp, "w") as f:
         json.dump(record, f, indent=1)
     os.replace(tmp, status)
+    return code
+
+
+def main(argv):
+    jobs, current = [], []
+    for a in argv + ["::"]:
+        if a == "::":
+            jobs.append(current)
+            current = []
+        else:
+            current.append(a)
+    if any(len(j) < 4 or j[2] != "--" for j in jobs):
+        sys.stderr.write(__doc__)
+        return 2
+    code = 0
+    for j in jobs:
+        code = run_one(j[0], j[1], j[3:])
+        if code != 0:
+            break
     return code
 
 

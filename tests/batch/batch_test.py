@@ -202,7 +202,7 @@ def local(d, bin_dir):
     time.sleep(1.1)
     os.utime(os.path.join(p["archive"], TOUCHED, "take.c3d"))
     after = pending(d, p["local"]) - before
-    expect = {"work/clean/" + TOUCHED, "work/normalized/" + TOUCHED, "takes/" + TOUCHED,
+    expect = {"takes/" + TOUCHED,
               "speakers/Anna-K/learn-session", "speakers/Anna-K/models/coart",
               "speakers/Anna-K/models/expr", "speakers/Anna-K/models/visemes", "synth/anna-happy"}
     check(after == expect, "touching %s makes pending exactly its chain, Anna's models and her "

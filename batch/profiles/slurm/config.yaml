@@ -12,6 +12,8 @@ max-jobs-per-second: 20
 max-status-checks-per-second: 5
 latency-wait: 30
 keep-going: true
+# Jobs are alike and small: the greedy choice of the next jobs, not an ILP solve a round.
+scheduler: greedy
 rerun-incomplete: true
 default-resources:
   - mem_mb=1000

@@ -1,4 +1,4 @@
-#!/usr/bin/env python3
+#!/usr/bin/python3
 """Snakemake's cluster-status command for Slurm: status.py JOBID prints running, success or failed.
 
 Asks scontrol (the controller knows a job until MinJobAge after it ends, 300 s by default) and,
