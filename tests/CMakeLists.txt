@@ -167,9 +167,12 @@ add_test(NAME Batch.LocalReportsTheBrokenTakeAndRerunsOnlyWhatChanged
          COMMAND ${batch_test} local ${FACEMO_BATCH_TEST} ${CMAKE_BINARY_DIR}/bin)
 add_test(NAME Batch.SlurmClusterGivesTheLocalOutputs
          COMMAND ${batch_test} slurm ${FACEMO_BATCH_TEST} ${CMAKE_BINARY_DIR}/bin)
+# The three run one after the other (about 100 s): a high COST makes ctest start the chain first
+# rather than leave it for the end of the run, where it would run alone on one core.
 set_tests_properties(batch_archive_setup PROPERTIES FIXTURES_SETUP batch_archive TIMEOUT 300
-  SKIP_RETURN_CODE 77)
+  SKIP_RETURN_CODE 77 COST 1000)
 set_tests_properties(Batch.LocalReportsTheBrokenTakeAndRerunsOnlyWhatChanged PROPERTIES
-  FIXTURES_REQUIRED batch_archive FIXTURES_SETUP batch_local TIMEOUT 300 SKIP_RETURN_CODE 77)
+  FIXTURES_REQUIRED batch_archive FIXTURES_SETUP batch_local TIMEOUT 300 SKIP_RETURN_CODE 77
+  COST 1000)
 set_tests_properties(Batch.SlurmClusterGivesTheLocalOutputs PROPERTIES
-  FIXTURES_REQUIRED "batch_archive;batch_local" TIMEOUT 600 SKIP_RETURN_CODE 77)
+  FIXTURES_REQUIRED "batch_archive;batch_local" TIMEOUT 600 SKIP_RETURN_CODE 77 COST 1000)

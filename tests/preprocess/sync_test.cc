@@ -307,6 +307,20 @@ TEST(SyncTimecode, TimecodePicksTheSayingAndGccPhatPlacesItToASample) {
   ASSERT_TRUE(back.other_timecode.has_value());
   EXPECT_EQ(back.other_timecode->label, t.label);
   EXPECT_DOUBLE_EQ(*back.timecode_offset_s, *r.timecode_offset_s);
+
+  // --strict (what facemo-batch runs): the sound alone is refused, with sync.json still written
+  // for the technician to look at its candidates; with the timecode it passes.
+  const auto blind_cli =
+      facemo::testing::RunFacemo("sync", {t.ref.string(), t.video.string(), "--no-timecode",
+                                          "--strict", "-o", (scratch / "blind.json").string()});
+  EXPECT_EQ(blind_cli.exit_code, 1) << blind_cli.err;
+  EXPECT_NE(blind_cli.err.find("ambiguous offset"), std::string::npos) << blind_cli.err;
+  EXPECT_NE(blind_cli.err.find(t.video.string()), std::string::npos) << blind_cli.err;
+  EXPECT_TRUE(ReadJsonFile(scratch / "blind.json")["ambiguous"].get<bool>());
+  const auto strict_cli = facemo::testing::RunFacemo(
+      "sync",
+      {t.ref.string(), t.video.string(), "--strict", "-o", (scratch / "strict.json").string()});
+  EXPECT_EQ(strict_cli.exit_code, 0) << strict_cli.err;
 }
 
 TEST(SyncTimecode, UnconfirmedBySoundTheTimecodeAloneIsTheAnswerAndSaysSo) {
