@@ -20,14 +20,7 @@
 #include "core/phonesets.h"
 
 namespace facemo::preprocess {
-namespace {
-
-constexpr int kRate = 16000;
-constexpr int kMinFramesPerPhone = 3;  // three emitting states, no skips
-constexpr const char* kPause = "sil";
-constexpr const char* kPauseModel = "SIL";
-
-constexpr double kWindowS = 0.025625;  // the model's -wlen
+namespace align_detail {
 
 // One recognised unit of one decode: its label and first/last frame (inclusive).
 struct Segment {
@@ -42,6 +35,20 @@ struct Path {
   std::vector<std::vector<std::string>> phones_of_word;
   std::vector<bool> pause_before;
 };
+
+}  // namespace align_detail
+
+using align_detail::Path;
+using align_detail::Segment;
+
+namespace {
+
+constexpr int kRate = 16000;
+constexpr int kMinFramesPerPhone = 3;  // three emitting states, no skips
+constexpr const char* kPause = "sil";
+constexpr const char* kPauseModel = "SIL";
+
+constexpr double kWindowS = 0.025625;  // the model's -wlen
 
 std::once_flag quiet_once;
 
@@ -227,245 +234,163 @@ Aligner::Aligner(Lexicon lexicon, AlignOptions options)
 
 Aligner::~Aligner() = default;
 
-Alignment Aligner::Align(const std::vector<float>& samples_16k,
-                         const std::vector<std::string>& words) {
-  Alignment result;
-  result.duration_s = static_cast<double>(samples_16k.size()) / kRate;
-  if (words.empty()) throw Error("transcript: expected at least one word, found none");
+namespace {
 
-  // Pronunciations: the dictionary, then Festival's rules for the rest.
-  std::vector<std::vector<Pronunciation>> prons(words.size());
-  std::vector<std::string> missing;
-  for (size_t i = 0; i < words.size(); ++i) {
-    prons[i] = lexicon_.Find(words[i]);
-    if (prons[i].empty() && std::find(missing.begin(), missing.end(), words[i]) == missing.end()) {
-      missing.push_back(words[i]);
-    }
-  }
-  if (!missing.empty()) {
-    if (!options_.letter_to_sound) {
-      throw Error("transcript: the dictionary has no pronunciation for \"" + missing.front() +
-                  "\" (letter-to-sound is off)");
-    }
-    const auto lts = FestivalPronunciations(missing);
-    for (size_t i = 0; i < words.size(); ++i) {
-      if (prons[i].empty()) prons[i] = {lts.at(words[i])};
-    }
-    result.letter_to_sound_words = missing;
-    for (const auto& [w, p] : lts) lexicon_.Add(w, p);
-  }
+// One phone or pause of the chosen path, with the word it belongs to (-1: a pause).
+struct Unit {
+  std::string label;
+  int word = -1;
+};
 
-  // The audio must be able to hold the shortest reading: three frames a phone.
+// Throws unless the audio can hold the transcript's shortest reading: three frames a phone.
+void CheckAudioHoldsTranscript(const std::vector<std::vector<Pronunciation>>& prons,
+                               size_t n_samples, int frame_rate, double duration_s) {
   size_t min_phones = 0;
   for (const auto& alts : prons) {
     size_t shortest = alts.front().size();
     for (const auto& a : alts) shortest = std::min(shortest, a.size());
     min_phones += shortest;
   }
-  const size_t frames = samples_16k.size() * options_.frame_rate / kRate;
-  if (samples_16k.empty()) throw Error("audio: expected speech, found no samples");
+  const size_t frames = n_samples * frame_rate / kRate;
+  if (n_samples == 0) throw Error("audio: expected speech, found no samples");
   if (frames < min_phones * kMinFramesPerPhone) {
-    throw Error(
-        "audio: " + FormatFixed(result.duration_s, 3) + " s cannot hold the " +
-        std::to_string(min_phones) + " phones of the transcript (at least " +
-        FormatFixed(static_cast<double>(min_phones * kMinFramesPerPhone) / options_.frame_rate, 2) +
-        " s needed)");
+    throw Error("audio: " + FormatFixed(duration_s, 3) + " s cannot hold the " +
+                std::to_string(min_phones) + " phones of the transcript (at least " +
+                FormatFixed(static_cast<double>(min_phones * kMinFramesPerPhone) / frame_rate, 2) +
+                " s needed)");
   }
+}
 
-  const int frame_step = kRate / options_.frame_rate;
-  const double frame_s = 1.0 / options_.frame_rate;
-  // The window of frame t is centred at t * step + half the window: a boundary between frames
-  // t-1 and t sits midway between their centres.
-  const double boundary_offset_s = kWindowS / 2 - frame_s / 2;
-  std::vector<int16_t> pcm(samples_16k.size());
+std::vector<int16_t> ToPcm16(const std::vector<float>& samples) {
+  std::vector<int16_t> pcm(samples.size());
   for (size_t i = 0; i < pcm.size(); ++i) {
-    const float v = std::clamp(samples_16k[i], -1.0f, 1.0f);
+    const float v = std::clamp(samples[i], -1.0f, 1.0f);
     pcm[i] = static_cast<int16_t>(std::lrint(v * 32767.0f));
   }
+  return pcm;
+}
 
-  // Pass 1 on the model's own grid chooses pronunciations and pauses; the free phone loop for the
-  // confidences runs beside it.
-  std::future<std::vector<Segment>> free_pass;
-  if (free_decoder_) {
-    free_pass =
-        std::async(std::launch::async, [&] { return free_decoder_->DecodeFree(pcm, phones_); });
-  }
-  // The audio delayed by a fraction of a frame, for the further grids.
-  const int passes = options_.grid_passes;
-  auto shifted = [&](int p) {
-    const int delay = p * frame_step / passes;
-    std::vector<int16_t> out(delay + pcm.size());
-    for (int i = 0; i < delay; ++i) out[i] = pcm[std::min<size_t>(delay - i, pcm.size() - 1)];
-    std::copy(pcm.begin(), pcm.end(), out.begin() + delay);
-    return out;
-  };
-  bool wide = false;
-  std::vector<Segment> first =
-      decoders_[0]->DecodeForced(pcm, prons, nullptr, options_.optional_silence);
-  if (first.empty()) {
-    // The beams pruned every path (a long pause, noise, an unusual voice): again, wider.
-    if (!wide_decoder_) {
-      wide_decoder_ = std::make_unique<Decoder>(
-          options_, phones_,
-          std::vector<std::string>{"-beam", "1e-100", "-pbeam", "1e-100", "-wbeam", "1e-80"});
-    }
-    first = wide_decoder_->DecodeForced(pcm, prons, nullptr, options_.optional_silence);
-    if (!first.empty()) result.warnings.push_back("aligned only with widened search beams");
-    wide = true;
-  }
-  if (first.empty()) {
-    if (free_pass.valid()) free_pass.wait();
-    throw Error(
-        "alignment: the decoder found no path through the transcript in this audio (does the "
-        "transcript match the speech?)");
-  }
-
-  // Which pronunciation of each word the first pass took, and where it paused: the segments'
-  // phones are split into the words' pronunciations (pauses only fall between words).
+// Which pronunciation of each word the first pass took, and where it paused: the segments'
+// phones are split into the words' pronunciations (pauses only fall between words).
+Path PathOfFirstPass(const std::vector<Segment>& first,
+                     const std::vector<std::vector<Pronunciation>>& prons) {
+  const size_t n_words = prons.size();
   Path path;
-  path.phones_of_word.resize(words.size());
-  path.pause_before.assign(words.size() + 1, false);
-  {
-    std::vector<std::string> labels;
-    std::vector<bool> pause_after(first.size() + 1, false);  // a pause before labels[i]
-    for (const auto& s : first) {
-      if (s.label == kPause) {
-        pause_after[labels.size()] = true;
-      } else {
-        labels.push_back(s.label);
-      }
+  path.phones_of_word.resize(n_words);
+  path.pause_before.assign(n_words + 1, false);
+  std::vector<std::string> labels;
+  std::vector<bool> pause_after(first.size() + 1, false);  // a pause before labels[i]
+  for (const auto& s : first) {
+    if (s.label == kPause) {
+      pause_after[labels.size()] = true;
+    } else {
+      labels.push_back(s.label);
     }
-    // choice[w][i]: the alternative of word w that starts at label i and leads to a full match.
-    std::map<std::pair<size_t, size_t>, int> memo;
-    std::function<int(size_t, size_t)> match = [&](size_t w, size_t i) -> int {
-      if (w == words.size()) return i == labels.size() ? 0 : -1;
-      if (auto it = memo.find({w, i}); it != memo.end()) return it->second;
-      int found = -1;
-      for (size_t a = 0; a < prons[w].size() && found < 0; ++a) {
-        const auto& alt = prons[w][a];
-        if (i + alt.size() > labels.size() ||
-            !std::equal(alt.begin(), alt.end(), labels.begin() + i)) {
-          continue;
-        }
-        bool pause_inside = false;  // a pause cannot split a word
-        for (size_t k = 1; k < alt.size(); ++k) pause_inside |= pause_after[i + k];
-        if (!pause_inside && match(w + 1, i + alt.size()) >= 0) found = static_cast<int>(a);
-      }
-      return memo[{w, i}] = found;
-    };
-    size_t i = 0;
-    for (size_t w = 0; w < words.size(); ++w) {
-      const int a = match(w, i);
-      if (a < 0) throw Error("alignment: the decoder's path does not follow the transcript");
-      path.pause_before[w] = pause_after[i];
-      path.phones_of_word[w] = prons[w][a];
-      i += prons[w][a].size();
-    }
-    path.pause_before[words.size()] = pause_after[labels.size()];
   }
-
-  // The phones of the chosen path, in order, with the word each belongs to.
-  struct Unit {
-    std::string label;
-    int word = -1;
+  // match(w, i): the alternative of word w that starts at label i and leads to a full match.
+  std::map<std::pair<size_t, size_t>, int> memo;
+  std::function<int(size_t, size_t)> match = [&](size_t w, size_t i) -> int {
+    if (w == n_words) return i == labels.size() ? 0 : -1;
+    if (auto it = memo.find({w, i}); it != memo.end()) return it->second;
+    int found = -1;
+    for (size_t a = 0; a < prons[w].size() && found < 0; ++a) {
+      const auto& alt = prons[w][a];
+      if (i + alt.size() > labels.size() ||
+          !std::equal(alt.begin(), alt.end(), labels.begin() + i)) {
+        continue;
+      }
+      bool pause_inside = false;  // a pause cannot split a word
+      for (size_t k = 1; k < alt.size(); ++k) pause_inside |= pause_after[i + k];
+      if (!pause_inside && match(w + 1, i + alt.size()) >= 0) found = static_cast<int>(a);
+    }
+    return memo[{w, i}] = found;
   };
+  size_t i = 0;
+  for (size_t w = 0; w < n_words; ++w) {
+    const int a = match(w, i);
+    if (a < 0) throw Error("alignment: the decoder's path does not follow the transcript");
+    path.pause_before[w] = pause_after[i];
+    path.phones_of_word[w] = prons[w][a];
+    i += prons[w][a].size();
+  }
+  path.pause_before[n_words] = pause_after[labels.size()];
+  return path;
+}
+
+// The phones of the chosen path, in order, with the word each belongs to.
+std::vector<Unit> UnitsOfPath(const Path& path) {
+  const size_t n_words = path.phones_of_word.size();
   std::vector<Unit> units;
-  for (size_t w = 0; w <= words.size(); ++w) {
+  for (size_t w = 0; w <= n_words; ++w) {
     if (path.pause_before[w]) units.push_back({kPause, -1});
-    if (w < words.size()) {
+    if (w < n_words) {
       for (const auto& p : path.phones_of_word[w]) units.push_back({p, static_cast<int>(w)});
     }
   }
-  if (units.size() != first.size()) throw Error("alignment: inconsistent decoder path");
+  return units;
+}
 
-  // Further grids on the fixed path; each boundary is the mean over the grids.
-  std::vector<std::vector<double>> starts(passes, std::vector<double>(units.size()));
-  for (size_t u = 0; u < units.size(); ++u) {
-    starts[0][u] = first[u].first_frame * frame_s + boundary_offset_s;
-  }
-  std::mutex error_mutex;
-  std::string error;
-  auto run_pass = [&](Decoder& dec, int p) {
-    try {
-      const int delay = p * frame_step / passes;
-      auto segs = dec.DecodeForced(shifted(p), prons, &path, false);
-      if (segs.size() != units.size()) throw Error("a shifted grid lost the path");
-      for (size_t u = 0; u < units.size(); ++u) {
-        starts[p][u] =
-            segs[u].first_frame * frame_s + boundary_offset_s - static_cast<double>(delay) / kRate;
-      }
-    } catch (const std::exception& e) {
-      std::lock_guard lock(error_mutex);
-      error = e.what();
-      for (size_t u = 0; u < units.size(); ++u) starts[p][u] = starts[0][u];
-    }
-  };
-  // The grid passes share the forced decoders (or use the wide one, as the first pass did).
-  if (wide) {
-    for (int p = 1; p < passes; ++p) run_pass(*wide_decoder_, p);
-  } else {
-    std::atomic<int> next_pass{1};
-    auto worker = [&](Decoder& dec) {
-      for (int p = next_pass++; p < passes; p = next_pass++) run_pass(dec, p);
-    };
-    std::vector<std::future<void>> workers;
-    for (size_t d = 1; d < decoders_.size(); ++d) {
-      workers.push_back(std::async(std::launch::async, worker, std::ref(*decoders_[d])));
-    }
-    worker(*decoders_[0]);
-    for (auto& w : workers) w.get();
-  }
-  std::vector<Segment> free_segs;
-  if (free_pass.valid()) free_segs = free_pass.get();
-  if (!error.empty()) result.warnings.push_back("boundary refinement: " + error);
-
-  // Boundaries: mean over grids, kept ordered with at least one frame per unit.
+// Boundaries: the mean over the grids, less the learned corrections, kept ordered with at least
+// one frame per unit.
+std::vector<double> MeanBoundaries(const std::vector<std::vector<double>>& starts,
+                                   const std::vector<Unit>& units,
+                                   const std::optional<BoundaryCorrections>& corrections,
+                                   double frame_s, double duration_s) {
   std::vector<double> start(units.size());
   for (size_t u = 0; u < units.size(); ++u) {
     double sum = 0;
-    for (int p = 0; p < passes; ++p) sum += starts[p][u];
-    start[u] = sum / passes;
+    for (const auto& grid : starts) sum += grid[u];
+    start[u] = sum / static_cast<double>(starts.size());
   }
-  if (corrections_) {
+  if (corrections) {
     for (size_t u = 1; u < units.size(); ++u) {
-      start[u] -= corrections_->Offset(units[u - 1].label, units[u].label);
+      start[u] -= corrections->Offset(units[u - 1].label, units[u].label);
     }
   }
   start[0] = 0.0;
   for (size_t u = 1; u < units.size(); ++u) {
-    start[u] = std::clamp(start[u], start[u - 1] + frame_s, result.duration_s);
+    start[u] = std::clamp(start[u], start[u - 1] + frame_s, duration_s);
   }
+  return start;
+}
 
-  // Confidence: how often the free phone loop, over the phone's frames, hears the same phone
-  // (1) or one of its broad class (0.5). pocketsphinx normalizes scores per frame by the best
-  // active state, so forced and free acoustic scores are not comparable; their labels are.
+// Confidence: how often the free phone loop, over the phone's frames, hears the same phone
+// (1) or one of its broad class (0.5). pocketsphinx normalizes scores per frame by the best
+// active state, so forced and free acoustic scores are not comparable; their labels are.
+std::vector<double> Confidences(const std::vector<Segment>& first,
+                                const std::vector<Segment>& free_segs,
+                                const std::vector<Unit>& units, size_t frames) {
+  std::vector<const std::string*> heard(frames + 1, nullptr);
+  for (const auto& s : free_segs) {
+    for (int f = std::max(0, s.first_frame);
+         f <= s.last_frame && f < static_cast<int>(heard.size()); ++f) {
+      heard[f] = &s.label;
+    }
+  }
   std::vector<double> conf(units.size(), 1.0);
-  if (free_decoder_) {
-    std::vector<const std::string*> heard(frames + 1, nullptr);
-    for (const auto& s : free_segs) {
-      for (int f = std::max(0, s.first_frame);
-           f <= s.last_frame && f < static_cast<int>(heard.size()); ++f) {
-        heard[f] = &s.label;
+  for (size_t u = 0; u < units.size(); ++u) {
+    const auto& s = first[u];
+    const std::string cls = ArpabetClass(units[u].label);
+    double agree = 0;
+    int n = 0;
+    for (int f = std::max(0, s.first_frame);
+         f <= s.last_frame && f < static_cast<int>(heard.size()); ++f, ++n) {
+      if (heard[f] == nullptr) continue;
+      if (*heard[f] == units[u].label) {
+        agree += 1.0;
+      } else if (cls == ArpabetClass(*heard[f])) {
+        agree += 0.5;
       }
     }
-    for (size_t u = 0; u < units.size(); ++u) {
-      const auto& s = first[u];
-      const std::string cls = ArpabetClass(units[u].label);
-      double agree = 0;
-      int n = 0;
-      for (int f = std::max(0, s.first_frame);
-           f <= s.last_frame && f < static_cast<int>(heard.size()); ++f, ++n) {
-        if (heard[f] == nullptr) continue;
-        if (*heard[f] == units[u].label) {
-          agree += 1.0;
-        } else if (cls == ArpabetClass(*heard[f])) {
-          agree += 0.5;
-        }
-      }
-      conf[u] = n ? agree / n : 0.0;
-    }
+    conf[u] = n ? agree / n : 0.0;
   }
+  return conf;
+}
 
+// The phones and words of the result, each word's confidence the mean of its phones'.
+void FillUnits(const std::vector<Unit>& units, const std::vector<double>& start,
+               const std::vector<double>& conf, const std::vector<std::string>& words,
+               Alignment& result) {
   double conf_sum = 0;
   int conf_n = 0;
   for (size_t u = 0; u < units.size(); ++u) {
@@ -493,6 +418,156 @@ Alignment Aligner::Align(const std::vector<float>& samples_16k,
     w.confidence /= std::max(1, n);
   }
   result.mean_confidence = conf_n ? conf_sum / conf_n : 0.0;
+}
+
+}  // namespace
+
+// Pronunciations: the dictionary, then Festival's rules for the rest (added to the lexicon).
+std::vector<std::vector<Pronunciation>> Aligner::Pronounce(const std::vector<std::string>& words,
+                                                           Alignment& result) {
+  std::vector<std::vector<Pronunciation>> prons(words.size());
+  std::vector<std::string> missing;
+  for (size_t i = 0; i < words.size(); ++i) {
+    prons[i] = lexicon_.Find(words[i]);
+    if (prons[i].empty() && std::find(missing.begin(), missing.end(), words[i]) == missing.end()) {
+      missing.push_back(words[i]);
+    }
+  }
+  if (missing.empty()) return prons;
+  if (!options_.letter_to_sound) {
+    throw Error("transcript: the dictionary has no pronunciation for \"" + missing.front() +
+                "\" (letter-to-sound is off)");
+  }
+  const auto lts = FestivalPronunciations(missing);
+  for (size_t i = 0; i < words.size(); ++i) {
+    if (prons[i].empty()) prons[i] = {lts.at(words[i])};
+  }
+  result.letter_to_sound_words = missing;
+  for (const auto& [w, p] : lts) lexicon_.Add(w, p);
+  return prons;
+}
+
+// Pass 1 on the model's own grid, choosing pronunciations and pauses; when the beams prune every
+// path (a long pause, noise, an unusual voice), again with wider beams (*wide set).
+std::vector<Segment> Aligner::FirstPass(const std::vector<int16_t>& pcm,
+                                        const std::vector<std::vector<Pronunciation>>& prons,
+                                        bool* wide, Alignment& result) {
+  *wide = false;
+  std::vector<Segment> first =
+      decoders_[0]->DecodeForced(pcm, prons, nullptr, options_.optional_silence);
+  if (!first.empty()) return first;
+  if (!wide_decoder_) {
+    wide_decoder_ = std::make_unique<Decoder>(
+        options_, phones_,
+        std::vector<std::string>{"-beam", "1e-100", "-pbeam", "1e-100", "-wbeam", "1e-80"});
+  }
+  first = wide_decoder_->DecodeForced(pcm, prons, nullptr, options_.optional_silence);
+  if (!first.empty()) result.warnings.push_back("aligned only with widened search beams");
+  *wide = true;
+  return first;
+}
+
+// The further grids: the audio delayed by p / passes of a frame, decoded on the fixed path.
+// starts[p][u]: unit u's start on grid p (grid 0 is the first pass). A grid that fails keeps the
+// first pass's starts and its error is returned.
+std::string Aligner::RefineOnGrids(const std::vector<int16_t>& pcm,
+                                   const std::vector<std::vector<Pronunciation>>& prons,
+                                   const Path& path, bool wide,
+                                   std::vector<std::vector<double>>& starts) {
+  const int passes = static_cast<int>(starts.size());
+  const size_t n_units = starts[0].size();
+  const int frame_step = kRate / options_.frame_rate;
+  const double frame_s = 1.0 / options_.frame_rate;
+  const double boundary_offset_s = kWindowS / 2 - frame_s / 2;
+  auto shifted = [&](int p) {
+    const int delay = p * frame_step / passes;
+    std::vector<int16_t> out(delay + pcm.size());
+    for (int i = 0; i < delay; ++i) out[i] = pcm[std::min<size_t>(delay - i, pcm.size() - 1)];
+    std::copy(pcm.begin(), pcm.end(), out.begin() + delay);
+    return out;
+  };
+  std::mutex error_mutex;
+  std::string error;
+  auto run_pass = [&](Decoder& dec, int p) {
+    try {
+      const int delay = p * frame_step / passes;
+      auto segs = dec.DecodeForced(shifted(p), prons, &path, false);
+      if (segs.size() != n_units) throw Error("a shifted grid lost the path");
+      for (size_t u = 0; u < n_units; ++u) {
+        starts[p][u] =
+            segs[u].first_frame * frame_s + boundary_offset_s - static_cast<double>(delay) / kRate;
+      }
+    } catch (const std::exception& e) {
+      std::lock_guard lock(error_mutex);
+      error = e.what();
+      for (size_t u = 0; u < n_units; ++u) starts[p][u] = starts[0][u];
+    }
+  };
+  // The grid passes share the forced decoders (or use the wide one, as the first pass did).
+  if (wide) {
+    for (int p = 1; p < passes; ++p) run_pass(*wide_decoder_, p);
+    return error;
+  }
+  std::atomic<int> next_pass{1};
+  auto worker = [&](Decoder& dec) {
+    for (int p = next_pass++; p < passes; p = next_pass++) run_pass(dec, p);
+  };
+  std::vector<std::future<void>> workers;
+  for (size_t d = 1; d < decoders_.size(); ++d) {
+    workers.push_back(std::async(std::launch::async, worker, std::ref(*decoders_[d])));
+  }
+  worker(*decoders_[0]);
+  for (auto& w : workers) w.get();
+  return error;
+}
+
+Alignment Aligner::Align(const std::vector<float>& samples_16k,
+                         const std::vector<std::string>& words) {
+  Alignment result;
+  result.duration_s = static_cast<double>(samples_16k.size()) / kRate;
+  if (words.empty()) throw Error("transcript: expected at least one word, found none");
+  const auto prons = Pronounce(words, result);
+  CheckAudioHoldsTranscript(prons, samples_16k.size(), options_.frame_rate, result.duration_s);
+  const size_t frames = samples_16k.size() * options_.frame_rate / kRate;
+  const double frame_s = 1.0 / options_.frame_rate;
+  // The window of frame t is centred at t * step + half the window: a boundary between frames
+  // t-1 and t sits midway between their centres.
+  const double boundary_offset_s = kWindowS / 2 - frame_s / 2;
+  const std::vector<int16_t> pcm = ToPcm16(samples_16k);
+
+  // The free phone loop for the confidences runs beside the forced passes.
+  std::future<std::vector<Segment>> free_pass;
+  if (free_decoder_) {
+    free_pass =
+        std::async(std::launch::async, [&] { return free_decoder_->DecodeFree(pcm, phones_); });
+  }
+  bool wide = false;
+  const std::vector<Segment> first = FirstPass(pcm, prons, &wide, result);
+  if (first.empty()) {
+    if (free_pass.valid()) free_pass.wait();
+    throw Error(
+        "alignment: the decoder found no path through the transcript in this audio (does the "
+        "transcript match the speech?)");
+  }
+  const Path path = PathOfFirstPass(first, prons);
+  const std::vector<Unit> units = UnitsOfPath(path);
+  if (units.size() != first.size()) throw Error("alignment: inconsistent decoder path");
+
+  // Further grids on the fixed path; each boundary is the mean over the grids.
+  std::vector<std::vector<double>> starts(options_.grid_passes, std::vector<double>(units.size()));
+  for (size_t u = 0; u < units.size(); ++u) {
+    starts[0][u] = first[u].first_frame * frame_s + boundary_offset_s;
+  }
+  const std::string grid_error = RefineOnGrids(pcm, prons, path, wide, starts);
+  std::vector<Segment> free_segs;
+  if (free_pass.valid()) free_segs = free_pass.get();
+  if (!grid_error.empty()) result.warnings.push_back("boundary refinement: " + grid_error);
+
+  const std::vector<double> start =
+      MeanBoundaries(starts, units, corrections_, frame_s, result.duration_s);
+  const std::vector<double> conf = free_decoder_ ? Confidences(first, free_segs, units, frames)
+                                                 : std::vector<double>(units.size(), 1.0);
+  FillUnits(units, start, conf, words, result);
   result.low_confidence = options_.confidence && result.mean_confidence < options_.low_confidence;
   if (result.low_confidence) {
     result.warnings.push_back("low confidence (" + FormatFixed(result.mean_confidence, 2) +

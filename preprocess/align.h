@@ -50,6 +50,11 @@ struct Alignment {
   std::vector<std::string> warnings;
 };
 
+namespace align_detail {
+struct Segment;  // one recognised unit of a decode (align.cc)
+struct Path;     // the pronunciations and pauses the first pass chose (align.cc)
+}  // namespace align_detail
+
 class Aligner {
  public:
   // Loads the acoustic model once per decoder thread; throws facemo::Error naming a missing
@@ -67,6 +72,18 @@ class Aligner {
 
  private:
   struct Decoder;
+  using Segment = align_detail::Segment;
+  using Path = align_detail::Path;
+  // The phases of Align (align.cc).
+  std::vector<std::vector<Pronunciation>> Pronounce(const std::vector<std::string>& words,
+                                                    Alignment& result);
+  std::vector<Segment> FirstPass(const std::vector<int16_t>& pcm,
+                                 const std::vector<std::vector<Pronunciation>>& prons, bool* wide,
+                                 Alignment& result);
+  std::string RefineOnGrids(const std::vector<int16_t>& pcm,
+                            const std::vector<std::vector<Pronunciation>>& prons, const Path& path,
+                            bool wide, std::vector<std::vector<double>>& starts);
+
   Lexicon lexicon_;
   AlignOptions options_;
   std::optional<BoundaryCorrections> corrections_;
