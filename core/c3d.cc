@@ -680,6 +680,81 @@ DecodeFn PickDecoder(C3dProcessor proc, bool is_float) {
 
 bool ValidProcessorByte(uint8_t b) { return b >= 84 && b <= 86; }
 
+// ---- The header block -----------------------------------------------------------------------
+
+// The 512-byte header block as the specification lays it out; words are 16-bit and numbered
+// from 1, as there. Byte 1 (the low byte of word 1) points at the parameter section, byte 2 is
+// the key 0x50.
+struct C3dHeader {
+  uint8_t parameter_block = 2;                     // byte 1
+  uint16_t point_count = 0;                        // word 2
+  uint16_t analog_per_frame = 0;                   // word 3: analog channels x samples per frame
+  uint16_t first_frame = 0;                        // word 4
+  uint16_t last_frame = 0;                         // word 5
+  uint16_t max_interpolation_gap = 0;              // word 6
+  float scale = 0;                                 // words 7-8: negative for float data
+  uint16_t data_start = 0;                         // word 9: the first block of the data section
+  uint16_t analog_samples_per_frame = 0;           // word 10
+  float frame_rate = 0;                            // words 11-12
+  uint16_t label_key = 0;                          // word 150: 12345 for 4-character event labels
+  uint16_t event_count = 0;                        // word 151
+  float event_times_s[kHeaderEventCapacity] = {};  // words 153-188
+  uint8_t event_displayed[kHeaderEventCapacity] = {};  // words 189-197, a byte each
+  char event_labels[kHeaderEventCapacity][4] = {};     // words 199-234
+
+  static constexpr uint16_t kFourCharLabels = 12345;
+};
+
+constexpr size_t kEventTimesByte = 304, kEventDisplayByte = 376, kEventLabelsByte = 396;
+
+C3dHeader DecodeHeader(const uint8_t* b, C3dProcessor proc) {
+  auto word = [&](int n) { return LoadU16(&b[2 * (n - 1)], proc); };
+  auto real = [&](int n) { return LoadFloat(&b[2 * (n - 1)], proc); };
+  C3dHeader h;
+  h.parameter_block = b[0];
+  h.point_count = word(2);
+  h.analog_per_frame = word(3);
+  h.first_frame = word(4);
+  h.last_frame = word(5);
+  h.max_interpolation_gap = word(6);
+  h.scale = real(7);
+  h.data_start = word(9);
+  h.analog_samples_per_frame = word(10);
+  h.frame_rate = real(11);
+  h.label_key = word(150);
+  h.event_count = word(151);
+  for (int i = 0; i < kHeaderEventCapacity; ++i) {
+    h.event_times_s[i] = LoadFloat(&b[kEventTimesByte + 4 * i], proc);
+    h.event_displayed[i] = b[kEventDisplayByte + i];
+    std::memcpy(h.event_labels[i], &b[kEventLabelsByte + 4 * i], 4);
+  }
+  return h;
+}
+
+// b: a zeroed block of kBlock bytes.
+void EncodeHeader(const C3dHeader& h, C3dProcessor proc, uint8_t* b) {
+  auto put_word = [&](int n, uint16_t v) { StoreU16(&b[2 * (n - 1)], v, proc); };
+  auto put_real = [&](int n, float v) { StoreFloat(&b[2 * (n - 1)], v, proc); };
+  b[0] = h.parameter_block;
+  b[1] = kParameterKey;
+  put_word(2, h.point_count);
+  put_word(3, h.analog_per_frame);
+  put_word(4, h.first_frame);
+  put_word(5, h.last_frame);
+  put_word(6, h.max_interpolation_gap);
+  put_real(7, h.scale);
+  put_word(9, h.data_start);
+  put_word(10, h.analog_samples_per_frame);
+  put_real(11, h.frame_rate);
+  put_word(150, h.label_key);
+  put_word(151, h.event_count);
+  for (int i = 0; i < kHeaderEventCapacity; ++i) {
+    StoreFloat(&b[kEventTimesByte + 4 * i], h.event_times_s[i], proc);
+    b[kEventDisplayByte + i] = h.event_displayed[i];
+    std::memcpy(&b[kEventLabelsByte + 4 * i], h.event_labels[i], 4);
+  }
+}
+
 }  // namespace
 
 // ---- Public types ---------------------------------------------------------------------------
@@ -876,128 +951,91 @@ C3dFile ReadC3dBytes(std::span<const uint8_t> bytes, const std::string& name,
 }
 
 namespace {
-C3dFile ReadC3dFrom(InFile& in, const C3dReadOptions& options) {
-  const std::string& name = in.path();
-  C3dFile out;
-  if (in.size() < kBlock) {
-    throw Error(name + ": header: expected a 512-byte C3D header, found a " +
-                std::to_string(in.size()) + "-byte file");
-  }
-  uint8_t header[kBlock];
-  in.ReadAt(0, header, kBlock, "header");
-  if (header[1] != kParameterKey) {
-    throw Error(name + ": header byte 2: expected the C3D key 0x50, found 0x" + [&] {
-      char b[8];
-      std::snprintf(b, sizeof b, "%02x", header[1]);
-      return std::string(b);
-    }() + " (not a C3D file)");
-  }
-  const uint64_t block_count = in.size() / kBlock;
 
-  // The parameter section: header word 1 points at it. Quirk: some writers leave a wrong pointer;
-  // then look for the first block that starts with a valid parameter-section header.
-  uint64_t param_block = header[0];
-  uint8_t ph[4] = {0, 0, 0, 0};
+// The parameter section's first block: header byte 1 points at it. Quirk: some writers leave a
+// wrong pointer; then the first block that starts with a valid parameter-section header is
+// taken. `ph` receives the section's 4-byte header.
+uint64_t LocateParameterSection(InFile& in, uint8_t pointer, uint8_t (&ph)[4],
+                                std::vector<std::string>& warnings) {
+  const uint64_t block_count = in.size() / kBlock;
   auto param_header_ok = [&](uint64_t block) {
     if (block < 2 || block > block_count) return false;
     in.ReadAt((block - 1) * kBlock, ph, 4, "parameter section header");
     return ValidProcessorByte(ph[3]) && ph[2] > 0;
   };
-  if (!param_header_ok(param_block)) {
-    uint64_t found = 0;
-    for (uint64_t b = 2; b <= std::min<uint64_t>(block_count, 64) && found == 0; ++b) {
-      if (param_header_ok(b) && ph[1] == kParameterKey) found = b;
-    }
-    if (found == 0) {
-      throw Error(name +
-                  ": header word 1: expected the block of a parameter section (processor "
-                  "type 84, 85 or 86), found block " +
-                  std::to_string(param_block) + " and no parameter section in the first 64 blocks");
-    }
-    out.warnings.push_back("header points at parameter block " + std::to_string(param_block) +
-                           ", found the parameter section at block " + std::to_string(found));
-    param_block = found;
-    param_header_ok(param_block);
+  if (param_header_ok(pointer)) return pointer;
+  uint64_t found = 0;
+  for (uint64_t b = 2; b <= std::min<uint64_t>(block_count, 64) && found == 0; ++b) {
+    if (param_header_ok(b) && ph[1] == kParameterKey) found = b;
   }
-  out.processor = static_cast<C3dProcessor>(ph[3]);
-  const C3dProcessor proc = out.processor;
+  if (found == 0) {
+    throw Error(in.path() +
+                ": header word 1: expected the block of a parameter section (processor "
+                "type 84, 85 or 86), found block " +
+                std::to_string(pointer) + " and no parameter section in the first 64 blocks");
+  }
+  warnings.push_back("header points at parameter block " + std::to_string(pointer) +
+                     ", found the parameter section at block " + std::to_string(found));
+  param_header_ok(found);
+  return found;
+}
 
-  // Header words (1-based numbering of the specification).
-  auto word = [&](int n) { return LoadU16(&header[2 * (n - 1)], proc); };
-  auto header_float = [&](int n) { return LoadFloat(&header[2 * (n - 1)], proc); };
-  const uint32_t header_points = word(2);
-  const uint32_t header_analog_per_frame = word(3);
-  const uint32_t header_first = word(4);
-  const uint32_t header_last = word(5);
-  out.max_interpolation_gap = word(6);
-  const float header_scale = header_float(7);
-  const uint32_t header_data_start = word(9);
-  const uint32_t header_analog_samples = word(10);
-  const float header_rate = header_float(11);
-
-  // The parameter section spans the blocks between its start and the data. Quirks: the block
-  // count in the section header can be too small (BTK's parameterOverflow.c3d: the parameters
-  // run on past it) or too large (dec-first-frame-zero.c3d announces 8 blocks before data at
-  // block 5); the data start decides when it lies after the section start.
-  uint64_t param_blocks = ph[2];
-  if (header_data_start > param_block && header_data_start - param_block != param_blocks) {
-    out.warnings.push_back("parameter section header announces " + std::to_string(param_blocks) +
-                           " blocks, the data starts " +
-                           std::to_string(header_data_start - param_block) +
-                           " blocks after it; the latter is used");
-    param_blocks = header_data_start - param_block;
+// The parameter section spans the blocks between its start and the data. Quirks: the block
+// count in the section header can be too small (BTK's parameterOverflow.c3d: the parameters
+// run on past it) or too large (dec-first-frame-zero.c3d announces 8 blocks before data at
+// block 5); the data start decides when it lies after the section start. Returns the blocks.
+uint64_t ParameterSectionBlocks(uint64_t param_block, uint64_t announced, uint64_t data_start,
+                                uint64_t block_count, std::vector<std::string>& warnings) {
+  uint64_t param_blocks = announced;
+  if (data_start > param_block && data_start - param_block != param_blocks) {
+    warnings.push_back("parameter section header announces " + std::to_string(param_blocks) +
+                       " blocks, the data starts " + std::to_string(data_start - param_block) +
+                       " blocks after it; the latter is used");
+    param_blocks = data_start - param_block;
   }
   if (param_block - 1 + param_blocks > block_count) {
-    out.warnings.push_back("parameter section announces " + std::to_string(param_blocks) +
-                           " blocks, the file holds " +
-                           std::to_string(block_count - param_block + 1));
+    warnings.push_back("parameter section announces " + std::to_string(param_blocks) +
+                       " blocks, the file holds " + std::to_string(block_count - param_block + 1));
     param_blocks = block_count - param_block + 1;
   }
-  std::vector<uint8_t> section(param_blocks * kBlock);
-  in.ReadAt((param_block - 1) * kBlock, section.data(), section.size(), "parameter section");
-  out.parameters = WithContext(name + ": parameter section",
-                               [&] { return ParseParameters(section, proc, name, out.warnings); });
-  const C3dParameters& params = out.parameters;
+  return param_blocks;
+}
 
-  // Layout: parameters are authoritative where present; the header is the fallback.
-  const uint32_t point_count = FirstUnsigned(params, "POINT", "USED", header_points);
-  // The counts are 16-bit unsigned in the specification; a larger one (a float parameter of
-  // 1e14) is refused before anything is allocated for it.
-  if (point_count > 65535)
-    throw Error(name + ": POINT:USED: expected at most 65535 points, found " +
-                std::to_string(point_count));
-  out.point_scale = NumberOr(params, "POINT", "SCALE", header_scale);
-  if (out.point_scale == 0.0) out.point_scale = header_scale != 0.0f ? header_scale : -1.0;
-  const bool is_float = out.point_scale < 0.0;
-  double rate = NumberOr(params, "POINT", "RATE", header_rate);
-  if (!(rate > 0.0)) rate = header_rate;
+// Where the data section's numbers sit. Parameters are authoritative where present; the header
+// is the fallback.
+struct DataLayout {
+  uint32_t point_count = 0;
+  double rate_hz = 0;
+  int64_t first_frame = 0;
+  int64_t frames = 0;
+  uint32_t channels = 0;
+  uint32_t samples_per_frame = 0;
+  uint64_t data_start = 0;  // block
+};
 
-  int64_t first = header_first;
-  int64_t last = header_last;
-  if (auto start = TwoWordField(params, "ACTUAL_START_FIELD")) first = *start;
-  if (auto end = TwoWordField(params, "ACTUAL_END_FIELD")) last = *end;
-  int64_t frames = last >= first ? last - first + 1 : 0;
-  if (header_first == 0 && header_last == 0) frames = 0;
-
-  // Analog layout. Header word 3 is channels x samples per frame.
+// Analog layout. Header word 3 is channels x samples per frame.
+void ResolveAnalogLayout(const C3dHeader& h, const C3dParameters& params, const std::string& name,
+                         DataLayout& layout, std::vector<std::string>& warnings) {
   const C3dParameter* analog_used = params.Find("ANALOG", "USED");
   uint32_t channels = FirstUnsigned(params, "ANALOG", "USED", 0);
   if (channels > 65535)
     throw Error(name + ": ANALOG:USED: expected at most 65535 channels, found " +
                 std::to_string(channels));
-  uint32_t samples_per_frame = header_analog_samples;
+  uint32_t samples_per_frame = h.analog_samples_per_frame;
   const double analog_rate = NumberOr(params, "ANALOG", "RATE", 0.0);
+  const double rate = layout.rate_hz;
   if (samples_per_frame == 0 && channels > 0 && rate > 0 && analog_rate > 0) {
     const double ratio = analog_rate / rate;  // bounded before rounding: the file may say 1e30
     samples_per_frame = ratio < 65535 ? static_cast<uint32_t>(std::lround(ratio)) : 65535u;
   }
+  const uint32_t header_analog_per_frame = h.analog_per_frame;
   if (analog_used == nullptr && samples_per_frame > 0) {
     channels = header_analog_per_frame / samples_per_frame;
   }
   if (channels * samples_per_frame != header_analog_per_frame && header_analog_per_frame != 0) {
-    out.warnings.push_back("header word 3 says " + std::to_string(header_analog_per_frame) +
-                           " analog values per frame, ANALOG:USED x samples per frame gives " +
-                           std::to_string(channels * samples_per_frame) + "; the header is used");
+    warnings.push_back("header word 3 says " + std::to_string(header_analog_per_frame) +
+                       " analog values per frame, ANALOG:USED x samples per frame gives " +
+                       std::to_string(channels * samples_per_frame) + "; the header is used");
     if (samples_per_frame > 0 && header_analog_per_frame % samples_per_frame == 0) {
       channels = header_analog_per_frame / samples_per_frame;
     } else {
@@ -1006,79 +1044,104 @@ C3dFile ReadC3dFrom(InFile& in, const C3dReadOptions& options) {
     }
   }
   if (channels == 0) samples_per_frame = 0;
-  out.analog_channel_count = static_cast<int>(channels);
-  out.analog_samples_per_frame = static_cast<int>(samples_per_frame);
+  layout.channels = channels;
+  layout.samples_per_frame = samples_per_frame;
+}
+
+// The layout, and out.point_scale and out.max_interpolation_gap. param_end: the first block
+// after the parameter section.
+DataLayout ResolveLayout(const C3dHeader& h, const C3dParameters& params, const std::string& name,
+                         uint64_t param_end, C3dFile& out) {
+  DataLayout layout;
+  out.max_interpolation_gap = h.max_interpolation_gap;
+  layout.point_count = FirstUnsigned(params, "POINT", "USED", h.point_count);
+  // The counts are 16-bit unsigned in the specification; a larger one (a float parameter of
+  // 1e14) is refused before anything is allocated for it.
+  if (layout.point_count > 65535)
+    throw Error(name + ": POINT:USED: expected at most 65535 points, found " +
+                std::to_string(layout.point_count));
+  out.point_scale = NumberOr(params, "POINT", "SCALE", h.scale);
+  if (out.point_scale == 0.0) out.point_scale = h.scale != 0.0f ? h.scale : -1.0;
+  layout.rate_hz = NumberOr(params, "POINT", "RATE", h.frame_rate);
+  if (!(layout.rate_hz > 0.0)) layout.rate_hz = h.frame_rate;
+
+  int64_t first = h.first_frame;
+  int64_t last = h.last_frame;
+  if (auto start = TwoWordField(params, "ACTUAL_START_FIELD")) first = *start;
+  if (auto end = TwoWordField(params, "ACTUAL_END_FIELD")) last = *end;
+  layout.first_frame = first;
+  layout.frames = last >= first ? last - first + 1 : 0;
+  if (h.first_frame == 0 && h.last_frame == 0) layout.frames = 0;
+  ResolveAnalogLayout(h, params, name, layout, out.warnings);
 
   // Data section start: header word 9 (POINT:DATA_START should agree; a mismatch is reported).
-  uint64_t data_start = header_data_start;
+  layout.data_start = h.data_start;
   if (params.Find("POINT", "DATA_START") != nullptr) {
     const uint32_t v = FirstUnsigned(params, "POINT", "DATA_START", 0);
-    if (v != data_start && v > 0) {
+    if (v != layout.data_start && v > 0) {
       out.warnings.push_back("POINT:DATA_START (" + std::to_string(v) +
-                             ") differs from header "
-                             "word 9 (" +
-                             std::to_string(data_start) + "); the header is used");
+                             ") differs from header word 9 (" + std::to_string(layout.data_start) +
+                             "); the header is used");
     }
   }
-  if (data_start < param_block + param_blocks && frames > 0) {
+  if (layout.data_start < param_end && layout.frames > 0) {
     throw Error(name +
                 ": header word 9: expected the data to start after the parameter section "
                 "(block " +
-                std::to_string(param_block + param_blocks) + " or later), found block " +
-                std::to_string(data_start));
+                std::to_string(param_end) + " or later), found block " +
+                std::to_string(layout.data_start));
   }
+  return layout;
+}
 
-  out.points.labels = PointLabels(params, point_count);
-  out.points.rate_hz = rate;
-  out.points.first_frame = first;
-  out.events = EventsFromParameters(params, rate, first);
-  if (out.events.empty() && params.Find("EVENT", "TIMES") == nullptr &&
-      LoadU16(&header[2 * 149], proc) == 12345) {
-    // Header event block (words 150-234): up to 18 events with 4-character labels.
-    const int n = std::min<int>(LoadU16(&header[2 * 150], proc), kHeaderEventCapacity);
-    for (int i = 0; i < n; ++i) {
-      Event e;
-      e.time_s = LoadFloat(&header[304 + 4 * i], proc) - (first - 1) / (rate > 0 ? rate : 1.0);
-      e.label = TrimRight(std::string(reinterpret_cast<const char*>(&header[396 + 4 * i]), 4));
-      out.events.push_back(e);
-    }
+// The header event block: up to 18 events with 4-character labels, times from the first frame.
+std::vector<Event> HeaderEvents(const C3dHeader& h, int64_t first, double rate) {
+  std::vector<Event> events;
+  const int n = std::min<int>(h.event_count, kHeaderEventCapacity);
+  for (int i = 0; i < n; ++i) {
+    Event e;
+    e.time_s = h.event_times_s[i] - (first - 1) / (rate > 0 ? rate : 1.0);
+    e.label = TrimRight(std::string(h.event_labels[i], 4));
+    events.push_back(e);
   }
+  return events;
+}
 
-  // Bound every allocation by what the file holds.
-  const uint64_t word_bytes = is_float ? 4 : 2;
-  const uint64_t frame_bytes = (static_cast<uint64_t>(point_count) * 4 +
-                                static_cast<uint64_t>(channels) * samples_per_frame) *
-                               word_bytes;
-  const uint64_t data_offset = data_start > 0 ? (data_start - 1) * kBlock : 0;
+// The bytes of one frame, and the frames the file holds of those the layout describes (fewer
+// only with allow_truncated, reported).
+int64_t FramesInFile(const InFile& in, const DataLayout& layout, uint64_t frame_bytes,
+                     const C3dReadOptions& options, std::vector<std::string>& warnings) {
+  const uint64_t data_offset = layout.data_start > 0 ? (layout.data_start - 1) * kBlock : 0;
   const uint64_t available = in.size() > data_offset ? in.size() - data_offset : 0;
-  if (frame_bytes > 0 && static_cast<uint64_t>(frames) * frame_bytes > available) {
-    const int64_t complete = static_cast<int64_t>(available / frame_bytes);
-    const std::string msg = "data section: header and parameters describe " +
-                            std::to_string(frames) + " frames of " + std::to_string(frame_bytes) +
-                            " bytes, the file holds " + std::to_string(complete) +
-                            " complete frames";
-    if (!options.allow_truncated) throw Error(name + ": " + msg + " (file truncated?)");
-    out.warnings.push_back(msg + "; the complete frames are kept");
-    frames = complete;
-  }
-  if (!options.read_data) {
-    out.points.frame_count = frames;
-    return out;
-  }
+  if (frame_bytes == 0 || static_cast<uint64_t>(layout.frames) * frame_bytes <= available)
+    return layout.frames;
+  const int64_t complete = static_cast<int64_t>(available / frame_bytes);
+  const std::string msg = "data section: header and parameters describe " +
+                          std::to_string(layout.frames) + " frames of " +
+                          std::to_string(frame_bytes) + " bytes, the file holds " +
+                          std::to_string(complete) + " complete frames";
+  if (!options.allow_truncated) throw Error(in.path() + ": " + msg + " (file truncated?)");
+  warnings.push_back(msg + "; the complete frames are kept");
+  return complete;
+}
 
+// The data section into out.points and out.analog_raw, streamed through a bounded buffer: peak
+// memory stays near the decoded arrays.
+void ReadDataSection(InFile& in, const DataLayout& layout, uint64_t frame_bytes, C3dFile& out) {
+  const int64_t frames = layout.frames;
+  const size_t pts = layout.point_count;
+  const size_t analog_per_frame = static_cast<size_t>(layout.channels) * layout.samples_per_frame;
   out.points.Resize(frames);
-  out.analog_raw.assign(static_cast<size_t>(frames) * channels * samples_per_frame, 0.0f);
-  const bool facemo_flags = NumberOr(params, "FACEMO", "FLAGS_IN_MASK", 0.0) == 1.0;
+  out.analog_raw.assign(static_cast<size_t>(frames) * analog_per_frame, 0.0f);
+  const bool is_float = out.point_scale < 0.0;
+  const bool facemo_flags = NumberOr(out.parameters, "FACEMO", "FLAGS_IN_MASK", 0.0) == 1.0;
   const float residual_unit = static_cast<float>(std::fabs(out.point_scale));
-  const DecodeFn decode = PickDecoder(proc, is_float);
-  // Stream the data section through a bounded buffer: peak memory stays near the decoded arrays.
+  const DecodeFn decode = PickDecoder(out.processor, is_float);
   const int64_t chunk_frames =
       frame_bytes > 0 ? std::max<int64_t>(1, static_cast<int64_t>((8u << 20) / frame_bytes)) : 0;
   std::vector<uint8_t> buffer(static_cast<size_t>(std::min<int64_t>(chunk_frames, frames)) *
                               frame_bytes);
-  in.Seek(data_offset);
-  const size_t pts = point_count;
-  const size_t analog_per_frame = static_cast<size_t>(channels) * samples_per_frame;
+  in.Seek(layout.data_start > 0 ? (layout.data_start - 1) * kBlock : 0);
   int64_t nonfinite = 0;
   for (int64_t f0 = 0; f0 < frames && frame_bytes > 0; f0 += chunk_frames) {
     const int64_t n = std::min(chunk_frames, frames - f0);
@@ -1096,16 +1159,72 @@ C3dFile ReadC3dFrom(InFile& in, const C3dReadOptions& options) {
                            "infinite) are read as gaps");
   }
   if (facemo_flags) CheckProvenanceFlags(out);
-  ConvertToMillimetres(params, out);
+  ConvertToMillimetres(out.parameters, out);
   // ANALOG:FORMAT "UNSIGNED": int16 words hold unsigned values.
-  if (const C3dParameter* fmt = params.Find("ANALOG", "FORMAT");
+  if (const C3dParameter* fmt = out.parameters.Find("ANALOG", "FORMAT");
       fmt && !is_float && !fmt->AsStrings().empty() && IEquals(fmt->AsStrings()[0], "UNSIGNED")) {
     for (float& v : out.analog_raw) {
       if (v < 0) v += 65536.0f;
     }
   }
+}
+
+C3dFile ReadC3dFrom(InFile& in, const C3dReadOptions& options) {
+  const std::string& name = in.path();
+  C3dFile out;
+  if (in.size() < kBlock) {
+    throw Error(name + ": header: expected a 512-byte C3D header, found a " +
+                std::to_string(in.size()) + "-byte file");
+  }
+  uint8_t raw_header[kBlock];
+  in.ReadAt(0, raw_header, kBlock, "header");
+  if (raw_header[1] != kParameterKey) {
+    throw Error(name + ": header byte 2: expected the C3D key 0x50, found 0x" + [&] {
+      char b[8];
+      std::snprintf(b, sizeof b, "%02x", raw_header[1]);
+      return std::string(b);
+    }() + " (not a C3D file)");
+  }
+  // The parameter section says the processor type, which the header's numbers are encoded in.
+  uint8_t ph[4] = {0, 0, 0, 0};
+  const uint64_t param_block = LocateParameterSection(in, raw_header[0], ph, out.warnings);
+  out.processor = static_cast<C3dProcessor>(ph[3]);
+  const C3dHeader header = DecodeHeader(raw_header, out.processor);
+  const uint64_t param_blocks = ParameterSectionBlocks(param_block, ph[2], header.data_start,
+                                                       in.size() / kBlock, out.warnings);
+  std::vector<uint8_t> section(param_blocks * kBlock);
+  in.ReadAt((param_block - 1) * kBlock, section.data(), section.size(), "parameter section");
+  out.parameters = WithContext(name + ": parameter section", [&] {
+    return ParseParameters(section, out.processor, name, out.warnings);
+  });
+  const C3dParameters& params = out.parameters;
+
+  DataLayout layout = ResolveLayout(header, params, name, param_block + param_blocks, out);
+  out.analog_channel_count = static_cast<int>(layout.channels);
+  out.analog_samples_per_frame = static_cast<int>(layout.samples_per_frame);
+  out.points.labels = PointLabels(params, layout.point_count);
+  out.points.rate_hz = layout.rate_hz;
+  out.points.first_frame = layout.first_frame;
+  out.events = EventsFromParameters(params, layout.rate_hz, layout.first_frame);
+  if (out.events.empty() && params.Find("EVENT", "TIMES") == nullptr &&
+      header.label_key == C3dHeader::kFourCharLabels) {
+    out.events = HeaderEvents(header, layout.first_frame, layout.rate_hz);
+  }
+
+  // Bound every allocation by what the file holds.
+  const uint64_t word_bytes = out.point_scale < 0.0 ? 4 : 2;
+  const uint64_t frame_bytes = (static_cast<uint64_t>(layout.point_count) * 4 +
+                                static_cast<uint64_t>(layout.channels) * layout.samples_per_frame) *
+                               word_bytes;
+  layout.frames = FramesInFile(in, layout, frame_bytes, options, out.warnings);
+  if (!options.read_data) {
+    out.points.frame_count = layout.frames;
+    return out;
+  }
+  ReadDataSection(in, layout, frame_bytes, out);
   return out;
 }
+
 }  // namespace
 
 AnalogChannels DecodeAnalog(const C3dFile& file) {
@@ -1147,11 +1266,11 @@ AnalogChannels DecodeAnalog(const C3dFile& file) {
 
 // ---- Writing --------------------------------------------------------------------------------
 
-void WriteC3d(const std::filesystem::path& path, const C3dFile& file,
-              const C3dWriteOptions& options) {
+namespace {
+
+void CheckWritable(const std::filesystem::path& path, const C3dFile& file) {
   const MarkerTrajectories& pts = file.points;
   pts.Validate(path.string() + ": points");
-  const C3dProcessor proc = options.processor;
   const size_t points = pts.labels.size();
   const size_t channels = static_cast<size_t>(file.analog_channel_count);
   const size_t spf = channels ? static_cast<size_t>(file.analog_samples_per_frame) : 0;
@@ -1167,26 +1286,64 @@ void WriteC3d(const std::filesystem::path& path, const C3dFile& file,
     ThrowFieldError(path.string(), "first_frame", ">= 0 (C3D counts frames from 1; 0 is seen)",
                     std::to_string(pts.first_frame));
   }
+}
 
-  // Residual unit and, for integer data, the coordinate scale.
-  float max_abs = 0.0f, max_res = 0.0f;
+// The coordinate scale (the residual unit too; for integer data also the coordinates' unit),
+// and whether any sample carries facemo's provenance flags.
+struct PointScale {
+  double scale = 1;
   bool any_flags = false;
+};
+
+PointScale ChoosePointScale(const MarkerTrajectories& pts, double file_scale, bool float_data) {
+  float max_abs = 0.0f, max_res = 0.0f;
+  PointScale out;
   for (size_t i = 0; i < pts.flags.size(); ++i) {
     if (!SampleHasPosition(pts.flags[i])) continue;
     for (int k = 0; k < 3; ++k) max_abs = std::max(max_abs, std::fabs(pts.positions_mm[3 * i + k]));
     max_res = std::max(max_res, pts.residuals_mm[i]);
-    any_flags = any_flags || (pts.flags[i] & (kSampleFilled | kSampleInterpolated | kSampleSpike));
+    out.any_flags =
+        out.any_flags || (pts.flags[i] & (kSampleFilled | kSampleInterpolated | kSampleSpike));
   }
-  double scale = std::fabs(file.point_scale);
-  if (!options.float_data) {
+  double scale = std::fabs(file_scale);
+  if (!float_data) {
     // Keep the file's scale when every coordinate fits in int16 with it; else fit the data.
     if (scale == 0.0 || max_abs / scale > 32767.0) scale = std::max(max_abs / 32000.0, 1e-4);
   } else if (scale == 0.0 || max_res / scale > 255.0) {
     scale = std::max(max_res / 255.0, 0.01);
   }
-  const float signed_scale = static_cast<float>(options.float_data ? -scale : scale);
-  const float residual_unit = static_cast<float>(scale);
+  out.scale = scale;
+  return out;
+}
 
+// POINT:LABELS, and LABELS2, LABELS3... for the labels past each 255 (stale ones removed).
+void SetPointLabels(C3dParameters& params, const std::vector<std::string>& labels) {
+  const size_t points = labels.size();
+  std::vector<std::string> head(labels.begin(),
+                                labels.begin() + static_cast<long>(std::min<size_t>(points, 255)));
+  const C3dParameter* old = params.Find("POINT", "LABELS");
+  const int width = old && old->type == C3dType::kChar && !old->dims.empty() ? old->dims[0] : 0;
+  params.Set("POINT", C3dParameter::Strings("LABELS", head, width));
+  for (size_t k = 2, start = 255;
+       start < points || params.Find("POINT", "LABELS" + std::to_string(k)); ++k, start += 255) {
+    if (start >= points) {
+      params.Remove("POINT", "LABELS" + std::to_string(k));
+      continue;
+    }
+    std::vector<std::string> part(
+        labels.begin() + static_cast<long>(start),
+        labels.begin() + static_cast<long>(std::min(points, start + 255)));
+    params.Set("POINT", C3dParameter::Strings("LABELS" + std::to_string(k), part, width));
+  }
+}
+
+// The file's parameters with the groups the data section's layout needs set from the data.
+C3dParameters WriterParameters(const C3dFile& file, float signed_scale, bool any_flags) {
+  const MarkerTrajectories& pts = file.points;
+  const size_t points = pts.labels.size();
+  const size_t channels = static_cast<size_t>(file.analog_channel_count);
+  const size_t spf = channels ? static_cast<size_t>(file.analog_samples_per_frame) : 0;
+  const int64_t frames = pts.frame_count;
   C3dParameters params = file.parameters;
   params.Set("POINT",
              C3dParameter::Int16s("USED", {static_cast<int>(static_cast<int16_t>(points))}));
@@ -1194,24 +1351,7 @@ void WriteC3d(const std::filesystem::path& path, const C3dFile& file,
   params.Set("POINT", C3dParameter::Floats("RATE", {static_cast<float>(pts.rate_hz)}));
   params.Set("POINT", C3dParameter::Int16s("FRAMES", {static_cast<int>(static_cast<int16_t>(
                                                          std::min<int64_t>(frames, 65535)))}));
-  {
-    std::vector<std::string> head(
-        pts.labels.begin(), pts.labels.begin() + static_cast<long>(std::min<size_t>(points, 255)));
-    const C3dParameter* old = params.Find("POINT", "LABELS");
-    const int width = old && old->type == C3dType::kChar && !old->dims.empty() ? old->dims[0] : 0;
-    params.Set("POINT", C3dParameter::Strings("LABELS", head, width));
-    for (size_t k = 2, start = 255;
-         start < points || params.Find("POINT", "LABELS" + std::to_string(k)); ++k, start += 255) {
-      if (start >= points) {
-        params.Remove("POINT", "LABELS" + std::to_string(k));
-        continue;
-      }
-      std::vector<std::string> part(
-          pts.labels.begin() + static_cast<long>(start),
-          pts.labels.begin() + static_cast<long>(std::min(points, start + 255)));
-      params.Set("POINT", C3dParameter::Strings("LABELS" + std::to_string(k), part, width));
-    }
-  }
+  SetPointLabels(params, pts.labels);
   // The coordinates are mm, whatever the file read had; every point has a description (blank
   // unless the file had them), as readers of the specification expect.
   params.Set("POINT", C3dParameter::Strings("UNITS", {"mm"}));
@@ -1241,13 +1381,17 @@ void WriteC3d(const std::filesystem::path& path, const C3dFile& file,
   if (any_flags || params.Find("FACEMO", "FLAGS_IN_MASK") != nullptr) {
     params.Set("FACEMO", C3dParameter::Int16s("FLAGS_IN_MASK", {1}));
   }
-  const bool write_flags = params.Find("FACEMO", "FLAGS_IN_MASK") != nullptr;
+  return params;
+}
 
-  // Parameter section; DATA_START depends on its size, and its size does not depend on the value.
+// The parameter section in whole blocks, after POINT:DATA_START is set to the block after it
+// (the section's size does not depend on that value). Returns the data start block.
+size_t EncodeParameterSection(C3dParameters& params, C3dProcessor proc,
+                              const std::filesystem::path& path, std::vector<uint8_t>& bytes) {
   params.Set("POINT", C3dParameter::Int16s("DATA_START", {0}));
-  std::vector<uint8_t> param_bytes(4);
-  AppendParameterBytes(param_bytes, params, proc);
-  const size_t param_blocks = (param_bytes.size() + kBlock - 1) / kBlock;
+  bytes.assign(4, 0);
+  AppendParameterBytes(bytes, params, proc);
+  const size_t param_blocks = (bytes.size() + kBlock - 1) / kBlock;
   if (param_blocks > 255) {
     throw Error(path.string() + ": parameter section: expected at most 255 blocks, needs " +
                 std::to_string(param_blocks));
@@ -1256,51 +1400,63 @@ void WriteC3d(const std::filesystem::path& path, const C3dFile& file,
   if (data_start > 65535) throw Error(path.string() + ": data start block exceeds 65535");
   params.Set("POINT", C3dParameter::Int16s("DATA_START",
                                            {static_cast<int>(static_cast<int16_t>(data_start))}));
-  param_bytes.assign(4, 0);
-  AppendParameterBytes(param_bytes, params, proc);
-  param_bytes[0] = 1;
-  param_bytes[1] = kParameterKey;
-  param_bytes[2] = static_cast<uint8_t>(param_blocks);
-  param_bytes[3] = static_cast<uint8_t>(proc);
-  param_bytes.resize(param_blocks * kBlock, 0);
+  bytes.assign(4, 0);
+  AppendParameterBytes(bytes, params, proc);
+  bytes[0] = 1;
+  bytes[1] = kParameterKey;
+  bytes[2] = static_cast<uint8_t>(param_blocks);
+  bytes[3] = static_cast<uint8_t>(proc);
+  bytes.resize(param_blocks * kBlock, 0);
+  return data_start;
+}
 
-  uint8_t header[kBlock] = {};
-  auto put_word = [&](int n, uint16_t v) { StoreU16(&header[2 * (n - 1)], v, proc); };
-  auto put_float = [&](int n, float v) { StoreFloat(&header[2 * (n - 1)], v, proc); };
-  header[0] = 2;
-  header[1] = kParameterKey;
-  put_word(2, static_cast<uint16_t>(points));
-  put_word(3, static_cast<uint16_t>(channels * spf));
-  put_word(4, static_cast<uint16_t>(std::clamp<int64_t>(pts.first_frame, 0, 65535)));
-  put_word(5, static_cast<uint16_t>(std::clamp<int64_t>(last, 0, 65535)));
-  put_word(6, static_cast<uint16_t>(file.max_interpolation_gap));
-  put_float(7, signed_scale);
-  put_word(9, static_cast<uint16_t>(data_start));
-  put_word(10, static_cast<uint16_t>(spf));
-  put_float(11, static_cast<float>(pts.rate_hz));
-  put_word(150, 12345);  // 4-character event labels in the header event block
-  const int header_events =
-      std::min<int>(static_cast<int>(file.events.size()), kHeaderEventCapacity);
-  put_word(151, static_cast<uint16_t>(header_events));
-  for (int i = 0; i < header_events; ++i) {
+C3dHeader WriterHeader(const C3dFile& file, float signed_scale, size_t data_start) {
+  const MarkerTrajectories& pts = file.points;
+  const size_t channels = static_cast<size_t>(file.analog_channel_count);
+  const size_t spf = channels ? static_cast<size_t>(file.analog_samples_per_frame) : 0;
+  const int64_t last = pts.first_frame + pts.frame_count - 1;
+  C3dHeader h;
+  h.parameter_block = 2;
+  h.point_count = static_cast<uint16_t>(pts.labels.size());
+  h.analog_per_frame = static_cast<uint16_t>(channels * spf);
+  h.first_frame = static_cast<uint16_t>(std::clamp<int64_t>(pts.first_frame, 0, 65535));
+  h.last_frame = static_cast<uint16_t>(std::clamp<int64_t>(last, 0, 65535));
+  h.max_interpolation_gap = static_cast<uint16_t>(file.max_interpolation_gap);
+  h.scale = signed_scale;
+  h.data_start = static_cast<uint16_t>(data_start);
+  h.analog_samples_per_frame = static_cast<uint16_t>(spf);
+  h.frame_rate = static_cast<float>(pts.rate_hz);
+  h.label_key = C3dHeader::kFourCharLabels;
+  const int n = std::min<int>(static_cast<int>(file.events.size()), kHeaderEventCapacity);
+  h.event_count = static_cast<uint16_t>(n);
+  for (int i = 0; i < n; ++i) {
     const Event& e = file.events[static_cast<size_t>(i)];
-    StoreFloat(&header[304 + 4 * i],
-               static_cast<float>(e.time_s + (pts.first_frame - 1) / pts.rate_hz), proc);
-    header[376 + i] = 1;  // displayed
+    h.event_times_s[i] = static_cast<float>(e.time_s + (pts.first_frame - 1) / pts.rate_hz);
+    h.event_displayed[i] = 1;
     std::string label = C3dEventLabel(e).substr(0, 4);
     label.resize(4, ' ');
-    std::memcpy(&header[396 + 4 * i], label.data(), 4);
+    std::memcpy(h.event_labels[i], label.data(), 4);
   }
+  return h;
+}
 
+// The data section, frame after frame through a bounded buffer, padded to whole blocks.
+void WriteDataSection(AtomicFile& out, const C3dFile& file, const C3dParameters& params,
+                      double scale, const C3dWriteOptions& options) {
+  const MarkerTrajectories& pts = file.points;
+  const C3dProcessor proc = options.processor;
+  const size_t points = pts.labels.size();
+  const size_t channels = static_cast<size_t>(file.analog_channel_count);
+  const size_t spf = channels ? static_cast<size_t>(file.analog_samples_per_frame) : 0;
+  const int64_t frames = pts.frame_count;
+  const bool write_flags = params.Find("FACEMO", "FLAGS_IN_MASK") != nullptr;
+  const float residual_unit = static_cast<float>(scale);
   const size_t word_bytes = options.float_data ? 4 : 2;
   const size_t frame_bytes = (points * 4 + channels * spf) * word_bytes;
   const bool analog_unsigned = [&] {
     const C3dParameter* fmt = params.Find("ANALOG", "FORMAT");
     return fmt && !fmt->AsStrings().empty() && IEquals(fmt->AsStrings()[0], "UNSIGNED");
   }();
-  AtomicFile out(path);
-  out.Write(header, kBlock);
-  out.Write(param_bytes.data(), param_bytes.size());
   const int64_t chunk_frames =
       frame_bytes ? std::max<int64_t>(1, (8 << 20) / static_cast<int64_t>(frame_bytes)) : 0;
   std::vector<uint8_t> buffer(static_cast<size_t>(std::min(chunk_frames, frames)) * frame_bytes);
@@ -1343,11 +1499,28 @@ void WriteC3d(const std::filesystem::path& path, const C3dFile& file,
     }
     out.Write(buffer.data(), static_cast<size_t>(n) * frame_bytes);
   }
-  // Pad the data section to whole blocks, as most readers expect.
   const size_t data_bytes = static_cast<size_t>(frames) * frame_bytes;
-  const size_t pad = (kBlock - data_bytes % kBlock) % kBlock;
+  const size_t pad = (kBlock - data_bytes % kBlock) % kBlock;  // as most readers expect
   const std::vector<uint8_t> zeros(pad, 0);
   out.Write(zeros.data(), zeros.size());
+}
+
+}  // namespace
+
+void WriteC3d(const std::filesystem::path& path, const C3dFile& file,
+              const C3dWriteOptions& options) {
+  CheckWritable(path, file);
+  const PointScale scale = ChoosePointScale(file.points, file.point_scale, options.float_data);
+  const float signed_scale = static_cast<float>(options.float_data ? -scale.scale : scale.scale);
+  C3dParameters params = WriterParameters(file, signed_scale, scale.any_flags);
+  std::vector<uint8_t> param_bytes;
+  const size_t data_start = EncodeParameterSection(params, options.processor, path, param_bytes);
+  uint8_t header[kBlock] = {};
+  EncodeHeader(WriterHeader(file, signed_scale, data_start), options.processor, header);
+  AtomicFile out(path);
+  out.Write(header, kBlock);
+  out.Write(param_bytes.data(), param_bytes.size());
+  WriteDataSection(out, file, params, scale.scale, options);
   out.Commit();
 }
 
