@@ -170,21 +170,121 @@ class InFile {
 
 // ---- Parameter section ----------------------------------------------------------------------
 
-struct RawEntry {
-  int group_id;  // negative: group definition
-  bool locked;
+// One entry of the parameter section being read: its bytes end at `end` (where the entry's
+// offset points), `p` is the read position.
+struct EntryReader {
+  const std::vector<uint8_t>& section;
+  const std::string& path;
+  std::vector<std::string>& warnings;
   std::string name;
+  size_t p = 0;
+  size_t end = 0;
+
+  void Need(size_t bytes, const char* what) const {
+    if (p + bytes > end) {
+      throw Error(path + ": parameter '" + name + "': " + what + " runs past the entry's end (" +
+                  std::to_string(p + bytes) + " > " + std::to_string(end) + ")");
+    }
+  }
+  std::string Description() {
+    // Quirk (BTK's badParameterOffset.c3d, and some older writers): the description-length
+    // byte is missing and the offset points straight at the next entry. Take what fits.
+    if (p >= end) return std::string();
+    size_t len = section[p++];
+    if (p + len > end) {
+      warnings.push_back("parameter '" + name + "': description runs past its entry; cut short");
+      len = end - p;
+    }
+    std::string d(reinterpret_cast<const char*>(&section[p]), len);
+    p += len;
+    return TrimRight(d);
+  }
 };
+
+// A parameter's type, dimensions, data (converted to the host's numbers) and description.
+C3dParameter ReadParameterEntry(EntryReader& e, bool locked, C3dProcessor proc) {
+  const std::vector<uint8_t>& section = e.section;
+  C3dParameter prm;
+  prm.name = TrimRight(e.name);
+  prm.locked = locked;
+  e.Need(2, "type and dimension count");
+  const int8_t type = static_cast<int8_t>(section[e.p]);
+  if (type != -1 && type != 1 && type != 2 && type != 4) {
+    throw Error(e.path + ": parameter '" + prm.name + "': type: expected -1, 1, 2 or 4, found " +
+                std::to_string(type));
+  }
+  prm.type = static_cast<C3dType>(type);
+  const size_t ndims = section[e.p + 1];
+  e.p += 2;
+  if (ndims > 7) {
+    throw Error(e.path + ": parameter '" + prm.name +
+                "': dimension count: expected at most 7, found " + std::to_string(ndims));
+  }
+  e.Need(ndims, "dimensions");
+  size_t count = 1;
+  for (size_t d = 0; d < ndims; ++d) {
+    prm.dims.push_back(section[e.p + d]);
+    count *= section[e.p + d];
+  }
+  e.p += ndims;
+  const size_t data_bytes = count * prm.element_size();
+  // The quirk below pads a short entry; never beyond what a parameter section can hold (a
+  // fuzzed 255^7-element declaration asked for 42 GB here).
+  if (data_bytes > e.end - e.p && data_bytes > section.size()) {
+    throw Error(e.path + ": parameter '" + prm.name + "': dimensions: declare " +
+                std::to_string(data_bytes) + " data bytes, more than the whole parameter " +
+                "section (" + std::to_string(section.size()) + " bytes)");
+  }
+  prm.bytes.assign(data_bytes, prm.type == C3dType::kChar ? ' ' : 0);
+  // Quirk (BTK's badParameterOffset.c3d: ANALOG:UNITS declares 4 x 32 characters in a
+  // 10-byte entry): the offsets chain the entries, so trust the offset and keep the bytes
+  // the entry holds; the rest stays blank.
+  size_t present = data_bytes;
+  if (e.p + data_bytes > e.end) {
+    present = (e.end - e.p) / prm.element_size() * prm.element_size();
+    e.warnings.push_back("parameter '" + prm.name + "': declares " + std::to_string(data_bytes) +
+                         " data bytes, its entry holds " + std::to_string(present) +
+                         "; the rest is left blank");
+    count = present / prm.element_size();
+  }
+  const uint8_t* src = &section[e.p];
+  if (prm.type == C3dType::kInt16) {
+    for (size_t i = 0; i < count; ++i) {
+      const int16_t v = LoadI16(src + 2 * i, proc);
+      std::memcpy(&prm.bytes[2 * i], &v, 2);
+    }
+  } else if (prm.type == C3dType::kFloat) {
+    for (size_t i = 0; i < count; ++i) {
+      const float v = LoadFloat(src + 4 * i, proc);
+      std::memcpy(&prm.bytes[4 * i], &v, 4);
+    }
+  } else if (present > 0) {
+    std::memcpy(prm.bytes.data(), src, present);
+  }
+  e.p += present;
+  prm.description = e.Description();
+  return prm;
+}
+
+// A group definition; a group seen again (its parameters came first) takes the new name.
+void AddGroup(C3dParameters& params, C3dGroup g) {
+  bool merged = false;
+  for (auto& existing : params.groups) {
+    if (existing.id == g.id) {
+      existing.name = g.name;
+      existing.description = g.description;
+      existing.locked = g.locked;
+      merged = true;
+    }
+  }
+  if (!merged) params.groups.push_back(std::move(g));
+}
 
 // Parses the parameter section bytes [0, section.size()) (the 4-byte section header included).
 C3dParameters ParseParameters(const std::vector<uint8_t>& section, C3dProcessor proc,
                               const std::string& path, std::vector<std::string>& warnings) {
   C3dParameters params;
-  struct PendingParameter {
-    int group_id;
-    C3dParameter parameter;
-  };
-  std::vector<PendingParameter> pending;
+  std::vector<std::pair<int, C3dParameter>> pending;  // group id, parameter
   size_t pos = 4;
   const size_t end = section.size();
   while (pos + 2 <= end) {
@@ -199,125 +299,43 @@ C3dParameters ParseParameters(const std::vector<uint8_t>& section, C3dProcessor 
                          "; the rest of the section is ignored");
       break;
     }
-    std::string name(reinterpret_cast<const char*>(&section[name_pos]), name_len);
     const int offset = LoadI16(&section[offset_pos], proc);
     // The entry's own end: where the offset points; 0 marks the last entry.
-    const size_t entry_end =
-        offset <= 0 ? end : std::min(end, offset_pos + static_cast<size_t>(offset));
-    size_t p = offset_pos + 2;
-    auto need = [&](size_t bytes, const char* what) {
-      if (p + bytes > entry_end) {
-        throw Error(path + ": parameter '" + name + "': " + what + " runs past the entry's end (" +
-                    std::to_string(p + bytes) + " > " + std::to_string(entry_end) + ")");
-      }
-    };
-    auto read_description = [&]() {
-      // Quirk (BTK's badParameterOffset.c3d, and some older writers): the description-length
-      // byte is missing and the offset points straight at the next entry. Take what fits.
-      if (p >= entry_end) return std::string();
-      size_t len = section[p++];
-      if (p + len > entry_end) {
-        warnings.push_back("parameter '" + name + "': description runs past its entry; cut short");
-        len = entry_end - p;
-      }
-      std::string d(reinterpret_cast<const char*>(&section[p]), len);
-      p += len;
-      return TrimRight(d);
-    };
+    EntryReader entry{section,
+                      path,
+                      warnings,
+                      std::string(reinterpret_cast<const char*>(&section[name_pos]), name_len),
+                      offset_pos + 2,
+                      offset <= 0 ? end : std::min(end, offset_pos + static_cast<size_t>(offset))};
+    const bool locked = name_len_signed < 0;
     if (group_id < 0) {
       C3dGroup g;
       g.id = -group_id;
-      g.name = TrimRight(name);
-      g.locked = name_len_signed < 0;
-      g.description = read_description();
-      bool merged = false;
-      for (auto& existing : params.groups) {
-        if (existing.id == g.id) {  // parameters seen before their group: keep them
-          existing.name = g.name;
-          existing.description = g.description;
-          existing.locked = g.locked;
-          merged = true;
-        }
-      }
-      if (!merged) params.groups.push_back(g);
+      g.name = TrimRight(entry.name);
+      g.locked = locked;
+      g.description = entry.Description();
+      AddGroup(params, std::move(g));
     } else {
-      C3dParameter prm;
-      prm.name = TrimRight(name);
-      prm.locked = name_len_signed < 0;
-      need(2, "type and dimension count");
-      const int8_t type = static_cast<int8_t>(section[p]);
-      if (type != -1 && type != 1 && type != 2 && type != 4) {
-        throw Error(path + ": parameter '" + prm.name + "': type: expected -1, 1, 2 or 4, found " +
-                    std::to_string(type));
-      }
-      prm.type = static_cast<C3dType>(type);
-      const size_t ndims = section[p + 1];
-      p += 2;
-      if (ndims > 7) {
-        throw Error(path + ": parameter '" + prm.name +
-                    "': dimension count: expected at most 7, found " + std::to_string(ndims));
-      }
-      need(ndims, "dimensions");
-      size_t count = 1;
-      for (size_t d = 0; d < ndims; ++d) {
-        prm.dims.push_back(section[p + d]);
-        count *= section[p + d];
-      }
-      p += ndims;
-      const size_t data_bytes = count * prm.element_size();
-      // The quirk below pads a short entry; never beyond what a parameter section can hold (a
-      // fuzzed 255^7-element declaration asked for 42 GB here).
-      if (data_bytes > entry_end - p && data_bytes > section.size()) {
-        throw Error(path + ": parameter '" + prm.name + "': dimensions: declare " +
-                    std::to_string(data_bytes) + " data bytes, more than the whole parameter " +
-                    "section (" + std::to_string(section.size()) + " bytes)");
-      }
-      prm.bytes.assign(data_bytes, prm.type == C3dType::kChar ? ' ' : 0);
-      // Quirk (BTK's badParameterOffset.c3d: ANALOG:UNITS declares 4 x 32 characters in a
-      // 10-byte entry): the offsets chain the entries, so trust the offset and keep the bytes
-      // the entry holds; the rest stays blank.
-      size_t present = data_bytes;
-      if (p + data_bytes > entry_end) {
-        present = (entry_end - p) / prm.element_size() * prm.element_size();
-        warnings.push_back("parameter '" + prm.name + "': declares " + std::to_string(data_bytes) +
-                           " data bytes, its entry holds " + std::to_string(present) +
-                           "; the rest is left blank");
-        count = present / prm.element_size();
-      }
-      const uint8_t* src = &section[p];
-      if (prm.type == C3dType::kInt16) {
-        for (size_t i = 0; i < count; ++i) {
-          const int16_t v = LoadI16(src + 2 * i, proc);
-          std::memcpy(&prm.bytes[2 * i], &v, 2);
-        }
-      } else if (prm.type == C3dType::kFloat) {
-        for (size_t i = 0; i < count; ++i) {
-          const float v = LoadFloat(src + 4 * i, proc);
-          std::memcpy(&prm.bytes[4 * i], &v, 4);
-        }
-      } else if (present > 0) {
-        std::memcpy(prm.bytes.data(), src, present);
-      }
-      p += present;
-      prm.description = read_description();
-      pending.push_back({group_id, std::move(prm)});
+      pending.emplace_back(group_id, ReadParameterEntry(entry, locked, proc));
     }
     if (offset <= 0) break;
     pos = offset_pos + static_cast<size_t>(offset);
   }
   for (auto& pp : pending) {
+    const int group_id = pp.first;  // not a structured binding: clang 14 cannot capture one
+    C3dParameter& parameter = pp.second;
     auto it = std::find_if(params.groups.begin(), params.groups.end(),
-                           [&](const C3dGroup& g) { return g.id == pp.group_id; });
+                           [&](const C3dGroup& g) { return g.id == group_id; });
     if (it == params.groups.end()) {
-      warnings.push_back("parameter '" + pp.parameter.name + "' names group id " +
-                         std::to_string(pp.group_id) + ", which is not defined; group created");
+      warnings.push_back("parameter '" + parameter.name + "' names group id " +
+                         std::to_string(group_id) + ", which is not defined; group created");
       C3dGroup g;
-      g.id = pp.group_id;
-      g.name = "GROUP" + std::to_string(pp.group_id);
+      g.id = group_id;
+      g.name = "GROUP" + std::to_string(group_id);
       params.groups.push_back(g);
       it = params.groups.end() - 1;
     }
-    it->parameters.push_back(std::move(pp.parameter));
+    it->parameters.push_back(std::move(parameter));
   }
   return params;
 }
