@@ -121,6 +121,174 @@ std::vector<double> WarpTimes(const std::vector<TimedLabel>& neutral,
   return times;
 }
 
+namespace {
+
+// An expressive take's PIEMS: its markers, time-warped onto its neutral reading, less the neutral
+// markers; (3 x markers) x neutral frames, NaN where either frame is unknown.
+struct Piems {
+  const FaceTake* take;
+  Eigen::MatrixXd d;
+};
+
+Eigen::MatrixXd PiemsOf(const FaceTake& t, const FaceTake& n, const std::vector<double>& warp) {
+  Eigen::MatrixXd d = Eigen::MatrixXd::Constant(n.frames.rows(), n.frames.cols(), kNaN);
+  for (Eigen::Index f = 0; f < n.frames.cols(); ++f) {
+    if (!n.valid[static_cast<size_t>(f)]) continue;
+    const double x = warp[static_cast<size_t>(f)] * t.rate_hz;
+    if (x < 0 || x > static_cast<double>(t.frames.cols() - 1)) continue;
+    const Eigen::Index a = static_cast<Eigen::Index>(std::floor(x));
+    const Eigen::Index b = std::min<Eigen::Index>(a + 1, t.frames.cols() - 1);
+    if (!t.valid[static_cast<size_t>(a)] || !t.valid[static_cast<size_t>(b)]) continue;
+    const double w = x - static_cast<double>(a);
+    d.col(f) = (1 - w) * t.frames.col(a) + w * t.frames.col(b) - n.frames.col(f);
+  }
+  return d;
+}
+
+// Every expressive take with a neutral take of its sentence, as PIEMS; the others in `skipped`
+// with the reason. Throws when none matches.
+std::vector<Piems> MatchExpressiveTakes(const std::vector<FaceTake>& takes,
+                                        const std::map<std::string, const FaceTake*>& neutral,
+                                        std::vector<std::string>& skipped) {
+  std::vector<Piems> signals;
+  for (const auto& t : takes) {
+    if (t.expression == "neutral") continue;
+    auto it = neutral.find(t.sentence);
+    if (it == neutral.end()) {
+      skipped.push_back(t.name + ": no neutral take of its sentence");
+      continue;
+    }
+    const FaceTake& n = *it->second;
+    if (t.markers != n.markers || t.rate_hz != n.rate_hz) {
+      skipped.push_back(t.name + ": markers or frame rate differ from " + n.name);
+      continue;
+    }
+    std::vector<double> warp;
+    try {
+      warp = WarpTimes(n.phones, t.phones, n.rate_hz, n.frames.cols(),
+                       static_cast<double>(n.frames.cols()) / n.rate_hz,
+                       static_cast<double>(t.frames.cols()) / t.rate_hz);
+    } catch (const Error& e) {
+      skipped.push_back(t.name + " against " + n.name + ": " + e.what());
+      continue;
+    }
+    signals.push_back({&t, PiemsOf(t, n, warp)});
+  }
+  if (!signals.empty()) return signals;
+  const size_t expressive =
+      takes.size() -
+      static_cast<size_t>(std::count_if(
+          takes.begin(), takes.end(), [](const FaceTake& t) { return t.expression == "neutral"; }));
+  std::string why =
+      std::to_string(takes.size()) + " takes, " + std::to_string(expressive) + " expressive";
+  if (expressive == 0)
+    why += ": the expression space needs expressive takes beside the neutral ones";
+  if (!skipped.empty()) why += "; " + skipped.front();
+  throw Error("expression space: no expressive take could be matched (" + why + ")");
+}
+
+// The known frames of every signal side by side.
+Eigen::MatrixXd PooledFrames(const std::vector<Piems>& signals) {
+  Eigen::Index total = 0;
+  for (const auto& s : signals) {
+    for (Eigen::Index f = 0; f < s.d.cols(); ++f) total += s.d.col(f).allFinite();
+  }
+  Eigen::MatrixXd pooled(signals.front().d.rows(), total);
+  Eigen::Index col = 0;
+  for (const auto& s : signals) {
+    for (Eigen::Index f = 0; f < s.d.cols(); ++f) {
+      if (s.d.col(f).allFinite()) pooled.col(col++) = s.d.col(f);
+    }
+  }
+  return pooled;
+}
+
+// A known frame in the first three dimensions of the space, with its expression and sentence.
+struct SpaceFrame {
+  Eigen::Vector3d c;
+  int expression;
+  const std::string* sentence;
+};
+
+// Each expression's mean and the pooled within-expression covariance, leaving out the frames
+// of `leave_out` (null: none).
+void ClassStats(const std::vector<SpaceFrame>& frames, size_t n_classes,
+                const std::string* leave_out, std::vector<Eigen::Vector3d>& means,
+                Eigen::Matrix3d& within) {
+  means.assign(n_classes, Eigen::Vector3d::Zero());
+  std::vector<int> counts(n_classes, 0);
+  for (const auto& fr : frames) {
+    if (leave_out && *fr.sentence == *leave_out) continue;
+    means[fr.expression] += fr.c;
+    counts[fr.expression]++;
+  }
+  for (size_t e = 0; e < n_classes; ++e) means[e] /= std::max(1, counts[e]);
+  within.setZero();
+  int n = 0;
+  for (const auto& fr : frames) {
+    if (leave_out && *fr.sentence == *leave_out) continue;
+    const Eigen::Vector3d d = fr.c - means[fr.expression];
+    within += d * d.transpose();
+    ++n;
+  }
+  within /= std::max(1, n - 1);
+}
+
+// Separation: nearest expression mean, leave one sentence out (in the first 3 dimensions), and
+// the Fisher ratio over all frames.
+ExpressionSeparation Separation(const ExpressionSpace& space, const std::vector<Piems>& signals) {
+  ExpressionSeparation sep;
+  std::vector<std::string> names;
+  for (const auto& [e, curves] : space.expressions) names.push_back(e);
+  if (names.size() < 2) return sep;
+  std::vector<SpaceFrame> frames;
+  std::set<std::string> sentences;
+  for (const auto& s : signals) {
+    const int e =
+        static_cast<int>(std::find(names.begin(), names.end(), s.take->expression) - names.begin());
+    sentences.insert(s.take->sentence);
+    for (Eigen::Index f = 0; f < s.d.cols(); ++f) {
+      if (!s.d.col(f).allFinite()) continue;
+      frames.push_back({space.pca.Project(s.d.col(f)).head<3>(), e, &s.take->sentence});
+    }
+  }
+  int correct = 0, tested = 0;
+  for (const auto& sentence : sentences) {
+    std::vector<Eigen::Vector3d> means;
+    Eigen::Matrix3d within;
+    ClassStats(frames, names.size(), &sentence, means, within);
+    const Eigen::Matrix3d inv = (within + 1e-9 * Eigen::Matrix3d::Identity()).inverse();
+    for (const auto& fr : frames) {
+      if (*fr.sentence != sentence) continue;
+      int best = 0;
+      double best_d = 1e300;
+      for (size_t e = 0; e < names.size(); ++e) {
+        const Eigen::Vector3d d = fr.c - means[e];
+        const double dist = d.dot(inv * d);
+        if (dist < best_d) best_d = dist, best = static_cast<int>(e);
+      }
+      correct += best == fr.expression;
+      ++tested;
+    }
+  }
+  sep.frame_accuracy = tested ? static_cast<double>(correct) / tested : 0;
+  sep.sentences = static_cast<int>(sentences.size());
+  std::vector<Eigen::Vector3d> means;
+  Eigen::Matrix3d within;
+  ClassStats(frames, names.size(), nullptr, means, within);
+  Eigen::Vector3d grand = Eigen::Vector3d::Zero();
+  for (const auto& fr : frames) grand += fr.c;
+  grand /= std::max<size_t>(1, frames.size());
+  double between = 0;
+  for (const auto& fr : frames) between += (means[fr.expression] - grand).squaredNorm();
+  between /= std::max<size_t>(1, frames.size() - 1);
+  sep.fisher_ratio = within.trace() > 0 ? between / within.trace() : 0;
+  for (size_t e = 0; e < names.size(); ++e) sep.means[names[e]] = means[e];
+  return sep;
+}
+
+}  // namespace
+
 ExpressionSpace LearnExpressionSpace(const std::vector<FaceTake>& takes,
                                      const ExpressionOptions& o) {
   ExpressionSpace space;
@@ -131,154 +299,18 @@ ExpressionSpace LearnExpressionSpace(const std::vector<FaceTake>& takes,
   if (neutral.empty()) throw Error("expression space: no neutral takes");
   space.markers = neutral.begin()->second->markers;
   space.rate_hz = neutral.begin()->second->rate_hz;
-  struct Signals {
-    const FaceTake* take;
-    const FaceTake* reference;
-    Eigen::MatrixXd piems;  // (3 x markers) x neutral frames, NaN where unknown
-  };
-  std::vector<Signals> signals;
-  for (const auto& t : takes) {
-    if (t.expression == "neutral") continue;
-    auto it = neutral.find(t.sentence);
-    if (it == neutral.end()) {
-      space.skipped.push_back(t.name + ": no neutral take of its sentence");
-      continue;
-    }
-    const FaceTake& n = *it->second;
-    if (t.markers != n.markers || t.rate_hz != n.rate_hz) {
-      space.skipped.push_back(t.name + ": markers or frame rate differ from " + n.name);
-      continue;
-    }
-    std::vector<double> warp;
-    try {
-      warp = WarpTimes(n.phones, t.phones, n.rate_hz, n.frames.cols(),
-                       static_cast<double>(n.frames.cols()) / n.rate_hz,
-                       static_cast<double>(t.frames.cols()) / t.rate_hz);
-    } catch (const Error& e) {
-      space.skipped.push_back(t.name + " against " + n.name + ": " + e.what());
-      continue;
-    }
-    Signals s{&t, &n, Eigen::MatrixXd::Constant(n.frames.rows(), n.frames.cols(), kNaN)};
-    for (Eigen::Index f = 0; f < n.frames.cols(); ++f) {
-      if (!n.valid[static_cast<size_t>(f)]) continue;
-      const double x = warp[static_cast<size_t>(f)] * t.rate_hz;
-      if (x < 0 || x > static_cast<double>(t.frames.cols() - 1)) continue;
-      const Eigen::Index a = static_cast<Eigen::Index>(std::floor(x));
-      const Eigen::Index b = std::min<Eigen::Index>(a + 1, t.frames.cols() - 1);
-      if (!t.valid[static_cast<size_t>(a)] || !t.valid[static_cast<size_t>(b)]) continue;
-      const double w = x - static_cast<double>(a);
-      s.piems.col(f) = (1 - w) * t.frames.col(a) + w * t.frames.col(b) - n.frames.col(f);
-    }
-    signals.push_back(std::move(s));
-  }
-  if (signals.empty()) {
-    const size_t expressive = takes.size() - static_cast<size_t>(std::count_if(
-                                                 takes.begin(), takes.end(), [](const FaceTake& t) {
-                                                   return t.expression == "neutral";
-                                                 }));
-    std::string why =
-        std::to_string(takes.size()) + " takes, " + std::to_string(expressive) + " expressive";
-    if (expressive == 0)
-      why += ": the expression space needs expressive takes beside the neutral ones";
-    if (!space.skipped.empty()) why += "; " + space.skipped.front();
-    throw Error("expression space: no expressive take could be matched (" + why + ")");
-  }
-  Eigen::Index total = 0;
-  for (const auto& s : signals) {
-    for (Eigen::Index f = 0; f < s.piems.cols(); ++f) total += s.piems.col(f).allFinite();
-  }
-  Eigen::MatrixXd pooled(signals.front().piems.rows(), total);
-  Eigen::Index col = 0;
-  for (const auto& s : signals) {
-    for (Eigen::Index f = 0; f < s.piems.cols(); ++f) {
-      if (s.piems.col(f).allFinite()) pooled.col(col++) = s.piems.col(f);
-    }
-  }
-  space.pca = EmPca(pooled, o.dimensions);
+  const std::vector<Piems> signals = MatchExpressiveTakes(takes, neutral, space.skipped);
+  space.pca = EmPca(PooledFrames(signals), o.dimensions);
   for (const auto& s : signals) {
     ExpressionCurve c;
     c.take = s.take->name;
-    c.coefficients = Eigen::MatrixXd::Constant(o.dimensions, s.piems.cols(), kNaN);
-    for (Eigen::Index f = 0; f < s.piems.cols(); ++f) {
-      if (s.piems.col(f).allFinite()) c.coefficients.col(f) = space.pca.Project(s.piems.col(f));
+    c.coefficients = Eigen::MatrixXd::Constant(o.dimensions, s.d.cols(), kNaN);
+    for (Eigen::Index f = 0; f < s.d.cols(); ++f) {
+      if (s.d.col(f).allFinite()) c.coefficients.col(f) = space.pca.Project(s.d.col(f));
     }
     space.expressions[s.take->expression].push_back(std::move(c));
   }
-
-  // Separation: nearest expression mean, leave one sentence out (in the first 3 dimensions).
-  if (o.dimensions < 3) return space;
-  std::vector<std::string> names;
-  for (const auto& [e, curves] : space.expressions) names.push_back(e);
-  struct Frame {
-    Eigen::Vector3d c;
-    int expression;
-    const std::string* sentence;
-  };
-  std::vector<Frame> frames;
-  std::set<std::string> sentences;
-  for (const auto& s : signals) {
-    const int e =
-        static_cast<int>(std::find(names.begin(), names.end(), s.take->expression) - names.begin());
-    sentences.insert(s.take->sentence);
-    for (Eigen::Index f = 0; f < s.piems.cols(); ++f) {
-      if (!s.piems.col(f).allFinite()) continue;
-      frames.push_back({space.pca.Project(s.piems.col(f)).head<3>(), e, &s.take->sentence});
-    }
-  }
-  auto stats = [&](const std::string* leave_out, std::vector<Eigen::Vector3d>& means,
-                   Eigen::Matrix3d& within) {
-    means.assign(names.size(), Eigen::Vector3d::Zero());
-    std::vector<int> counts(names.size(), 0);
-    for (const auto& fr : frames) {
-      if (leave_out && *fr.sentence == *leave_out) continue;
-      means[fr.expression] += fr.c;
-      counts[fr.expression]++;
-    }
-    for (size_t e = 0; e < names.size(); ++e) means[e] /= std::max(1, counts[e]);
-    within.setZero();
-    int n = 0;
-    for (const auto& fr : frames) {
-      if (leave_out && *fr.sentence == *leave_out) continue;
-      const Eigen::Vector3d d = fr.c - means[fr.expression];
-      within += d * d.transpose();
-      ++n;
-    }
-    within /= std::max(1, n - 1);
-  };
-  if (names.size() >= 2) {
-    int correct = 0, tested = 0;
-    for (const auto& sentence : sentences) {
-      std::vector<Eigen::Vector3d> means;
-      Eigen::Matrix3d within;
-      stats(&sentence, means, within);
-      const Eigen::Matrix3d inv = (within + 1e-9 * Eigen::Matrix3d::Identity()).inverse();
-      for (const auto& fr : frames) {
-        if (*fr.sentence != sentence) continue;
-        int best = 0;
-        double best_d = 1e300;
-        for (size_t e = 0; e < names.size(); ++e) {
-          const Eigen::Vector3d d = fr.c - means[e];
-          const double dist = d.dot(inv * d);
-          if (dist < best_d) best_d = dist, best = static_cast<int>(e);
-        }
-        correct += best == fr.expression;
-        ++tested;
-      }
-    }
-    space.separation.frame_accuracy = tested ? static_cast<double>(correct) / tested : 0;
-    space.separation.sentences = static_cast<int>(sentences.size());
-    std::vector<Eigen::Vector3d> means;
-    Eigen::Matrix3d within;
-    stats(nullptr, means, within);
-    Eigen::Vector3d grand = Eigen::Vector3d::Zero();
-    for (const auto& fr : frames) grand += fr.c;
-    grand /= std::max<size_t>(1, frames.size());
-    double between = 0;
-    for (const auto& fr : frames) between += (means[fr.expression] - grand).squaredNorm();
-    between /= std::max<size_t>(1, frames.size() - 1);
-    space.separation.fisher_ratio = within.trace() > 0 ? between / within.trace() : 0;
-    for (size_t e = 0; e < names.size(); ++e) space.separation.means[names[e]] = means[e];
-  }
+  if (o.dimensions >= 3) space.separation = Separation(space, signals);
   return space;
 }
 
