@@ -154,32 +154,10 @@ std::vector<float> Decimate(const std::vector<float>& x, int factor) {
   return y;
 }
 
-}  // namespace
-
-void SyncOptions::Check() const {
-  CheckRange("rate_hz", rate_hz, 4000, 192000, "Hz");
-  CheckRange("window_s", window_s, 0.1, 30, "s");
-  CheckRange("max_windows", max_windows, 1, 100000);
-  CheckRange("max_drift_ppm", max_drift_ppm, 0, 10000, "ppm");
-  CheckOption(!std::isinf(near_s), "near_s", near_s, "a finite offset in s, or NaN");
-  if (std::isfinite(near_s))
-    CheckOption(near_radius_s > 0 && near_radius_s <= 1e6, "near_radius_s", near_radius_s,
-                "0 < s <= 1e6");
-}
-
-SyncResult SyncSignals(const std::vector<float>& ref, const std::vector<float>& other, int rate,
-                       const SyncOptions& o, Progress& progress) {
-  o.Check();
-  if (ref.size() < 16 || other.size() < 16)
-    throw Error("sync: both signals need audio (found " + std::to_string(ref.size()) + " and " +
-                std::to_string(other.size()) + " samples)");
-  SyncResult r;
-  r.method = "gcc-phat";
-  r.rate_hz = rate;
-  r.ref_duration_s = static_cast<double>(ref.size()) / rate;
-  r.other_duration_s = static_cast<double>(other.size()) / rate;
-
-  // 1. Coarse: the whole of both at a low rate (at most ~2^23 points of FFT).
+// 1. Coarse: the whole of both at a low rate (at most ~2^23 points of FFT). Fills r.candidates
+// and r.confidence; returns the decimation factor.
+int CoarseStage(const std::vector<float>& ref, const std::vector<float>& other, int rate,
+                const SyncOptions& o, SyncResult& r, Progress& progress) {
   const size_t total = ref.size() + other.size();
   int factor = 1;
   while (factor < 64 &&
@@ -213,9 +191,14 @@ SyncResult SyncSignals(const std::vector<float>& ref, const std::vector<float>& 
         {(p.refined + static_cast<double>(coarse_min)) * factor / rate, p.value});
   }
   r.confidence = peaks.size() > 1 && peaks[1].value > 0 ? peaks[0].value / peaks[1].value : 1e9;
-  const double coarse_offset = r.candidates[0].offset_s;
+  return factor;
+}
 
-  // 2. Fine: windows along OTHER at the full rate, each against the stretch of REF it should match.
+// 2. Fine: windows along OTHER at the full rate, each against the stretch of REF it should match
+// (around the coarse offset, within the coarse stage's resolution and the drift allowed).
+void FineWindows(const std::vector<float>& ref, const std::vector<float>& other, int rate,
+                 const SyncOptions& o, int factor, SyncResult& r, Progress& progress) {
+  const double coarse_offset = r.candidates[0].offset_s;
   const size_t win = std::min(other.size(), static_cast<size_t>(o.window_s * rate));
   const size_t span = other.size() - win;
   const size_t hop =
@@ -253,64 +236,96 @@ SyncResult SyncSignals(const std::vector<float>& ref, const std::vector<float>& 
     r.windows.push_back(sw);
   }
   progress.End();
+}
 
-  // 3. A robust weighted line through the confident windows: offset(tau) = a + b tau, drift = -b.
+// 3. A robust weighted line through the confident windows: offset(tau) = a + b tau, drift = -b;
+// without confident windows, the coarse offset.
+void FitOffsetLine(int rate, SyncResult& r) {
   std::vector<SyncWindow*> good;
   for (auto& w : r.windows) {
     if (w.score >= 1.5) good.push_back(&w);
   }
   if (good.empty()) {
-    r.offset_s = coarse_offset;
-  } else {
-    std::vector<bool> keep(good.size(), true);
-    double a = good[0]->offset_s, b = 0.0;
-    for (int iter = 0; iter < 4; ++iter) {
-      double sw = 0, st = 0, so = 0, stt = 0, sto = 0;
-      for (size_t i = 0; i < good.size(); ++i) {
-        if (!keep[i]) continue;
-        const double wgt = std::min(good[i]->score, 10.0);
-        sw += wgt, st += wgt * good[i]->other_time_s, so += wgt * good[i]->offset_s;
-        stt += wgt * good[i]->other_time_s * good[i]->other_time_s,
-            sto += wgt * good[i]->other_time_s * good[i]->offset_s;
-      }
-      const double den = sw * stt - st * st;
-      const double t_span = good.back()->other_time_s - good.front()->other_time_s;
-      if (good.size() >= 3 && t_span >= 0.5 && den > 1e-12) {
-        b = (sw * sto - st * so) / den;
-        a = (so - b * st) / sw;
-        r.drift_measured = true;
-      } else {
-        b = 0.0;
-        a = so / sw;
-        r.drift_measured = false;
-      }
-      // Drop windows more than 3 robust deviations (at least half a sample) off the line.
-      std::vector<double> dev;
-      for (size_t i = 0; i < good.size(); ++i)
-        dev.push_back(std::fabs(good[i]->offset_s - (a + b * good[i]->other_time_s)));
-      std::vector<double> sorted = dev;
-      std::nth_element(sorted.begin(), sorted.begin() + static_cast<long>(sorted.size() / 2),
-                       sorted.end());
-      const double limit = std::max(3.0 * 1.4826 * sorted[sorted.size() / 2], 0.5 / rate);
-      for (size_t i = 0; i < good.size(); ++i) keep[i] = dev[i] <= limit;
-    }
-    for (size_t i = 0; i < good.size(); ++i) good[i]->used = keep[i];
-    r.offset_s = a;
-    r.drift_ppm = -b * 1e6;
-    // Standard error of the slope from the residual scatter: sd / (sqrt(n) sd(tau)).
-    double n = 0, mean_t = 0, ss_res = 0, ss_t = 0;
-    for (size_t i = 0; i < good.size(); ++i) {
-      if (keep[i]) n += 1, mean_t += good[i]->other_time_s;
-    }
-    mean_t /= std::max(n, 1.0);
+    r.offset_s = r.candidates[0].offset_s;
+    return;
+  }
+  std::vector<bool> keep(good.size(), true);
+  double a = good[0]->offset_s, b = 0.0;
+  for (int iter = 0; iter < 4; ++iter) {
+    double sw = 0, st = 0, so = 0, stt = 0, sto = 0;
     for (size_t i = 0; i < good.size(); ++i) {
       if (!keep[i]) continue;
-      ss_res += std::pow(good[i]->offset_s - (a + b * good[i]->other_time_s), 2);
-      ss_t += std::pow(good[i]->other_time_s - mean_t, 2);
+      const double wgt = std::min(good[i]->score, 10.0);
+      sw += wgt, st += wgt * good[i]->other_time_s, so += wgt * good[i]->offset_s;
+      stt += wgt * good[i]->other_time_s * good[i]->other_time_s,
+          sto += wgt * good[i]->other_time_s * good[i]->offset_s;
     }
-    if (r.drift_measured && n > 2 && ss_t > 0)
-      r.drift_sd_ppm = std::sqrt(ss_res / (n - 2) / ss_t) * 1e6;
+    const double den = sw * stt - st * st;
+    const double t_span = good.back()->other_time_s - good.front()->other_time_s;
+    if (good.size() >= 3 && t_span >= 0.5 && den > 1e-12) {
+      b = (sw * sto - st * so) / den;
+      a = (so - b * st) / sw;
+      r.drift_measured = true;
+    } else {
+      b = 0.0;
+      a = so / sw;
+      r.drift_measured = false;
+    }
+    // Drop windows more than 3 robust deviations (at least half a sample) off the line.
+    std::vector<double> dev;
+    for (size_t i = 0; i < good.size(); ++i)
+      dev.push_back(std::fabs(good[i]->offset_s - (a + b * good[i]->other_time_s)));
+    std::vector<double> sorted = dev;
+    std::nth_element(sorted.begin(), sorted.begin() + static_cast<long>(sorted.size() / 2),
+                     sorted.end());
+    const double limit = std::max(3.0 * 1.4826 * sorted[sorted.size() / 2], 0.5 / rate);
+    for (size_t i = 0; i < good.size(); ++i) keep[i] = dev[i] <= limit;
   }
+  for (size_t i = 0; i < good.size(); ++i) good[i]->used = keep[i];
+  r.offset_s = a;
+  r.drift_ppm = -b * 1e6;
+  // Standard error of the slope from the residual scatter: sd / (sqrt(n) sd(tau)).
+  double n = 0, mean_t = 0, ss_res = 0, ss_t = 0;
+  for (size_t i = 0; i < good.size(); ++i) {
+    if (keep[i]) n += 1, mean_t += good[i]->other_time_s;
+  }
+  mean_t /= std::max(n, 1.0);
+  for (size_t i = 0; i < good.size(); ++i) {
+    if (!keep[i]) continue;
+    ss_res += std::pow(good[i]->offset_s - (a + b * good[i]->other_time_s), 2);
+    ss_t += std::pow(good[i]->other_time_s - mean_t, 2);
+  }
+  if (r.drift_measured && n > 2 && ss_t > 0)
+    r.drift_sd_ppm = std::sqrt(ss_res / (n - 2) / ss_t) * 1e6;
+}
+
+}  // namespace
+
+void SyncOptions::Check() const {
+  CheckRange("rate_hz", rate_hz, 4000, 192000, "Hz");
+  CheckRange("window_s", window_s, 0.1, 30, "s");
+  CheckRange("max_windows", max_windows, 1, 100000);
+  CheckRange("max_drift_ppm", max_drift_ppm, 0, 10000, "ppm");
+  CheckOption(!std::isinf(near_s), "near_s", near_s, "a finite offset in s, or NaN");
+  if (std::isfinite(near_s))
+    CheckOption(near_radius_s > 0 && near_radius_s <= 1e6, "near_radius_s", near_radius_s,
+                "0 < s <= 1e6");
+}
+
+SyncResult SyncSignals(const std::vector<float>& ref, const std::vector<float>& other, int rate,
+                       const SyncOptions& o, Progress& progress) {
+  o.Check();
+  if (ref.size() < 16 || other.size() < 16)
+    throw Error("sync: both signals need audio (found " + std::to_string(ref.size()) + " and " +
+                std::to_string(other.size()) + " samples)");
+  SyncResult r;
+  r.method = "gcc-phat";
+  r.rate_hz = rate;
+  r.ref_duration_s = static_cast<double>(ref.size()) / rate;
+  r.other_duration_s = static_cast<double>(other.size()) / rate;
+  const int factor = CoarseStage(ref, other, rate, o, r, progress);
+  FineWindows(ref, other, rate, o, factor, r, progress);
+  FitOffsetLine(rate, r);
   r.offset_samples = r.offset_s * rate;
   return r;
 }
