@@ -303,6 +303,126 @@ std::vector<Eigen::Index> MirrorPartners(const Eigen::VectorXd& rest_mm) {
   return partner;
 }
 
+// The warp from the markers' rest shape onto the head: the landmark similarity, then the spline
+// through its residuals on the similarity's image of the landmarks.
+struct RestToHead {
+  LandmarkSimilarity sim;
+  Spline spline;
+
+  Eigen::Vector3d Similar(const Eigen::Vector3d& x) const { return sim.sr * x + sim.st; }
+  Eigen::Vector3d operator()(const Eigen::Vector3d& x) const {
+    const Eigen::Vector3d y = Similar(x);
+    return y + spline(y);
+  }
+};
+
+RestToHead FitRestToHead(const FaceMeshGeometry& mesh, const std::vector<std::string>& markers,
+                         const Eigen::VectorXd& rest_mm, const LandmarkPoints& lm,
+                         double max_landmark_offset_mm, const std::string& source) {
+  RestToHead w;
+  w.sim = FitSimilarity(mesh, markers, rest_mm, lm, max_landmark_offset_mm, source);
+  const auto m = static_cast<Eigen::Index>(lm.marker.size());
+  Eigen::MatrixXd mapped(3, m);
+  for (Eigen::Index i = 0; i < m; ++i) mapped.col(i) = w.Similar(w.sim.src.col(i));
+  w.spline = FitSpline(mapped, w.sim.residual);
+  return w;
+}
+
+// Gives each marker a vertex of its own: the nearest free vertex of the marker's kind (riding the
+// jaw or not, as its surface point's triangle is: the majority of its corners), so that a marker
+// on the upper lip never takes the lower lip's vertex beside it.
+class VertexAssigner {
+ public:
+  VertexAssigner(const FaceMeshGeometry& mesh, const std::vector<std::string>& markers,
+                 const std::string& source, PlaceMarkersSummary& s)
+      : mesh_(mesh),
+        markers_(markers),
+        source_(source),
+        s_(s),
+        vertex_rides_(JawRiders(mesh)),
+        marker_class_(markers.size(), 0),
+        surface_(markers.size()) {}
+
+  Eigen::Vector3d VertexPosition(int v) const {
+    return Eigen::Vector3d(mesh_.rest.row(v).cast<double>());
+  }
+
+  // Marker k's point on the surface, nearest its warped rest position w; its kind from the
+  // triangle's corner nearest that point.
+  void SetSurfacePoint(Eigen::Index k, const Eigen::Vector3d& w) {
+    PlacedMarker& pm = s_.markers[static_cast<size_t>(k)];
+    const auto [point, triangle] = NearestSurfacePoint(mesh_, w);
+    surface_[static_cast<size_t>(k)] = point;
+    pm.surface_mm = (point - w).norm() / s_.scale;
+    if (!vertex_rides_.empty()) {
+      int corner = mesh_.triangles[triangle][0];
+      for (int c = 1; c < 3; ++c)
+        if ((VertexPosition(mesh_.triangles[triangle][c]) - point).norm() <
+            (VertexPosition(corner) - point).norm())
+          corner = mesh_.triangles[triangle][c];
+      marker_class_[static_cast<size_t>(k)] = vertex_rides_[static_cast<size_t>(corner)] ? 1 : -1;
+    }
+    pm.rides_jaw = marker_class_[static_cast<size_t>(k)] == 1;
+  }
+  const Eigen::Vector3d& SurfacePoint(Eigen::Index k) const {
+    return surface_[static_cast<size_t>(k)];
+  }
+  // A mirrored marker is of its partner's kind.
+  void CopyKind(Eigen::Index k, Eigen::Index partner) {
+    marker_class_[static_cast<size_t>(k)] = marker_class_[static_cast<size_t>(partner)];
+    s_.markers[static_cast<size_t>(k)].rides_jaw = marker_class_[static_cast<size_t>(k)] == 1;
+  }
+
+  // The free vertex of marker k's kind nearest p; any free vertex when none of its kind is left
+  // (a coarse head).
+  int Nearest(Eigen::Index k, const Eigen::Vector3d& p) {
+    const int kind = marker_class_[static_cast<size_t>(k)];
+    int best = -1;
+    double best_d = std::numeric_limits<double>::infinity();
+    for (Eigen::Index v = 0; v < mesh_.rest.rows(); ++v) {
+      if (taken_.count(static_cast<int>(v)) || !Allowed(kind, v)) continue;
+      const double d = (VertexPosition(static_cast<int>(v)) - p).squaredNorm();
+      if (d < best_d) {
+        best_d = d;
+        best = static_cast<int>(v);
+      }
+    }
+    if (best < 0 && kind != 0) {
+      marker_class_[static_cast<size_t>(k)] = 0;
+      const int any = Nearest(k, p);
+      marker_class_[static_cast<size_t>(k)] = kind;
+      return any;
+    }
+    if (best < 0)
+      throw Error(source_ + ": mesh " + mesh_.name + " has no free vertex left for marker " +
+                  markers_[static_cast<size_t>(k)] + " (" + std::to_string(mesh_.rest.rows()) +
+                  " vertices for " + std::to_string(markers_.size()) + " markers)");
+    return best;
+  }
+
+  void Take(Eigen::Index k, int v) {
+    PlacedMarker& pm = s_.markers[static_cast<size_t>(k)];
+    pm.vertex = v;
+    pm.vertex_mm = (VertexPosition(v) - surface_[static_cast<size_t>(k)]).norm() / s_.scale;
+    taken_.insert(v);
+    s_.map.vertices[pm.label] = v;
+  }
+
+ private:
+  bool Allowed(int kind, Eigen::Index v) const {
+    return kind == 0 || (kind == 1) == vertex_rides_[static_cast<size_t>(v)];
+  }
+
+  const FaceMeshGeometry& mesh_;
+  const std::vector<std::string>& markers_;
+  const std::string& source_;
+  PlaceMarkersSummary& s_;
+  const std::vector<bool> vertex_rides_;  // empty without a jawOpen target
+  std::vector<int> marker_class_;         // 1 rides the jaw, -1 still, 0 either
+  std::vector<Eigen::Vector3d> surface_;
+  std::set<int> taken_;
+};
+
 }  // namespace
 
 PlaceMarkersSummary PlaceMarkers(const FaceMeshGeometry& mesh,
@@ -315,72 +435,17 @@ PlaceMarkersSummary PlaceMarkers(const FaceMeshGeometry& mesh,
   PlaceMarkersSummary s;
   s.mesh = mesh.name;
   s.map.mesh = mesh.name;
-  const Eigen::Index vertices = mesh.rest.rows();
   if (mesh.triangles.empty())
     throw Error(source + ": mesh " + mesh.name +
                 " has no triangles: markers are placed on a surface (give a triangle mesh)");
-  auto vertex_position = [&](int v) { return Eigen::Vector3d(mesh.rest.row(v).cast<double>()); };
   const LandmarkPoints lm = ResolveLandmarks(mesh, markers, landmarks, source);
-  const std::vector<Eigen::Index>& lm_marker = lm.marker;
-  const std::map<std::string, int>& lm_vertex = lm.vertex;
-  // 1. The similarity from the markers' rest positions to the landmarks.
-  const LandmarkSimilarity sim =
-      FitSimilarity(mesh, markers, rest_mm, lm, max_landmark_offset_mm, source);
-  const Eigen::Matrix3d& sr = sim.sr;
-  const Eigen::Vector3d& st = sim.st;
-  s.scale = sim.scale;
-  s.similarity_rms_mm = sim.rms_mm;
-  const Eigen::MatrixXd& src = sim.src;
-  const Eigen::MatrixXd& residual = sim.residual;
-  const auto m = static_cast<Eigen::Index>(lm_marker.size());
-  auto similar = [&](const Eigen::Vector3d& x) -> Eigen::Vector3d { return sr * x + st; };
-  // 2. The spline through the residuals, on the similarity's image of the landmarks.
-  Eigen::MatrixXd mapped(3, m);
-  for (Eigen::Index i = 0; i < m; ++i) mapped.col(i) = similar(src.col(i));
-  const Spline spline = FitSpline(mapped, residual);
-  auto warp = [&](const Eigen::Vector3d& x) -> Eigen::Vector3d {
-    const Eigen::Vector3d y = similar(x);
-    return y + spline(y);
-  };
-  // Which vertices ride the jaw: those jawOpen moves by a quarter of its largest displacement.
-  // A marker takes a vertex of the kind its surface point's triangle is (the majority of its
-  // corners), so that a marker on the upper lip never takes the lower lip's vertex beside it.
-  const std::vector<bool> vertex_rides = JawRiders(mesh);
-  std::vector<int> marker_class(static_cast<size_t>(n), 0);  // 1 rides, -1 still, 0 either
-  auto allowed = [&](Eigen::Index k, Eigen::Index v) {
-    const int c = marker_class[static_cast<size_t>(k)];
-    return c == 0 || (c == 1) == vertex_rides[static_cast<size_t>(v)];
-  };
-  std::set<int> taken;
-  std::function<int(Eigen::Index, const Eigen::Vector3d&)> nearest_vertex =
-      [&](Eigen::Index k, const Eigen::Vector3d& p) {
-        int best = -1;
-        double best_d = std::numeric_limits<double>::infinity();
-        for (Eigen::Index v = 0; v < vertices; ++v) {
-          if (taken.count(static_cast<int>(v)) || !allowed(k, v)) continue;
-          const double d = (vertex_position(static_cast<int>(v)) - p).squaredNorm();
-          if (d < best_d) {
-            best_d = d;
-            best = static_cast<int>(v);
-          }
-        }
-        if (best < 0 && marker_class[static_cast<size_t>(k)] != 0) {
-          // No free vertex of its kind (a coarse head): any free vertex.
-          const int kind = marker_class[static_cast<size_t>(k)];
-          marker_class[static_cast<size_t>(k)] = 0;
-          const int any = nearest_vertex(k, p);
-          marker_class[static_cast<size_t>(k)] = kind;
-          return any;
-        }
-        if (best < 0)
-          throw Error(source + ": mesh " + mesh.name + " has no free vertex left for marker " +
-                      markers[static_cast<size_t>(k)] + " (" + std::to_string(vertices) +
-                      " vertices for " + std::to_string(n) + " markers)");
-        return best;
-      };
+  // 1. The similarity from the markers' rest positions to the landmarks, 2. the spline.
+  const RestToHead warp = FitRestToHead(mesh, markers, rest_mm, lm, max_landmark_offset_mm, source);
+  s.scale = warp.sim.scale;
+  s.similarity_rms_mm = warp.sim.rms_mm;
   const std::vector<Eigen::Index> partner = MirrorPartners(rest_mm);
   // The head's mid-sagittal plane: the image of the rest shape's x = 0 plane.
-  const Eigen::Vector3d plane_normal = (sr * Eigen::Vector3d::UnitX()).normalized();
+  const Eigen::Vector3d plane_normal = (warp.sim.sr * Eigen::Vector3d::UnitX()).normalized();
   const Eigen::Vector3d plane_point = warp(Eigen::Vector3d::Zero());
   auto mirror = [&](const Eigen::Vector3d& p) -> Eigen::Vector3d {
     return p - 2 * (p - plane_point).dot(plane_normal) * plane_normal;
@@ -388,54 +453,33 @@ PlaceMarkersSummary PlaceMarkers(const FaceMeshGeometry& mesh,
   // 3. Surface points, then vertices: landmarks first, the left side and the midline, then the
   // right side as mirrors of their partners.
   s.markers.resize(static_cast<size_t>(n));
-  std::vector<Eigen::Vector3d> surface(static_cast<size_t>(n));
+  VertexAssigner assign(mesh, markers, source, s);
   for (Eigen::Index k = 0; k < n; ++k) {
     PlacedMarker& pm = s.markers[static_cast<size_t>(k)];
     pm.label = markers[static_cast<size_t>(k)];
-    const Eigen::Vector3d w = warp(rest_mm.segment<3>(3 * k));
-    const auto [point, triangle] = NearestSurfacePoint(mesh, w);
-    surface[static_cast<size_t>(k)] = point;
-    pm.surface_mm = (point - w).norm() / s.scale;
-    if (!vertex_rides.empty()) {
-      int corner = mesh.triangles[triangle][0];
-      for (int c = 1; c < 3; ++c)
-        if ((vertex_position(mesh.triangles[triangle][c]) - point).norm() <
-            (vertex_position(corner) - point).norm())
-          corner = mesh.triangles[triangle][c];
-      marker_class[static_cast<size_t>(k)] = vertex_rides[static_cast<size_t>(corner)] ? 1 : -1;
-    }
-    pm.rides_jaw = marker_class[static_cast<size_t>(k)] == 1;
+    assign.SetSurfacePoint(k, warp(rest_mm.segment<3>(3 * k)));
     pm.landmark = landmarks.count(pm.label) > 0;
   }
-  auto take = [&](Eigen::Index k, int v) {
-    PlacedMarker& pm = s.markers[static_cast<size_t>(k)];
-    pm.vertex = v;
-    pm.vertex_mm = (vertex_position(v) - surface[static_cast<size_t>(k)]).norm() / s.scale;
-    taken.insert(v);
-    s.map.vertices[pm.label] = v;
-  };
   for (Eigen::Index k = 0; k < n; ++k) {
     const std::string& label = markers[static_cast<size_t>(k)];
-    if (lm_vertex.count(label)) take(k, lm_vertex.at(label));
+    if (lm.vertex.count(label)) assign.Take(k, lm.vertex.at(label));
   }
   for (Eigen::Index k = 0; k < n; ++k) {
     const std::string& label = markers[static_cast<size_t>(k)];
-    if (lm_vertex.count(label)) continue;
+    if (lm.vertex.count(label)) continue;
     if (landmarks.count(label)) {
-      take(k, nearest_vertex(k, std::get<Eigen::Vector3d>(landmarks.at(label))));
+      assign.Take(k, assign.Nearest(k, std::get<Eigen::Vector3d>(landmarks.at(label))));
       continue;
     }
     const bool right = rest_mm(3 * k) < 0 && partner[static_cast<size_t>(k)] >= 0;
-    if (!right) take(k, nearest_vertex(k, surface[static_cast<size_t>(k)]));
+    if (!right) assign.Take(k, assign.Nearest(k, assign.SurfacePoint(k)));
   }
   for (Eigen::Index k = 0; k < n; ++k) {
-    PlacedMarker& pm = s.markers[static_cast<size_t>(k)];
-    if (pm.vertex >= 0) continue;
+    if (s.markers[static_cast<size_t>(k)].vertex >= 0) continue;
     const Eigen::Index j = partner[static_cast<size_t>(k)];
     const int left = s.markers[static_cast<size_t>(j)].vertex;
-    marker_class[static_cast<size_t>(k)] = marker_class[static_cast<size_t>(j)];
-    pm.rides_jaw = marker_class[static_cast<size_t>(k)] == 1;
-    take(k, nearest_vertex(k, mirror(vertex_position(left))));
+    assign.CopyKind(k, j);
+    assign.Take(k, assign.Nearest(k, mirror(assign.VertexPosition(left))));
     s.markers[static_cast<size_t>(k)].mirror_of = markers[static_cast<size_t>(j)];
   }
   return s;
