@@ -41,6 +41,145 @@ bool ParseInt(const std::string& text, int64_t& value) {
   return !t.empty() && ec == std::errc() && ptr == t.data() + t.size();
 }
 
+// The file's lines, counted, without a trailing CR.
+class TrcLines {
+ public:
+  TrcLines(std::istream& in, const std::string& name) : in_(in), name_(name) {}
+  // The next line; throws naming `what` at the end of the file.
+  const std::string& Next(const char* what) {
+    if (!TryNext()) {
+      throw Error(name_ + ": line " + std::to_string(number_ + 1) + ": expected " + what +
+                  ", found the end of the file");
+    }
+    return line_;
+  }
+  bool TryNext() {
+    if (!std::getline(in_, line_)) return false;
+    ++number_;
+    if (!line_.empty() && line_.back() == '\r') line_.pop_back();
+    return true;
+  }
+  const std::string& line() const { return line_; }
+  int number() const { return number_; }
+
+ private:
+  std::istream& in_;
+  const std::string& name_;
+  std::string line_;
+  int number_ = 0;
+};
+
+// Lines 1-3: the file type, the header keys and their values.
+struct TrcHeader {
+  double rate_hz = 0;
+  int64_t frames = 0;
+  int64_t markers = 0;
+  double to_mm = 1.0;
+};
+
+TrcHeader ReadTrcHeader(TrcLines& lines, const std::string& name) {
+  const std::string& first = lines.Next("the 'PathFileType' line");
+  if (first.rfind("PathFileType", 0) != 0) {
+    throw Error(name + ": line 1: expected 'PathFileType ...' (a TRC file), found '" +
+                first.substr(0, 40) + "'");
+  }
+  const std::vector<std::string> keys =
+      SplitTabs(lines.Next("the header keys (DataRate, NumFrames, NumMarkers, Units ...)"));
+  const std::vector<std::string> values = SplitTabs(lines.Next("the header values"));
+  std::map<std::string, std::string> header;
+  for (size_t i = 0; i < keys.size(); ++i) {
+    header[Trim(keys[i])] = i < values.size() ? Trim(values[i]) : "";
+  }
+  auto field = [&](const char* key) -> const std::string& {
+    auto it = header.find(key);
+    if (it == header.end()) {
+      throw Error(name + ": line 2: expected the header key '" + key + "'");
+    }
+    return it->second;
+  };
+  TrcHeader h;
+  if (!ParseNumber(field("DataRate"), h.rate_hz) || !(h.rate_hz > 0)) {
+    ThrowFieldError(name, "line 3: DataRate", "a positive rate in Hz",
+                    "'" + field("DataRate") + "'");
+  }
+  if (!ParseInt(field("NumFrames"), h.frames) || h.frames < 0) {
+    ThrowFieldError(name, "line 3: NumFrames", "a frame count", "'" + field("NumFrames") + "'");
+  }
+  if (!ParseInt(field("NumMarkers"), h.markers) || h.markers < 0 || h.markers > 100000) {
+    ThrowFieldError(name, "line 3: NumMarkers", "a marker count", "'" + field("NumMarkers") + "'");
+  }
+  const std::string units = field("Units");
+  if (units == "mm")
+    h.to_mm = 1.0;
+  else if (units == "cm")
+    h.to_mm = 10.0;
+  else if (units == "m")
+    h.to_mm = 1000.0;
+  else
+    ThrowFieldError(name, "line 3: Units", "mm, cm or m", "'" + units + "'");
+  return h;
+}
+
+// Line 4's labels ("Frame#", "Time", then a label every third column); a blank one is named
+// MarkerN.
+std::vector<std::string> ReadTrcLabels(TrcLines& lines, int64_t markers, const std::string& name) {
+  const std::string& line = lines.Next("the 'Frame# Time <labels>' line");
+  const std::vector<std::string> label_fields = SplitTabs(line);
+  if (label_fields.empty() || Trim(label_fields[0]) != "Frame#") {
+    throw Error(name + ": line 4: expected 'Frame#', found '" + line.substr(0, 20) + "'");
+  }
+  std::vector<std::string> labels;
+  for (int64_t k = 0; k < markers; ++k) {
+    const size_t col = 2 + 3 * static_cast<size_t>(k);
+    std::string label = col < label_fields.size() ? Trim(label_fields[col]) : "";
+    if (label.empty()) label = "Marker" + std::to_string(k + 1);
+    labels.push_back(label);
+  }
+  return labels;
+}
+
+// One data row's markers into frame `row` of m (a marker with an empty or non-finite coordinate
+// stays a gap).
+void ReadTrcRow(const std::vector<std::string>& f, int64_t row, double to_mm, int line_no,
+                const std::string& name, MarkerTrajectories& m) {
+  for (int k = 0; k < m.marker_count(); ++k) {
+    double xyz[3];
+    bool present = true;
+    for (int c = 0; c < 3; ++c) {
+      const size_t col = 2 + 3 * static_cast<size_t>(k) + static_cast<size_t>(c);
+      if (col >= f.size() || !ParseNumber(f[col], xyz[c])) {
+        if (col < f.size() && !Trim(f[col]).empty()) {
+          ThrowFieldError(name,
+                          "line " + std::to_string(line_no) + ": column " +
+                              std::to_string(col + 1) + " (" + m.labels[static_cast<size_t>(k)] +
+                              ")",
+                          "a number or an empty field", "'" + f[col].substr(0, 20) + "'");
+        }
+        present = false;
+      }
+    }
+    // Some writers put NaN where a marker was not seen: non-finite (or beyond float) is a gap.
+    for (int c = 0; c < 3 && present; ++c)
+      present = std::isfinite(static_cast<float>(xyz[c] * to_mm));
+    if (!present) continue;
+    const size_t s = m.sample_index(row, k);
+    for (int c = 0; c < 3; ++c)
+      m.positions_mm[3 * s + static_cast<size_t>(c)] = static_cast<float>(xyz[c] * to_mm);
+    m.flags[s] = 0;
+    m.residuals_mm[s] = 0.0f;
+  }
+}
+
+// The first `rows` frames of m.
+MarkerTrajectories FirstRows(const MarkerTrajectories& m, int64_t rows) {
+  MarkerTrajectories cut = m;
+  cut.Resize(rows);
+  std::copy_n(m.positions_mm.begin(), cut.positions_mm.size(), cut.positions_mm.begin());
+  std::copy_n(m.residuals_mm.begin(), cut.residuals_mm.size(), cut.residuals_mm.begin());
+  std::copy_n(m.flags.begin(), cut.flags.size(), cut.flags.begin());
+  return cut;
+}
+
 }  // namespace
 
 MarkerTrajectories ReadTrc(const std::filesystem::path& path, const TrcReadOptions& options) {
@@ -59,73 +198,15 @@ MarkerTrajectories ReadTrcBytes(std::span<const uint8_t> bytes, const std::strin
 
 MarkerTrajectories ReadTrc(std::istream& in, uintmax_t file_bytes, const std::string& name,
                            const TrcReadOptions& options) {
-  std::string line;
-  int line_no = 0;
-  auto next_line = [&](const char* what) {
-    if (!std::getline(in, line)) {
-      throw Error(name + ": line " + std::to_string(line_no + 1) + ": expected " + what +
-                  ", found the end of the file");
-    }
-    ++line_no;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-  };
-  next_line("the 'PathFileType' line");
-  if (line.rfind("PathFileType", 0) != 0) {
-    throw Error(name + ": line 1: expected 'PathFileType ...' (a TRC file), found '" +
-                line.substr(0, 40) + "'");
-  }
-  next_line("the header keys (DataRate, NumFrames, NumMarkers, Units ...)");
-  const std::vector<std::string> keys = SplitTabs(line);
-  next_line("the header values");
-  const std::vector<std::string> values = SplitTabs(line);
-  std::map<std::string, std::string> header;
-  for (size_t i = 0; i < keys.size(); ++i) {
-    header[Trim(keys[i])] = i < values.size() ? Trim(values[i]) : "";
-  }
-  auto field = [&](const char* key) -> const std::string& {
-    auto it = header.find(key);
-    if (it == header.end()) {
-      throw Error(name + ": line 2: expected the header key '" + key + "'");
-    }
-    return it->second;
-  };
+  TrcLines lines(in, name);
+  const TrcHeader h = ReadTrcHeader(lines, name);
   MarkerTrajectories m;
-  if (!ParseNumber(field("DataRate"), m.rate_hz) || !(m.rate_hz > 0)) {
-    ThrowFieldError(name, "line 3: DataRate", "a positive rate in Hz",
-                    "'" + field("DataRate") + "'");
-  }
-  int64_t frames = 0, markers = 0;
-  if (!ParseInt(field("NumFrames"), frames) || frames < 0) {
-    ThrowFieldError(name, "line 3: NumFrames", "a frame count", "'" + field("NumFrames") + "'");
-  }
-  if (!ParseInt(field("NumMarkers"), markers) || markers < 0 || markers > 100000) {
-    ThrowFieldError(name, "line 3: NumMarkers", "a marker count", "'" + field("NumMarkers") + "'");
-  }
-  const std::string units = field("Units");
-  double to_mm = 1.0;
-  if (units == "mm")
-    to_mm = 1.0;
-  else if (units == "cm")
-    to_mm = 10.0;
-  else if (units == "m")
-    to_mm = 1000.0;
-  else
-    ThrowFieldError(name, "line 3: Units", "mm, cm or m", "'" + units + "'");
-
-  next_line("the 'Frame# Time <labels>' line");
-  const std::vector<std::string> label_fields = SplitTabs(line);
-  if (label_fields.empty() || Trim(label_fields[0]) != "Frame#") {
-    throw Error(name + ": line 4: expected 'Frame#', found '" + line.substr(0, 20) + "'");
-  }
-  for (int64_t k = 0; k < markers; ++k) {
-    const size_t col = 2 + 3 * static_cast<size_t>(k);
-    std::string label = col < label_fields.size() ? Trim(label_fields[col]) : "";
-    if (label.empty()) label = "Marker" + std::to_string(k + 1);
-    m.labels.push_back(label);
-  }
-  next_line("the 'X1 Y1 Z1 ...' line");
+  m.rate_hz = h.rate_hz;
+  m.labels = ReadTrcLabels(lines, h.markers, name);
+  lines.Next("the 'X1 Y1 Z1 ...' line");
 
   // Every row holds at least "f\tt\n": bound the allocation by what the file can hold.
+  const int64_t frames = h.frames;
   const int64_t max_rows = static_cast<int64_t>(file_bytes / 4) + 1;
   if (frames > max_rows) {
     ThrowFieldError(name, "line 3: NumFrames",
@@ -135,58 +216,24 @@ MarkerTrajectories ReadTrc(std::istream& in, uintmax_t file_bytes, const std::st
   }
   m.Resize(frames);
   int64_t row = 0;
-  while (row < frames && std::getline(in, line)) {
-    ++line_no;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (Trim(line).empty()) continue;
-    const std::vector<std::string> f = SplitTabs(line);
+  while (row < frames && lines.TryNext()) {
+    if (Trim(lines.line()).empty()) continue;
+    const std::vector<std::string> f = SplitTabs(lines.line());
     int64_t frame_number = 0;
     if (!ParseInt(f[0], frame_number)) {
-      ThrowFieldError(name, "line " + std::to_string(line_no) + ": Frame#",
+      ThrowFieldError(name, "line " + std::to_string(lines.number()) + ": Frame#",
                       "an integer frame number", "'" + f[0].substr(0, 20) + "'");
     }
     if (row == 0) m.first_frame = frame_number;
-    for (int64_t k = 0; k < markers; ++k) {
-      double xyz[3];
-      bool present = true;
-      for (int c = 0; c < 3; ++c) {
-        const size_t col = 2 + 3 * static_cast<size_t>(k) + static_cast<size_t>(c);
-        if (col >= f.size() || !ParseNumber(f[col], xyz[c])) {
-          if (col < f.size() && !Trim(f[col]).empty()) {
-            ThrowFieldError(name,
-                            "line " + std::to_string(line_no) + ": column " +
-                                std::to_string(col + 1) + " (" + m.labels[static_cast<size_t>(k)] +
-                                ")",
-                            "a number or an empty field", "'" + f[col].substr(0, 20) + "'");
-          }
-          present = false;
-        }
-      }
-      // Some writers put NaN where a marker was not seen: non-finite (or beyond float) is a gap.
-      for (int c = 0; c < 3 && present; ++c)
-        present = std::isfinite(static_cast<float>(xyz[c] * to_mm));
-      if (!present) continue;
-      const size_t s = m.sample_index(row, static_cast<int>(k));
-      for (int c = 0; c < 3; ++c)
-        m.positions_mm[3 * s + static_cast<size_t>(c)] = static_cast<float>(xyz[c] * to_mm);
-      m.flags[s] = 0;
-      m.residuals_mm[s] = 0.0f;
-    }
+    ReadTrcRow(f, row, h.to_mm, lines.number(), name, m);
     ++row;
   }
-  if (row < frames) {
-    const std::string msg = "NumFrames is " + std::to_string(frames) + " but the file holds " +
-                            std::to_string(row) + " data rows";
-    if (!options.allow_truncated) throw Error(name + ": " + msg + " (file truncated?)");
-    LogWarning(name + ": " + msg + "; the " + std::to_string(row) + " complete rows are kept");
-    MarkerTrajectories cut = m;
-    cut.Resize(row);
-    std::copy_n(m.positions_mm.begin(), cut.positions_mm.size(), cut.positions_mm.begin());
-    std::copy_n(m.residuals_mm.begin(), cut.residuals_mm.size(), cut.residuals_mm.begin());
-    std::copy_n(m.flags.begin(), cut.flags.size(), cut.flags.begin());
-    return cut;
-  }
-  return m;
+  if (row == frames) return m;
+  const std::string msg = "NumFrames is " + std::to_string(frames) + " but the file holds " +
+                          std::to_string(row) + " data rows";
+  if (!options.allow_truncated) throw Error(name + ": " + msg + " (file truncated?)");
+  LogWarning(name + ": " + msg + "; the " + std::to_string(row) + " complete rows are kept");
+  return FirstRows(m, row);
 }
 
 void WriteTrc(const std::filesystem::path& path, const MarkerTrajectories& m) {
