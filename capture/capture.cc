@@ -215,6 +215,144 @@ class FrameMonitor {
   int64_t status_frames_ = 0, status_samples_ = 0, status_labelled_ = 0;
 };
 
+// Sets `halt` when `stop` is set or, with a silence timeout, when no frame has come for that
+// long since the last one (FrameArrived); stops and joins its thread when destroyed.
+class Watchdog {
+ public:
+  Watchdog(const std::atomic<bool>& stop, double silence_timeout_s)
+      : thread_([this, &stop, silence_timeout_s] {
+          while (!done_) {
+            if (stop) halt_ = true;
+            const double last = last_frame_at_;
+            if (silence_timeout_s > 0 && last > 0 && WallSeconds() - last > silence_timeout_s) {
+              timed_out_ = true;
+              halt_ = true;
+            }
+            std::this_thread::sleep_for(std::chrono::milliseconds(10));
+          }
+        }) {}
+  ~Watchdog() {
+    done_ = true;
+    thread_.join();
+  }
+  Watchdog(const Watchdog&) = delete;
+  Watchdog& operator=(const Watchdog&) = delete;
+
+  const std::atomic<bool>& halt() const { return halt_; }
+  bool timed_out() const { return timed_out_; }
+  void FrameArrived() { last_frame_at_ = WallSeconds(); }
+
+ private:
+  std::atomic<bool> halt_{false}, timed_out_{false}, done_{false};
+  std::atomic<double> last_frame_at_{0.0};
+  std::thread thread_;  // last: it starts once the flags exist
+};
+
+// What the receive loop keeps between messages: the journal's sequence, the last sequence number
+// received (lost messages), whether HELLO and DESCRIBE are in, the frame rate.
+struct StreamState {
+  uint64_t seq = 0;
+  std::optional<uint64_t> last_seq;
+  bool have_hello = false, have_describe = false;
+  double rate_hz = 0;
+};
+
+// Journals one message (and the device events due at a frame). Returns true when the take ends
+// with it (stats.stopped_by says why).
+bool JournalMessage(const DecodedMessage& d, const CaptureOptions& o, StreamState& st,
+                    JournalWriter& journal, FrameMonitor& monitor, Watchdog& watchdog,
+                    CaptureStats& stats) {
+  if (st.last_seq && d.sequence > *st.last_seq + 1)
+    stats.lost_messages += static_cast<int64_t>(d.sequence - *st.last_seq - 1);
+  st.last_seq = d.sequence;
+  // A reconnect repeats HELLO and DESCRIBE: the journal keeps the first.
+  if (std::holds_alternative<Hello>(d.message)) {
+    st.last_seq.reset();
+    if (st.have_hello) return false;
+    st.have_hello = true;
+  }
+  if (std::holds_alternative<Describe>(d.message)) {
+    if (st.have_describe) return false;
+    st.have_describe = true;
+  }
+  journal.Push(EncodeMks1(d.message, st.seq++));
+  if (const auto* f = std::get_if<Frame>(&d.message); f && o.external && st.have_hello) {
+    // Device events: at the frame received when they happened.
+    for (auto& e : o.external->Drain()) {
+      const int64_t back = std::llround((f->receive_time_s - e.host_time_s) * st.rate_hz);
+      journal.Push(EncodeMks1(
+          StreamEvent{e.kind, f->frame_number - std::max<int64_t>(0, back), e.label}, st.seq++));
+    }
+  }
+  if (const auto* h = std::get_if<Hello>(&d.message)) st.rate_hz = h->frame_rate_hz;
+  if (const auto* f = std::get_if<Frame>(&d.message)) {
+    watchdog.FrameArrived();
+    if (!monitor.OnFrame(*f, st.rate_hz)) {
+      stats.stopped_by = "duration";
+      return true;
+    }
+  }
+  if (const auto* e = std::get_if<StreamEvent>(&d.message); e && e->kind == 1) {
+    stats.stopped_by = "take stop";
+    // END may follow; the take is over either way.
+  }
+  if (std::holds_alternative<End>(d.message)) {
+    stats.stopped_by = "end";
+    return true;
+  }
+  if (!journal.error().empty()) {
+    stats.stopped_by = "error: " + journal.error();
+    return true;
+  }
+  return false;
+}
+
+// The source into partial/journal.mks until it ends, is stopped or fails; what arrived is kept
+// whatever ends it.
+void Record(MarkerSource& source, const CaptureOptions& o, const std::atomic<bool>& stop,
+            const fs::path& partial, FrameMonitor& monitor, CaptureStats& stats) {
+  JournalWriter journal(partial / "journal.mks", o.sync_interval_s, o.stall_at_s, o.stall_ms);
+  journal.Push(Mks1StreamHeader());
+  StreamState st;
+  // The source is read with the watchdog's `halt`.
+  Watchdog watchdog(stop, o.silence_timeout_s);
+  auto halted_by = [&]() -> std::string {
+    if (stop)
+      return o.stopped_by_broadcast && *o.stopped_by_broadcast ? "capture stop broadcast"
+                                                               : "signal";
+    return "silence timeout";
+  };
+  try {
+    for (;;) {
+      if (stop || watchdog.timed_out()) {
+        stats.stopped_by = halted_by();
+        break;
+      }
+      std::optional<DecodedMessage> d = source.Next(watchdog.halt());
+      if (!d) {
+        stats.stopped_by = watchdog.halt()        ? halted_by()
+                           : source.notes.empty() ? "end of stream"
+                                                  : "disconnect";
+        break;
+      }
+      if (JournalMessage(*d, o, st, journal, monitor, watchdog, stats)) break;
+    }
+  } catch (const Error& e) {
+    stats.stopped_by = std::string("error: ") + e.what();  // what arrived so far is kept
+    LogWarning(std::string(e.what()) + ": the take so far is kept");
+  }
+  journal.Close();
+  stats.max_queue = journal.max_queue();
+  if (!journal.error().empty()) {
+    LogWarning(partial.string() + ": " + journal.error());
+    // The writer can fail after the last message was received (a fast source queues the whole
+    // take before the disk fills): the take then lacks what the journal could not hold, and
+    // says so as an error whatever ended the stream.
+    if (stats.stopped_by.rfind("error", 0) != 0) stats.stopped_by = "error: " + journal.error();
+  }
+  if (o.status && stats.frames) std::fprintf(stderr, "\n");
+}
+
 }  // namespace
 
 void ExternalEvents::Push(uint8_t kind, std::string label, double host_time_s) {
@@ -248,113 +386,7 @@ CaptureStats Capture(MarkerSource& source, const CaptureOptions& o, const std::a
   fs::create_directories(partial);
   CaptureStats stats;
   FrameMonitor monitor(o, source.name(), stats);
-  std::optional<uint64_t> last_seq;
-  {
-    JournalWriter journal(partial / "journal.mks", o.sync_interval_s, o.stall_at_s, o.stall_ms);
-    journal.Push(Mks1StreamHeader());
-    uint64_t seq = 0;
-    bool have_hello = false, have_describe = false;
-    double rate_hz = 0;
-    // The source is read with `halt`, which a watchdog sets when `stop` is set or, with a silence
-    // timeout, when no frame has come for that long since the last one.
-    std::atomic<bool> halt{false}, timed_out{false}, done{false};
-    std::atomic<double> last_frame_at{0.0};
-    std::thread watchdog([&] {
-      while (!done) {
-        if (stop) halt = true;
-        const double last = last_frame_at;
-        if (o.silence_timeout_s > 0 && last > 0 && WallSeconds() - last > o.silence_timeout_s) {
-          timed_out = true;
-          halt = true;
-        }
-        std::this_thread::sleep_for(std::chrono::milliseconds(10));
-      }
-    });
-    struct JoinAtExit {
-      std::atomic<bool>& done;
-      std::thread& t;
-      ~JoinAtExit() {
-        done = true;
-        t.join();
-      }
-    } join_watchdog{done, watchdog};
-    auto halted_by = [&]() -> std::string {
-      if (stop)
-        return o.stopped_by_broadcast && *o.stopped_by_broadcast ? "capture stop broadcast"
-                                                                 : "signal";
-      return "silence timeout";
-    };
-    try {
-      for (;;) {
-        if (stop || timed_out) {
-          stats.stopped_by = halted_by();
-          break;
-        }
-        std::optional<DecodedMessage> d = source.Next(halt);
-        if (!d) {
-          stats.stopped_by = halt                   ? halted_by()
-                             : source.notes.empty() ? "end of stream"
-                                                    : "disconnect";
-          break;
-        }
-        if (last_seq && d->sequence > *last_seq + 1)
-          stats.lost_messages += static_cast<int64_t>(d->sequence - *last_seq - 1);
-        last_seq = d->sequence;
-        // A reconnect repeats HELLO and DESCRIBE: the journal keeps the first.
-        if (std::holds_alternative<Hello>(d->message)) {
-          last_seq.reset();
-          if (have_hello) continue;
-          have_hello = true;
-        }
-        if (std::holds_alternative<Describe>(d->message)) {
-          if (have_describe) continue;
-          have_describe = true;
-        }
-        journal.Push(EncodeMks1(d->message, seq++));
-        if (const auto* f = std::get_if<Frame>(&d->message); f && o.external && have_hello) {
-          // Device events: at the frame received when they happened.
-          for (auto& e : o.external->Drain()) {
-            const int64_t back = std::llround((f->receive_time_s - e.host_time_s) * rate_hz);
-            journal.Push(EncodeMks1(
-                StreamEvent{e.kind, f->frame_number - std::max<int64_t>(0, back), e.label}, seq++));
-          }
-        }
-        if (const auto* h = std::get_if<Hello>(&d->message)) rate_hz = h->frame_rate_hz;
-        if (const auto* f = std::get_if<Frame>(&d->message)) {
-          last_frame_at = WallSeconds();
-          if (!monitor.OnFrame(*f, rate_hz)) {
-            stats.stopped_by = "duration";
-            break;
-          }
-        }
-        if (const auto* e = std::get_if<StreamEvent>(&d->message); e && e->kind == 1) {
-          stats.stopped_by = "take stop";
-          // END may follow; the take is over either way.
-        }
-        if (std::holds_alternative<End>(d->message)) {
-          stats.stopped_by = "end";
-          break;
-        }
-        if (!journal.error().empty()) {
-          stats.stopped_by = "error: " + journal.error();
-          break;
-        }
-      }
-    } catch (const Error& e) {
-      stats.stopped_by = std::string("error: ") + e.what();  // what arrived so far is kept
-      LogWarning(std::string(e.what()) + ": the take so far is kept");
-    }
-    journal.Close();
-    stats.max_queue = journal.max_queue();
-    if (!journal.error().empty()) {
-      LogWarning(partial.string() + ": " + journal.error());
-      // The writer can fail after the last message was received (a fast source queues the whole
-      // take before the disk fills): the take then lacks what the journal could not hold, and
-      // says so as an error whatever ended the stream.
-      if (stats.stopped_by.rfind("error", 0) != 0) stats.stopped_by = "error: " + journal.error();
-    }
-    if (o.status && stats.frames) std::fprintf(stderr, "\n");
-  }
+  Record(source, o, stop, partial, monitor, stats);
   stats.reconnects = source.reconnects();
   const std::vector<std::string> notes = monitor.Finish(source.notes);
   if (stats.frames == 0) {
