@@ -176,6 +176,119 @@ std::vector<learn::LipTake> XrmbRepetitions(const learn::LipTake& take, const st
   return reps;
 }
 
+namespace {
+
+Setting MakeSetting(const EvalOptions& o, const std::string& name, const std::string& description,
+                    const std::vector<std::string>& sensors, int vertical, int forward,
+                    PhoneSet phones) {
+  Setting s;
+  s.name = name, s.description = description, s.sensors = sensors;
+  s.lips = LipFrame::Of(sensors, vertical, forward, phones);
+  s.unseen = o.unseen;
+  return s;
+}
+
+// The performer's neutral takes in --performer-folds folds by sentence. Its head frame after
+// normalization: z up, y backwards (docs/performer.md).
+Setting PerformerSetting(const EvalOptions& o, const std::vector<learn::LipTake>& takes) {
+  const int n = static_cast<int>(takes.size());
+  Setting s = MakeSetting(o, "performer", "", learn::DefaultLipMarkers(), 2, 1, PhoneSet::kArpabet);
+  const int k = o.performer_folds;
+  for (int fold = 0; fold < k; ++fold) {
+    Fold f;
+    for (int i = 0; i < n; ++i) (i * k / n == fold ? f.test : f.train).push_back(takes[i]);
+    s.folds.push_back(std::move(f));
+  }
+  s.description = std::to_string(n) + " neutral sentences in " + std::to_string(k) +
+                  " folds by sentence (each learned on the others); the ten lip markers";
+  s.folds_description = std::to_string(k) + " folds by sentence (contiguous blocks of " +
+                        std::to_string(n / k) + " to " + std::to_string((n + k - 1) / k) +
+                        " sentences)";
+  return s;
+}
+
+// The learning curve: the last learning_curve_test sentences held out throughout.
+std::vector<LearningCurvePoint> LearningCurve(const EvalOptions& o,
+                                              const std::vector<learn::LipTake>& takes,
+                                              const learn::CoartOptions& options,
+                                              Progress& progress) {
+  std::vector<LearningCurvePoint> curve;
+  for (int size : o.learning_curve) {
+    if (size + o.learning_curve_test > static_cast<int>(takes.size())) continue;
+    progress.Begin("performer learning curve: " + std::to_string(size) + " sentences", 0);
+    Setting c =
+        MakeSetting(o, "performer_curve", "", learn::DefaultLipMarkers(), 2, 1, PhoneSet::kArpabet);
+    c.folds = {{std::vector<learn::LipTake>(takes.begin(), takes.begin() + size),
+                std::vector<learn::LipTake>(takes.end() - o.learning_curve_test, takes.end())}};
+    const SettingResult r = EvaluateSetting(c, options);
+    LearningCurvePoint p;
+    p.train = size, p.test = o.learning_curve_test, p.learned = r.learned;
+    for (const auto& m : EvalMethods()) p.rmse_mm[m] = r.scores.at(m).rmse_mm;
+    curve.push_back(p);
+  }
+  return curve;
+}
+
+// Haskins F01 in both directions between its normal- and fast-rate takes. Haskins: x forward,
+// z up (docs/import.md).
+std::vector<Setting> HaskinsSettings(const EvalOptions& o) {
+  const std::vector<std::string> sensors = {"UL", "LL", "LCL", "JAW"};
+  const auto n = ReadTakes({o.haskins_normal}, sensors).front();
+  const auto f = ReadTakes({o.haskins_fast}, sensors).front();
+  // One training take: every diphone has one recorded segment, so models of one segment are
+  // allowed here (the defaults would use none).
+  Setting a =
+      MakeSetting(o, "haskins_rate",
+                  "Haskins F01: learned at normal rate, scored at fast rate (UL, LL, ML, JAW)",
+                  sensors, 2, 0, PhoneSet::kArpabet);
+  a.min_diphone = a.min_triphone = 1;
+  a.folds = {{{n}, {f}}};
+  a.folds_description = "one split: the normal-rate take learned, the fast-rate take scored";
+  Setting b = a;
+  b.name = "haskins_rate_reverse";
+  b.description = "Haskins F01: learned at fast rate, scored at normal rate";
+  b.folds = {{{f}, {n}}};
+  b.folds_description = "one split: the fast-rate take learned, the normal-rate take scored";
+  return {std::move(a), std::move(b)};
+}
+
+// XRMB: midsagittal, x forward, y up; its labels "s" and "a" are MOCHA's, read in ARPAbet.
+Setting XrmbSetting(const EvalOptions& o) {
+  const std::vector<std::string> sensors = {"UL", "LL", "JAW"};
+  const auto reps = XrmbRepetitions(ReadTakes({o.xrmb}, sensors).front(), o.xrmb);
+  Setting s = MakeSetting(o, "xrmb_sa",
+                          "XRMB jw11 tp005: nine 'sa' repetitions, each scored after learning the "
+                          "other eight (UL, LL, MNI)",
+                          sensors, 1, 0, PhoneSet::kArpabet);
+  for (size_t k = 0; k < reps.size(); ++k) {
+    Fold f;
+    for (size_t i = 0; i < reps.size(); ++i)
+      (i == k ? f.test : f.train).push_back(InArpabet(reps[i], PhoneSet::kMocha));
+    s.folds.push_back(std::move(f));
+  }
+  s.folds_description = "leave one repetition out (9 folds)";
+  return s;
+}
+
+// MOCHA: midsagittal, x forward, y up.
+Setting MochaSetting(const EvalOptions& o) {
+  const std::vector<std::string> sensors = {"UL", "LL", "JAW"};
+  const auto take = InArpabet(ReadTakes({o.mocha}, sensors).front(), PhoneSet::kMocha);
+  const double mid = take.phones[take.phones.size() / 2].start_s;
+  const auto first = Slice(take, 0, mid), second = Slice(take, mid, 1e9);
+  Setting s =
+      MakeSetting(o, "mocha", "MOCHA fsew0_001, cross-validated over its two halves (UL, LL, LI)",
+                  sensors, 1, 0, PhoneSet::kArpabet);
+  s.min_diphone = s.min_triphone = 1;
+  s.folds = {{{first}, {second}}, {{second}, {first}}};
+  s.folds_description =
+      "two folds by time (first half learned / second scored, and the reverse); one sentence "
+      "shares few diphones between its halves, so deng2006 mostly falls back to cosine joins";
+  return s;
+}
+
+}  // namespace
+
 EvalSummary RunEval(const EvalOptions& o, Progress& progress) {
   o.Check();
   EvalSummary summary;
@@ -185,111 +298,25 @@ EvalSummary RunEval(const EvalOptions& o, Progress& progress) {
     summary.settings.push_back(EvaluateSetting(s, options));
     summary.plot_sensor[s.name] = plot;
   };
-  auto setting = [&](const std::string& name, const std::string& description,
-                     const std::vector<std::string>& sensors, int vertical, int forward,
-                     PhoneSet phones) {
-    Setting s;
-    s.name = name, s.description = description, s.sensors = sensors;
-    s.lips = LipFrame::Of(sensors, vertical, forward, phones);
-    s.unseen = o.unseen;
-    return s;
-  };
   if (!o.performer.empty()) {
-    // The performer's head frame after normalization: z up, y backwards (docs/performer.md).
-    const auto lips = learn::DefaultLipMarkers();
     std::vector<std::string> folders;
     for (const auto& f : ListTakeFolders(o.performer)) folders.push_back(f.string());
-    const int n = static_cast<int>(folders.size());
-    if (n < o.performer_folds)
-      throw UsageError("--performer: " + std::to_string(n) +
+    if (static_cast<int>(folders.size()) < o.performer_folds)
+      throw UsageError("--performer: " + std::to_string(folders.size()) +
                        " takes, fewer than --performer-folds " + std::to_string(o.performer_folds));
-    const auto takes = ReadTakes(folders, lips);
-    Setting s = setting("performer", "", lips, 2, 1, PhoneSet::kArpabet);
-    const int k = o.performer_folds;
-    for (int fold = 0; fold < k; ++fold) {
-      Fold f;
-      for (int i = 0; i < n; ++i) (i * k / n == fold ? f.test : f.train).push_back(takes[i]);
-      s.folds.push_back(std::move(f));
-    }
-    s.description = std::to_string(n) + " neutral sentences in " + std::to_string(k) +
-                    " folds by sentence (each learned on the others); the ten lip markers";
-    s.folds_description = std::to_string(k) + " folds by sentence (contiguous blocks of " +
-                          std::to_string(n / k) + " to " + std::to_string((n + k - 1) / k) +
-                          " sentences)";
-    run(std::move(s), "LL");
-    // The learning curve: the last learning_curve_test sentences held out throughout.
-    for (int size : o.learning_curve) {
-      if (size + o.learning_curve_test > n) continue;
-      progress.Begin("performer learning curve: " + std::to_string(size) + " sentences", 0);
-      Setting c = setting("performer_curve", "", lips, 2, 1, PhoneSet::kArpabet);
-      c.folds = {{std::vector<learn::LipTake>(takes.begin(), takes.begin() + size),
-                  std::vector<learn::LipTake>(takes.end() - o.learning_curve_test, takes.end())}};
-      const SettingResult r = EvaluateSetting(c, options);
-      LearningCurvePoint p;
-      p.train = size, p.test = o.learning_curve_test, p.learned = r.learned;
-      for (const auto& m : EvalMethods()) p.rmse_mm[m] = r.scores.at(m).rmse_mm;
-      summary.learning_curve.push_back(p);
-    }
+    const auto takes = ReadTakes(folders, learn::DefaultLipMarkers());
+    run(PerformerSetting(o, takes), "LL");
+    summary.learning_curve = LearningCurve(o, takes, options, progress);
   }
   if (!o.haskins_normal.empty() && !o.haskins_fast.empty()) {
-    // Haskins: x forward, z up (docs/import.md).
-    const std::vector<std::string> sensors = {"UL", "LL", "LCL", "JAW"};
-    const auto n = ReadTakes({o.haskins_normal}, sensors).front();
-    const auto f = ReadTakes({o.haskins_fast}, sensors).front();
-    // One training take: every diphone has one recorded segment, so models of one segment are
-    // allowed here (the defaults would use none).
-    Setting a =
-        setting("haskins_rate",
-                "Haskins F01: learned at normal rate, scored at fast rate (UL, LL, ML, JAW)",
-                sensors, 2, 0, PhoneSet::kArpabet);
-    a.min_diphone = a.min_triphone = 1;
-    a.folds = {{{n}, {f}}};
-    a.folds_description = "one split: the normal-rate take learned, the fast-rate take scored";
-    Setting b = a;
-    b.name = "haskins_rate_reverse";
-    b.description = "Haskins F01: learned at fast rate, scored at normal rate";
-    b.folds = {{{f}, {n}}};
-    b.folds_description = "one split: the fast-rate take learned, the normal-rate take scored";
-    run(std::move(a), "LL");
-    run(std::move(b), "LL");
+    for (auto& s : HaskinsSettings(o)) run(std::move(s), "LL");
   }
-  if (!o.xrmb.empty()) {
-    // XRMB: midsagittal, x forward, y up; its labels "s" and "a" are MOCHA's, read in ARPAbet.
-    const std::vector<std::string> sensors = {"UL", "LL", "JAW"};
-    const auto reps = XrmbRepetitions(ReadTakes({o.xrmb}, sensors).front(), o.xrmb);
-    Setting s = setting("xrmb_sa",
-                        "XRMB jw11 tp005: nine 'sa' repetitions, each scored after learning the "
-                        "other eight (UL, LL, MNI)",
-                        sensors, 1, 0, PhoneSet::kArpabet);
-    for (size_t k = 0; k < reps.size(); ++k) {
-      Fold f;
-      for (size_t i = 0; i < reps.size(); ++i)
-        (i == k ? f.test : f.train).push_back(InArpabet(reps[i], PhoneSet::kMocha));
-      s.folds.push_back(std::move(f));
-    }
-    s.folds_description = "leave one repetition out (9 folds)";
-    run(std::move(s), "LL");
-  }
-  if (!o.mocha.empty()) {
-    // MOCHA: midsagittal, x forward, y up.
-    const std::vector<std::string> sensors = {"UL", "LL", "JAW"};
-    const auto take = InArpabet(ReadTakes({o.mocha}, sensors).front(), PhoneSet::kMocha);
-    const double mid = take.phones[take.phones.size() / 2].start_s;
-    const auto first = Slice(take, 0, mid), second = Slice(take, mid, 1e9);
-    Setting s =
-        setting("mocha", "MOCHA fsew0_001, cross-validated over its two halves (UL, LL, LI)",
-                sensors, 1, 0, PhoneSet::kArpabet);
-    s.min_diphone = s.min_triphone = 1;
-    s.folds = {{{first}, {second}}, {{second}, {first}}};
-    s.folds_description =
-        "two folds by time (first half learned / second scored, and the reverse); one sentence "
-        "shares few diphones between its halves, so deng2006 mostly falls back to cosine joins";
-    run(std::move(s), "LL");
-  }
+  if (!o.xrmb.empty()) run(XrmbSetting(o), "LL");
+  if (!o.mocha.empty()) run(MochaSetting(o), "LL");
   if (!o.train.empty()) {
     auto tr = ReadTakes(o.train, o.markers);  // train first: its errors first
     auto te = ReadTakes(o.test, o.markers);
-    Setting s = setting("custom", "your setting", o.markers, 2, 1, PhoneSet::kArpabet);
+    Setting s = MakeSetting(o, "custom", "your setting", o.markers, 2, 1, PhoneSet::kArpabet);
     s.folds = {{std::move(tr), std::move(te)}};
     s.folds_description = "one split: --train learned, --test scored";
     run(std::move(s), o.markers.front());
