@@ -24,10 +24,151 @@
 #include "learn/window.h"
 
 using facemo::bench::Seconds;
+using namespace facemo;
+using namespace facemo::learn;
+
+namespace {
+
+struct Session {
+  std::vector<FaceTake> faces;  // every take, eyelids excluded
+  std::vector<LipTake> lips;    // the neutral takes' lip markers
+  std::vector<LipTake> whole;   // the neutral takes' every marker synthesis drives
+};
+
+Session ReadSession(const std::string& folder, nlohmann::json& j) {
+  Session s;
+  j["read_s"] = Seconds([&] {
+    for (const auto& f : ListTakeFolders(folder)) {
+      const Take take = ReadTakeFolder(f, {.verify_checksums = true, .read_audio = false});
+      s.faces.push_back(FaceTakeFromTake(take, f, DefaultExcludedMarkers()));
+      if (s.faces.back().expression == "neutral") {
+        s.lips.push_back(LipTakeFromTake(take, f, DefaultLipMarkers()));
+        s.whole.push_back(LipTakeFromTake(take, f, SpeechMarkers(take)));
+      }
+    }
+  });
+  int64_t frames = 0;
+  for (const auto& f : s.faces) frames += f.frames.cols();
+  j["takes"] = s.faces.size();
+  j["neutral_takes"] = s.lips.size();
+  j["frames"] = frames;
+  return s;
+}
+
+std::vector<double> TimesOf(const LipTake& t) {
+  std::vector<double> times(static_cast<size_t>(t.frames.cols()));
+  for (size_t f = 0; f < times.size(); ++f) times[f] = static_cast<double>(f) / t.rate_hz;
+  return times;
+}
+
+// Seconds to synthesise every take with `model`; its real-time factor as NAME_realtime_x.
+template <typename Model>
+double TimeSynthesis(const Model& model, const std::vector<LipTake>& takes, double speech_s,
+                     const std::string& name, double& checksum, nlohmann::json& j) {
+  const double s = Seconds([&] {
+    for (const auto& t : takes) checksum += model.Synthesize(t.phones, TimesOf(t)).sum();
+  });
+  j[name + "_realtime_x"] = speech_s / std::max(s, 1e-9);
+  return s;
+}
+
+// The co-articulation models learned from the neutral takes, and each one's synthesis of every
+// neutral take from its phones at its frame times (the paper's over its own phone samples as
+// key shapes).
+void BenchCoarticulation(const Session& s, nlohmann::json& j) {
+  CoarticulationModel coart;
+  j["coart_s"] = Seconds([&] { coart = LearnCoarticulation(s.lips, CoartOptions{}); });
+  TrajectoryModel trajectory;
+  j["trajectory_learn_s"] =
+      Seconds([&] { trajectory = LearnTrajectoryModel(s.lips, TrajectoryOptions{}); });
+  // The same with minimum-generation-error targets (the variant the selection may choose).
+  TrajectoryOptions mge_options;
+  mge_options.mge_ridge = kTrajectoryMgeRidge;
+  TrajectoryModel trajectory_mge;
+  j["trajectory_mge_learn_s"] =
+      Seconds([&] { trajectory_mge = LearnTrajectoryModel(s.lips, mge_options); });
+  WindowModel window;
+  j["window_learn_s"] = Seconds([&] { window = LearnWindowModel(s.lips, WindowOptions{}); });
+  double speech_s = 0;
+  int64_t synth_frames = 0;
+  for (const auto& t : s.lips)
+    speech_s += t.frames.cols() / t.rate_hz, synth_frames += t.frames.cols();
+  double checksum = 0;
+  const double deng_synth_s = Seconds([&] {
+    for (const auto& t : s.lips) {
+      std::vector<Eigen::VectorXd> keys;
+      for (const auto& p : t.phones) {
+        const auto it = coart.samples.find(p.label);
+        keys.push_back(it != coart.samples.end()
+                           ? it->second.mean
+                           : Eigen::VectorXd::Zero(coart.pca.components.cols()));
+      }
+      checksum += coart.Synthesize(t.phones, keys, TimesOf(t)).sum();
+    }
+  });
+  j["deng2006_synth_s"] = deng_synth_s;
+  j["deng2006_realtime_x"] = speech_s / std::max(deng_synth_s, 1e-9);
+  j["trajectory_synth_s"] = TimeSynthesis(trajectory, s.lips, speech_s, "trajectory", checksum, j);
+  j["window_synth_s"] = TimeSynthesis(window, s.lips, speech_s, "window", checksum, j);
+  // The fusion on every marker the takes have (the model facemo-synth uses on the performer).
+  FusionModel fusion;
+  j["fusion_learn_s"] = Seconds(
+      [&] { fusion = LearnFusionModel(s.whole, TrajectoryOptions{}, WindowOptions{}, 0.5); });
+  j["fusion_synth_s"] = TimeSynthesis(fusion, s.whole, speech_s, "fusion", checksum, j);
+  FusionModel fusion_mge;
+  j["fusion_mge_learn_s"] =
+      Seconds([&] { fusion_mge = LearnFusionModel(s.whole, mge_options, WindowOptions{}, 0.5); });
+  TimeSynthesis(fusion_mge, s.whole, speech_s, "fusion_mge", checksum, j);
+  j["trajectory_contexts"] = trajectory.contexts.size();
+  j["window_weights"] = window.weights.size();
+  j["fusion_markers"] = s.whole.empty() ? 0 : s.whole.front().frames.rows() / 3;
+  j["synth_speech_s"] = speech_s;
+  j["synth_frames"] = synth_frames;
+  j["synth_checksum"] = checksum;
+  j["diphones"] = coart.diphones.size();
+  j["triphones"] = coart.triphones.size();
+  j["coart_explained"] = coart.pca.explained();
+}
+
+// The expression space and key visemes; the baseline: the expression signals' PCA by EM-PCA and
+// by a full SVD, on the same matrix.
+void BenchExpression(const Session& s, nlohmann::json& j) {
+  ExpressionSpace expr;
+  j["expr_s"] = Seconds([&] { expr = LearnExpressionSpace(s.faces); });
+  std::vector<FaceTake> neutral_all;  // key visemes: neutral takes (eyelids excluded here)
+  for (const auto& f : s.faces) {
+    if (f.expression == "neutral") neutral_all.push_back(f);
+  }
+  KeyVisemes kv;
+  j["visemes_s"] = Seconds([&] { kv = ExtractKeyVisemes(neutral_all, DefaultVisemeTable()); });
+  Eigen::Index cols = 0;
+  for (const auto& [e, curves] : expr.expressions) {
+    for (const auto& c : curves) cols += c.coefficients.cols();
+  }
+  Eigen::MatrixXd pooled(expr.pca.mean.size(), cols);
+  Eigen::Index k = 0;
+  for (const auto& [e, curves] : expr.expressions) {
+    for (const auto& c : curves) {
+      for (Eigen::Index f = 0; f < c.coefficients.cols(); ++f, ++k) {
+        const Eigen::VectorXd v = c.coefficients.col(f);
+        pooled.col(k) = v.allFinite() ? expr.pca.Reconstruct(v) : expr.pca.mean;
+      }
+    }
+  }
+  // Make the matrix full rank again (the reconstruction lies in 3-D): add small noise.
+  pooled += 0.05 * Eigen::MatrixXd::Random(pooled.rows(), pooled.cols());
+  Pca em, svd;
+  j["em_pca_s"] = Seconds([&] { em = EmPca(pooled, 3); });
+  j["svd_pca_s"] = Seconds([&] { svd = SvdPca(pooled, 3); });
+  j["em_svd_explained_diff"] = std::abs(em.explained() - svd.explained());
+  j["pca_matrix"] = std::to_string(pooled.rows()) + " x " + std::to_string(pooled.cols());
+  j["piees_explained"] = expr.pca.explained();
+  j["piees_frame_accuracy"] = expr.separation.frame_accuracy;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
-  using namespace facemo;
-  using namespace facemo::learn;
   facemo::Cli cli(
       "bench-learn",
       "Learning benchmark (see bench/run): every model of facemo-learn on an aligned "
@@ -36,144 +177,13 @@ int main(int argc, char** argv) {
   std::string session;
   cli.app().add_option("session", session, "an aligned session folder")->required();
   return cli.Run(argc, argv, [&] {
-    std::vector<FaceTake> faces;
-    std::vector<LipTake> lips, whole;
-    const double read_s = Seconds([&] {
-      for (const auto& f : ListTakeFolders(session)) {
-        const Take take = ReadTakeFolder(f, {.verify_checksums = true, .read_audio = false});
-        faces.push_back(FaceTakeFromTake(take, f, DefaultExcludedMarkers()));
-        if (faces.back().expression == "neutral") {
-          lips.push_back(LipTakeFromTake(take, f, DefaultLipMarkers()));
-          whole.push_back(LipTakeFromTake(take, f, SpeechMarkers(take)));  // what synthesis drives
-        }
-      }
-    });
-    CoarticulationModel coart;
-    const double coart_s = Seconds([&] { coart = LearnCoarticulation(lips, CoartOptions{}); });
-    TrajectoryModel trajectory;
-    const double trajectory_s =
-        Seconds([&] { trajectory = LearnTrajectoryModel(lips, TrajectoryOptions{}); });
-    // The same with minimum-generation-error targets (the variant the selection may choose).
-    TrajectoryOptions mge_options;
-    mge_options.mge_ridge = kTrajectoryMgeRidge;
-    TrajectoryModel trajectory_mge;
-    const double trajectory_mge_s =
-        Seconds([&] { trajectory_mge = LearnTrajectoryModel(lips, mge_options); });
-    WindowModel window;
-    const double window_s = Seconds([&] { window = LearnWindowModel(lips, WindowOptions{}); });
-    // Synthesis of every neutral take from its phones at its frame times, by both models (the
-    // paper's over its own phone samples as key shapes).
-    double speech_s = 0;
-    int64_t synth_frames = 0;
-    for (const auto& t : lips)
-      speech_s += t.frames.cols() / t.rate_hz, synth_frames += t.frames.cols();
-    auto times_of = [](const LipTake& t) {
-      std::vector<double> times(static_cast<size_t>(t.frames.cols()));
-      for (size_t f = 0; f < times.size(); ++f) times[f] = static_cast<double>(f) / t.rate_hz;
-      return times;
-    };
-    double checksum = 0;
-    const double deng_synth_s = Seconds([&] {
-      for (const auto& t : lips) {
-        std::vector<Eigen::VectorXd> keys;
-        for (const auto& p : t.phones) {
-          const auto it = coart.samples.find(p.label);
-          keys.push_back(it != coart.samples.end()
-                             ? it->second.mean
-                             : Eigen::VectorXd::Zero(coart.pca.components.cols()));
-        }
-        checksum += coart.Synthesize(t.phones, keys, times_of(t)).sum();
-      }
-    });
-    const double trajectory_synth_s = Seconds([&] {
-      for (const auto& t : lips) checksum += trajectory.Synthesize(t.phones, times_of(t)).sum();
-    });
-    const double window_synth_s = Seconds([&] {
-      for (const auto& t : lips) checksum += window.Synthesize(t.phones, times_of(t)).sum();
-    });
-    // The fusion on every marker the takes have (the model facemo-synth uses on the performer).
-    FusionModel fusion;
-    const double fusion_s = Seconds(
-        [&] { fusion = LearnFusionModel(whole, TrajectoryOptions{}, WindowOptions{}, 0.5); });
-    const double fusion_synth_s = Seconds([&] {
-      for (const auto& t : whole) checksum += fusion.Synthesize(t.phones, times_of(t)).sum();
-    });
-    FusionModel fusion_mge;
-    const double fusion_mge_s =
-        Seconds([&] { fusion_mge = LearnFusionModel(whole, mge_options, WindowOptions{}, 0.5); });
-    const double fusion_mge_synth_s = Seconds([&] {
-      for (const auto& t : whole) checksum += fusion_mge.Synthesize(t.phones, times_of(t)).sum();
-    });
-    ExpressionSpace expr;
-    const double expr_s = Seconds([&] { expr = LearnExpressionSpace(faces); });
-    std::vector<FaceTake> neutral_all;  // key visemes: neutral takes (eyelids excluded here)
-    for (const auto& f : faces) {
-      if (f.expression == "neutral") neutral_all.push_back(f);
-    }
-    KeyVisemes kv;
-    const double vis_s =
-        Seconds([&] { kv = ExtractKeyVisemes(neutral_all, DefaultVisemeTable()); });
-    // Baseline: the expression signals' PCA by EM-PCA and by a full SVD, on the same matrix.
-    Eigen::Index cols = 0;
-    for (const auto& [e, curves] : expr.expressions) {
-      for (const auto& c : curves) cols += c.coefficients.cols();
-    }
-    Eigen::MatrixXd pooled(expr.pca.mean.size(), cols);
-    Eigen::Index k = 0;
-    for (const auto& [e, curves] : expr.expressions) {
-      for (const auto& c : curves) {
-        for (Eigen::Index f = 0; f < c.coefficients.cols(); ++f, ++k) {
-          const Eigen::VectorXd v = c.coefficients.col(f);
-          pooled.col(k) = v.allFinite() ? expr.pca.Reconstruct(v) : expr.pca.mean;
-        }
-      }
-    }
-    // Make the matrix full rank again (the reconstruction lies in 3-D): add small noise.
-    pooled += 0.05 * Eigen::MatrixXd::Random(pooled.rows(), pooled.cols());
-    Pca em, svd;
-    const double em_s = Seconds([&] { em = EmPca(pooled, 3); });
-    const double svd_s = Seconds([&] { svd = SvdPca(pooled, 3); });
-    int64_t frames = 0;
-    for (const auto& f : faces) frames += f.frames.cols();
-    const nlohmann::json j = {
-        {"takes", faces.size()},
-        {"neutral_takes", lips.size()},
-        {"frames", frames},
-        {"read_s", read_s},
-        {"coart_s", coart_s},
-        {"trajectory_learn_s", trajectory_s},
-        {"trajectory_contexts", trajectory.contexts.size()},
-        {"trajectory_mge_learn_s", trajectory_mge_s},
-        {"synth_speech_s", speech_s},
-        {"synth_frames", synth_frames},
-        {"deng2006_synth_s", deng_synth_s},
-        {"deng2006_realtime_x", speech_s / std::max(deng_synth_s, 1e-9)},
-        {"trajectory_synth_s", trajectory_synth_s},
-        {"trajectory_realtime_x", speech_s / std::max(trajectory_synth_s, 1e-9)},
-        {"window_learn_s", window_s},
-        {"window_weights", window.weights.size()},
-        {"window_synth_s", window_synth_s},
-        {"window_realtime_x", speech_s / std::max(window_synth_s, 1e-9)},
-        {"fusion_markers", whole.empty() ? 0 : whole.front().frames.rows() / 3},
-        {"fusion_learn_s", fusion_s},
-        {"fusion_synth_s", fusion_synth_s},
-        {"fusion_realtime_x", speech_s / std::max(fusion_synth_s, 1e-9)},
-        {"fusion_mge_learn_s", fusion_mge_s},
-        {"fusion_mge_realtime_x", speech_s / std::max(fusion_mge_synth_s, 1e-9)},
-        {"synth_checksum", checksum},
-        {"expr_s", expr_s},
-        {"visemes_s", vis_s},
-        {"learn_total_s", coart_s + expr_s + vis_s},
-        {"diphones", coart.diphones.size()},
-        {"triphones", coart.triphones.size()},
-        {"coart_explained", coart.pca.explained()},
-        {"piees_explained", expr.pca.explained()},
-        {"piees_frame_accuracy", expr.separation.frame_accuracy},
-        {"pca_matrix", std::to_string(pooled.rows()) + " x " + std::to_string(pooled.cols())},
-        {"em_pca_s", em_s},
-        {"svd_pca_s", svd_s},
-        {"em_svd_explained_diff", std::abs(em.explained() - svd.explained())},
-        {"peak_rss_mib", facemo::bench::PeakRssMiB()}};
+    nlohmann::json j;
+    const Session s = ReadSession(session, j);
+    BenchCoarticulation(s, j);
+    BenchExpression(s, j);
+    j["learn_total_s"] =
+        j["coart_s"].get<double>() + j["expr_s"].get<double>() + j["visemes_s"].get<double>();
+    j["peak_rss_mib"] = facemo::bench::PeakRssMiB();
     std::printf("%s\n", j.dump().c_str());
   });
 }
