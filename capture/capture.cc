@@ -280,8 +280,10 @@ bool JournalMessage(const DecodedMessage& d, const CaptureOptions& o, StreamStat
     // Device events: at the frame received when they happened.
     for (auto& e : o.external->Drain()) {
       const int64_t back = std::llround((f->receive_time_s - e.host_time_s) * st.rate_hz);
+      JournalLabel l = EncodeDeviceEvent(e.event);
       journal.Push(EncodeMks1(
-          StreamEvent{e.kind, f->frame_number - std::max<int64_t>(0, back), e.label}, st.seq++));
+          StreamEvent{l.kind, f->frame_number - std::max<int64_t>(0, back), std::move(l.label)},
+          st.seq++));
     }
   }
   if (const auto* h = std::get_if<Hello>(&d.message)) st.rate_hz = h->frame_rate_hz;
@@ -355,9 +357,9 @@ void Record(MarkerSource& source, const CaptureOptions& o, const std::atomic<boo
 
 }  // namespace
 
-void ExternalEvents::Push(uint8_t kind, std::string label, double host_time_s) {
+void ExternalEvents::Push(DeviceEvent event, double host_time_s) {
   std::lock_guard<std::mutex> l(mu_);
-  items_.push_back({kind, std::move(label), host_time_s});
+  items_.push_back({std::move(event), host_time_s});
 }
 
 std::vector<ExternalEvents::Item> ExternalEvents::Drain() {

@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "capture/device_events.h"
 #include "drivers/sources.h"
 
 namespace facemo::capture {
@@ -24,11 +25,10 @@ namespace facemo::capture {
 class ExternalEvents {
  public:
   struct Item {
-    uint8_t kind;  // mks1 EVENT kind: 2 mark, 3 other
-    std::string label;
+    DeviceEvent event;
     double host_time_s;
   };
-  void Push(uint8_t kind, std::string label, double host_time_s);
+  void Push(DeviceEvent event, double host_time_s);
   std::vector<Item> Drain();
 
  private:

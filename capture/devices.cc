@@ -12,7 +12,7 @@ std::vector<std::unique_ptr<drivers::UsbInputReader>> OpenUsbDevices(const std::
   std::vector<std::unique_ptr<drivers::UsbInputReader>> usb;
   auto status_fn = [&](const std::string& which) {
     return [&external, which](const std::string& line, double t) {
-      external.Push(3, "usb " + which + ": " + line, t);
+      external.Push(DeviceStatus{which, line}, t);
       LogInfo(which + ": " + line);
     };
   };
@@ -26,10 +26,7 @@ std::vector<std::unique_ptr<drivers::UsbInputReader>> OpenUsbDevices(const std::
         [&external, mtc](const uint8_t* d, int n, double t) {
           for (int i = 0; i + 3 < n; i += 4) mtc->FeedUsbMidiPacket(d + i, t);
           for (const auto& r : mtc->Take())
-            external.Push(3,
-                          "usb timecode " + r.timecode.ToString() + " " +
-                              TimecodeStandardName(r.timecode.standard),
-                          r.host_time_s);
+            external.Push(UsbTimecodeReading{r.timecode}, r.host_time_s);
         },
         status_fn(sel.ToString())));
   }
@@ -41,8 +38,7 @@ std::vector<std::unique_ptr<drivers::UsbInputReader>> OpenUsbDevices(const std::
     usb.push_back(std::make_unique<drivers::UsbInputReader>(
         sel,
         [&external, pedal](const uint8_t* d, int n, double t) {
-          for (auto key : pedal->Feed(d, n))
-            external.Push(2, "pedal (key " + std::to_string(key) + ")", t);
+          for (auto key : pedal->Feed(d, n)) external.Push(PedalPress{key}, t);
         },
         status_fn(sel.ToString())));
   }

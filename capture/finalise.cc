@@ -6,6 +6,7 @@
 #include <functional>
 #include <optional>
 
+#include "capture/device_events.h"
 #include "core/error.h"
 #include "core/take.h"
 #include "drivers/mks1.h"
@@ -125,28 +126,21 @@ struct DeviceRecords {
 };
 
 // Stream events become the manifest's events (seconds from the first frame); the devices'
-// events, journalled as "usb timecode HH:MM:SS:FF STANDARD" and "usb ..." labels, their records.
+// events (capture/device_events.h) their records.
 DeviceRecords PlaceEvents(const std::vector<StreamEvent>& events, const MarkerTrajectories& m,
                           TakeManifest& man) {
   DeviceRecords r;
   for (const auto& e : events) {
-    if (e.kind == 3 && e.label.rfind("usb timecode ", 0) == 0) {
-      const std::string text = e.label.substr(13);
-      const auto space = text.find(' ');
-      if (space == std::string::npos) continue;
-      const auto standard = TimecodeStandardFromName(text.substr(space + 1));
-      if (!standard) continue;
-      try {
-        const Timecode tc = Timecode::Parse(text.substr(0, space), *standard);
-        if (!r.first_usb_tc) r.first_usb_tc = std::make_pair(e.frame_number, tc);
-        if (r.usb_timecode.empty() || tc.seconds != r.usb_timecode.back()["second"].get<int>())
-          r.usb_timecode.push_back(
-              {{"frame", e.frame_number}, {"timecode", tc.ToString()}, {"second", tc.seconds}});
-      } catch (const Error&) {
-      }
+    const std::optional<DeviceEvent> device = DecodeDeviceEvent(e.kind, e.label);
+    if (const auto* reading = device ? std::get_if<UsbTimecodeReading>(&*device) : nullptr) {
+      const Timecode& tc = reading->timecode;
+      if (!r.first_usb_tc) r.first_usb_tc = std::make_pair(e.frame_number, tc);
+      if (r.usb_timecode.empty() || tc.seconds != r.usb_timecode.back()["second"].get<int>())
+        r.usb_timecode.push_back(
+            {{"frame", e.frame_number}, {"timecode", tc.ToString()}, {"second", tc.seconds}});
       continue;
     }
-    if (e.kind == 3 && e.label.rfind("usb ", 0) == 0) {
+    if (device && std::holds_alternative<DeviceStatus>(*device)) {
       r.notes.push_back("frame " + std::to_string(e.frame_number) + ": " + e.label);
       continue;
     }

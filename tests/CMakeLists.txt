@@ -91,7 +91,7 @@ target_compile_definitions(test_synth PRIVATE FACEMO_LEARN_SESSION="${FACEMO_LEA
 add_dependencies(test_synth facemo-synth facemo-learn facemo-align)
 
 facemo_add_test(capture
-  SOURCES capture/capture_test.cc
+  SOURCES capture/capture_test.cc capture/device_events_test.cc
   DEPS facemo::capture
   LABELS sanitize)
 target_compile_definitions(test_capture PRIVATE FACEMO_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
