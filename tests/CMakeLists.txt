@@ -90,6 +90,14 @@ target_compile_definitions(test_synth PRIVATE FACEMO_LEARN_SESSION="${FACEMO_LEA
   FACEMO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_dependencies(test_synth facemo-synth facemo-learn facemo-align)
 
+facemo_add_test(drivers
+  SOURCES drivers/mks1_test.cc drivers/qtm_test.cc drivers/vicon_test.cc
+  DEPS facemo::drivers
+  LABELS sanitize)
+target_compile_definitions(test_drivers PRIVATE FACEMO_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+  FACEMO_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+add_dependencies(test_drivers facemo-rig facemo-capture)
+
 facemo_add_test(capture
   SOURCES capture/capture_test.cc capture/device_events_test.cc
   DEPS facemo::capture
@@ -111,7 +119,7 @@ add_dependencies(test_capture_faults facemo-rig facemo-capture)
 pkg_check_modules(UMOCKDEV IMPORTED_TARGET umockdev-1.0)
 find_program(UMOCKDEV_WRAPPER umockdev-wrapper)
 if(UMOCKDEV_FOUND AND UMOCKDEV_WRAPPER)
-  add_executable(test_usb usb/usb_test.cc)
+  add_executable(test_usb drivers/usb_test.cc)
   target_compile_options(test_usb PRIVATE ${FACEMO_WARNINGS})
   target_link_libraries(test_usb PRIVATE facemo::capture facemo::testing GTest::gtest GTest::gtest_main PkgConfig::UMOCKDEV)
   target_compile_definitions(test_usb PRIVATE FACEMO_SOURCE_DIR="${CMAKE_SOURCE_DIR}"

@@ -20,7 +20,7 @@
 
 #include "core/take.h"
 #include "drivers/mks1.h"
-#include "tests/capture/rig.h"
+#include "tests/drivers/rig.h"
 #include "tests/support/testing.h"
 
 namespace facemo::drivers {
