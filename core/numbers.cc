@@ -23,15 +23,31 @@ std::string FormatSignificant(double value, int digits) {
   return std::string(buf, r.ptr);
 }
 
-bool ParseNumber(std::string_view text, double& value) {
+namespace {
+
+// Surrounding blanks and a leading '+' off; empty if only blanks.
+std::string_view NumberText(std::string_view text) {
   const size_t b = text.find_first_not_of(" \t\r\n");
-  if (b == std::string_view::npos) return false;
+  if (b == std::string_view::npos) return {};
   const size_t e = text.find_last_not_of(" \t\r\n");
   text = text.substr(b, e - b + 1);
-  if (!text.empty() && text[0] == '+') text.remove_prefix(1);
+  if (text[0] == '+') text.remove_prefix(1);
+  return text;
+}
+
+template <typename T>
+bool ParseWhole(std::string_view text, T& value) {
+  text = NumberText(text);
+  if (text.empty()) return false;
   const auto r = std::from_chars(text.data(), text.data() + text.size(), value);
   return r.ec == std::errc() && r.ptr == text.data() + text.size();
 }
+
+}  // namespace
+
+bool ParseNumber(std::string_view text, double& value) { return ParseWhole(text, value); }
+
+bool ParseInteger(std::string_view text, int64_t& value) { return ParseWhole(text, value); }
 
 double Percentile(std::vector<double> values, double p) {
   if (values.empty()) return 0;

@@ -2,6 +2,7 @@
 // std::from_chars never consult LC_NUMERIC, unlike printf and strtod.
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -18,6 +19,8 @@ std::string FormatSignificant(double value, int digits);
 
 // The whole of `text` (surrounding blanks and a leading '+' allowed) as a number; false if not.
 bool ParseNumber(std::string_view text, double& value);
+// The same for a whole number in int64 range ("12", " +7 "); false for "12.5", "1e3", "12abc".
+bool ParseInteger(std::string_view text, int64_t& value);
 
 // The p-quantile (0..1) of `values` by nearest rank (no interpolation); 0 when there are none.
 double Percentile(std::vector<double> values, double p);

@@ -35,12 +35,6 @@ std::string Trim(const std::string& s) {
   return s.substr(b, e - b + 1);
 }
 
-bool ParseInt(const std::string& text, int64_t& value) {
-  const std::string t = Trim(text);
-  auto [ptr, ec] = std::from_chars(t.data(), t.data() + t.size(), value);
-  return !t.empty() && ec == std::errc() && ptr == t.data() + t.size();
-}
-
 // The file's lines, counted, without a trailing CR.
 class TrcLines {
  public:
@@ -102,10 +96,10 @@ TrcHeader ReadTrcHeader(TrcLines& lines, const std::string& name) {
     ThrowFieldError(name, "line 3: DataRate", "a positive rate in Hz",
                     "'" + field("DataRate") + "'");
   }
-  if (!ParseInt(field("NumFrames"), h.frames) || h.frames < 0) {
+  if (!ParseInteger(field("NumFrames"), h.frames) || h.frames < 0) {
     ThrowFieldError(name, "line 3: NumFrames", "a frame count", "'" + field("NumFrames") + "'");
   }
-  if (!ParseInt(field("NumMarkers"), h.markers) || h.markers < 0 || h.markers > 100000) {
+  if (!ParseInteger(field("NumMarkers"), h.markers) || h.markers < 0 || h.markers > 100000) {
     ThrowFieldError(name, "line 3: NumMarkers", "a marker count", "'" + field("NumMarkers") + "'");
   }
   const std::string units = field("Units");
@@ -220,7 +214,7 @@ MarkerTrajectories ReadTrc(std::istream& in, uintmax_t file_bytes, const std::st
     if (Trim(lines.line()).empty()) continue;
     const std::vector<std::string> f = SplitTabs(lines.line());
     int64_t frame_number = 0;
-    if (!ParseInt(f[0], frame_number)) {
+    if (!ParseInteger(f[0], frame_number)) {
       ThrowFieldError(name, "line " + std::to_string(lines.number()) + ": Frame#",
                       "an integer frame number", "'" + f[0].substr(0, 20) + "'");
     }

@@ -239,8 +239,9 @@ int QtmServedMinorVersion(const std::string& command) {
   if (minor.empty() || minor.size() > 2 ||
       !std::all_of(minor.begin(), minor.end(), [](char ch) { return ch >= '0' && ch <= '9'; }))
     return -1;
-  const int n = std::stoi(minor);
-  return n >= 23 && n <= 25 ? n : -1;
+  int64_t n = 0;
+  if (!ParseInteger(minor, n)) return -1;
+  return n >= 23 && n <= 25 ? static_cast<int>(n) : -1;
 }
 
 void ServeQtmClient(int fd, const std::string& who, const std::vector<std::filesystem::path>& takes,

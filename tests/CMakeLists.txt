@@ -14,7 +14,7 @@ facemo_add_test(core
   SOURCES
     core/c3d_test.cc core/trc_test.cc core/wav_test.cc core/take_test.cc core/timecode_test.cc
     core/cli_test.cc core/atomic_file_test.cc core/textgrid_test.cc core/labels_test.cc
-    core/phonesets_test.cc core/memory_readers_test.cc core/nnls_test.cc
+    core/phonesets_test.cc core/memory_readers_test.cc core/nnls_test.cc core/numbers_test.cc
   DEPS facemo::core
   LABELS sanitize)
 add_dependencies(test_core facemo-info)

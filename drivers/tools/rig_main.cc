@@ -13,6 +13,7 @@
 
 #include "core/cli.h"
 #include "core/error.h"
+#include "core/numbers.h"
 #include "core/take.h"
 #include "drivers/mks1_server.h"
 #include "drivers/qtm_server.h"
@@ -81,9 +82,13 @@ int main(int argc, char** argv) {
     int bc_port = 0;
     if (!broadcast.empty()) {
       const auto colon = broadcast.rfind(':');
-      bc_port = colon == std::string::npos ? 30 : std::atoi(broadcast.c_str() + colon + 1);
+      int64_t given = 30;
+      if (colon != std::string::npos && !ParseInteger(broadcast.substr(colon + 1), given))
+        given = 0;
       bc_host = broadcast.substr(0, colon);
-      if (bc_port <= 0 || bc_port > 65535) throw UsageError("--broadcast: expected HOST:PORT");
+      if (given <= 0 || given > 65535)
+        throw UsageError("--broadcast " + broadcast + ": expected HOST:PORT (port 1..65535)");
+      bc_port = static_cast<int>(given);
     }
     int64_t packet_id = 0;
     std::function<void(bool, const std::string&)> notify = [&](bool start,
