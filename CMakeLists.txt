@@ -59,6 +59,7 @@ enable_testing()
 # Layers, bottom to top (docs/ARCHITECTURE.md). Stages depend on core only.
 add_subdirectory(core)
 add_subdirectory(fixtures)
+add_subdirectory(ingest)
 add_subdirectory(drivers)
 add_subdirectory(capture)
 add_subdirectory(preprocess)

@@ -32,12 +32,18 @@ add_test(NAME performer_session_setup
          COMMAND sh -c "rm -rf '${FACEMO_TEST_SESSION}' && '$<TARGET_FILE:facemo-fixture>' --quiet --out '${FACEMO_TEST_SESSION}' --sentences 2 --seed 11")
 set_tests_properties(performer_session_setup PROPERTIES FIXTURES_SETUP performer_session TIMEOUT 300)
 facemo_add_test(fixtures
-  SOURCES fixtures/performer_test.cc fixtures/import_test.cc
+  SOURCES fixtures/performer_test.cc
   DEPS facemo::fixtures
   PROPERTIES FIXTURES_REQUIRED performer_session)
 target_compile_definitions(test_fixtures PRIVATE FACEMO_TEST_SESSION="${FACEMO_TEST_SESSION}"
   FACEMO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-add_dependencies(test_fixtures facemo-info facemo-fixture facemo-import)
+add_dependencies(test_fixtures facemo-info facemo-fixture)
+
+facemo_add_test(ingest
+  SOURCES ingest/import_test.cc
+  DEPS facemo::ingest)
+target_compile_definitions(test_ingest PRIVATE FACEMO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+add_dependencies(test_ingest facemo-info facemo-import)
 
 # Held-out sentences for the aligner (51-58: the shipped Festival corrections learned on 1-20).
 set(FACEMO_ALIGN_HELDOUT ${CMAKE_BINARY_DIR}/test-data/align-heldout)
@@ -63,7 +69,7 @@ add_test(NAME learn_session_setup
 set_tests_properties(learn_session_setup PROPERTIES FIXTURES_SETUP learn_session TIMEOUT 600)
 facemo_add_test(learn
   SOURCES learn/learn_test.cc
-  DEPS facemo::learn facemo::fixtures
+  DEPS facemo::learn facemo::ingest
   LABELS sanitize)
 add_dependencies(test_learn facemo-learn)
 facemo_add_test(learn_session

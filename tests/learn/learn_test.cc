@@ -13,7 +13,7 @@
 #include "core/error.h"
 #include "core/subprocess.h"
 #include "core/take.h"
-#include "fixtures/import/importers.h"
+#include "ingest/importers.h"
 #include "learn/coart_select.h"
 #include "learn/coarticulation.h"
 #include "learn/em_pca.h"
@@ -220,10 +220,10 @@ TEST(Coarticulation, RealEmaRecordingsGiveModels) {
   for (const Case& c : {Case{haskins, {"UL", "LL", "LCL", "JAW"}, 20},
                         Case{mocha, {"UL", "LL", "JAW"}, 12}, Case{xrmb, {"UL", "LL", "JAW"}, 3}}) {
     ScratchDir dir;
-    fixtures::ImportOptions io;
+    ingest::ImportOptions io;
     io.source = c.source;
-    auto imported = fixtures::Import(io);
-    fixtures::WriteImportedTake(dir.path() / "take", imported);
+    auto imported = ingest::Import(io);
+    ingest::WriteImportedTake(dir.path() / "take", imported);
     const LipTake take = ReadLipTake(dir.path() / "take", c.lips);
     CoarticulationModel m = LearnCoarticulation({take}, CoartOptions{});
     // One take: most models rest on one segment; use them all to check they were fitted.
