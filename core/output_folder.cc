@@ -13,8 +13,19 @@ OutputFolder::OutputFolder(const fs::path& path, const std::string& subfolder)
     : final_(path), partial_(path.string() + ".partial") {
   if (fs::exists(final_) && !(fs::is_directory(final_) && fs::is_empty(final_)))
     throw Error(final_.string() + ": exists and is not empty (nothing is overwritten)");
-  fs::remove_all(partial_);
-  fs::create_directories(subfolder.empty() ? partial_ : partial_ / subfolder);
+  // A .partial folder of a run that died is not a result: it goes before this run builds its own.
+  std::error_code ec;
+  fs::remove_all(partial_, ec);
+  std::error_code still;
+  if (ec && fs::exists(partial_, still)) {
+    throw Error(final_.string() + ": cannot remove the unfinished output folder " +
+                partial_.string() + ": " + ec.message());
+  }
+  fs::create_directories(subfolder.empty() ? partial_ : partial_ / subfolder, ec);
+  if (ec) {
+    throw Error(final_.string() + ": cannot create the output folder (built as " +
+                partial_.string() + "): " + ec.message());
+  }
 }
 
 OutputFolder::~OutputFolder() {
