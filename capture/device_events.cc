@@ -9,13 +9,6 @@ constexpr uint8_t kMark = 2, kOther = 3;
 const std::string kUsb = "usb ";
 const std::string kUsbTimecode = "usb timecode ";
 
-template <class... F>
-struct Overloaded : F... {
-  using F::operator()...;
-};
-template <class... F>
-Overloaded(F...) -> Overloaded<F...>;
-
 std::optional<UsbTimecodeReading> ParseReading(const std::string& text) {
   const auto space = text.find(' ');
   if (space == std::string::npos) return std::nullopt;
@@ -31,18 +24,14 @@ std::optional<UsbTimecodeReading> ParseReading(const std::string& text) {
 }  // namespace
 
 JournalLabel EncodeDeviceEvent(const DeviceEvent& event) {
-  return std::visit(
-      Overloaded{[](const UsbTimecodeReading& r) {
-                   return JournalLabel{kOther, kUsbTimecode + r.timecode.ToString() + " " +
-                                                   TimecodeStandardName(r.timecode.standard)};
-                 },
-                 [](const DeviceStatus& s) {
-                   return JournalLabel{kOther, kUsb + s.device + ": " + s.text};
-                 },
-                 [](const PedalPress& p) {
-                   return JournalLabel{kMark, "pedal (key " + std::to_string(p.key) + ")"};
-                 }},
-      event);
+  if (const auto* r = std::get_if<UsbTimecodeReading>(&event)) {
+    return {kOther, kUsbTimecode + r->timecode.ToString() + " " +
+                        TimecodeStandardName(r->timecode.standard)};
+  }
+  if (const auto* s = std::get_if<DeviceStatus>(&event)) {
+    return {kOther, kUsb + s->device + ": " + s->text};
+  }
+  return {kMark, "pedal (key " + std::to_string(std::get<PedalPress>(event).key) + ")"};
 }
 
 std::optional<DeviceEvent> DecodeDeviceEvent(uint8_t kind, const std::string& label) {

@@ -6,7 +6,12 @@
 
 #include <clocale>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
 #include <limits>
+
+#include "tests/support/testing.h"
 
 namespace facemo {
 namespace {
@@ -31,17 +36,50 @@ TEST(Numbers, ParsersTakeTheWholeTextOrNothing) {
   }
 }
 
-TEST(Numbers, ShortestTextReadsBackTheSameDoubleInAnyLocale) {
-  // A decimal-comma locale where the machine has one: to_chars/from_chars never consult it.
-  const char* before = std::setlocale(LC_NUMERIC, nullptr);
-  const std::string saved = before ? before : "C";
-  std::setlocale(LC_NUMERIC, "de_DE.UTF-8");
+TEST(Numbers, ShortestTextReadsBackTheSameDouble) {
   for (double v : {0.1, 145.631, -1e-300, 1.0 / 3.0, 6.02214076e23, 0.0}) {
     double back = 0;
     ASSERT_TRUE(ParseNumber(FormatShortest(v), back)) << FormatShortest(v);
     EXPECT_EQ(back, v);
   }
   EXPECT_EQ(FormatFixed(1.25, 6), "1.250000");
+}
+
+// Sets LC_NUMERIC to a decimal-comma locale: an installed one, else de_DE compiled by localedef
+// into `dir` (glibc reads LOCPATH when it loads a locale). True when printf then writes "1,5".
+bool UseDecimalCommaLocale(const std::filesystem::path& dir) {
+  auto comma = [] {
+    char printed[16];
+    std::snprintf(printed, sizeof printed, "%.1f", 1.5);
+    return std::string(printed) == "1,5";
+  };
+  for (const char* name : {"de_DE.UTF-8", "de_DE.utf8", "fr_FR.UTF-8"}) {
+    if (std::setlocale(LC_NUMERIC, name) != nullptr && comma()) return true;
+  }
+  const std::string command =
+      "localedef -i de_DE -f UTF-8 '" + (dir / "de_DE.UTF-8").string() + "' >/dev/null 2>&1";
+  if (std::system(command.c_str()) != 0) return false;
+  setenv("LOCPATH", dir.c_str(), 1);
+  const bool ok = std::setlocale(LC_NUMERIC, "de_DE.UTF-8") != nullptr && comma();
+  unsetenv("LOCPATH");
+  return ok;
+}
+
+TEST(Numbers, ADecimalCommaLocaleChangesNothing) {
+  const char* before = std::setlocale(LC_NUMERIC, nullptr);
+  const std::string saved = before ? before : "C";
+  facemo::testing::ScratchDir dir;
+  if (!UseDecimalCommaLocale(dir.path())) {
+    std::setlocale(LC_NUMERIC, saved.c_str());
+    GTEST_SKIP() << "no decimal-comma locale: none installed, and localedef could not make de_DE "
+                    "(Debian packages libc-bin and locales)";
+  }
+  double back = 0;
+  EXPECT_EQ(FormatShortest(145.631), "145.631");
+  EXPECT_EQ(FormatFixed(1.25, 2), "1.25");
+  EXPECT_TRUE(ParseNumber("145.631", back));
+  EXPECT_EQ(back, 145.631);
+  EXPECT_FALSE(ParseNumber("145,631", back));
   std::setlocale(LC_NUMERIC, saved.c_str());
 }
 
