@@ -42,6 +42,45 @@ MarkerVertices MarkerVerticesFromJson(const nlohmann::json& j, const std::string
   });
 }
 
+namespace {
+
+void FinishFit(FaceFit& fit, const FitOptions& options);
+
+// The warp's Jacobian at each source point (3 x n, mm) onto dst (3 x n, head units): y = a0 +
+// A' u + sum_i w_i |u - u_i|^3, u = (x - mean) / radius, with (K + smoothing I) w + P a = y at
+// the points and P' w = 0 (the polyharmonic spline of order 2 in 3-D, which its linear part
+// makes well posed). Returned in head units per mm.
+std::vector<Eigen::Matrix3d> WarpJacobians(const Eigen::MatrixXd& src, const Eigen::MatrixXd& dst,
+                                           double smoothing) {
+  const Eigen::Index n = src.cols();
+  const Eigen::Vector3d mean = src.rowwise().mean();
+  const double radius =
+      std::max(1e-9, std::sqrt((src.colwise() - mean).squaredNorm() / static_cast<double>(n)));
+  const Eigen::MatrixXd u = (src.colwise() - mean) / radius;
+  Eigen::MatrixXd a = Eigen::MatrixXd::Zero(n + 4, n + 4);
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (Eigen::Index j = 0; j < n; ++j) a(i, j) = std::pow((u.col(i) - u.col(j)).norm(), 3);
+  a.topLeftCorner(n, n).diagonal().array() += smoothing;
+  a.block(0, n, n, 1).setOnes();
+  a.block(0, n + 1, n, 3) = u.transpose();
+  a.block(n, 0, 4, n) = a.block(0, n, n, 4).transpose();
+  Eigen::MatrixXd b = Eigen::MatrixXd::Zero(n + 4, 3);
+  b.topRows(n) = dst.transpose();
+  const Eigen::MatrixXd x = a.fullPivLu().solve(b);
+  std::vector<Eigen::Matrix3d> out(static_cast<size_t>(n));
+  for (Eigen::Index k = 0; k < n; ++k) {
+    Eigen::Matrix3d j = x.block(n + 1, 0, 3, 3).transpose();  // d y / d u
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const Eigen::Vector3d r = u.col(k) - u.col(i);
+      j += x.row(i).transpose() * (3.0 * r.norm() * r).transpose();
+    }
+    out[static_cast<size_t>(k)] = j / radius;
+  }
+  return out;
+}
+
+}  // namespace
+
 FaceFit PrepareFaceFit(const FaceMeshGeometry& mesh, const MarkerVertices& map,
                        const std::vector<std::string>& markers, const Eigen::VectorXd& rest_mm,
                        const FitOptions& options) {
@@ -79,6 +118,18 @@ FaceFit PrepareFaceFit(const FaceMeshGeometry& mesh, const MarkerVertices& map,
   fit.alignment_rms_mm = std::sqrt((mapped - dst).squaredNorm() / n) / fit.scale;
   fit.rest_mm.resize(3 * n);
   for (Eigen::Index k = 0; k < n; ++k) fit.rest_mm.segment<3>(3 * k) = src.col(k);
+  // How a head displacement at marker k becomes a speaker displacement: the inverse of the
+  // similarity's linear part, or of the warp's Jacobian there.
+  std::vector<Eigen::Matrix3d> to_speaker(static_cast<size_t>(n), r.transpose() / fit.scale);
+  if (options.transfer == RestTransfer::kWarp && n >= 5) {
+    const std::vector<Eigen::Matrix3d> j = WarpJacobians(src, dst, options.warp_smoothing);
+    for (Eigen::Index k = 0; k < n; ++k) {
+      const Eigen::Matrix3d& jk = j[static_cast<size_t>(k)];
+      // A Jacobian that folds or flips the face there (a landmark wildly off) keeps the similarity.
+      if (jk.determinant() > 0.05 * sr.determinant())
+        to_speaker[static_cast<size_t>(k)] = jk.inverse();
+    }
+  }
   // Each target's displacement at the marked vertices, brought into marker space.
   std::vector<size_t> used;
   if (map.targets.empty()) {
@@ -99,9 +150,18 @@ FaceFit PrepareFaceFit(const FaceMeshGeometry& mesh, const MarkerVertices& map,
     for (Eigen::Index k = 0; k < n; ++k) {
       const Eigen::Vector3d d =
           mesh.deltas[t].row(vertex[static_cast<size_t>(k)]).transpose().cast<double>();
-      fit.basis_mm.block<3, 1>(3 * k, static_cast<Eigen::Index>(c)) = r.transpose() * d / fit.scale;
+      fit.basis_mm.block<3, 1>(3 * k, static_cast<Eigen::Index>(c)) =
+          to_speaker[static_cast<size_t>(k)] * d;
     }
   }
+  FinishFit(fit, options);
+  return fit;
+}
+
+namespace {
+
+// The ridge, the options and the pairs of a fit whose basis and targets are set.
+void FinishFit(FaceFit& fit, const FitOptions& options) {
   const double mean_sq = fit.basis_mm.colwise().squaredNorm().mean();
   fit.ridge = options.ridge * std::max(mean_sq, 1e-12);
   fit.options = options;
@@ -113,6 +173,51 @@ FaceFit PrepareFaceFit(const FaceMeshGeometry& mesh, const MarkerVertices& map,
     fit.antagonists.emplace_back(column(a), column(b));
   for (const auto& [left, right] : MirroredPairs(fit.targets))
     fit.mirrored.emplace_back(column(left), column(right));
+}
+
+}  // namespace
+
+FaceFit PrepareCalibratedFit(const learn::Calibration& c,
+                             const std::vector<std::string>& head_targets,
+                             const std::vector<std::string>& markers, const FitOptions& options) {
+  FaceFit fit;
+  std::vector<Eigen::Index> rows;  // the calibration's marker index of each used marker
+  for (size_t k = 0; k < c.markers.size(); ++k) {
+    const auto it = std::find(markers.begin(), markers.end(), c.markers[k]);
+    if (it == markers.end()) {
+      fit.unmatched.push_back(c.markers[k]);
+      continue;
+    }
+    fit.markers.push_back(static_cast<int>(it - markers.begin()));
+    rows.push_back(static_cast<Eigen::Index>(k));
+  }
+  const auto n = static_cast<Eigen::Index>(rows.size());
+  if (n < 4)
+    throw Error("the calibration's markers: only " + std::to_string(n) + " of its " +
+                std::to_string(c.markers.size()) +
+                " markers are in the motion (4 are needed; the calibration is of another rig?)");
+  std::vector<Eigen::Index> cols;
+  for (const auto& t : head_targets) {
+    const auto it = std::find(c.shapes.begin(), c.shapes.end(), t);
+    if (it == c.shapes.end() ||
+        std::find(fit.targets.begin(), fit.targets.end(), t) != fit.targets.end())
+      continue;
+    fit.targets.push_back(t);
+    cols.push_back(it - c.shapes.begin());
+  }
+  if (cols.empty())
+    throw Error("the head has none of the calibration's " + std::to_string(c.shapes.size()) +
+                " shapes (" + (c.shapes.empty() ? std::string() : c.shapes.front()) +
+                ", ...): it needs ARKit-named targets");
+  fit.rest_mm.resize(3 * n);
+  fit.basis_mm.resize(3 * n, static_cast<Eigen::Index>(cols.size()));
+  for (Eigen::Index k = 0; k < n; ++k) {
+    fit.rest_mm.segment<3>(3 * k) = c.rest_mm.segment<3>(3 * rows[static_cast<size_t>(k)]);
+    for (size_t j = 0; j < cols.size(); ++j)
+      fit.basis_mm.block<3, 1>(3 * k, static_cast<Eigen::Index>(j)) =
+          c.columns_mm.block<3, 1>(3 * rows[static_cast<size_t>(k)], cols[j]);
+  }
+  FinishFit(fit, options);
   return fit;
 }
 

@@ -11,6 +11,20 @@
 //   subject to 0 <= w <= 1 and, for antagonistic pairs (jawLeft/jawRight, mouthPucker/
 //   mouthStretch*, ...; synth/quality.h), never both above 0 in a frame,
 //
+// The head's targets are brought into the speaker's space at each marker by one of two transfers
+// (FitOptions::transfer): a similarity of the whole face (default) (the rest shapes aligned by
+// Umeyama's method; a displacement keeps its direction and is scaled by the one ratio of face
+// sizes), or the warp: a smooth map from the speaker's rest markers onto the head's marked vertices
+// (a similarity, then a regularised polyharmonic spline through the rest), whose Jacobian at each
+// marker carries the displacements between the two identities' local proportions and orientations
+// (expression cloning, Noh and Neumann 2001; the local frame of deformation transfer, Sumner and
+// Popovic 2004). Measured (tests/synth/retarget_test.cc, facemo-bench-retarget): between the two
+// real heads the warp recovers known weights worse than the similarity (RMSE 0.019-0.023 against
+// 0.012-0.015), and from the performer it changes nothing that matters (happy's smile 0.06 against
+// 0.05): what differs between a speaker and a head is what each shape does, not where the markers
+// sit. A ROM calibration (PrepareCalibratedFit) is what carries the motion; the similarity stays
+// the default without one.
+//
 // the spacetime retargeting of Seol et al. 2012 with the priors of Lewis and Anjyo 2010 and
 // Ribera et al. 2017. The convex part is solved by block Gauss-Seidel over frames (each block an
 // exact bounded least-squares); exclusivity by deactivation: where the convex solution has both
@@ -28,6 +42,7 @@
 #include <vector>
 
 #include "core/face_model.h"
+#include "learn/rom.h"
 
 namespace facemo::synth {
 
@@ -41,7 +56,15 @@ MarkerVertices ReadMarkerVertices(const std::filesystem::path& path);
 // The same from JSON already parsed; `source` names the file in messages.
 MarkerVertices MarkerVerticesFromJson(const nlohmann::json& j, const std::string& source);
 
+// How the head's displacements are carried into the speaker's proportions (see above).
+enum class RestTransfer { kSimilarity, kWarp };
+
 struct FitOptions {
+  RestTransfer transfer = RestTransfer::kSimilarity;
+  // The warp's smoothing: 0 interpolates the rest markers exactly, large values tend to the best
+  // affine map; in units of the spline's kernel over the face's RMS radius (dimensionless).
+  // Chosen by facemo-bench-retarget on another head pair than the tests'.
+  double warp_smoothing = 1.0;
   double ridge = 1e-5;  // relative to the mean squared column norm of the basis
   bool priors = true;   // false: per-frame bounded least squares only
   // Chosen by facemo-bench-retarget (docs/synth.md, "Retargeting solve").
@@ -72,6 +95,18 @@ struct FaceFit {
 FaceFit PrepareFaceFit(const FaceMeshGeometry& mesh, const MarkerVertices& map,
                        const std::vector<std::string>& markers, const Eigen::VectorXd& rest_mm,
                        const FitOptions& options = {});
+
+// The same solve with the speaker's own ROM calibration as the basis (learn/rom.h): the columns
+// are the speaker's marker displacements for a unit weight of each shape, so the weights mean
+// what the shapes' names mean whatever the head's proportions; the head only names the shapes it
+// has (`head_targets`, e.g. FaceMeshGeometry::target_names). The fit's targets are the calibrated
+// shapes the head has, in the head's order; the rest of the head's targets stay at 0. Throws
+// facemo::Error when fewer than 4 of the calibration's markers are synthesised or the head has
+// none of its shapes.
+FaceFit PrepareCalibratedFit(const learn::Calibration& calibration,
+                             const std::vector<std::string>& head_targets,
+                             const std::vector<std::string>& markers,
+                             const FitOptions& options = {});
 
 struct FitStats {
   double rms_residual_mm = 0.0;  // over every used marker coordinate and frame

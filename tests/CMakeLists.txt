@@ -88,6 +88,12 @@ facemo_add_test(face
 target_compile_definitions(test_face PRIVATE FACEMO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_dependencies(test_face facemo-face facemo-info)
 
+# Retargeting across identities (real heads of ../shared/data/face/; no session needed).
+facemo_add_test(retarget
+  SOURCES synth/retarget_test.cc
+  DEPS facemo::synth facemo::fixtures)
+target_compile_definitions(test_retarget PRIVATE FACEMO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+
 facemo_add_test(synth
   SOURCES synth/synth_test.cc synth/viewer_test.cc
   DEPS facemo::synth facemo::fixtures

@@ -1,0 +1,302 @@
+// Retargeting across identities: a performance with known ARKit weights made by one head's
+// markers, solved onto another person's head (brunette-t and rpm-avatar-2 share a topology, so
+// the same weights are the truth on both), by each way of carrying the motion between them.
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cstdio>
+#include <fstream>
+#include <map>
+#include <random>
+#include <sstream>
+
+#include "core/c3d.h"
+#include "core/face_model.h"
+#include "core/take.h"
+#include "fixtures/performer/arkit_performance.h"
+#include "fixtures/performer/face.h"
+#include "fixtures/performer/layout.h"
+#include "fixtures/performer/rom.h"
+#include "learn/rom.h"
+#include "synth/face_fit.h"
+#include "synth/quality.h"
+#include "synth/retarget_recovery.h"
+#include "tests/support/testing.h"
+
+namespace facemo::synth {
+namespace {
+
+namespace fs = std::filesystem;
+const fs::path kSource = FACEMO_SOURCE_DIR;
+
+// ---- The performer's recorded takes (fixtures/session, with their truth) onto real heads.
+
+// A take of the bundled session in the performer's head frame: the clean markers brought back
+// through the true head poses, 0.25 mm of noise added (the rig's level), and the truth channels.
+struct TruthTake {
+  std::vector<std::string> labels;
+  Eigen::MatrixXd markers;                         // (3 x markers) x frames, mm
+  std::map<std::string, Eigen::VectorXd> channel;  // truth column -> per frame
+};
+
+std::vector<std::vector<double>> ReadCsvNumbers(const fs::path& path,
+                                                std::vector<std::string>* header) {
+  std::ifstream in(path);
+  std::string line;
+  std::getline(in, line);
+  std::stringstream hs(line);
+  for (std::string h; std::getline(hs, h, ',');) header->push_back(h);
+  std::vector<std::vector<double>> rows;
+  while (std::getline(in, line)) {
+    std::vector<double> r;
+    std::stringstream ls(line);
+    for (std::string v; std::getline(ls, v, ',');) r.push_back(std::stod(v));
+    rows.push_back(r);
+  }
+  return rows;
+}
+
+TruthTake ReadTruthTake(const fs::path& take, uint64_t seed) {
+  TruthTake t;
+  const C3dFile c3d = ReadC3d(take / "truth/clean.c3d");
+  const MarkerTrajectories& m = c3d.points;
+  t.labels = m.labels;
+  std::vector<std::string> h;
+  const auto poses = ReadCsvNumbers(take / "truth/head_poses.csv", &h);
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> noise(0, 0.25);
+  t.markers.resize(3 * m.marker_count(), m.frame_count);
+  for (int64_t f = 0; f < m.frame_count; ++f) {
+    const auto& p = poses[static_cast<size_t>(f)];
+    Eigen::Isometry3d world_from_head = Eigen::Isometry3d::Identity();
+    world_from_head.linear() = Eigen::Quaterniond(p[1], p[2], p[3], p[4]).toRotationMatrix();
+    world_from_head.translation() = Eigen::Vector3d(p[5], p[6], p[7]);
+    for (int k = 0; k < m.marker_count(); ++k) {
+      const Eigen::Vector3d q = world_from_head.inverse() * m.position(f, k).cast<double>();
+      for (int a = 0; a < 3; ++a) t.markers(3 * k + a, f) = q(a) + noise(rng);
+    }
+  }
+  for (const char* file : {"truth/articulators.csv", "truth/expression.csv"}) {
+    std::vector<std::string> header;
+    const auto rows = ReadCsvNumbers(take / file, &header);
+    for (size_t c = 2; c < header.size(); ++c) {
+      Eigen::VectorXd v(static_cast<Eigen::Index>(rows.size()));
+      for (size_t f = 0; f < rows.size(); ++f) v(static_cast<Eigen::Index>(f)) = rows[f][c];
+      t.channel[header[c]] = v;
+    }
+  }
+  return t;
+}
+
+// The performer's ROM, acted and recorded with the rig's noise, in the head frame (as
+// facemo-normalize leaves it), and the calibration learned from it.
+learn::Calibration PerformerCalibration(uint64_t seed) {
+  const fixtures::RomPerformance rom = fixtures::PerformRom(120.0, seed);
+  MarkerTrajectories m;
+  for (const auto& spec : fixtures::MarkerLayout()) m.labels.push_back(spec.label);
+  m.rate_hz = 120.0;
+  m.Resize(rom.articulators.rows());
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> noise(0, 0.25);
+  for (int64_t f = 0; f < m.frame_count; ++f) {
+    const Eigen::MatrixX3d p =
+        fixtures::FaceInHead(rom.articulators.row(f), rom.expression.row(f), rom.blinks(f));
+    for (int k = 0; k < m.marker_count(); ++k) {
+      Eigen::Vector3f q;
+      for (int a = 0; a < 3; ++a) q(a) = static_cast<float>(p(k, a) + noise(rng));
+      m.set_position(f, k, q);
+      m.flags[m.sample_index(f, k)] = 0;
+    }
+  }
+  return learn::LearnCalibration(m, rom.poses, learn::DefaultRomPoses(), "performer ROM");
+}
+
+// Each truth channel and the ARKit shapes that name it (their mean).
+const std::vector<std::pair<std::string, std::vector<std::string>>>& ChannelShapes() {
+  static const std::vector<std::pair<std::string, std::vector<std::string>>> c = {
+      {"corner_up", {"mouthSmileLeft", "mouthSmileRight"}},
+      {"corner_down", {"mouthFrownLeft", "mouthFrownRight"}},
+      {"brow_inner_raise", {"browInnerUp"}},
+      {"brow_outer_raise", {"browOuterUpLeft", "browOuterUpRight"}},
+      {"brow_lower", {"browDownLeft", "browDownRight"}},
+      {"cheek_raise", {"cheekSquintLeft", "cheekSquintRight"}},
+      {"lid_narrow", {"eyeSquintLeft", "eyeSquintRight"}},
+      {"lip_press", {"mouthPressLeft", "mouthPressRight"}},
+      {"blink", {"eyeBlinkLeft", "eyeBlinkRight"}},
+      {"jaw_mm", {"jawOpen"}},
+      {"protrusion_mm", {"mouthPucker", "mouthFunnel"}},
+  };
+  return c;
+}
+
+// Shapes the performer's face never makes.
+const std::vector<std::string>& NeverMade() {
+  static const std::vector<std::string> n = {"jawForward", "mouthDimpleLeft", "mouthDimpleRight",
+                                             "cheekPuff",  "mouthShrugUpper", "mouthShrugLower",
+                                             "tongueOut"};
+  return n;
+}
+
+struct Fidelity {
+  std::map<std::string, double> r;          // channel -> Pearson r
+  std::map<std::string, double> never_p99;  // shape -> 99th percentile
+  double happy_smile_mean = 0;
+};
+
+double Percentile(Eigen::VectorXd v, double q) {
+  std::sort(v.data(), v.data() + v.size());
+  return v(static_cast<Eigen::Index>(q * static_cast<double>(v.size() - 1)));
+}
+
+// Every take of the session solved by `solve` (markers -> weights, fit targets), pooled.
+template <typename Solve>
+Fidelity MeasureFidelity(Solve solve) {
+  Fidelity out;
+  std::map<std::string, std::vector<double>> truth, shape;
+  std::vector<double> smile_happy;
+  uint64_t seed = 100;
+  for (const auto& take : ListTakeFolders(kSource / "fixtures/session")) {
+    if (take.filename().string().rfind("s026_", 0) != 0) continue;  // one sentence, 4 expressions
+    const TruthTake t = ReadTruthTake(take, ++seed);
+    std::vector<std::string> targets;
+    const Eigen::MatrixXd w = solve(t, &targets);
+    auto row = [&](const std::string& name) -> Eigen::VectorXd {
+      const auto it = std::find(targets.begin(), targets.end(), name);
+      return it == targets.end() ? Eigen::VectorXd::Zero(w.cols())
+                                 : Eigen::VectorXd(w.row(it - targets.begin()).transpose());
+    };
+    for (const auto& [channel, names] : ChannelShapes()) {
+      Eigen::VectorXd s = Eigen::VectorXd::Zero(w.cols());
+      for (const auto& n : names) s += row(n) / static_cast<double>(names.size());
+      for (Eigen::Index f = 0; f < w.cols(); ++f) {
+        truth[channel].push_back(t.channel.at(channel)(f));
+        shape[channel].push_back(s(f));
+      }
+    }
+    for (const auto& n : NeverMade()) {
+      const Eigen::VectorXd v = row(n);
+      for (Eigen::Index f = 0; f < v.size(); ++f) shape["never " + n].push_back(v(f));
+    }
+    if (take.filename().string().find("happy") != std::string::npos) {
+      const Eigen::VectorXd s = (row("mouthSmileLeft") + row("mouthSmileRight")) / 2;
+      const Eigen::VectorXd& cu = t.channel.at("corner_up");
+      for (Eigen::Index f = 0; f < s.size(); ++f)
+        if (cu(f) >= 0.7) smile_happy.push_back(s(f));  // the expression at full intensity
+    }
+  }
+  auto vec = [](const std::vector<double>& v) {
+    return Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
+  };
+  for (const auto& [channel, names] : ChannelShapes())
+    out.r[channel] = Correlation(vec(truth[channel]), vec(shape[channel]));
+  for (const auto& n : NeverMade()) out.never_p99[n] = Percentile(vec(shape["never " + n]), 0.99);
+  out.happy_smile_mean = vec(smile_happy).mean();
+  return out;
+}
+
+void PrintFidelity(const char* name, const Fidelity& f) {
+  std::printf("%-28s", name);
+  for (const auto& [c, r] : f.r) std::printf(" %s %.2f", c.c_str(), r);
+  double never = 0;
+  for (const auto& [n, v] : f.never_p99) never = std::max(never, v);
+  std::printf(" | never-made p99 max %.3f | happy smile %.2f\n", never, f.happy_smile_mean);
+}
+
+// A performance of known ARKit weights (speech visemes, the four expressions, blinks, a sideways
+// jaw: fixtures/performer/arkit_performance.h) by one real head's markers, 0.25 mm of noise,
+// solved onto the other person's head. Without a calibration the solve compares the markers with
+// the other head's shapes (today's solve, the baseline); with one, the performer first acts
+// facemo's ROM sheet (each pose's shapes, 85-100 %, on their own head) and the solve explains the
+// markers with the displacements learned from it.
+TEST(CrossIdentity, AKnownPerformanceOfOneHeadOntoAnotherPerson) {
+  FACEMO_REQUIRE_SHARED(a_path, "face/brunette-t.glb");
+  FACEMO_REQUIRE_SHARED(b_path, "face/rpm-avatar-2.glb");
+  const MarkerVertices map =
+      ReadMarkerVertices(kSource / "fixtures/face/brunette-t.marker-vertices.json");
+  const FaceModel fa = FaceModel::Load(a_path), fb = FaceModel::Load(b_path);
+  const FaceMeshGeometry a = fa.Geometry(map.mesh), b = fb.Geometry(map.mesh);
+  ASSERT_EQ(a.rest.rows(), b.rest.rows());  // one topology: the truth is the same on both
+  EXPECT_GT((a.rest - b.rest).rowwise().norm().maxCoeff(), 0.005f);  // but two faces
+  const std::vector<std::string>& names = fixtures::ArkitBlendshapeNames();
+  for (int direction = 0; direction < 2; ++direction) {
+    const FaceMeshGeometry& performer = direction ? b : a;
+    const FaceMeshGeometry& head = direction ? a : b;
+    SCOPED_TRACE(direction ? "rpm-avatar-2 onto brunette-t" : "brunette-t onto rpm-avatar-2");
+    const auto p = fixtures::GenerateArkitPerformance(8.0, 120.0, 31);
+    const KnownPerformance truth{p.names, p.weights, 120.0};
+    const RecoveryResult today =
+        EvaluateRecovery(performer, map, head, map, truth, 0.25, 31, FitOptions{});
+    // The performer's ROM, recorded with the same rig (noise, frame), and the calibration.
+    std::vector<TimedLabel> poses;
+    const KnownPerformance rom = ActedRom(learn::DefaultRomPoses(), names, 120.0, 5, &poses);
+    std::vector<std::string> labels;
+    Eigen::VectorXd rest;
+    const Eigen::MatrixXd rom_markers =
+        PerformedMarkers(performer, map, rom, 0.25, 6, &labels, &rest);
+    const learn::Calibration cal = learn::LearnCalibration(
+        AsTrajectories(labels, rom_markers, 120.0), poses, learn::DefaultRomPoses(), "ROM");
+    EXPECT_EQ(cal.shapes.size(),
+              39u);  // the sheet's shapes (no eye looks, mouthLeft/Right, shrugs, tongue)
+    const Eigen::MatrixXd take = PerformedMarkers(performer, map, truth, 0.25, 31, &labels, &rest);
+    const FaceFit fit = PrepareCalibratedFit(cal, head.target_names, labels);
+    FitStats st;
+    const RecoveryResult with = ScoreRecovery(fit, FitFaceWeights(fit, take, 120.0, &st), truth);
+    std::printf(
+        "%s: weight RMSE %.4f (today %.4f), jawOpen r %.3f (today %.3f), unused shapes max %.3f "
+        "(today %.3f, above 0.1 in %.1f %% of frames), antagonists both %.3f (today %.3f)\n",
+        direction ? "rpm-avatar-2 -> brunette-t" : "brunette-t -> rpm-avatar-2", with.weight_rmse,
+        today.weight_rmse, with.jaw_open_corr, today.jaw_open_corr, with.unused_max,
+        today.unused_max, 100 * today.unused_above_share, with.both_active, today.both_active);
+    EXPECT_LE(with.weight_rmse, 0.05);
+    EXPECT_GE(with.jaw_open_corr, 0.95);
+    EXPECT_LE(with.unused_max, 0.1);
+    EXPECT_LE(with.both_active, 0.1);
+    EXPECT_LT(st.rms_residual_mm, 0.4);  // the noise's 0.25 mm and what the priors trade for it
+  }
+}
+
+// The synthetic performer's recorded takes (the bundled session's first sentence in each of the
+// four expressions, with their truth) onto both real heads. The performer's face is not
+// either head's: its smile raises the corners 5 mm and widens them 2, brunette-t's mouthSmile
+// pulls them up and back by other amounts at other places. Each truth channel must correlate with
+// the ARKit shapes that name it, the shapes the performer never makes stay at rest, and a
+// full-intensity smile reads as one. Today's solve (the head's shapes at the marked vertices,
+// no calibration) is measured beside it on brunette-t.
+TEST(CrossIdentity, ThePerformersTakesReadAsTheirExpressionsOnBothRealHeads) {
+  FACEMO_REQUIRE_SHARED(a_path, "face/brunette-t.glb");
+  FACEMO_REQUIRE_SHARED(b_path, "face/rpm-avatar-2.glb");
+  const learn::Calibration cal = PerformerCalibration(7);
+  const MarkerVertices map =
+      ReadMarkerVertices(kSource / "fixtures/face/brunette-t.marker-vertices.json");
+  Eigen::VectorXd rest(3 * static_cast<Eigen::Index>(fixtures::MarkerLayout().size()));
+  for (size_t k = 0; k < fixtures::MarkerLayout().size(); ++k)
+    rest.segment<3>(3 * static_cast<Eigen::Index>(k)) = fixtures::MarkerLayout()[k].neutral_mm;
+  for (const fs::path& path : {a_path, b_path}) {
+    SCOPED_TRACE(path.filename().string());
+    const FaceModel face = FaceModel::Load(path);
+    const FaceMeshGeometry g = face.Geometry(map.mesh);
+    const Fidelity f = MeasureFidelity([&](const TruthTake& t, std::vector<std::string>* targets) {
+      const FaceFit fit = PrepareCalibratedFit(cal, g.target_names, t.labels);
+      *targets = fit.targets;
+      return FitFaceWeights(fit, t.markers, 120.0);
+    });
+    PrintFidelity(("ROM calibration, " + path.filename().string()).c_str(), f);
+    for (const auto& [channel, r] : f.r) EXPECT_GE(r, 0.8) << channel;
+    for (const auto& [shape, p99] : f.never_p99) EXPECT_LE(p99, 0.1) << shape;
+    EXPECT_GE(f.happy_smile_mean, 0.5);
+    if (path == a_path) {
+      const Fidelity today =
+          MeasureFidelity([&](const TruthTake& t, std::vector<std::string>* targets) {
+            const FaceFit fit = PrepareFaceFit(g, map, t.labels, rest);
+            *targets = fit.targets;
+            return FitFaceWeights(fit, t.markers, 120.0);
+          });
+      PrintFidelity("today's solve, brunette-t.glb", today);
+      EXPECT_GT(f.happy_smile_mean, today.happy_smile_mean + 0.3);
+    }
+  }
+}
+
+}  // namespace
+}  // namespace facemo::synth
