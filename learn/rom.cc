@@ -282,8 +282,17 @@ Calibration LearnCalibration(const MarkerTrajectories& m, const std::vector<Time
       cols.push_back(col);
     }
   }
+  // By name (as the file keeps them).
+  std::vector<size_t> order(cols.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::sort(order.begin(), order.end(),
+            [&](size_t x, size_t y) { return c.shapes[x] < c.shapes[y]; });
+  const std::vector<std::string> names = c.shapes;
   c.columns_mm.resize(3 * n, static_cast<Eigen::Index>(cols.size()));
-  for (size_t i = 0; i < cols.size(); ++i) c.columns_mm.col(static_cast<Eigen::Index>(i)) = cols[i];
+  for (size_t i = 0; i < order.size(); ++i) {
+    c.shapes[i] = names[order[i]];
+    c.columns_mm.col(static_cast<Eigen::Index>(i)) = cols[order[i]];
+  }
   return c;
 }
 

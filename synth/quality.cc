@@ -26,7 +26,16 @@ constexpr const char* kAntagonists[][2] = {
     {"eyeBlinkRight", "eyeWideRight"},
 };
 
+// Shapes that neither speech nor the four expressions use: when one carries the motion, the
+// markers are explained by the wrong shape (the speaker's and the head's shapes disagree).
+constexpr const char* kForeign[] = {"jawForward", "mouthDimpleLeft", "mouthDimpleRight",
+                                    "cheekPuff",  "mouthShrugUpper", "mouthShrugLower",
+                                    "tongueOut",  "mouthLeft",       "mouthRight"};
+
 std::string Time(double s) { return FormatFixed(s, 2) + " s"; }
+std::string Percent(double share) { return FormatFixed(100 * share, 0) + " %"; }
+const char* kCalibrate =
+    "calibrate the speaker with a ROM take (facemo-learn rom, then --calibration)";
 
 }  // namespace
 
@@ -92,7 +101,71 @@ std::vector<QualityWarning> CheckWeights(const std::vector<std::string>& names,
                                    " frames): a lopsided face; check the marker-vertex "
                                    "map and which markers the data has"});
   }
+  if (frames == 0) return out;
+  // The largest weight of each frame.
+  std::vector<Eigen::Index> top(static_cast<size_t>(weights.cols()), -1);
+  for (Eigen::Index f = 0; f < weights.cols(); ++f)
+    if (weights.col(f).maxCoeff() > 0.05) weights.col(f).maxCoeff(&top[static_cast<size_t>(f)]);
+  const auto jaw = row.find("jawOpen");
+  const double jaw_mean = jaw == row.end() ? 0.0 : weights.row(jaw->second).mean();
+  for (const char* name : kForeign) {
+    const auto it = row.find(name);
+    if (it == row.end()) continue;
+    const double share =
+        static_cast<double>(std::count(top.begin(), top.end(), it->second)) / frames;
+    const double mean = weights.row(it->second).mean();
+    if (share < limits.foreign_share && !(jaw != row.end() && mean > jaw_mean && mean > 0.05))
+      continue;
+    out.push_back(
+        {"foreign-shape", std::string(name) + " is the face's largest weight in " + Percent(share) +
+                              " of frames (mean " + FormatFixed(mean, 2) + ", peak " +
+                              FormatFixed(weights.row(it->second).maxCoeff(), 2) +
+                              ", jawOpen mean " + FormatFixed(jaw_mean, 2) +
+                              "): a shape speech does not use carries the markers; " + kCalibrate});
+  }
+  for (const auto& [name, r] : row) {
+    const double share =
+        static_cast<double>((weights.row(r).array() >= limits.pinned).count()) / frames;
+    if (share <= limits.pinned_share) continue;
+    out.push_back({"pinned", name + " at " + FormatFixed(limits.pinned, 2) + " or more in " +
+                                 Percent(share) +
+                                 " of frames: a target held at its end moves nothing; the face's "
+                                 "rest pose or the marker-vertex map does not match the speaker"});
+  }
   return out;
+}
+
+std::vector<QualityWarning> CheckJawFollowsLips(double r, const QualityLimits& limits) {
+  if (!(r < limits.min_jaw_lips_r)) return {};  // NaN: no check
+  return {{"jaw-lips", "jawOpen follows the lips' opening with r = " + FormatFixed(r, 2) +
+                           " (below " + FormatFixed(limits.min_jaw_lips_r, 2) +
+                           "): the mouth opens without the jaw; " + kCalibrate}};
+}
+
+std::vector<QualityWarning> CheckExpression(const std::string& expression,
+                                            const std::vector<std::string>& names,
+                                            const Eigen::MatrixXd& weights,
+                                            const QualityLimits& limits) {
+  static const std::map<std::string, std::vector<std::string>> signature = {
+      {"happy", {"mouthSmileLeft", "mouthSmileRight"}},
+      {"angry", {"browDownLeft", "browDownRight"}},
+      {"sad", {"browInnerUp"}}};
+  const auto it = signature.find(expression);
+  if (it == signature.end() || weights.cols() == 0) return {};
+  double sum = 0;
+  int found = 0;
+  for (const auto& s : it->second) {
+    const auto at = std::find(names.begin(), names.end(), s);
+    if (at == names.end() || at - names.begin() >= weights.rows()) continue;
+    sum += weights.row(at - names.begin()).mean();
+    ++found;
+  }
+  if (found == 0 || sum / found >= limits.min_signature) return {};
+  std::string list;
+  for (const auto& s : it->second) list += (list.empty() ? "" : ", ") + s;
+  return {{"expression-signature", expression + " does not read: its signature shapes (" + list +
+                                       ") average " + FormatFixed(sum / found, 2) + " (below " +
+                                       FormatFixed(limits.min_signature, 2) + "); " + kCalibrate}};
 }
 
 std::vector<QualityWarning> CheckFaceFit(const FaceFitQuality& fit, const QualityLimits& limits) {
@@ -117,6 +190,14 @@ std::vector<QualityWarning> CheckFaceFit(const FaceFitQuality& fit, const Qualit
                                        " mm RMS only (above " +
                                        FormatFixed(limits.max_fit_residual_mm, 1) +
                                        " mm): the face lacks shapes for what the markers do"});
+  if (!fit.still_targets.empty()) {
+    std::string list;
+    for (const auto& t : fit.still_targets) list += (list.empty() ? "" : ", ") + t;
+    out.push_back(
+        {"still-targets", std::to_string(fit.still_targets.size()) +
+                              " of the head's targets move no vertex (" + list +
+                              "): they animate nothing; the head was exported without them"});
+  }
   return out;
 }
 

@@ -20,6 +20,13 @@ struct QualityLimits {
   double max_fit_residual_mm = 1.5;   // three times the real head's largest fit residual
   double both_high = 0.5;  // antagonistic shapes (jawLeft/jawRight, ...) both at least this
   double lopsided = 0.5;   // a mirrored pair (mouthSmileLeft/Right, ...) apart by more than this
+  // A shape speech and the four expressions do not use (jawForward, mouthDimple*, cheekPuff,
+  // mouthShrug*, tongueOut, mouthLeft/Right) the largest weight of the face in this share of
+  // frames, or on average above jawOpen: the markers are being explained by the wrong shape.
+  double foreign_share = 0.2;
+  double pinned = 0.95, pinned_share = 0.5;  // a target at `pinned` or more in most frames
+  double min_jaw_lips_r = 0.5;               // jawOpen against the lips' opening
+  double min_signature = 0.2;                // the mean of an expression's signature shapes
 };
 
 struct QualityWarning {
@@ -32,7 +39,17 @@ struct FaceFitQuality {
   bool fitted = false;
   int marked_vertices = 0;
   double rest_alignment_mm = 0, fit_residual_mm = 0;
+  std::vector<std::string> still_targets;  // fitted targets that move no vertex of the head
 };
+
+// jawOpen against the lips' opening (UL - LL) over the synthesis (NaN or no jawOpen: no check).
+std::vector<QualityWarning> CheckJawFollowsLips(double r, const QualityLimits& limits = {});
+// An expression's signature shapes (happy: mouthSmile*, angry: browDown*, sad: browInnerUp) on
+// average below limits.min_signature, when the head has them.
+std::vector<QualityWarning> CheckExpression(const std::string& expression,
+                                            const std::vector<std::string>& names,
+                                            const Eigen::MatrixXd& weights,
+                                            const QualityLimits& limits = {});
 
 // Weights: targets x frames, row b named names[b] (ARKit names are recognised for the pairs).
 std::vector<QualityWarning> CheckWeights(const std::vector<std::string>& names,

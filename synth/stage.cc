@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <map>
 #include <numeric>
 #include <sstream>
 
@@ -242,6 +243,8 @@ void SynthOptions::Check() const {
   if (out.empty()) throw UsageError("-o: expected an output folder");
   if (coart.empty()) throw UsageError("--coart: expected coart.json (facemo-learn coart)");
   if (visemes.empty()) throw UsageError("--visemes: expected key-visemes.json");
+  if (!calibration.empty() && !rbf.empty())
+    throw UsageError("--calibration and --rbf are two mappings onto the face: give one");
   if (coart_model != "file" && !learn::CoartKindFromName(coart_model))
     throw UsageError("--coart-model: expected file, deng2006, trajectory, window or fusion, got '" +
                      coart_model + "'");
@@ -380,6 +383,21 @@ struct FaceWeights {
   std::string note;         // for the report
 };
 
+// The targets among `names` that move no vertex of any of the head's morph meshes.
+std::vector<std::string> StillTargets(const FaceModel& face,
+                                      const std::vector<std::string>& names) {
+  std::map<std::string, bool> moves;  // name -> moves a vertex of some mesh
+  for (const auto& mesh : face.morph_meshes()) {
+    const FaceMeshGeometry g = face.Geometry(mesh);
+    for (size_t t = 0; t < g.target_names.size(); ++t)
+      moves[g.target_names[t]] |= g.deltas[t].size() > 0 && g.deltas[t].cwiseAbs().maxCoeff() > 0;
+  }
+  std::vector<std::string> still;
+  for (const auto& name : names)
+    if (moves.count(name) && !moves[name]) still.push_back(name);
+  return still;
+}
+
 // The face's weights: through the RBF model, or fitted to its morph targets at the marked
 // vertices (the retargeting solve); the fit's quality warnings join `warnings`.
 FaceWeights MapToFace(const SynthOptions& o, const FaceModel& face, const learn::KeyVisemes& keys,
@@ -394,6 +412,35 @@ FaceWeights MapToFace(const SynthOptions& o, const FaceModel& face, const learn:
     weight_names = rbf.blendshapes;
     mapping_note = "Weights through the RBF model " + o.rbf + " (" +
                    std::to_string(weight_names.size()) + " blendshapes).";
+  } else if (!o.calibration.empty()) {
+    const learn::Calibration cal = learn::Calibration::Read(o.calibration);
+    // The head's targets: those of its morph meshes (one name drives every mesh that has it).
+    std::vector<std::string> targets;
+    for (const auto& mesh : face.morph_meshes())
+      for (const auto& t : face.Geometry(mesh).target_names)
+        if (std::find(targets.begin(), targets.end(), t) == targets.end()) targets.push_back(t);
+    FaceFit fit;
+    try {
+      fit = PrepareCalibratedFit(cal, targets, keys.markers);
+    } catch (const Error& e) {
+      throw Error(o.calibration + " on " + o.face + ": " + e.what());
+    }
+    FitStats fs_stats;
+    weights = FitFaceWeights(fit, motion, o.rate, &fs_stats);
+    const FaceFitQuality q{true, static_cast<int>(fit.markers.size()), 0.0,
+                           fs_stats.rms_residual_mm, StillTargets(face, fit.targets)};
+    for (auto& w : CheckFaceFit(q)) warnings.push_back(std::move(w));
+    weight_names = fit.targets;
+    int n_uncovered = 0;
+    for (const auto& t : targets)
+      if (std::find(fit.targets.begin(), fit.targets.end(), t) == fit.targets.end()) ++n_uncovered;
+    mapping_note = "Weights solved with the speaker's ROM calibration " + o.calibration + " (" +
+                   std::to_string(fit.targets.size()) + " of the head's targets calibrated, " +
+                   std::to_string(n_uncovered) +
+                   " left at 0; weights in [0, 1] with sparsity, smoothness, symmetry and "
+                   "antagonistic pairs apart; docs/synth.md): fit residual " +
+                   FormatFixed(fs_stats.rms_residual_mm, 2) + " mm RMS over " +
+                   std::to_string(fit.markers.size()) + " markers.";
   } else {
     MarkerVertices map;
     if (!o.marker_vertices.empty()) {
@@ -419,7 +466,7 @@ FaceWeights MapToFace(const SynthOptions& o, const FaceModel& face, const learn:
     FitStats fs_stats;
     weights = FitFaceWeights(fit, motion, o.rate, &fs_stats);
     const FaceFitQuality q{true, static_cast<int>(fit.markers.size()), fit.alignment_rms_mm,
-                           fs_stats.rms_residual_mm};
+                           fs_stats.rms_residual_mm, StillTargets(face, fit.targets)};
     for (auto& w : CheckFaceFit(q)) warnings.push_back(std::move(w));
     weight_names = fit.targets;
     mapping_note = "Weights fitted to the morph targets of mesh " + map.mesh + " at " +
@@ -641,6 +688,9 @@ SynthSummary RunSynth(const SynthOptions& o, Progress& progress) {
   }
   WriteWeightsCsv(partial / "weights.csv", weight_names, weights, o.rate);
   for (auto& w : CheckWeights(weight_names, weights, o.rate)) warnings.push_back(std::move(w));
+  for (auto& w : CheckJawFollowsLips(summary_jaw_aperture_r)) warnings.push_back(std::move(w));
+  for (auto& w : CheckExpression(o.expression, weight_names, weights))
+    warnings.push_back(std::move(w));
   for (const auto& w : warnings) LogWarning(w.message + " [" + w.code + "]");
   std::vector<float> key_times;
   const Eigen::MatrixXf keyed = Resampled(weights, o.rate, o.gltf_rate, &key_times);

@@ -26,6 +26,10 @@ struct SynthOptions {
   double rate = 120, gltf_rate = 30;         // marker frames / animation keys per second
   PatchOptions patch;
   std::string face, rbf, marker_vertices;  // the face and how markers map onto it
+  // The speaker's ROM calibration (facemo-learn rom): the solve explains the markers with the
+  // speaker's own displacement per shape, not the head's (synth/face_fit.h); needs no marked
+  // vertices, only ARKit-named targets on the head.
+  std::string calibration;
   bool preview = true;
   std::string renderer = "gl";  // the preview's: gl or sketch (synth/preview.h)
   bool viewer = true;           // viewer.html (synth/viewer.h), and speech.wav when there is speech

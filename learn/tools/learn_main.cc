@@ -1,10 +1,11 @@
 // facemo-learn: the models of the paper from preprocessed, aligned takes (docs/learn.md).
-// Subcommands: coart, expr, visemes, rbf; each parses its flags into the options of
+// Subcommands: coart, expr, visemes, rbf, rom; each parses its flags into the options of
 // learn/stages.h and prints the model folder it wrote.
 #include <cstdio>
 
 #include "core/cli.h"
 #include "core/numbers.h"
+#include "learn/rom.h"
 #include "learn/stages.h"
 
 using namespace facemo;
@@ -76,8 +77,29 @@ int main(int argc, char** argv) {
       ->required();
   rbf->add_option("-o,--out", rbf_out, "model folder to create")->required();
 
+  auto* rom = cli.AddSubcommand(
+      "rom", "the speaker's ROM calibration: displacements per ARKit shape from held poses");
+  LearnRomOptions mo;
+  std::string rom_take, rom_out, rom_poses, rom_table;
+  rom->add_option("take", rom_take, "the normalized ROM take (its \"poses\" file: poses.lab)")
+      ->required();
+  rom->add_option("-o,--out", rom_out, "model folder to create")->required();
+  rom->add_option("--poses", rom_poses,
+                  "pose labels ('start end pose' lines) instead of the take's");
+  rom->add_option("--pose-table", rom_table,
+                  "pose table (docs/formats/calibration.md; default: facemo's ROM sheet)");
+
   return cli.Run(argc, argv, [&] {
-    if (vis->parsed()) {
+    if (rom->parsed()) {
+      mo.take = rom_take, mo.out = rom_out, mo.poses = rom_poses, mo.table = rom_table;
+      const Calibration c = RunLearnRom(mo, cli.progress());
+      std::printf("%s\n", rom_out.c_str());
+      double worst = 0;
+      for (const auto& p : c.poses) worst = std::max(worst, p.residual_mm);
+      LogInfo(std::to_string(c.shapes.size()) + " shapes calibrated from " +
+              std::to_string(c.poses.size()) + " poses; the worst pose leaves " +
+              FormatFixed(worst, 2) + " mm RMS unexplained");
+    } else if (vis->parsed()) {
       vo.session = vis_session, vo.out = vis_out, vo.table = vis_table;
       const KeyVisemes kv = RunLearnVisemes(vo, cli.progress());
       std::printf("%s\n", vis_out.c_str());

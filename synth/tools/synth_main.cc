@@ -71,6 +71,9 @@ int main(int argc, char** argv) {
   app.add_option("--marker-vertices", o.marker_vertices,
                  "the mesh vertex under each marker (docs/formats/marker-vertices.md); the default "
                  "face carries its own");
+  app.add_option("--calibration", o.calibration,
+                 "calibration.json (facemo-learn rom, the speaker's range of motion): the markers "
+                 "explained by the speaker's own shapes, any ARKit head, no marked vertices");
   app.add_option("--gltf-rate", o.gltf_rate, "animation keys per second in face.glb")
       ->capture_default_str();
   app.add_flag("--no-preview", no_preview, "skip the preview video");

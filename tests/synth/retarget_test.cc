@@ -9,6 +9,7 @@
 #include <fstream>
 #include <map>
 #include <random>
+#include <set>
 #include <sstream>
 
 #include "core/c3d.h"
@@ -140,6 +141,7 @@ const std::vector<std::string>& NeverMade() {
 
 struct Fidelity {
   std::map<std::string, double> r;          // channel -> Pearson r
+  std::set<std::string> warnings;           // the quality warnings' codes over the takes
   std::map<std::string, double> never_p99;  // shape -> 99th percentile
   double happy_smile_mean = 0;
 };
@@ -161,6 +163,10 @@ Fidelity MeasureFidelity(Solve solve) {
     const TruthTake t = ReadTruthTake(take, ++seed);
     std::vector<std::string> targets;
     const Eigen::MatrixXd w = solve(t, &targets);
+    const std::string expression = take.filename().string().substr(5);
+    for (const auto& q : CheckWeights(targets, w, 120.0)) out.warnings.insert(q.code);
+    for (const auto& q : CheckExpression(expression, targets, w))
+      out.warnings.insert(expression + " " + q.code);
     auto row = [&](const std::string& name) -> Eigen::VectorXd {
       const auto it = std::find(targets.begin(), targets.end(), name);
       return it == targets.end() ? Eigen::VectorXd::Zero(w.cols())
@@ -285,6 +291,7 @@ TEST(CrossIdentity, ThePerformersTakesReadAsTheirExpressionsOnBothRealHeads) {
     for (const auto& [channel, r] : f.r) EXPECT_GE(r, 0.8) << channel;
     for (const auto& [shape, p99] : f.never_p99) EXPECT_LE(p99, 0.1) << shape;
     EXPECT_GE(f.happy_smile_mean, 0.5);
+    EXPECT_TRUE(f.warnings.empty()) << (f.warnings.empty() ? "" : *f.warnings.begin());
     if (path == a_path) {
       const Fidelity today =
           MeasureFidelity([&](const TruthTake& t, std::vector<std::string>* targets) {
@@ -294,8 +301,79 @@ TEST(CrossIdentity, ThePerformersTakesReadAsTheirExpressionsOnBothRealHeads) {
           });
       PrintFidelity("today's solve, brunette-t.glb", today);
       EXPECT_GT(f.happy_smile_mean, today.happy_smile_mean + 0.3);
+      // What the animator saw today, the warnings now say.
+      EXPECT_TRUE(today.warnings.count("foreign-shape"));
+      EXPECT_TRUE(today.warnings.count("happy expression-signature"));
     }
   }
+}
+
+// The calibration file round-trips; bad ROM takes and files are refused naming what is wrong.
+TEST(RomCalibration, RoundTripsAndRefusesWhatItCannotLearn) {
+  const learn::Calibration cal = PerformerCalibration(7);
+  EXPECT_EQ(cal.shapes.size(), 25u);  // the performer's 16 poses
+  for (const auto& p : cal.poses) EXPECT_LT(p.residual_mm, 0.05) << p.name;
+  facemo::testing::ScratchDir dir;
+  cal.Write(dir.path() / "calibration.json");
+  const learn::Calibration back = learn::Calibration::Read(dir.path() / "calibration.json");
+  EXPECT_EQ(back.shapes, cal.shapes);
+  EXPECT_EQ(back.markers, cal.markers);
+  EXPECT_LT((back.columns_mm - cal.columns_mm).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_LT((back.rest_mm - cal.rest_mm).cwiseAbs().maxCoeff(), 1e-9);
+  // The learned smile: the left corner rises (y) on the Left shape, not at all on the Right.
+  const auto k = std::find(cal.markers.begin(), cal.markers.end(), "LCL") - cal.markers.begin();
+  const auto sl =
+      std::find(cal.shapes.begin(), cal.shapes.end(), "mouthSmileLeft") - cal.shapes.begin();
+  const auto sr =
+      std::find(cal.shapes.begin(), cal.shapes.end(), "mouthSmileRight") - cal.shapes.begin();
+  EXPECT_NEAR(cal.columns_mm(3 * k + 1, sl), 5.0, 0.5);  // the performer's 5 mm
+  EXPECT_EQ(cal.columns_mm(3 * k + 1, sr), 0.0);
+  auto expect_error = [](auto f, const std::string& words) {
+    try {
+      f();
+      ADD_FAILURE() << "no error; expected one naming " << words;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(words), std::string::npos) << e.what();
+    }
+  };
+  const fixtures::RomPerformance rom = fixtures::PerformRom(120.0, 7);
+  MarkerTrajectories m;
+  m.labels = {"A", "B", "C", "D"};
+  m.rate_hz = 120;
+  m.Resize(rom.articulators.rows());
+  for (int64_t f = 0; f < m.frame_count; ++f)
+    for (int j = 0; j < 4; ++j) {
+      m.set_position(f, j, Eigen::Vector3f(j, f % 3, 0));
+      m.flags[m.sample_index(f, j)] = 0;
+    }
+  std::vector<TimedLabel> labels = rom.poses;
+  labels.push_back({1, 2, "moonwalk"});
+  expect_error([&] { learn::LearnCalibration(m, labels, learn::DefaultRomPoses(), "r.lab"); },
+               "pose label 'moonwalk' is not a pose of the table");
+  labels = {rom.poses[1]};
+  expect_error([&] { learn::LearnCalibration(m, labels, learn::DefaultRomPoses(), "r.lab"); },
+               "no interval labelled 'neutral'");
+  labels = {rom.poses[0], rom.poses[1]};
+  for (int64_t f = 0; f < m.frame_count; ++f) m.flags[m.sample_index(f, 2)] = kSampleOccluded;
+  expect_error([&] { learn::LearnCalibration(m, labels, learn::DefaultRomPoses(), "r.lab"); },
+               "marker C has no sample in the hold of pose");
+  {
+    std::ofstream(dir.path() / "short.json")
+        << R"({"format": "facemo-calibration", "version": 1, "markers": ["A", "B"],
+               "rest_mm": [0, 0, 0, 0, 0, 0], "shapes_mm": {"jawOpen": [1, 2, 3]}})";
+  }
+  expect_error([&] { learn::Calibration::Read(dir.path() / "short.json"); }, "shapes_mm.jawOpen");
+  // A head without the calibration's shapes, a motion without its markers.
+  expect_error(
+      [&] {
+        PrepareCalibratedFit(cal, {"Fcl_MTH_A", "Fcl_EYE_Close"}, cal.markers);
+      },
+      "the head has none of the calibration's");
+  expect_error(
+      [&] {
+        PrepareCalibratedFit(cal, {"jawOpen"}, {"UL", "LL"});
+      },
+      "only 2 of its 36 markers");
 }
 
 }  // namespace

@@ -331,6 +331,29 @@ TEST(Quality, WarnsOnCancellingAndLopsidedWeightsAndOnALooseFit) {
   EXPECT_EQ(loose[1].code, "rest-alignment");
   EXPECT_EQ(CheckFaceFit({true, 36, 1.0, 2.0}).at(0).code, "fit-residual");
   EXPECT_TRUE(CheckFaceFit({}).empty());  // the RBF mapping has no fit to judge
+  EXPECT_EQ(CheckFaceFit({true, 36, 1.0, 0.2, {"jawOpen"}}).at(0).code, "still-targets");
+  // What an animator sees: a shape speech does not use carrying the mouth, a pinned target, a
+  // jaw that does not follow the lips, an expression whose signature stays low.
+  const std::vector<std::string> more = {"jawOpen", "jawForward", "mouthSmileLeft",
+                                         "mouthSmileRight", "Fcl_ALL_Neutral"};
+  Eigen::MatrixXd m = Eigen::MatrixXd::Zero(5, 100);
+  for (int f = 0; f < 100; ++f) {
+    m(0, f) = 0.2 + 0.2 * std::sin(f / 10.0);
+    m(1, f) = 0.5;  // jawForward above jawOpen throughout
+    m(4, f) = 1.0;  // held at its end
+  }
+  std::vector<std::string> codes;
+  for (const auto& q : CheckWeights(more, m, 100)) codes.push_back(q.code);
+  EXPECT_EQ(codes, (std::vector<std::string>{"foreign-shape", "pinned"}));
+  EXPECT_EQ(CheckJawFollowsLips(0.1).at(0).code, "jaw-lips");
+  EXPECT_TRUE(CheckJawFollowsLips(0.9).empty());
+  EXPECT_TRUE(CheckJawFollowsLips(std::nan("")).empty());  // no lips to follow
+  EXPECT_EQ(CheckExpression("happy", more, m).at(0).code, "expression-signature");
+  EXPECT_TRUE(CheckExpression("neutral", more, m).empty());
+  m.row(2).setConstant(0.6);
+  m.row(3).setConstant(0.6);
+  EXPECT_TRUE(CheckExpression("happy", more, m).empty());
+  EXPECT_TRUE(CheckExpression("angry", more, m).empty());  // no browDown on this head: no check
 }
 
 TEST(SynthTool, WritesMarkersCurvesAndReport) {
