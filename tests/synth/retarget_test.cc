@@ -209,6 +209,52 @@ void PrintFidelity(const char* name, const Fidelity& f) {
   std::printf(" | never-made p99 max %.3f | happy smile %.2f\n", never, f.happy_smile_mean);
 }
 
+// The retargeting solve on a real ARKit head: brunette-t animated by a known performance
+// (fixtures/performer/arkit_performance.h: speech visemes, the four expressions, blinks, a
+// sideways jaw), the vertices under its 36 markers as markers in mm with 0.25 mm of noise per
+// coordinate (synth/retarget_recovery.h), solved with the priors and without them (the
+// per-frame bounded least squares). The one-identity case: the check of the priors' strengths,
+// which facemo-bench-retarget chose on other seeds; the cases production has follow.
+TEST(Retarget, RecoversAKnownArkitPerformanceOnARealHead) {
+  FACEMO_REQUIRE_SHARED(head, "face/brunette-t.glb");
+  const FaceModel face = FaceModel::Load(head);
+  const MarkerVertices map =
+      ReadMarkerVertices(kSource / "fixtures/face/brunette-t.marker-vertices.json");
+  const FaceMeshGeometry g = face.Geometry(map.mesh);
+  // The truth itself: in [0, 1], antagonists never together (the generator's promise).
+  const auto truth = fixtures::GenerateArkitPerformance(8.0, 120.0, 21);
+  EXPECT_GE(truth.weights.minCoeff(), 0.0);
+  EXPECT_LE(truth.weights.maxCoeff(), 1.0);
+  for (const auto& [a, b] : AntagonisticPairs(truth.names)) {
+    const auto ia = std::find(truth.names.begin(), truth.names.end(), a) - truth.names.begin();
+    const auto ib = std::find(truth.names.begin(), truth.names.end(), b) - truth.names.begin();
+    EXPECT_EQ(truth.weights.row(ia).cwiseMin(truth.weights.row(ib)).maxCoeff(), 0.0) << a << b;
+  }
+  // Seeds other than those the strengths were chosen on (facemo-bench-retarget uses 1-3).
+  for (uint64_t seed : {21, 22}) {
+    SCOPED_TRACE("seed " + std::to_string(seed));
+    const auto perf = fixtures::GenerateArkitPerformance(8.0, 120.0, seed);
+    FitOptions plain_options;
+    plain_options.priors = false;
+    const RecoveryResult with =
+        EvaluateRecovery(g, map, perf.names, perf.weights, 120.0, 0.25, seed, FitOptions{});
+    const RecoveryResult plain =
+        EvaluateRecovery(g, map, perf.names, perf.weights, 120.0, 0.25, seed, plain_options);
+    EXPECT_LE(with.weight_rmse, 0.05) << "the plain fit: " << plain.weight_rmse;
+    EXPECT_LE(with.both_active, 0.1) << "the plain fit: " << plain.both_active;
+    EXPECT_GE(with.jaw_open_corr, 0.9) << "the plain fit: " << plain.jaw_open_corr;
+    EXPECT_LT(with.weight_rmse, plain.weight_rmse);  // the priors are what makes the difference
+    // The markers are still met: within the noise's 0.25 mm plus what the priors trade for it.
+    EXPECT_LT(with.marker_rmse_mm, 0.4);
+    std::printf(
+        "seed %d: weight RMSE %.4f (plain %.4f), antagonists both %.3f (plain %.3f), "
+        "jawOpen r %.3f (plain %.3f), marker RMSE %.3f mm (plain %.3f), %.0f frames/s\n",
+        static_cast<int>(seed), with.weight_rmse, plain.weight_rmse, with.both_active,
+        plain.both_active, with.jaw_open_corr, plain.jaw_open_corr, with.marker_rmse_mm,
+        plain.marker_rmse_mm, static_cast<double>(with.frames) / with.seconds);
+  }
+}
+
 // A performance of known ARKit weights (speech visemes, the four expressions, blinks, a sideways
 // jaw: fixtures/performer/arkit_performance.h) by one real head's markers, 0.25 mm of noise,
 // solved onto the other person's head. Without a calibration the solve compares the markers with
