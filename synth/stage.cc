@@ -24,6 +24,7 @@
 #include "core/wav.h"
 #include "learn/coart_file.h"
 #include "synth/face_fit.h"
+#include "synth/face_outputs.h"
 #include "synth/preview.h"
 #include "synth/quality.h"
 #include "synth/viewer.h"
@@ -176,24 +177,6 @@ std::vector<TimedLabel> TimedFromText(const std::string& text, const learn::KeyV
   return phones;
 }
 
-// Curves (rows x frames at rate) resampled to `out_rate` by linear interpolation.
-Eigen::MatrixXf Resampled(const Eigen::MatrixXd& w, double rate, double out_rate,
-                          std::vector<float>* times) {
-  const double duration = (w.cols() - 1) / rate;
-  const auto n = static_cast<Eigen::Index>(std::floor(duration * out_rate + 1e-9)) + 1;
-  Eigen::MatrixXf out(w.rows(), n);
-  times->clear();
-  for (Eigen::Index k = 0; k < n; ++k) {
-    const double t = k / out_rate;
-    times->push_back(static_cast<float>(t));
-    const double x = std::min(t * rate, static_cast<double>(w.cols() - 1));
-    const auto i0 = static_cast<Eigen::Index>(std::floor(x));
-    const Eigen::Index i1 = std::min<Eigen::Index>(i0 + 1, w.cols() - 1);
-    out.col(k) = (w.col(i0) + (x - i0) * (w.col(i1) - w.col(i0))).cast<float>();
-  }
-  return out;
-}
-
 // The co-articulation model to use: the file's kind unless the user asked for another one the
 // file holds (every file holds deng2006).
 learn::CoartKind ChosenKind(const learn::CoartFile& file, const std::string& asked,
@@ -329,22 +312,6 @@ std::vector<QualityWarning> SpeechWarnings(const SpeechResult& speech,
   return warnings;
 }
 
-// The lips' opening (UL to LL, mm per frame; empty without those markers).
-Eigen::VectorXd LipAperture(const std::vector<std::string>& markers,
-                            const Eigen::MatrixXd& motion) {
-  const auto frames = motion.cols();
-  Eigen::VectorXd aperture;
-  const auto ul = std::find(markers.begin(), markers.end(), "UL");
-  const auto ll = std::find(markers.begin(), markers.end(), "LL");
-  if (ul != markers.end() && ll != markers.end()) {
-    const Eigen::Index u = 3 * (ul - markers.begin()), l = 3 * (ll - markers.begin());
-    aperture.resize(frames);
-    for (int64_t f = 0; f < frames; ++f)
-      aperture(f) = (motion.block<3, 1>(u, f) - motion.block<3, 1>(l, f)).norm();
-  }
-  return aperture;
-}
-
 // synth.c3d (every marker of the key visemes at `rate`) and curves.csv (time, intensity, the
 // PIEES coordinates).
 void WriteMarkerFiles(const fs::path& partial, const std::vector<std::string>& markers,
@@ -375,156 +342,6 @@ void WriteMarkerFiles(const fs::path& partial, const std::vector<std::string>& m
     csv << "\n";
   }
   WriteTextFileAtomically(partial / "curves.csv", csv.str());
-}
-
-struct FaceWeights {
-  std::vector<std::string> names;
-  Eigen::MatrixXd weights;  // names x frames
-  std::string note;         // for the report
-};
-
-// The targets among `names` that move no vertex of any of the head's morph meshes.
-std::vector<std::string> StillTargets(const FaceModel& face,
-                                      const std::vector<std::string>& names) {
-  std::map<std::string, bool> moves;  // name -> moves a vertex of some mesh
-  for (const auto& mesh : face.morph_meshes()) {
-    const FaceMeshGeometry g = face.Geometry(mesh);
-    for (size_t t = 0; t < g.target_names.size(); ++t)
-      moves[g.target_names[t]] |= g.deltas[t].size() > 0 && g.deltas[t].cwiseAbs().maxCoeff() > 0;
-  }
-  std::vector<std::string> still;
-  for (const auto& name : names)
-    if (moves.count(name) && !moves[name]) still.push_back(name);
-  return still;
-}
-
-// The face's weights: through the RBF model, or fitted to its morph targets at the marked
-// vertices (the retargeting solve); the fit's quality warnings join `warnings`.
-FaceWeights MapToFace(const SynthOptions& o, const FaceModel& face, const learn::KeyVisemes& keys,
-                      const Eigen::MatrixXd& motion, std::vector<QualityWarning>& warnings) {
-  FaceWeights out;
-  std::vector<std::string>& weight_names = out.names;
-  Eigen::MatrixXd& weights = out.weights;
-  std::string& mapping_note = out.note;
-  if (!o.rbf.empty()) {
-    const auto rbf = learn::RbfModel::Read(o.rbf);
-    weights = BlendshapeWeights(rbf, keys.markers, motion);
-    weight_names = rbf.blendshapes;
-    mapping_note = "Weights through the RBF model " + o.rbf + " (" +
-                   std::to_string(weight_names.size()) + " blendshapes).";
-  } else if (!o.calibration.empty()) {
-    const learn::Calibration cal = learn::Calibration::Read(o.calibration);
-    // The head's targets: those of its morph meshes (one name drives every mesh that has it).
-    std::vector<std::string> targets;
-    for (const auto& mesh : face.morph_meshes())
-      for (const auto& t : face.Geometry(mesh).target_names)
-        if (std::find(targets.begin(), targets.end(), t) == targets.end()) targets.push_back(t);
-    FaceFit fit;
-    try {
-      fit = PrepareCalibratedFit(cal, targets, keys.markers);
-    } catch (const Error& e) {
-      throw Error(o.calibration + " on " + o.face + ": " + e.what());
-    }
-    FitStats fs_stats;
-    weights = FitFaceWeights(fit, motion, o.rate, &fs_stats);
-    const FaceFitQuality q{true, static_cast<int>(fit.markers.size()), 0.0,
-                           fs_stats.rms_residual_mm, StillTargets(face, fit.targets)};
-    for (auto& w : CheckFaceFit(q)) warnings.push_back(std::move(w));
-    weight_names = fit.targets;
-    int n_uncovered = 0;
-    for (const auto& t : targets)
-      if (std::find(fit.targets.begin(), fit.targets.end(), t) == fit.targets.end()) ++n_uncovered;
-    mapping_note = "Weights solved with the speaker's ROM calibration " + o.calibration + " (" +
-                   std::to_string(fit.targets.size()) + " of the head's targets calibrated, " +
-                   std::to_string(n_uncovered) +
-                   " left at 0; weights in [0, 1] with sparsity, smoothness, symmetry and "
-                   "antagonistic pairs apart; docs/synth.md): fit residual " +
-                   FormatFixed(fs_stats.rms_residual_mm, 2) + " mm RMS over " +
-                   std::to_string(fit.markers.size()) + " markers.";
-  } else {
-    MarkerVertices map;
-    if (!o.marker_vertices.empty()) {
-      map = ReadMarkerVertices(o.marker_vertices);
-    } else {
-      for (const auto& mesh : face.morph_meshes()) {
-        map.vertices = face.MarkerVertices(mesh);
-        if (!map.vertices.empty()) {
-          map.mesh = mesh;
-          break;
-        }
-      }
-      if (map.vertices.empty())
-        throw Error(o.face +
-                    ": the face does not say which vertex lies under each marker: give "
-                    "--marker-vertices FILE or --rbf rbf.json");
-    }
-    // The face's rest pose is the face at rest: the silence key shape, else the neutral mean.
-    const auto sil = keys.visemes.find("sil");
-    const Eigen::VectorXd rest =
-        sil != keys.visemes.end() ? sil->second.mean_mm : keys.neutral_mean_mm;
-    const FaceFit fit = PrepareFaceFit(face.Geometry(map.mesh), map, keys.markers, rest);
-    FitStats fs_stats;
-    weights = FitFaceWeights(fit, motion, o.rate, &fs_stats);
-    const FaceFitQuality q{true, static_cast<int>(fit.markers.size()), fit.alignment_rms_mm,
-                           fs_stats.rms_residual_mm, StillTargets(face, fit.targets)};
-    for (auto& w : CheckFaceFit(q)) warnings.push_back(std::move(w));
-    weight_names = fit.targets;
-    mapping_note = "Weights fitted to the morph targets of mesh " + map.mesh + " at " +
-                   std::to_string(fit.markers.size()) +
-                   " marked vertices (the retargeting solve, weights in [0, 1], with sparsity, "
-                   "smoothness, symmetry and antagonistic pairs apart; docs/synth.md): rest "
-                   "alignment " +
-                   FormatFixed(fit.alignment_rms_mm, 2) + " mm RMS, fit residual " +
-                   FormatFixed(fs_stats.rms_residual_mm, 2) + " mm RMS.";
-    if (!fit.unmatched.empty())
-      mapping_note += " Marked but not synthesised: " + std::to_string(fit.unmatched.size()) + ".";
-  }
-  return out;
-}
-
-// weights.csv (docs/formats/weights-csv.md).
-void WriteWeightsCsv(const fs::path& path, const std::vector<std::string>& names,
-                     const Eigen::MatrixXd& weights, double rate) {
-  std::ostringstream wc;
-  wc << "time_s";
-  for (const auto& b : names) wc << "," << b;
-  wc << "\n";
-  for (Eigen::Index f = 0; f < weights.cols(); ++f) {
-    wc << FormatFixed(f / rate, 6);
-    for (Eigen::Index b = 0; b < weights.rows(); ++b) wc << "," << FormatFixed(weights(b, f), 5);
-    wc << "\n";
-  }
-  WriteTextFileAtomically(path, wc.str());
-}
-
-// viewer.html beside face.glb (synth/viewer.h), with speech.wav when there is speech; the curves
-// drawn are the eight most active of the animation's keys.
-void WriteViewerOf(const fs::path& partial, const std::string& title, const Audio& audio,
-                   const std::string& animation_name, const std::vector<TimedLabel>& phones,
-                   const std::vector<std::string>& weight_names, const Eigen::MatrixXf& keyed,
-                   double key_rate) {
-  ViewerContent vc;
-  vc.title = title;
-  vc.glb = partial / "face.glb";
-  if (audio.frame_count() > 0) {
-    // The speech beside the animation (16-bit WAV every browser and DCC tool plays).
-    Audio speech_wav = audio;
-    speech_wav.encoding = SampleEncoding::kPcm16;
-    speech_wav.bext.reset();
-    WriteWav(partial / "speech.wav", speech_wav);
-    vc.wav = partial / "speech.wav";
-  }
-  vc.animation = animation_name;
-  vc.duration_s = phones.back().end_s;
-  vc.phones = phones;
-  vc.curve_rate_hz = key_rate;
-  const std::vector<int> top = MostActiveRows(keyed, 8);
-  vc.curves.resize(static_cast<Eigen::Index>(top.size()), keyed.cols());
-  for (size_t k = 0; k < top.size(); ++k) {
-    vc.curve_names.push_back(weight_names[static_cast<size_t>(top[k])]);
-    vc.curves.row(static_cast<Eigen::Index>(k)) = keyed.row(top[k]);
-  }
-  WriteViewer(partial / "viewer.html", vc);
 }
 
 // plots/synth.png: the lip aperture (UL - LL) with the phone middles, the expression curve in the
@@ -669,60 +486,33 @@ SynthSummary RunSynth(const SynthOptions& o, Progress& progress) {
   }
   WriteMarkerFiles(partial, keys.markers, motion, level, curve, o.rate);
 
-  // The face: its weights through the RBF model, or fitted to its morph targets.
+  // The face: its weights through the RBF model, the calibration, or fitted to its targets.
   progress.Begin("mapping to the face " + o.face, 0);
-  FaceWeights fw = MapToFace(o, face, keys, motion, warnings);
+  // The face's rest pose is the face at rest: the silence key shape, else the neutral mean.
+  const auto sil = keys.visemes.find("sil");
+  const Eigen::VectorXd rest =
+      sil != keys.visemes.end() ? sil->second.mean_mm : keys.neutral_mean_mm;
+  FaceWeights fw = MapToFace({o.face, o.rbf, o.calibration, o.marker_vertices}, face, keys.markers,
+                             rest, motion, o.rate, warnings);
   const std::vector<std::string>& weight_names = fw.names;
   const Eigen::MatrixXd& weights = fw.weights;
-  std::string& mapping_note = fw.note;
-  double summary_jaw_aperture_r = std::nan("");
-  int animated = 0;
-  // The plot's first panel, and what jawOpen should follow.
-  const Eigen::VectorXd aperture = LipAperture(keys.markers, motion);
-  const auto jaw = std::find(weight_names.begin(), weight_names.end(), "jawOpen");
-  if (jaw != weight_names.end() && aperture.size() > 0) {
-    summary_jaw_aperture_r =
-        Correlation(weights.row(jaw - weight_names.begin()).transpose(), aperture);
-    mapping_note += " jawOpen follows the lips' opening (UL to LL) with r = " +
-                    FormatFixed(summary_jaw_aperture_r, 3) + ".";
-  }
-  WriteWeightsCsv(partial / "weights.csv", weight_names, weights, o.rate);
-  for (auto& w : CheckWeights(weight_names, weights, o.rate)) warnings.push_back(std::move(w));
-  for (auto& w : CheckJawFollowsLips(summary_jaw_aperture_r)) warnings.push_back(std::move(w));
-  for (auto& w : CheckExpression(o.expression, weight_names, weights))
-    warnings.push_back(std::move(w));
-  for (const auto& w : warnings) LogWarning(w.message + " [" + w.code + "]");
-  std::vector<float> key_times;
-  const Eigen::MatrixXf keyed = Resampled(weights, o.rate, o.gltf_rate, &key_times);
-  animated = face.AddWeightsAnimation(o.expression.empty() ? "speech" : o.expression, weight_names,
-                                      key_times, keyed);
-  const std::string animation_name = o.expression.empty() ? "speech" : o.expression;
-  face.WriteGlb(partial / "face.glb");
-  mapping_note += " face.glb animates " + std::to_string(animated) + " of the face's " +
-                  std::to_string(face.target_names().size()) + " targets at " +
-                  FormatFixed(o.gltf_rate, 0) + " keys/s.";
   const std::string caption =
       o.expression.empty() ? "neutral speech" : o.expression + ", intensity " + o.intensity;
-  bool wrote_viewer = false;
-  if (o.viewer && !ViewerAvailable()) {
-    LogWarning(
-        "this facemo-synth was built without three.js: no viewer.html (./facemo installs three.js "
-        "and esbuild into .tools/ and rebuilds)");
-  } else if (o.viewer) {
-    progress.Begin("writing the viewer", 0);
-    WriteViewerOf(partial, caption + (o.text.empty() ? "" : ": \"" + o.text + "\""), audio,
-                  animation_name, phones, weight_names, keyed, o.gltf_rate);
-    wrote_viewer = true;
-  }
-  PreviewSummary preview;
-  if (o.preview) {
-    progress.Begin("rendering the preview video", 0);
-    PreviewOptions vo;
-    vo.caption = caption;
-    vo.renderer = o.renderer;
-    preview = WritePreview(partial / "preview.mp4", face, weight_names, weights, o.rate, phones,
-                           audio, vo);
-  }
+  FaceOutputOptions fo;
+  fo.rate = o.rate, fo.gltf_rate = o.gltf_rate, fo.viewer = o.viewer, fo.preview = o.preview;
+  fo.renderer = o.renderer;
+  fo.animation = o.expression.empty() ? "speech" : o.expression;
+  fo.caption = caption;
+  fo.title = caption + (o.text.empty() ? "" : ": \"" + o.text + "\"");
+  fo.expression = o.expression;
+  const FaceOutputs written = WriteFaceOutputs(partial, face, keys.markers, motion, fw, phones,
+                                               audio, fo, warnings, progress);
+  const std::string& mapping_note = fw.note;
+  const Eigen::VectorXd& aperture = written.aperture;
+  const double summary_jaw_aperture_r = written.jaw_aperture_r;
+  const int animated = written.animated;
+  const bool wrote_viewer = written.wrote_viewer;
+  const PreviewSummary& preview = written.preview;
 
   progress.End();
   if (aperture.size() > 0)
