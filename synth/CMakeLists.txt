@@ -30,7 +30,8 @@ else()
 endif()
 
 facemo_add_library(synth
-  SOURCES face_fit.cc face_outputs.cc frames.cc marker_placement.cc preview.cc quality.cc retarget_recovery.cc stage.cc synthesis.cc
+  SOURCES face_fit.cc face_outputs.cc frames.cc marker_placement.cc preview.cc quality.cc retarget.cc
+    retarget_recovery.cc stage.cc synthesis.cc
     render_gl.cc viewer.cc ${viewer_page}
   DEPS facemo::learn opencv_core opencv_imgproc opencv_imgcodecs PkgConfig::GLES)
 facemo_add_executable(synth SOURCES tools/synth_main.cc DEPS facemo::synth)
@@ -38,3 +39,4 @@ facemo_add_executable(synth SOURCES tools/synth_main.cc DEPS facemo::synth)
 target_compile_definitions(facemo-synth PRIVATE
   FACEMO_DEFAULT_FACE="${CMAKE_SOURCE_DIR}/fixtures/face/default-face.glb")
 facemo_add_executable(face SOURCES tools/face_main.cc DEPS facemo::synth)
+facemo_add_executable(retarget SOURCES tools/retarget_main.cc DEPS facemo::synth)

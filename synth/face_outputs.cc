@@ -107,6 +107,18 @@ FaceWeights MapToFace(const FaceMapping& o, const FaceModel& face,
     int n_uncovered = 0;
     for (const auto& t : targets)
       if (std::find(fit.targets.begin(), fit.targets.end(), t) == fit.targets.end()) ++n_uncovered;
+    // What the speaker can do and the head cannot show.
+    std::string uncarried;
+    int n_uncarried = 0;
+    for (const auto& shape : cal.shapes)
+      if (std::find(fit.targets.begin(), fit.targets.end(), shape) == fit.targets.end())
+        uncarried += (n_uncarried++ ? ", " : "") + shape;
+    if (n_uncarried)
+      warnings.push_back(
+          {"uncarried-shapes", std::to_string(n_uncarried) + " of the calibration's " +
+                                   std::to_string(cal.shapes.size()) +
+                                   " shapes are not targets of " + o.face + " (" + uncarried +
+                                   "): that motion of the speaker does not reach the head"});
     mapping_note = "Weights solved with the speaker's ROM calibration " + o.calibration + " (" +
                    std::to_string(fit.targets.size()) + " of the head's targets calibrated, " +
                    std::to_string(n_uncovered) +

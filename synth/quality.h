@@ -24,7 +24,7 @@ struct QualityLimits {
   // mouthShrug*, tongueOut, mouthLeft/Right) the largest weight of the face in this share of
   // frames, or on average above jawOpen: the markers are being explained by the wrong shape.
   double foreign_share = 0.2;
-  double pinned = 0.95, pinned_share = 0.5;  // a target at `pinned` or more in most frames
+  double pinned = 0.95, pinned_share = 0.9;  // a target at `pinned` or more in nearly every frame
   double min_jaw_lips_r = 0.5;               // jawOpen against the lips' opening
   double min_signature = 0.2;                // the mean of an expression's signature shapes
 };

@@ -93,6 +93,7 @@ facemo_add_test(retarget
   SOURCES synth/retarget_test.cc
   DEPS facemo::synth facemo::fixtures)
 target_compile_definitions(test_retarget PRIVATE FACEMO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+add_dependencies(test_retarget facemo-fixture facemo-clean facemo-normalize facemo-learn facemo-retarget)
 
 facemo_add_test(synth
   SOURCES synth/synth_test.cc synth/viewer_test.cc

@@ -422,5 +422,78 @@ TEST(RomCalibration, RoundTripsAndRefusesWhatItCannotLearn) {
       "only 2 of its 36 markers");
 }
 
+// The capture technician's path, every step an executable: the performer's ROM take and a
+// recorded happy take (the bundled session's) through facemo-clean and facemo-normalize, the
+// calibration from the ROM, then facemo-retarget onto the other person's head. The weights follow
+// the take's truth; the outputs are all there; bad input is refused whole.
+TEST(RetargetTool, ACapturedTakeOntoAnotherPersonsHead) {
+  FACEMO_REQUIRE_SHARED(head, "face/rpm-avatar-2.glb");
+  using facemo::testing::RunFacemo;
+  facemo::testing::ScratchDir dir;
+  const std::string d = dir.path().string();
+  auto run = [&](const std::string& verb, const std::vector<std::string>& args) {
+    const auto r = RunFacemo(verb, args);
+    EXPECT_EQ(r.exit_code, 0) << verb << ": " << r.err;
+    return r;
+  };
+  run("fixture", {"--quiet", "--out", d + "/raw", "--rom", "rom", "--seed", "3"});
+  run("clean", {"--quiet", d + "/raw/rom", "-o", d + "/rom-clean"});
+  run("normalize",
+      {"--quiet", d + "/rom-clean", "--reference", d + "/rom-clean", "-o", d + "/rom"});
+  run("learn", {"--quiet", "rom", d + "/rom", "-o", d + "/cal"});
+  const fs::path happy = kSource / "fixtures/session/s026_happy";
+  run("clean", {"--quiet", happy.string(), "-o", d + "/happy-clean"});
+  run("normalize",
+      {"--quiet", d + "/happy-clean", "--reference", d + "/rom-clean", "-o", d + "/happy"});
+  const std::string cal = d + "/cal/calibration.json";
+  run("retarget", {"--quiet", d + "/happy", "--face", head.string(), "--calibration", cal, "-o",
+                   d + "/out", "--strict"});
+  for (const char* f : {"weights.csv", "face.glb", "report.md", "plots/retarget.png"})
+    EXPECT_TRUE(fs::exists(dir.path() / "out" / f)) << f;
+  // The weights against the take's truth: the smile with the corners, the jaw with the jaw.
+  std::vector<std::string> header;
+  const auto rows = ReadCsvNumbers(dir.path() / "out/weights.csv", &header);
+  const TruthTake truth = ReadTruthTake(happy, 1);
+  auto column = [&](const std::string& name) {
+    const auto c = std::find(header.begin(), header.end(), name) - header.begin();
+    Eigen::VectorXd v(static_cast<Eigen::Index>(rows.size()));
+    for (size_t f = 0; f < rows.size(); ++f)
+      v(static_cast<Eigen::Index>(f)) = rows[f][static_cast<size_t>(c)];
+    return v;
+  };
+  ASSERT_EQ(static_cast<Eigen::Index>(rows.size()), truth.channel.at("corner_up").size());
+  const Eigen::VectorXd smile = (column("mouthSmileLeft") + column("mouthSmileRight")) / 2;
+  EXPECT_GE(Correlation(smile, truth.channel.at("corner_up")), 0.8);
+  EXPECT_GE(smile.mean(), 0.5);
+  EXPECT_GE(Correlation(column("jawOpen"), truth.channel.at("jaw_mm")), 0.8);
+  // Refused, naming what is wrong, nothing written: a take that is not normalized, a marker set
+  // the marker-vertex file does not know, an output that exists.
+  auto refused = [&](const std::vector<std::string>& args, const std::string& words) {
+    const auto r = RunFacemo("retarget", args);
+    EXPECT_EQ(r.exit_code, 1) << r.err;
+    EXPECT_NE(r.err.find(words), std::string::npos) << r.err;
+  };
+  refused({d + "/happy-clean", "--face", head.string(), "--calibration", cal, "-o", d + "/x"},
+          "no normalize record");
+  // The bundled face has three ARKit names (jawOpen, mouthPucker, browInnerUp): --strict says
+  // which of the speaker's shapes it cannot show, and keeps the output to look at.
+  refused({d + "/happy", "--face", (kSource / "fixtures/face/default-face.glb").string(),
+           "--calibration", cal, "-o", d + "/default", "--strict"},
+          "22 of the calibration's 25 shapes are not targets of");
+  EXPECT_TRUE(fs::exists(dir.path() / "default/weights.csv"));
+  {
+    std::ofstream(dir.path() / "mv.json")
+        << R"({"format": "facemo-marker-vertices", "version": 1, "mesh": "Wolf3D_Head",
+               "vertices": {"UL": 1, "CHEEK_PATCH_9": 2}})";
+  }
+  refused(
+      {d + "/happy", "--face", head.string(), "--marker-vertices", d + "/mv.json", "-o", d + "/x"},
+      "no marker CHEEK_PATCH_9");
+  refused({d + "/happy", "--face", head.string(), "--calibration", cal, "-o", d + "/out"},
+          "exists");
+  EXPECT_FALSE(fs::exists(dir.path() / "x"));
+  EXPECT_FALSE(fs::exists(dir.path() / "x.partial"));
+}
+
 }  // namespace
 }  // namespace facemo::synth
