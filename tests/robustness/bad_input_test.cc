@@ -32,9 +32,9 @@ using facemo::testing::ScratchDir;
 
 const fs::path kTake = fs::path(FACEMO_SOURCE_DIR) / "fixtures/session/s026_neutral";
 // Every executable a user runs (build/bin/facemo-VERB).
-const std::vector<std::string> kUserVerbs = {"info",  "sync",    "clean",   "normalize", "align",
-                                             "pairs", "learn",   "synth",   "eval",      "import",
-                                             "rig",   "capture", "fixture", "face"};
+const std::vector<std::string> kUserVerbs = {
+    "info", "sync",   "clean", "normalize", "align",   "pairs", "learn",   "synth",
+    "eval", "import", "rig",   "capture",   "fixture", "face",  "retarget"};
 
 std::string Bytes(const fs::path& p) { return facemo::testing::ReadFileBytes(p); }
 void Write(const fs::path& p, const std::string& bytes) {
@@ -387,6 +387,16 @@ TEST_F(BadInput, TheOtherExecutables) {
          {(dir_ / "huge.trc").string(), "-o", (dir_ / "imp").string()}, "huge.trc", dir_ / "imp");
   Expect("import", "unwritable output",
          {(kTake / "take.c3d").string(), "-o", (dir_ / "file/imp").string()}, "file/imp", {});
+  // facemo-retarget: a take that is not normalized, a head that is not a glTF, a calibration that
+  // is not one.
+  Write(dir_ / "cal.json", "{\"format\": \"facemo-calibration\", \"version\": 1}");
+  Expect("retarget", "take not normalized",
+         {kTake.string(), "--face", (dir_ / "text.glb").string(), "-o", (dir_ / "rt").string()},
+         "no normalize record", dir_ / "rt");
+  Expect("retarget", "missing file",
+         {(dir_ / "nope").string(), "--face", (dir_ / "text.glb").string(), "-o",
+          (dir_ / "rt").string()},
+         "nope", dir_ / "rt");
   // facemo-align.
   Expect("align", "missing file",
          {(dir_ / "nope.wav").string(), "--text", "two", "-o", (dir_ / "al").string()}, "nope.wav",
@@ -525,6 +535,7 @@ TEST_F(BadInput, ExitCodePolicy) {
       {"pairs", {take.string(), "-o", full.string()}},
       {"learn", {"coart", dir_.path().string(), "-o", full.string()}},
       {"synth", {"--coart", "c.json", "--visemes", "v.json", "--text", "hi", "-o", full.string()}},
+      {"retarget", {take.string(), "--face", "head.glb", "-o", full.string()}},
       {"eval", {"--performer", "10", "-o", full.string()}},
       {"import", {(take / "take.c3d").string(), "-o", take.string()}},
       {"fixture", {"--out", take.string(), "--sentences", "1"}},
