@@ -4,6 +4,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <optional>
 
 #include "core/error.h"
 #include "core/json_io.h"
@@ -252,6 +253,106 @@ Eigen::MatrixXd PerFrameFit(const Eigen::MatrixXd& h, const Eigen::MatrixXd& bd,
 
 }  // namespace
 
+// The spacetime problem by ADMM (Boyd et al. 2011, over-relaxed): x-steps solve
+// (H + rho I) x = r exactly, where H = blockdiag(M) + beta L (L the path graph's Laplacian over
+// the frames): in the eigenbasis of M every mode is one tridiagonal system over the frames (the
+// neighbours' coupling is beta times the identity), so a step costs two products with the
+// eigenvectors and a Thomas sweep per mode; z-steps clip to the bounds. A gap frame keeps M with
+// its data term evaluated at the current iterate, so that at the fixed point the gap has no pull
+// of its own (what the ridge-only block of the exact problem says) and one factorisation serves
+// every frame. The iterations run in single precision (the eigenvectors and the factors are
+// computed in double): the weights are wanted to 1e-3, twice as many fit in a vector register.
+class SpacetimeAdmm {
+ public:
+  SpacetimeAdmm(const Eigen::MatrixXd& m, const Eigen::MatrixXd& ata, double ridge,
+                const Eigen::MatrixXd& bd, const std::vector<bool>& valid, double sparsity,
+                double beta)
+      : valid_(valid), beta_(static_cast<float>(beta)) {
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(m);
+    const Eigen::MatrixXd q = eig.eigenvectors();
+    lambda_ = eig.eigenvalues().cwiseMax(1e-12);
+    // The penalty between the data's mean curvature and the smoothness's (measured on the bench's
+    // performances: the iterations and the weight error both near their least there).
+    rho_ = std::sqrt(lambda_.mean() * std::max(beta, 1e-3 * lambda_.mean()));
+    q_ = q.cast<float>();
+    qt_ = q.transpose().cast<float>();
+    gap_data_ = (ata - ridge * Eigen::MatrixXd::Identity(ata.rows(), ata.cols())).cast<float>();
+    // Q'(B'd - s) of the frames with markers, the constant part of every right-hand side.
+    const Eigen::MatrixXd linear = bd.array() - sparsity;
+    constant_ = (q.transpose() * linear).cast<float>();
+    sparsity_in_modes_ =
+        (q.transpose() * Eigen::VectorXd::Constant(m.rows(), sparsity)).cast<float>();
+    for (size_t f = 0; f < valid_.size(); ++f)
+      if (!valid_[f]) gaps_.push_back(static_cast<Eigen::Index>(f));
+    Factor(bd.cols());
+  }
+
+  // Solves from (z, u), the bounds per entry in [0, hi]; returns the iterations used.
+  int Solve(Eigen::MatrixXd& z_out, Eigen::MatrixXd& u_out, const Eigen::MatrixXd& hi_in,
+            double tolerance, int max_iterations) {
+    const Eigen::Index t = z_out.rows(), frames = z_out.cols();
+    Eigen::MatrixXf z = z_out.cast<float>(), u = u_out.cast<float>(), x(t, frames);
+    const Eigen::MatrixXf hi = hi_in.cast<float>();
+    const float rho = static_cast<float>(rho_), tol = static_cast<float>(tolerance);
+    constexpr float kAlpha = 1.6f;
+    int it = 0;
+    for (; it < max_iterations; ++it) {
+      // Y = Q'(rho (z - u) - q); a gap's data term at z.
+      y_.noalias() = qt_ * (rho * (z - u));
+      y_ += constant_;
+      for (const Eigen::Index f : gaps_)
+        y_.col(f) = qt_ * (rho * (z.col(f) - u.col(f)) + gap_data_ * z.col(f)) - sparsity_in_modes_;
+      Thomas();
+      x.noalias() = q_ * y_;
+      xh_ = kAlpha * x + (1 - kAlpha) * z;
+      zn_ = (xh_ + u).cwiseMax(0.0f).cwiseMin(hi);
+      u += xh_ - zn_;
+      const float primal = (x - zn_).cwiseAbs().maxCoeff();
+      const float change = (zn_ - z).cwiseAbs().maxCoeff();
+      z.swap(zn_);
+      if (primal < tol && change < tol) break;
+    }
+    z_out = z.cast<double>();
+    u_out = u.cast<double>();
+    return it + 1;
+  }
+
+ private:
+  // The Thomas factors of every mode: 1 / the pivots of (lambda_j + c_f beta + rho) on the
+  // diagonal and -beta beside it.
+  void Factor(Eigen::Index frames) {
+    const Eigen::Index t = lambda_.size();
+    Eigen::MatrixXd inv(t, frames);
+    const double beta = beta_;
+    for (Eigen::Index f = 0; f < frames; ++f) {
+      const double c = (f > 0 ? 1.0 : 0.0) + (f + 1 < frames ? 1.0 : 0.0);
+      Eigen::ArrayXd m = lambda_.array() + c * beta + rho_;
+      if (f > 0) m -= beta * beta * inv.col(f - 1).array();
+      inv.col(f) = m.inverse().matrix();
+    }
+    inv_m_ = inv.cast<float>();
+    y_.resize(t, frames);
+  }
+
+  // y_ = (Lambda + beta L + rho I)^-1 y_, mode by mode (all modes of a frame at once).
+  void Thomas() {
+    const Eigen::Index frames = y_.cols();
+    y_.col(0).array() *= inv_m_.col(0).array();
+    for (Eigen::Index f = 1; f < frames; ++f)
+      y_.col(f) = ((y_.col(f) + beta_ * y_.col(f - 1)).array() * inv_m_.col(f).array()).matrix();
+    for (Eigen::Index f = frames - 2; f >= 0; --f)
+      y_.col(f) += beta_ * (inv_m_.col(f).array() * y_.col(f + 1).array()).matrix();
+  }
+
+  const std::vector<bool>& valid_;
+  const float beta_;
+  Eigen::MatrixXf q_, qt_, gap_data_, constant_, inv_m_, y_, xh_, zn_;
+  Eigen::VectorXf sparsity_in_modes_;
+  Eigen::VectorXd lambda_;
+  double rho_ = 1;
+  std::vector<Eigen::Index> gaps_;
+};
+
 Eigen::MatrixXd FitFaceWeights(const FaceFit& fit, const Eigen::MatrixXd& markers_mm,
                                double rate_hz, FitStats* stats) {
   const FitOptions& o = fit.options;
@@ -296,12 +397,23 @@ Eigen::MatrixXd FitFaceWeights(const FaceFit& fit, const Eigen::MatrixXd& marker
     Eigen::MatrixXd hi = Eigen::MatrixXd::Ones(t, frames);
     // Start from each frame on its own (with the sparsity and symmetry, without the neighbours):
     // the sweeps then only have to spread the smoothness.
-    {
+    if (o.solver == SpacetimeSolver::kAdmm) {
+      w = Eigen::MatrixXd::Zero(t, frames);  // ADMM's iterations cost less than that start
+    } else {
       Eigen::MatrixXd start = bd;
       start.colwise() -= Eigen::VectorXd::Constant(t, o.sparsity);
       w = PerFrameFit(ata + prior, start, valid, &iterations);
     }
+    std::optional<SpacetimeAdmm> admm;
+    Eigen::MatrixXd u = Eigen::MatrixXd::Zero(t, frames);  // ADMM's scaled duals
+    if (o.solver == SpacetimeSolver::kAdmm)
+      admm.emplace(ata + prior, ata, fit.ridge, bd, valid, o.sparsity, beta);
     auto solve = [&] {
+      if (admm) {
+        iterations = admm->Solve(w, u, hi, o.tolerance, o.max_iterations);
+        sweeps += static_cast<int>(iterations);
+        return;
+      }
       for (int sweep = 0; sweep < o.max_sweeps; ++sweep) {
         ++sweeps;
         double change = 0;

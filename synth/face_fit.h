@@ -56,6 +56,8 @@ MarkerVertices ReadMarkerVertices(const std::filesystem::path& path);
 // The same from JSON already parsed; `source` names the file in messages.
 MarkerVertices MarkerVerticesFromJson(const nlohmann::json& j, const std::string& source);
 
+enum class SpacetimeSolver { kAdmm, kGaussSeidel };
+
 // How the head's displacements are carried into the speaker's proportions (see above).
 enum class RestTransfer { kSimilarity, kWarp };
 
@@ -72,8 +74,14 @@ struct FitOptions {
   double smoothness = 80.0;  // mm^2 per unit^2 of change between frames at 120 Hz
   double symmetry = 20.0;    // mm^2 per unit^2 of left-right difference
   bool exclusive = true;     // antagonistic pairs never both active in a frame
-  int max_sweeps = 200;      // Gauss-Seidel sweeps over the frames
-  double tolerance = 1e-4;   // stop when no weight moved more than this in a sweep
+  // How the spacetime problem is solved: ADMM over the whole take (default; synth/face_fit.cc,
+  // SpacetimeAdmm), or block Gauss-Seidel over the frames (the solve before it, kept as the
+  // bench's baseline).
+  SpacetimeSolver solver = SpacetimeSolver::kAdmm;
+  int max_iterations = 2000;  // ADMM iterations
+  int max_sweeps = 200;       // Gauss-Seidel sweeps over the frames
+  double tolerance = 1e-3;    // stop when no weight moves more than this (and, for ADMM, the
+                              // weights meet their bounds to it)
 };
 
 struct FaceFit {
