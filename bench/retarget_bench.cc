@@ -8,6 +8,7 @@
 // (the baseline, no priors), its weight error, and both solves' speed (frames a second) and the
 // process's peak memory. One JSON line on stdout.
 
+#include <chrono>
 #include <cstdio>
 #include <nlohmann/json.hpp>
 
@@ -15,6 +16,7 @@
 #include "core/cli.h"
 #include "core/face_model.h"
 #include "fixtures/performer/arkit_performance.h"
+#include "learn/rom.h"
 #include "synth/face_fit.h"
 #include "synth/retarget_recovery.h"
 
@@ -26,6 +28,10 @@ int main(int argc, char** argv) {
   std::string face_path, map_path;
   cli.app().add_option("face", face_path, "the face (.glb) with ARKit morph targets")->required();
   cli.app().add_option("marker_vertices", map_path, "its marker-vertex file")->required();
+  std::string other_path;
+  cli.app().add_option("--other-head", other_path,
+                       "another person's head of the same topology: the performances solved onto "
+                       "it (across identities)");
   return cli.Run(argc, argv, [&] {
     const FaceModel face = FaceModel::Load(face_path);
     const synth::MarkerVertices map = synth::ReadMarkerVertices(map_path);
@@ -91,12 +97,69 @@ int main(int argc, char** argv) {
     }
     cli.progress().End();
     const synth::RecoveryResult defaults = run(synth::FitOptions{});
+    // The solve before ADMM, on the same performances: block Gauss-Seidel over the frames.
+    synth::FitOptions gs;
+    gs.solver = synth::SpacetimeSolver::kGaussSeidel;
+    const synth::RecoveryResult gauss_seidel = run(gs);
+    // Across identities (with --other-head): the performances of this face solved onto the
+    // other, by the head's shapes at its marked vertices (the similarity, the warp) and by a ROM
+    // calibration of this face (the sheet acted at 85-100 %, 0.25 mm noise).
+    nlohmann::json cross = nlohmann::json::object();
+    if (!other_path.empty()) {
+      const FaceModel other_face = FaceModel::Load(other_path);
+      const FaceMeshGeometry other = other_face.Geometry(map.mesh);
+      std::vector<TimedLabel> poses;
+      const synth::KnownPerformance rom = synth::ActedRom(
+          learn::DefaultRomPoses(), fixtures::ArkitBlendshapeNames(), 120, 5, &poses);
+      std::vector<std::string> labels;
+      Eigen::VectorXd rest;
+      const Eigen::MatrixXd rom_markers =
+          synth::PerformedMarkers(g, map, rom, 0.25, 6, &labels, &rest);
+      const learn::Calibration cal = learn::LearnCalibration(
+          synth::AsTrajectories(labels, rom_markers, 120), poses, learn::DefaultRomPoses(), "ROM");
+      auto cross_run = [&](const char* name, const synth::FitOptions& o, bool calibrated) {
+        synth::RecoveryResult mean;
+        for (size_t i = 0; i < perfs.size(); ++i) {
+          const synth::KnownPerformance truth{perfs[i].names, perfs[i].weights, 120};
+          synth::RecoveryResult r;
+          if (calibrated) {
+            const Eigen::MatrixXd take =
+                synth::PerformedMarkers(g, map, truth, 0.25, i + 1, &labels, &rest);
+            const synth::FaceFit fit =
+                synth::PrepareCalibratedFit(cal, other.target_names, labels, o);
+            const auto start = std::chrono::steady_clock::now();
+            const Eigen::MatrixXd w = synth::FitFaceWeights(fit, take, 120);
+            r = synth::ScoreRecovery(fit, w, truth);
+            r.seconds =
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+          } else {
+            r = synth::EvaluateRecovery(g, map, other, map, truth, 0.25, i + 1, o);
+          }
+          mean.weight_rmse += r.weight_rmse / static_cast<double>(perfs.size());
+          mean.unused_max = std::max(mean.unused_max, r.unused_max);
+          mean.seconds += r.seconds;
+          mean.frames += r.frames;
+        }
+        cross[name] = {{"weight_rmse", mean.weight_rmse},
+                       {"unused_max", mean.unused_max},
+                       {"frames_per_s", static_cast<double>(mean.frames) / mean.seconds}};
+      };
+      synth::FitOptions warp;
+      warp.transfer = synth::RestTransfer::kWarp;
+      cross_run("similarity_gauss_seidel", gs, false);
+      cross_run("similarity", synth::FitOptions{}, false);
+      cross_run("warp", warp, false);
+      cross_run("rom_calibration", synth::FitOptions{}, true);
+      cross["other_head"] = other_path;
+    }
     nlohmann::json out = {{"benchmark", "retarget"},
                           {"face", face_path},
                           {"performances", "seeds 1-3, 12 s at 120 Hz, 0.25 mm noise"},
                           {"chosen", row(best, best_r)},
                           {"defaults", row(synth::FitOptions{}, defaults)},
                           {"baseline_no_priors", row(plain, base)},
+                          {"gauss_seidel", row(gs, gauss_seidel)},
+                          {"cross_identity", cross},
                           {"grid", grid},
                           {"peak_rss_mib", bench::PeakRssMiB()}};
     std::printf("%s\n", out.dump().c_str());
