@@ -9,29 +9,29 @@
 //      + symmetry   sum_f sum_(l,r) (w_l - w_r)^2   mirrored pairs alike unless the markers differ
 //      + a small ridge,
 //   subject to 0 <= w <= 1 and, for antagonistic pairs (jawLeft/jawRight, mouthPucker/
-//   mouthStretch*, ...; synth/quality.h), never both above 0 in a frame,
+//   mouthStretch*, ...; synth/quality.h), never both above 0 in a frame:
+// the spacetime retargeting of Seol et al. 2012 with the priors of Lewis and Anjyo 2010 and
+// Ribera et al. 2017. The convex part is solved by ADMM over the whole take (FitOptions::solver;
+// face_fit.cc, SpacetimeAdmm), or by block Gauss-Seidel over the frames (the solve before it,
+// the bench's baseline); exclusivity by deactivation: where the convex solution has both shapes
+// of a pair, the weaker is held at 0 in that frame and the rest solved again. Strengths are in
+// mm^2 of marker residual per unit of the penalty, chosen by measurement (facemo-bench-retarget;
+// docs/synth.md, "Retargeting solve"). `priors = false` is the plain per-frame bounded least
+// squares, the baseline it is measured against.
 //
 // The head's targets are brought into the speaker's space at each marker by one of two transfers
-// (FitOptions::transfer): a similarity of the whole face (default) (the rest shapes aligned by
+// (FitOptions::transfer): a similarity of the whole face (the default: the rest shapes aligned by
 // Umeyama's method; a displacement keeps its direction and is scaled by the one ratio of face
-// sizes), or the warp: a smooth map from the speaker's rest markers onto the head's marked vertices
-// (a similarity, then a regularised polyharmonic spline through the rest), whose Jacobian at each
-// marker carries the displacements between the two identities' local proportions and orientations
+// sizes), or the warp: a smooth map from the speaker's rest markers onto the head's marked
+// vertices (a regularised polyharmonic spline with its linear part), whose Jacobian at each marker
+// carries the displacements between the two identities' local proportions and orientations
 // (expression cloning, Noh and Neumann 2001; the local frame of deformation transfer, Sumner and
-// Popovic 2004). Measured (tests/synth/retarget_test.cc, facemo-bench-retarget): between the two
-// real heads the warp recovers known weights worse than the similarity (RMSE 0.019-0.023 against
-// 0.012-0.015), and from the performer it changes nothing that matters (happy's smile 0.06 against
-// 0.05): what differs between a speaker and a head is what each shape does, not where the markers
-// sit. A ROM calibration (PrepareCalibratedFit) is what carries the motion; the similarity stays
-// the default without one.
-//
-// the spacetime retargeting of Seol et al. 2012 with the priors of Lewis and Anjyo 2010 and
-// Ribera et al. 2017. The convex part is solved by block Gauss-Seidel over frames (each block an
-// exact bounded least-squares); exclusivity by deactivation: where the convex solution has both
-// shapes of a pair, the weaker is held at 0 in that frame and the rest solved again. Strengths
-// are in mm^2 of marker residual per unit of the penalty, chosen by measurement
-// (facemo-bench-retarget; docs/synth.md, "Retargeting solve"). `priors = false` is the plain
-// per-frame bounded least squares, the baseline it is measured against.
+// Popovic 2004). Measured (facemo-bench-retarget; docs/synth.md, "Across identities"): between the
+// two real heads the warp recovers known weights worse than the similarity at every smoothing
+// (RMSE 0.016-0.047 against 0.012-0.015), and from the performer it changes nothing that matters
+// (happy's smile 0.06 against 0.05): what differs between a speaker and a head is what each shape
+// does, not where the markers sit. The speaker's ROM calibration (PrepareCalibratedFit) is what
+// carries the motion across identities.
 #pragma once
 
 #include <Eigen/Core>
