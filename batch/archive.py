@@ -37,6 +37,9 @@ class Take:
         self.files = sorted(os.path.join(folder, f["path"]) for f in files.values())
         self.audio = os.path.join(folder, files["audio"]["path"]) if "audio" in files else None
         self.video = os.path.join(folder, files["video"]["path"]) if "video" in files else None
+        # A range-of-motion take (held, labelled poses: docs/learn.md, "ROM calibration") is not
+        # speech: it calibrates its speaker instead of teaching the models.
+        self.rom = self.expression == "rom" or "poses" in files
 
     @property
     def key(self):
@@ -121,8 +124,16 @@ def scan(archive, exclude=(), references=None):
             takes[key] = take
     speakers = {}
     for key, take in takes.items():
-        s = speakers.setdefault(take.speaker, {"subject": take.subject, "takes": []})
-        s["takes"].append(key)
+        s = speakers.setdefault(take.speaker, {"subject": take.subject, "takes": [], "rom": None})
+        if not take.rom:
+            s["takes"].append(key)
+        elif s["rom"] is None:
+            s["rom"] = key  # the first ROM take (sorted) calibrates; --exclude picks another
+        else:
+            problems[key] = ("a second ROM take of %s (%s calibrates): --exclude one"
+                             % (take.subject, s["rom"]))
+    for key in [k for k in takes if k in problems]:
+        del takes[key]
     for slug, s in sorted(speakers.items()):
         ref = references.get(slug)
         if ref is None:
@@ -132,7 +143,7 @@ def scan(archive, exclude=(), references=None):
             why = ("reference %s: not a take of %s" % (ref, s["subject"]) if ref else
                    "%s has no neutral take to normalize the head onto (docs/normalize.md); "
                    "name one with --reference %s=SESSION/TAKE" % (s["subject"], slug))
-            for k in s["takes"]:
+            for k in s["takes"] + ([s["rom"]] if s["rom"] else []):
                 problems[k] = why
                 del takes[k]
             del speakers[slug]
@@ -175,10 +186,13 @@ def plan_json(plan, synth):
     return {
         "format": "facemo-batch-plan",
         "version": 1,
-        "takes": {k: {"speaker": t.speaker, "expression": t.expression, "sync": bool(t.video and t.audio)}
+        "takes": {k: {"speaker": t.speaker, "expression": t.expression,
+                      "sync": bool(t.video and t.audio) and not t.rom, "rom": t.rom}
                   for k, t in sorted(plan["takes"].items())},
         "speakers": {k: {"subject": s["subject"], "reference": s["reference"],
-                         "takes": sorted(s["takes"])} for k, s in sorted(plan["speakers"].items())},
+                         "takes": sorted(s["takes"]), "rom": s["rom"]}
+                     for k, s in sorted(plan["speakers"].items())},
+        "retarget_face": plan.get("retarget_face", ""),
         "problems": dict(sorted(plan["problems"].items())),
         "excluded": plan["excluded"],
         "synth": synth,

@@ -32,6 +32,9 @@ def parse(argv):
                    help="local cores to use (default: all)")
     p.add_argument("--profile", default="local",
                    help="local, slurm (batch/profiles/) or a Snakemake profile folder")
+    p.add_argument("--retarget-face", default="",
+                   help="every take onto this head (facemo-retarget): with its speaker's ROM "
+                        "calibration when the archive holds a ROM take of theirs")
     p.add_argument("--synth", default="",
                    help="synthesis list: lines 'NAME SPEAKER EXPRESSION TEXT'")
     p.add_argument("--exclude", action="append", default=[], metavar="SESSION/TAKE",
@@ -67,7 +70,7 @@ def main(argv):
     if not os.path.isdir(archive):
         fail("ARCHIVE", archive, "a folder of session folders")
     for exe in ("facemo-sync", "facemo-clean", "facemo-normalize", "facemo-align", "facemo-learn",
-                "facemo-synth"):
+                "facemo-synth", "facemo-retarget"):
         if not os.access(os.path.join(bin_dir, exe), os.X_OK):
             fail("--bin", bin_dir, "the folder of the facemo executables (no %s there)" % exe)
     if a.cores < 1:
@@ -88,10 +91,13 @@ def main(argv):
             fail("--exclude", e, "SESSION/TAKE")
     if a.synth and not os.path.isfile(a.synth):
         fail("--synth", a.synth, "a file of 'NAME SPEAKER EXPRESSION TEXT' lines")
+    if a.retarget_face and not os.path.isfile(a.retarget_face):
+        fail("--retarget-face", a.retarget_face, "a head (.glb or .gltf with morph targets)")
     os.makedirs(os.path.join(out, "logs", "slurm"), exist_ok=True)
     config = {"archive": archive, "bin": bin_dir, "exclude": sorted(a.exclude),
               "reference": references, "corrections": a.corrections, "strict": not a.no_strict,
-              "synth": os.path.abspath(a.synth) if a.synth else ""}
+              "synth": os.path.abspath(a.synth) if a.synth else "",
+              "retarget_face": os.path.abspath(a.retarget_face) if a.retarget_face else ""}
     config_path = os.path.join(out, "batch-config.json")
     with open(config_path + ".partial", "w") as f:
         json.dump(config, f, indent=1, sort_keys=True)

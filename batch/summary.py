@@ -10,6 +10,7 @@ import sys
 import archive as facemo_archive
 
 TAKE_STAGES = ["sync", "clean", "normalize", "align"]
+ROM_STAGES = ["clean", "normalize", "rom"]  # a ROM take: its speaker's calibration
 MODELS = ["coart", "expr", "visemes"]
 
 
@@ -69,11 +70,12 @@ def collect(out, run_start=None):
 
     failed_takes = {}
     for key, t in sorted(plan["takes"].items()):
-        stages = [s for s in TAKE_STAGES if s != "sync" or t["sync"]]
+        rom = t.get("rom", False)
+        stages = (ROM_STAGES if rom else [s for s in TAKE_STAGES if s != "sync" or t["sync"]])
         states = _stage_states(out, stages, key, run_start)
         for s in stages:
             account(s, states[s][1])
-        outputs = [os.path.join(out, "takes", key)]
+        outputs = [os.path.join(out, "calibrations" if rom else "takes", key)]
         if t["sync"]:
             outputs.append(os.path.join(out, "takes", key + ".sync.json"))
         failed = [s for s in stages if states[s][0] == "failed"]
@@ -98,7 +100,7 @@ def collect(out, run_start=None):
         ref = _status(out, "reference", slug)
         account("reference", ref)
         entry = {"speaker": slug, "subject": s["subject"], "reference": s["reference"],
-                 "takes": len(s["takes"]), "models": {}}
+                 "takes": len(s["takes"]), "rom": s.get("rom"), "models": {}}
         waiting = [k for k in s["takes"] if k in failed_takes]
         for m in MODELS:
             r = _status(out, "learn", slug + "/" + m)
@@ -133,7 +135,26 @@ def collect(out, run_start=None):
             state = {"state": "not run", "reason": "speaker %s has no models" % item["speaker"]}
         synth.append(dict(item, **state))
 
+    retarget = []
+    if plan.get("retarget_face"):
+        for key, t in sorted(plan["takes"].items()):
+            if t.get("rom"):
+                continue
+            r = _status(out, "retarget", key)
+            account("retarget", r)
+            path = os.path.join(out, "retarget", key)
+            if os.path.exists(path) and not (r and r["exit"] != 0):
+                state = {"state": "done"}
+            elif r and r["exit"] != 0:
+                state = {"state": "failed", "reason": r["error"] or "exit %d" % r["exit"],
+                         "log": "logs/retarget/%s.log" % key}
+            else:
+                state = {"state": "not run", "reason": "the take did not get through (see above)"
+                         if key in failed_takes else "the run stopped before it"}
+            retarget.append(dict({"take": key}, **state))
+
     failures = (sum(t["state"] != "done" for t in takes)
+                + sum(r["state"] != "done" for r in retarget)
                 + sum(m["state"] != "done" for s in speakers for m in s["models"].values())
                 + sum(s["state"] != "done" for s in synth))
     return {
@@ -149,6 +170,8 @@ def collect(out, run_start=None):
         "takes": takes,
         "speakers": speakers,
         "synth": synth,
+        "retarget_face": plan.get("retarget_face", ""),
+        "retarget": retarget,
         "stages": timing,
     }
 
@@ -184,6 +207,13 @@ def markdown(s):
         for it in s["synth"]:
             lines.append("| %s | %s | %s | %s%s |" % (it["name"], it["speaker"], it["expression"],
                          it["state"], "" if it["state"] == "done" else ": " + it["reason"]))
+    if s.get("retarget"):
+        done = sum(r["state"] == "done" for r in s["retarget"])
+        lines += ["", "Takes onto %s (facemo-retarget): %d of %d done." % (
+            s["retarget_face"], done, len(s["retarget"]))]
+        for r in s["retarget"]:
+            if r["state"] != "done":
+                lines.append("- %s: %s: %s" % (r["take"], r["state"], r["reason"]))
     lines += ["", "Time by stage in this run (wall seconds of each job; memory is the peak of one job):",
               "", "| stage | jobs | failed | total s | mean s | max s | peak MB |",
               "|---|---|---|---|---|---|---|"]

@@ -34,6 +34,8 @@ ben-neutral Ben-O neutral A rod is used to catch pink salmon.
 BROKEN = "2026-01-07_ben/s012_sad"
 UNFINISHED = "2026-01-07_ben/s014_neutral.partial"
 TOUCHED = "2026-01-12_anna/s004_happy"  # not Anna's reference take (2026-01-05_anna/s001_neutral)
+ROM_TAKE = "2026-01-05_anna/s000_rom"
+BEN_TAKE = "2026-01-07_ben/s011_neutral"
 
 
 class Failure(Exception):
@@ -76,6 +78,12 @@ def make_archive(d, bin_dir):
     for proc in procs:
         if proc.wait() != 0:
             raise Failure("facemo-fixture failed")
+    # Anna's range of motion, recorded in her first session: her calibration (not a take to learn
+    # speech from), with which her takes go onto the head.
+    if subprocess.run([fixture, "--quiet", "--out", os.path.join(p["archive"], "2026-01-05_anna"),
+                       "--rom", ROM_TAKE.split("/")[1], "--subject", "Anna K", "--seed", "21"],
+                      stdout=subprocess.DEVNULL).returncode != 0:
+        raise Failure("facemo-fixture --rom failed")
     # A C3D whose first block is damaged, with a manifest that agrees with the damaged bytes (as
     # a re-export by a faulty tool would leave it): the C3D reader is what refuses it.
     take = os.path.join(p["archive"], BROKEN)
@@ -101,8 +109,11 @@ def make_archive(d, bin_dir):
 
 def batch(bin_dir, d, out, *extra, env=None):
     p = paths(d)
+    face = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "fixtures", "face",
+                        "default-face.glb")
     command = [os.path.join(bin_dir, "facemo-batch"), p["archive"], "-o", out, "--cores", "2",
-               "--corrections", "festival", "--synth", p["synth"]] + list(extra)
+               "--corrections", "festival", "--synth", p["synth"],
+               "--retarget-face", os.path.abspath(face)] + list(extra)
     started = time.time()
     r = subprocess.run(command, capture_output=True, text=True, env=env)
     print("$ %s  (exit %d, %.1f s)" % (" ".join(command), r.returncode, time.time() - started))
@@ -144,8 +155,21 @@ def check_first_run(r, s, out):
     check(r.returncode == 1, "a run with a broken take exits 1 (got %d)" % r.returncode)
     check(s is not None, "the run wrote summary.json")
     takes = {t["take"]: t for t in s["takes"]}
-    check(s["takes_done"] == 15 and s["takes_failed"] == 2,
-          "15 takes done, 2 failed (done %d, failed %d)" % (s["takes_done"], s["takes_failed"]))
+    check(s["takes_done"] == 16 and s["takes_failed"] == 2,
+          "16 takes done (Anna's ROM among them), 2 failed (done %d, failed %d)"
+          % (s["takes_done"], s["takes_failed"]))
+    check(os.path.isfile(os.path.join(out, "calibrations", ROM_TAKE, "calibration.json")),
+          "Anna's ROM take became her calibration")
+    retarget = {r["take"]: r for r in s["retarget"]}
+    check(len(retarget) == 16 and sum(r["state"] == "done" for r in retarget.values()) == 15
+          and retarget[BROKEN]["state"] == "not run",
+          "every take that got through is on the head, the broken one not (%s)"
+          % sorted((k, r["state"]) for k, r in retarget.items() if r["state"] != "done"))
+    with open(os.path.join(out, "retarget", TOUCHED, "report.md")) as f:
+        check("ROM calibration calibrations/" + ROM_TAKE in f.read(),
+              "Anna's take went onto the head through her calibration")
+    with open(os.path.join(out, "retarget", BEN_TAKE, "report.md")) as f:
+        check("marked vertices" in f.read(), "Ben's (no ROM) through the head's marked vertices")
     b = takes[BROKEN]
     check(b["state"] == "failed" and b["stage"] == "clean" and "take.c3d" in b["reason"]
           and "C3D" in b["reason"], "the broken take failed at clean, with the C3D reader's "
@@ -167,12 +191,12 @@ def check_first_run(r, s, out):
         check(s["stages"].get(stage, {}).get("jobs", 0) > 0 and s["stages"][stage]["seconds"] > 0,
               "the summary times stage %s" % stage)
     for key, t in takes.items():
-        if t["state"] == "done":
+        if t["state"] == "done" and key != ROM_TAKE:
             folder = os.path.join(out, "takes", key)
             check(all(os.path.isfile(os.path.join(folder, f)) for f in
                       ("take.json", "take.c3d", "phones.lab", "alignment.TextGrid",
                        "head_pose.csv")), "%s: an aligned, normalized take folder" % key)
-    synced = [k for k in takes if k.startswith("2026-01-05_anna/")]
+    synced = [k for k in takes if k.startswith("2026-01-05_anna/") and k != ROM_TAKE]
     check(all(os.path.isfile(os.path.join(out, "takes", k + ".sync.json")) for k in synced),
           "the takes with reference video have their sync.json")
     with open(os.path.join(out, "logs", "clean", TOUCHED + ".log")) as f:
@@ -202,7 +226,7 @@ def local(d, bin_dir):
     time.sleep(1.1)
     os.utime(os.path.join(p["archive"], TOUCHED, "take.c3d"))
     after = pending(d, p["local"]) - before
-    expect = {"takes/" + TOUCHED,
+    expect = {"takes/" + TOUCHED, "retarget/" + TOUCHED,
               "speakers/Anna-K/learn-session", "speakers/Anna-K/models/coart",
               "speakers/Anna-K/models/expr", "speakers/Anna-K/models/visemes", "synth/anna-happy"}
     check(after == expect, "touching %s makes pending exactly its chain, Anna's models and her "
@@ -210,6 +234,7 @@ def local(d, bin_dir):
     r, s, t = batch(bin_dir, d, p["local"])
     ran = ran_since(p["local"], t)
     expect_ran = {"clean " + TOUCHED, "normalize " + TOUCHED, "align " + TOUCHED,
+                  "retarget " + TOUCHED,
                   "learn Anna-K/coart", "learn Anna-K/expr", "learn Anna-K/visemes",
                   "synth anna-happy", "clean " + BROKEN}
     check(ran == expect_ran, "the re-run ran that take, Anna's models, her sentence and the retry "
