@@ -23,6 +23,7 @@
 #include "synth/face_fit.h"
 #include "synth/quality.h"
 #include "synth/retarget_recovery.h"
+#include "synth/viewer.h"
 #include "tests/support/testing.h"
 
 namespace facemo::synth {
@@ -448,8 +449,14 @@ TEST(RetargetTool, ACapturedTakeOntoAnotherPersonsHead) {
   const std::string cal = d + "/cal/calibration.json";
   run("retarget", {"--quiet", d + "/happy", "--face", head.string(), "--calibration", cal, "-o",
                    d + "/out", "--strict"});
-  for (const char* f : {"weights.csv", "face.glb", "report.md", "plots/retarget.png"})
+  for (const char* f :
+       {"weights.csv", "face.glb", "report.md", "plots/retarget.png", "preview.mp4"})
     EXPECT_TRUE(fs::exists(dir.path() / "out" / f)) << f;
+  // The viewer plays the take's own sound (where this build bundles three.js).
+  if (ViewerAvailable()) {
+    EXPECT_TRUE(fs::exists(dir.path() / "out/viewer.html"));
+    EXPECT_TRUE(fs::exists(dir.path() / "out/speech.wav"));
+  }
   // The weights against the take's truth: the smile with the corners, the jaw with the jaw.
   std::vector<std::string> header;
   const auto rows = ReadCsvNumbers(dir.path() / "out/weights.csv", &header);
