@@ -3,6 +3,7 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
@@ -163,6 +164,21 @@ Eigen::VectorXd HoldMedian(const MarkerTrajectories& m, const std::vector<int64_
   return out;
 }
 
+// How far the rest shape is from its own mirror image across the plane through the origin normal
+// to `axis`: the RMS over markers of the distance from each mirrored marker to the nearest marker.
+double MirrorResidual(const Eigen::VectorXd& rest, int axis) {
+  const Eigen::Index n = rest.size() / 3;
+  double sq = 0;
+  for (Eigen::Index k = 0; k < n; ++k) {
+    Eigen::Vector3d m = rest.segment<3>(3 * k);
+    m(axis) = -m(axis);
+    double best = std::numeric_limits<double>::infinity();
+    for (Eigen::Index j = 0; j < n; ++j) best = std::min(best, (rest.segment<3>(3 * j) - m).norm());
+    sq += best * best;
+  }
+  return std::sqrt(sq / static_cast<double>(std::max<Eigen::Index>(1, n)));
+}
+
 double RmsPerMarker(const Eigen::VectorXd& v) {
   return std::sqrt(v.squaredNorm() / static_cast<double>(std::max<Eigen::Index>(1, v.size() / 3)));
 }
@@ -204,6 +220,19 @@ Calibration LearnCalibration(const MarkerTrajectories& m, const std::vector<Time
     if (!holds.count(p.name)) c.unrecorded.push_back(p.name);
   c.rest_mm = hold["neutral"];
   if (recorded.empty()) throw Error(source + ": only the neutral pose is labelled");
+  // Left and right are told apart by the sign of x: the face must be mirror-symmetric across
+  // x = 0 of the head frame (facemo-normalize's, with the nose at the origin) rather than across
+  // another axis, or the calibration's Left shapes would land on the wrong side or both.
+  const double mx = MirrorResidual(c.rest_mm, 0), my = MirrorResidual(c.rest_mm, 1),
+               mz = MirrorResidual(c.rest_mm, 2);
+  if (mx > std::min(my, mz))
+    throw Error(source +
+                ": the neutral pose is not mirror-symmetric across x = 0 of the head "
+                "frame (mirrored across x its markers are " +
+                FormatFixed(mx, 1) + " mm RMS from the nearest marker, across y " +
+                FormatFixed(my, 1) + ", across z " + FormatFixed(mz, 1) +
+                "): left and right are told by the sign of x; normalize the take onto a "
+                "reference whose x axis runs across the face (docs/normalize.md)");
   // Units: a shape, or the left/right pair of a base name that a recorded pose acts together
   // (jawLeft and jawRight, acted apart, stay two units).
   std::set<std::string> paired;

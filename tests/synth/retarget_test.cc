@@ -400,6 +400,24 @@ TEST(RomCalibration, RoundTripsAndRefusesWhatItCannotLearn) {
   labels = {rom.poses[1]};
   expect_error([&] { learn::LearnCalibration(m, labels, learn::DefaultRomPoses(), "r.lab"); },
                "no interval labelled 'neutral'");
+  // The performer's ROM with its head frame turned a quarter about z (x now runs up the face).
+  {
+    MarkerTrajectories turned;
+    for (const auto& spec : fixtures::MarkerLayout()) turned.labels.push_back(spec.label);
+    turned.rate_hz = 120;
+    turned.Resize(rom.articulators.rows());
+    for (int64_t f = 0; f < turned.frame_count; ++f) {
+      const Eigen::MatrixX3d p =
+          fixtures::FaceInHead(rom.articulators.row(f), rom.expression.row(f), rom.blinks(f));
+      for (int j = 0; j < turned.marker_count(); ++j) {
+        turned.set_position(f, j, Eigen::Vector3f(-p(j, 1) - 5, p(j, 0), p(j, 2) - 108));
+        turned.flags[turned.sample_index(f, j)] = 0;
+      }
+    }
+    expect_error(
+        [&] { learn::LearnCalibration(turned, rom.poses, learn::DefaultRomPoses(), "r.lab"); },
+        "not mirror-symmetric across x = 0");
+  }
   labels = {rom.poses[0], rom.poses[1]};
   for (int64_t f = 0; f < m.frame_count; ++f) m.flags[m.sample_index(f, 2)] = kSampleOccluded;
   expect_error([&] { learn::LearnCalibration(m, labels, learn::DefaultRomPoses(), "r.lab"); },
