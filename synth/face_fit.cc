@@ -5,6 +5,9 @@
 #include <algorithm>
 #include <cmath>
 #include <optional>
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
 
 #include "core/error.h"
 #include "core/json_io.h"
@@ -253,6 +256,62 @@ Eigen::MatrixXd PerFrameFit(const Eigen::MatrixXd& h, const Eigen::MatrixXd& bd,
 
 }  // namespace
 
+// C = A B for the t x t matrices of an ADMM iteration (t <= 64) and a t x frames B, single
+// precision, column-major. On a processor with AVX2 and FMA (checked at run time): A kept padded
+// to 64 rows, each column of C built in eight 8-wide registers over the t columns of A (the
+// compiler cannot keep them in registers on its own); elsewhere, or for more targets, Eigen's
+// product for the build's baseline instruction set.
+class ModeProduct {
+ public:
+  explicit ModeProduct(const Eigen::MatrixXf& a) : a_(a) {
+#if defined(__x86_64__)
+    if (a.rows() <= 64 && HasAvx2Fma()) {
+      padded_ = Eigen::MatrixXf::Zero(64, a.cols());
+      padded_.topRows(a.rows()) = a;
+    }
+#endif
+  }
+  void operator()(const Eigen::MatrixXf& b, Eigen::MatrixXf& c) const {
+    c.resize(a_.rows(), b.cols());
+#if defined(__x86_64__)
+    if (padded_.size()) {
+      Avx2(padded_.data(), a_.rows(), b.data(), b.cols(), c.data());
+      return;
+    }
+#endif
+    c.noalias() = a_ * b;
+  }
+
+ private:
+#if defined(__x86_64__)
+  static bool HasAvx2Fma() {
+    static const bool has = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+    return has;
+  }
+  __attribute__((target("avx2,fma"))) static void Avx2(const float* a, Eigen::Index t,
+                                                       const float* b, Eigen::Index frames,
+                                                       float* c) {
+    const int blocks = static_cast<int>((t + 7) / 8);
+    float column[64];
+    for (Eigen::Index f = 0; f < frames; ++f) {
+      __m256 acc[8];
+      for (int r = 0; r < 8; ++r) acc[r] = _mm256_setzero_ps();
+      const float* in = b + f * t;
+      for (Eigen::Index j = 0; j < t; ++j) {
+        const __m256 bj = _mm256_set1_ps(in[j]);
+        const float* aj = a + j * 64;
+        for (int r = 0; r < 8; ++r)
+          if (r < blocks) acc[r] = _mm256_fmadd_ps(_mm256_loadu_ps(aj + 8 * r), bj, acc[r]);
+      }
+      for (int r = 0; r < blocks; ++r) _mm256_storeu_ps(column + 8 * r, acc[r]);
+      for (Eigen::Index i = 0; i < t; ++i) c[f * t + i] = column[i];
+    }
+  }
+#endif
+
+  Eigen::MatrixXf a_, padded_;
+};
+
 // The spacetime problem by ADMM (Boyd et al. 2011, over-relaxed): x-steps solve
 // (H + rho I) x = r exactly, where H = blockdiag(M) + beta L (L the path graph's Laplacian over
 // the frames): in the eigenbasis of M every mode is one tridiagonal system over the frames (the
@@ -276,6 +335,8 @@ class SpacetimeAdmm {
     rho_ = std::sqrt(lambda_.mean() * std::max(beta, 1e-3 * lambda_.mean()));
     q_ = q.cast<float>();
     qt_ = q.transpose().cast<float>();
+    by_q_.emplace(q_);
+    by_qt_.emplace(qt_);
     gap_data_ = (ata - ridge * Eigen::MatrixXd::Identity(ata.rows(), ata.cols())).cast<float>();
     // Q'(B'd - s) of the frames with markers, the constant part of every right-hand side.
     const Eigen::MatrixXd linear = bd.array() - sparsity;
@@ -298,12 +359,13 @@ class SpacetimeAdmm {
     int it = 0;
     for (; it < max_iterations; ++it) {
       // Y = Q'(rho (z - u) - q); a gap's data term at z.
-      y_.noalias() = qt_ * (rho * (z - u));
+      r_ = rho * (z - u);
+      (*by_qt_)(r_, y_);
       y_ += constant_;
       for (const Eigen::Index f : gaps_)
         y_.col(f) = qt_ * (rho * (z.col(f) - u.col(f)) + gap_data_ * z.col(f)) - sparsity_in_modes_;
       Thomas();
-      x.noalias() = q_ * y_;
+      (*by_q_)(y_, x);
       xh_ = kAlpha * x + (1 - kAlpha) * z;
       zn_ = (xh_ + u).cwiseMax(0.0f).cwiseMin(hi);
       u += xh_ - zn_;
@@ -346,7 +408,8 @@ class SpacetimeAdmm {
 
   const std::vector<bool>& valid_;
   const float beta_;
-  Eigen::MatrixXf q_, qt_, gap_data_, constant_, inv_m_, y_, xh_, zn_;
+  Eigen::MatrixXf q_, qt_, gap_data_, constant_, inv_m_, y_, r_, xh_, zn_;
+  std::optional<ModeProduct> by_q_, by_qt_;
   Eigen::VectorXf sparsity_in_modes_;
   Eigen::VectorXd lambda_;
   double rho_ = 1;
