@@ -64,16 +64,19 @@ const std::vector<RomPose>& DefaultRomPoses() {
 }
 
 std::vector<RomPose> ReadRomPoses(const std::filesystem::path& path) {
-  const nlohmann::json j = ReadJsonFile(path);
-  return WithJsonErrors(path, [&] {
-    const JsonFields f(j, path.string());
+  return RomPosesFromJson(ReadJsonFile(path), path.string());
+}
+
+std::vector<RomPose> RomPosesFromJson(const nlohmann::json& j, const std::string& source) {
+  return WithJsonErrors(source, [&] {
+    const JsonFields f(j, source);
     if (f.String("format") != "facemo-rom-poses") f.Fail("format", "\"facemo-rom-poses\"");
     f.CheckVersion("facemo-rom-poses", 1);
     std::vector<RomPose> out;
     std::set<std::string> seen;
     const nlohmann::json& poses = f.Array("poses");
     for (size_t i = 0; i < poses.size(); ++i) {
-      const JsonFields p(poses[i], path.string(), "poses[" + std::to_string(i) + "].");
+      const JsonFields p(poses[i], source, "poses[" + std::to_string(i) + "].");
       RomPose pose;
       pose.name = p.String("name");
       if (pose.name.empty() || !seen.insert(pose.name).second)
@@ -92,6 +95,16 @@ std::vector<RomPose> ReadRomPoses(const std::filesystem::path& path) {
     if (!seen.count("neutral")) f.Fail("poses", "a pose named \"neutral\" (the rest)");
     return out;
   });
+}
+
+nlohmann::ordered_json RomPosesToJson(const std::vector<RomPose>& poses) {
+  nlohmann::ordered_json list = nlohmann::ordered_json::array();
+  for (const auto& p : poses) {
+    nlohmann::ordered_json shapes = nlohmann::ordered_json::object();
+    for (const auto& [name, w] : p.shapes) shapes[name] = w;
+    list.push_back({{"name", p.name}, {"shapes", shapes}, {"description", p.description}});
+  }
+  return {{"format", "facemo-rom-poses"}, {"version", 1}, {"poses", list}};
 }
 
 namespace {
@@ -325,7 +338,7 @@ Calibration LearnCalibration(const MarkerTrajectories& m, const std::vector<Time
   return c;
 }
 
-void Calibration::Write(const std::filesystem::path& path) const {
+nlohmann::ordered_json Calibration::ToJson() const {
   nlohmann::ordered_json j;
   j["format"] = "facemo-calibration";
   j["version"] = 1;
@@ -346,13 +359,19 @@ void Calibration::Write(const std::filesystem::path& path) const {
                        {"hold_spread_mm", std::round(p.hold_spread_mm * 1000) / 1000}});
   j["poses"] = poses_j;
   j["unrecorded"] = unrecorded;
-  WriteTextFileAtomically(path, j.dump(1) + "\n");
+  return j;
+}
+
+void Calibration::Write(const std::filesystem::path& path) const {
+  WriteTextFileAtomically(path, ToJson().dump(1) + "\n");
 }
 
 Calibration Calibration::Read(const std::filesystem::path& path) {
-  const nlohmann::json j = ReadJsonFile(path);
-  return WithJsonErrors(path, [&] {
-    const std::string file = path.string();
+  return FromJson(ReadJsonFile(path), path.string());
+}
+
+Calibration Calibration::FromJson(const nlohmann::json& j, const std::string& file) {
+  return WithJsonErrors(file, [&] {
     const JsonFields f(j, file);
     if (f.String("format") != "facemo-calibration") f.Fail("format", "\"facemo-calibration\"");
     f.CheckVersion("facemo-calibration", 1);
@@ -364,6 +383,7 @@ Calibration Calibration::Read(const std::filesystem::path& path) {
     }
     if (c.markers.empty()) f.Fail("markers", "at least one marker");
     const auto size = 3 * static_cast<Eigen::Index>(c.markers.size());
+    if (!f.Has("rest_mm")) f.Fail("rest_mm", "the neutral pose, 3 numbers per marker");
     c.rest_mm = VectorFromJson(j.at("rest_mm"), file, "rest_mm", size);
     const JsonFields s = f.Object("shapes_mm");
     std::vector<Eigen::VectorXd> cols;

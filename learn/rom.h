@@ -19,6 +19,7 @@
 #include <Eigen/Core>
 #include <filesystem>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -42,6 +43,10 @@ const std::vector<RomPose>& DefaultRomPoses();
 // A pose table of one's own: {"format": "facemo-rom-poses", "version": 1, "poses": [{"name",
 // "shapes": {NAME: WEIGHT}, "description"}]}; throws facemo::Error naming the file and field.
 std::vector<RomPose> ReadRomPoses(const std::filesystem::path& path);
+// The same from JSON already parsed; `source` names the file in messages.
+std::vector<RomPose> RomPosesFromJson(const nlohmann::json& j, const std::string& source);
+// The table as that file (the default sheet written out is a start for one's own).
+nlohmann::ordered_json RomPosesToJson(const std::vector<RomPose>& poses);
 
 struct Calibration {
   std::string subject;               // whose ROM
@@ -62,6 +67,9 @@ struct Calibration {
 
   void Write(const std::filesystem::path& path) const;  // JSON, atomic
   static Calibration Read(const std::filesystem::path& path);
+  // The same from JSON already parsed; `source` names the file in messages.
+  static Calibration FromJson(const nlohmann::json& j, const std::string& source);
+  nlohmann::ordered_json ToJson() const;
 };
 
 // markers: the ROM take in the head frame (normalized); labels: its poses.lab. Poses labelled

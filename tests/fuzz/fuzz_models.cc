@@ -1,6 +1,7 @@
 // The learned model files (coart.json, key-visemes.json, expression-space.json, rbf.json, a
-// trajectory and a window model's JSON), the marker-vertices file and the viseme table: one input,
-// every reader (a trajectory or window model that reads also synthesises two phones).
+// trajectory and a window model's JSON, calibration.json), the ROM pose table, the marker-vertices
+// file and the viseme table: one input, every reader (a trajectory or window model that reads also
+// synthesises two phones).
 #include <nlohmann/json.hpp>
 
 #include "core/json_io.h"
@@ -10,6 +11,7 @@
 #include "learn/expression_space.h"
 #include "learn/key_visemes.h"
 #include "learn/rbf.h"
+#include "learn/rom.h"
 #include "learn/trajectory.h"
 #include "learn/window.h"
 #include "synth/face_fit.h"
@@ -37,6 +39,11 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         m.SynthesizeLearned({{0.0, 0.1, "AA"}, {0.1, 0.2, "P"}}, {0.0, 0.05, 0.1, 0.15});
     });
     fuzz::ExpectErrorOrSuccess([&] { synth::MarkerVerticesFromJson(j, name); });
+    fuzz::ExpectErrorOrSuccess([&] {  // read, then solved onto a head's names (as synth does)
+      const auto c = learn::Calibration::FromJson(j, name);
+      synth::PrepareCalibratedFit(c, c.shapes, c.markers);
+    });
+    fuzz::ExpectErrorOrSuccess([&] { learn::RomPosesFromJson(j, name); });
   });
   fuzz::ExpectErrorOrSuccess([&] { ParseVisemeTable(std::string(fuzz::Text(data, size)), name); });
   return 0;

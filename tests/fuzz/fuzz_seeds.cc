@@ -3,7 +3,8 @@
 // Vicon capture broadcast, USB-MIDI time code, boot-keyboard reports), so the fuzzer starts from
 // well-formed messages of every kind the target decodes; with FILES_DIR also small C3D files in
 // every processor encoding (integer and float), a small TRC and small WAVs (16-bit, 24-bit, float,
-// a BWF) and a small trajectory and window model (learn/trajectory.h, learn/window.h): inputs of a
+// a BWF), a small trajectory and window model (learn/trajectory.h, learn/window.h), a small ROM
+// calibration and facemo's ROM sheet (learn/rom.h): inputs of a
 // few kilobytes that reach the data decoding at thousands of executions a second, where the real
 // files (up to 2 MB) are read whole on every execution.
 #include <cmath>
@@ -19,6 +20,7 @@
 #include "drivers/mks1.h"
 #include "drivers/qtm.h"
 #include "drivers/vicon_broadcast.h"
+#include "learn/rom.h"
 #include "learn/trajectory.h"
 #include "learn/window.h"
 
@@ -71,6 +73,17 @@ void WriteFileSeeds(const std::filesystem::path& dir) {
   small_window.half_width = 1;  // a seed of a few kB
   std::ofstream(dir / "window.json")
       << facemo::learn::LearnWindowModel({lips}, small_window).ToJson().dump() << "\n";
+  // A calibration of four markers and two shapes, and facemo's ROM sheet (learn/rom.h).
+  facemo::learn::Calibration cal;
+  cal.subject = "seed";
+  cal.markers = {"UL", "LL", "LCL", "LCR"};
+  cal.rest_mm = Eigen::VectorXd::LinSpaced(12, -30, 30);
+  cal.shapes = {"jawOpen", "mouthSmileLeft"};
+  cal.columns_mm = Eigen::MatrixXd::Constant(12, 2, 1.5);
+  cal.poses = {{"jaw_open", 1, 60, 3.9, 0.01, 0.4}};
+  std::ofstream(dir / "calibration.json") << cal.ToJson().dump() << "\n";
+  std::ofstream(dir / "rom-poses.json")
+      << facemo::learn::RomPosesToJson(facemo::learn::DefaultRomPoses()).dump() << "\n";
   facemo::Audio audio;
   audio.sample_rate_hz = 8000;
   for (int i = 0; i < 400; ++i) audio.samples.push_back(0.5f * std::sin(0.05f * i));
