@@ -164,6 +164,26 @@ FaceWeights MapToFace(const FaceMapping& o, const FaceModel& face,
   return out;
 }
 
+PlotPanel MostUsedWeightsPanel(const std::string& title, const std::vector<std::string>& names,
+                               const Eigen::MatrixXd& weights, double rate, size_t count) {
+  std::vector<Eigen::Index> order(static_cast<size_t>(weights.rows()));
+  for (size_t i = 0; i < order.size(); ++i) order[i] = static_cast<Eigen::Index>(i);
+  std::sort(order.begin(), order.end(), [&](Eigen::Index a, Eigen::Index b) {
+    return weights.row(a).sum() > weights.row(b).sum();
+  });
+  PlotPanel panel{title, "time (s)", "weight", {}, false, {}};
+  for (size_t k = 0; k < std::min(count, order.size()); ++k) {
+    PlotSeries s;
+    s.title = names[static_cast<size_t>(order[k])];
+    for (Eigen::Index f = 0; f < weights.cols(); ++f) {
+      s.x.push_back(static_cast<double>(f) / rate);
+      s.y.push_back(weights(order[k], f));
+    }
+    panel.series.push_back(s);
+  }
+  return panel;
+}
+
 // weights.csv (docs/formats/weights-csv.md).
 void WriteWeightsCsv(const fs::path& path, const std::vector<std::string>& names,
                      const Eigen::MatrixXd& weights, double rate) {

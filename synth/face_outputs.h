@@ -12,6 +12,7 @@
 
 #include "core/face_model.h"
 #include "core/labels.h"
+#include "core/plot.h"
 #include "core/progress.h"
 #include "core/wav.h"
 #include "synth/preview.h"
@@ -45,6 +46,9 @@ Eigen::MatrixXf Resampled(const Eigen::MatrixXd& w, double rate, double out_rate
                           std::vector<float>* times);
 // The lips' opening (UL to LL, mm per frame; empty without those markers).
 Eigen::VectorXd LipAperture(const std::vector<std::string>& markers, const Eigen::MatrixXd& motion);
+// A plot panel of the `count` most used weights (largest sum over the frames) against time.
+PlotPanel MostUsedWeightsPanel(const std::string& title, const std::vector<std::string>& names,
+                               const Eigen::MatrixXd& weights, double rate, size_t count = 5);
 // weights.csv (docs/formats/weights-csv.md).
 void WriteWeightsCsv(const std::filesystem::path& path, const std::vector<std::string>& names,
                      const Eigen::MatrixXd& weights, double rate);

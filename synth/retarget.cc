@@ -107,22 +107,8 @@ void WriteRetargetPlot(const fs::path& path, const Eigen::VectorXd& aperture, do
     }
     plot.panels.push_back({"the take's lip opening, " + take, "time (s)", "mm", {s}, false, {}});
   }
-  std::vector<Eigen::Index> order(static_cast<size_t>(weights.rows()));
-  for (size_t i = 0; i < order.size(); ++i) order[i] = static_cast<Eigen::Index>(i);
-  std::sort(order.begin(), order.end(), [&](Eigen::Index a, Eigen::Index b) {
-    return weights.row(a).sum() > weights.row(b).sum();
-  });
-  PlotPanel wp{"the head's weights (the five most used)", "time (s)", "weight", {}, false, {}};
-  for (size_t k = 0; k < std::min<size_t>(5, order.size()); ++k) {
-    PlotSeries s;
-    s.title = names[static_cast<size_t>(order[k])];
-    for (Eigen::Index f = 0; f < weights.cols(); ++f) {
-      s.x.push_back(f / rate);
-      s.y.push_back(weights(order[k], f));
-    }
-    wp.series.push_back(s);
-  }
-  plot.panels.push_back(wp);
+  plot.panels.push_back(
+      MostUsedWeightsPanel("the head's weights (the five most used)", names, weights, rate));
   try {
     WritePlot(path, plot);
   } catch (const std::exception& e) {

@@ -4,7 +4,6 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
-#include <numeric>
 #include <sstream>
 
 #include "core/atomic_file.h"
@@ -382,23 +381,8 @@ void WriteSynthPlot(const fs::path& path, const SynthOptions& o,
     }
     plot.panels.push_back(e);
   }
-  // The five most used weights of the face.
-  std::vector<Eigen::Index> order(static_cast<size_t>(weights.rows()));
-  std::iota(order.begin(), order.end(), 0);
-  std::sort(order.begin(), order.end(), [&](Eigen::Index a, Eigen::Index b) {
-    return weights.row(a).sum() > weights.row(b).sum();
-  });
-  PlotPanel wp{"blendshape weights (the five most used)", "time (s)", "weight", {}, false, {}};
-  for (size_t k = 0; k < std::min<size_t>(5, order.size()); ++k) {
-    PlotSeries s;
-    s.title = weight_names[static_cast<size_t>(order[k])];
-    for (int64_t f = 0; f < frames; ++f) {
-      s.x.push_back(f / o.rate);
-      s.y.push_back(weights(order[k], f));
-    }
-    wp.series.push_back(s);
-  }
-  plot.panels.push_back(wp);
+  plot.panels.push_back(MostUsedWeightsPanel("blendshape weights (the five most used)",
+                                             weight_names, weights, o.rate));
   try {
     WritePlot(path, plot);
   } catch (const std::exception& e) {
