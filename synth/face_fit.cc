@@ -94,7 +94,8 @@ FaceFit PrepareFaceFit(const FaceMeshGeometry& mesh, const MarkerVertices& map,
   std::vector<int> vertex;
   for (const auto& [label, v] : map.vertices) {
     const auto it = std::find(markers.begin(), markers.end(), label);
-    if (it == markers.end()) {
+    // A marker the motion lacks, or whose rest position is unknown (no sample at rest).
+    if (it == markers.end() || !rest_mm.segment<3>(3 * (it - markers.begin())).allFinite()) {
       fit.unmatched.push_back(label);
       continue;
     }

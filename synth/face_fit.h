@@ -87,7 +87,7 @@ struct FitOptions {
 struct FaceFit {
   std::vector<std::string> targets;    // the mesh's target names, one weight each
   std::vector<int> markers;            // indices of the used markers in the synthesis' list
-  std::vector<std::string> unmatched;  // marked labels the synthesis does not have
+  std::vector<std::string> unmatched;  // marked labels the motion lacks or has no rest for
   Eigen::MatrixXd basis_mm;            // (3 x used markers) x targets, displacement per unit weight
   Eigen::VectorXd rest_mm;             // the markers' rest shape, 3 x used markers
   double scale = 1.0;                  // face units per mm

@@ -157,9 +157,12 @@ FaceWeights MapToFace(const FaceMapping& o, const FaceModel& face,
                    "alignment " +
                    FormatFixed(fit.alignment_rms_mm, 2) + " mm RMS, fit residual " +
                    FormatFixed(fs_stats.rms_residual_mm, 2) + " mm RMS.";
-    if (!fit.unmatched.empty())
-      mapping_note +=
-          " Marked but not in the motion: " + std::to_string(fit.unmatched.size()) + ".";
+    if (!fit.unmatched.empty()) {
+      std::string names;
+      for (const auto& u : fit.unmatched) names += (names.empty() ? "" : ", ") + u;
+      mapping_note += " Marked but left out (not in the motion, or no sample at rest): " +
+                      std::to_string(fit.unmatched.size()) + " (" + names + ").";
+    }
   }
   return out;
 }
@@ -245,8 +248,16 @@ FaceOutputs WriteFaceOutputs(const fs::path& partial, FaceModel& face,
   out.aperture = LipAperture(markers, motion);
   const auto jaw = std::find(weight_names.begin(), weight_names.end(), "jawOpen");
   if (jaw != weight_names.end() && out.aperture.size() > 0) {
-    out.jaw_aperture_r =
-        Correlation(weights.row(jaw - weight_names.begin()).transpose(), out.aperture);
+    // Over the frames where both lip markers were seen (a captured take has gaps).
+    std::vector<double> a, j;
+    for (Eigen::Index f = 0; f < out.aperture.size(); ++f) {
+      if (!std::isfinite(out.aperture(f))) continue;
+      a.push_back(out.aperture(f));
+      j.push_back(weights(jaw - weight_names.begin(), f));
+    }
+    const auto n = static_cast<Eigen::Index>(a.size());
+    out.jaw_aperture_r = Correlation(Eigen::Map<const Eigen::VectorXd>(j.data(), n),
+                                     Eigen::Map<const Eigen::VectorXd>(a.data(), n));
     fw.note += " jawOpen follows the lips' opening (UL to LL) with r = " +
                FormatFixed(out.jaw_aperture_r, 3) + ".";
   }

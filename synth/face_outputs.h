@@ -35,7 +35,7 @@ struct FaceWeights {
 
 // The face's weights for `motion` ((3 x markers) x frames at `rate`, mm, in the speaker's head
 // frame); `rest` is the markers' rest shape (3 x markers) the head's rest pose corresponds to
-// (unused with a calibration, which has its own). The fit's quality warnings join `warnings`.
+// (unused with a calibration or an RBF model). The fit's quality warnings join `warnings`.
 FaceWeights MapToFace(const FaceMapping& mapping, const FaceModel& face,
                       const std::vector<std::string>& markers, const Eigen::VectorXd& rest,
                       const Eigen::MatrixXd& motion, double rate,

@@ -69,7 +69,7 @@ Eigen::VectorXd RestOf(const Eigen::MatrixXd& motion, double rate, int64_t frame
     std::vector<double> v;
     for (Eigen::Index f = first; f < std::max(last, first + 1); ++f)
       if (std::isfinite(motion(r, f))) v.push_back(motion(r, f));
-    if (v.empty()) {
+    if (v.empty()) {  // the fit leaves the marker out (PrepareFaceFit), the report counts it
       rest(r) = std::nan("");
       continue;
     }
@@ -152,7 +152,9 @@ RetargetSummary RunRetarget(const RetargetOptions& o, Progress& progress) {
 
   progress.Begin("solving the head's weights, " + std::to_string(m.frame_count) + " frames", 0);
   const Eigen::MatrixXd motion = MotionOf(m);
-  const Eigen::VectorXd rest = RestOf(motion, rate, o.rest_frame, take_name);
+  // The rest pose: the calibration's neutral, or the take's own (RestOf).
+  const Eigen::VectorXd rest =
+      o.calibration.empty() ? RestOf(motion, rate, o.rest_frame, take_name) : Eigen::VectorXd();
   std::vector<QualityWarning> warnings;
   FaceWeights fw = MapToFace({o.face, "", o.calibration, o.marker_vertices}, face, m.labels, rest,
                              motion, rate, warnings);

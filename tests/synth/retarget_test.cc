@@ -491,6 +491,22 @@ TEST(RetargetTool, ACapturedTakeOntoAnotherPersonsHead) {
   EXPECT_GE(Correlation(smile, truth.channel.at("corner_up")), 0.8);
   EXPECT_GE(smile.mean(), 0.5);
   EXPECT_GE(Correlation(column("jawOpen"), truth.channel.at("jaw_mm")), 0.8);
+  // Without a calibration, onto the bundled face's own marked vertices with the rest at frame 10
+  // of a take normalized without cleaning: EYE_IN_L and NOSE_BRIDGE are in gaps there (frames
+  // 4-33, 3-54), so the fit leaves them out by name instead of aligning the face to missing
+  // points.
+  run("normalize",
+      {"--quiet", happy.string(), "--reference", d + "/rom-clean", "-o", d + "/happy-gappy"});
+  run("retarget", {"--quiet", d + "/happy-gappy", "--face",
+                   (kSource / "fixtures/face/default-face.glb").string(), "--rest-frame", "10",
+                   "--no-preview", "--no-viewer", "-o", d + "/gappy"});
+  {
+    const std::string report = facemo::testing::ReadFileBytes(dir.path() / "gappy/report.md");
+    EXPECT_NE(report.find("left out (not in the motion, or no sample at rest): 2 (EYE_IN_L, "
+                          "NOSE_BRIDGE)"),
+              std::string::npos)
+        << report;
+  }
   // Refused, naming what is wrong, nothing written: a take that is not normalized, a marker set
   // the marker-vertex file does not know, an output that exists.
   auto refused = [&](const std::vector<std::string>& args, const std::string& words) {
