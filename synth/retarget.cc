@@ -79,6 +79,32 @@ Eigen::VectorXd RestOf(const Eigen::MatrixXd& motion, double rate, int64_t frame
   return rest;
 }
 
+// A take and a calibration normalized onto different references are in different head frames:
+// the take's first 0.25 s (the performer at rest before speaking) against the calibration's
+// neutral, RMS over the markers both have; above 5 mm (a few times what speaking at rest moves)
+// a warning.
+void CheckHeadFrame(const learn::Calibration& cal, const std::vector<std::string>& labels,
+                    const Eigen::VectorXd& start, const std::string& source,
+                    std::vector<QualityWarning>& warnings) {
+  double sq = 0;
+  int n = 0;
+  for (size_t k = 0; k < cal.markers.size(); ++k) {
+    const auto it = std::find(labels.begin(), labels.end(), cal.markers[k]);
+    if (it == labels.end()) continue;
+    const Eigen::Vector3d a = start.segment<3>(3 * (it - labels.begin()));
+    if (!a.allFinite()) continue;
+    sq += (a - cal.rest_mm.segment<3>(3 * static_cast<Eigen::Index>(k))).squaredNorm();
+    ++n;
+  }
+  const double rms = n ? std::sqrt(sq / n) : 0.0;
+  if (rms > 5.0)
+    warnings.push_back(
+        {"head-frame", "the take's first 0.25 s lie " + FormatFixed(rms, 1) +
+                           " mm RMS from the neutral pose of " + source +
+                           " (above 5 mm): normalize the take and the ROM take "
+                           "onto the same reference (facemo-normalize --reference)"});
+}
+
 // The labels `wanted` names that the take does not have; an error naming them and `source`.
 void RequireMarkers(const std::vector<std::string>& wanted, const std::vector<std::string>& have,
                     const std::string& source, const std::string& take) {
@@ -156,6 +182,9 @@ RetargetSummary RunRetarget(const RetargetOptions& o, Progress& progress) {
   const Eigen::VectorXd rest =
       o.calibration.empty() ? RestOf(motion, rate, o.rest_frame, take_name) : Eigen::VectorXd();
   std::vector<QualityWarning> warnings;
+  if (!o.calibration.empty())
+    CheckHeadFrame(learn::Calibration::Read(o.calibration), m.labels,
+                   RestOf(motion, rate, -1, take_name), o.calibration, warnings);
   FaceWeights fw = MapToFace({o.face, "", o.calibration, o.marker_vertices}, face, m.labels, rest,
                              motion, rate, warnings);
   FaceOutputOptions fo;

@@ -507,6 +507,20 @@ TEST(RetargetTool, ACapturedTakeOntoAnotherPersonsHead) {
               std::string::npos)
         << report;
   }
+  // A calibration in another head frame (its neutral moved 10 mm, as a ROM take normalized onto
+  // another reference would be): the take's rest does not meet it, and --strict says so.
+  {
+    learn::Calibration moved = learn::Calibration::Read(cal);
+    moved.rest_mm.array() += 10.0 / std::sqrt(3.0);
+    moved.Write(dir.path() / "moved.json");
+  }
+  {
+    const auto r = RunFacemo(
+        "retarget", {d + "/happy", "--face", head.string(), "--calibration", d + "/moved.json",
+                     "--no-preview", "--no-viewer", "--strict", "-o", d + "/moved"});
+    EXPECT_EQ(r.exit_code, 1) << r.err;
+    EXPECT_NE(r.err.find("[head-frame]"), std::string::npos) << r.err;
+  }
   // Refused, naming what is wrong, nothing written: a take that is not normalized, a marker set
   // the marker-vertex file does not know, an output that exists.
   auto refused = [&](const std::vector<std::string>& args, const std::string& words) {
