@@ -327,7 +327,7 @@ class SpacetimeAdmm {
   SpacetimeAdmm(const Eigen::MatrixXd& m, const Eigen::MatrixXd& ata, double ridge,
                 const Eigen::MatrixXd& bd, const std::vector<bool>& valid, double sparsity,
                 double beta)
-      : valid_(valid), beta_(static_cast<float>(beta)) {
+      : beta_(static_cast<float>(beta)) {
     const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(m);
     const Eigen::MatrixXd q = eig.eigenvectors();
     lambda_ = eig.eigenvalues().cwiseMax(1e-12);
@@ -344,8 +344,8 @@ class SpacetimeAdmm {
     constant_ = (q.transpose() * linear).cast<float>();
     sparsity_in_modes_ =
         (q.transpose() * Eigen::VectorXd::Constant(m.rows(), sparsity)).cast<float>();
-    for (size_t f = 0; f < valid_.size(); ++f)
-      if (!valid_[f]) gaps_.push_back(static_cast<Eigen::Index>(f));
+    for (size_t f = 0; f < valid.size(); ++f)
+      if (!valid[f]) gaps_.push_back(static_cast<Eigen::Index>(f));
     Factor(bd.cols());
   }
 
@@ -407,7 +407,6 @@ class SpacetimeAdmm {
       y_.col(f) += beta_ * (inv_m_.col(f).array() * y_.col(f + 1).array()).matrix();
   }
 
-  const std::vector<bool>& valid_;
   const float beta_;
   Eigen::MatrixXf q_, qt_, gap_data_, constant_, inv_m_, y_, r_, xh_, zn_;
   std::optional<ModeProduct> by_q_, by_qt_;

@@ -86,12 +86,10 @@ FaceWeights MapToFace(const FaceMapping& o, const FaceModel& face,
     mapping_note = "Weights through the RBF model " + o.rbf + " (" +
                    std::to_string(weight_names.size()) + " blendshapes).";
   } else if (!o.calibration.empty()) {
-    const learn::Calibration cal = learn::Calibration::Read(o.calibration);
+    const learn::Calibration cal =
+        o.calibration_read ? *o.calibration_read : learn::Calibration::Read(o.calibration);
     // The head's targets: those of its morph meshes (one name drives every mesh that has it).
-    std::vector<std::string> targets;
-    for (const auto& mesh : face.morph_meshes())
-      for (const auto& t : face.Geometry(mesh).target_names)
-        if (std::find(targets.begin(), targets.end(), t) == targets.end()) targets.push_back(t);
+    const std::vector<std::string>& targets = face.target_names();
     FaceFit fit;
     try {
       fit = PrepareCalibratedFit(cal, targets, markers);

@@ -15,6 +15,7 @@
 #include "core/plot.h"
 #include "core/progress.h"
 #include "core/wav.h"
+#include "learn/rom.h"
 #include "synth/preview.h"
 #include "synth/quality.h"
 
@@ -25,6 +26,7 @@ namespace facemo::synth {
 struct FaceMapping {
   std::string face;  // the head's path, for messages
   std::string rbf, calibration, marker_vertices;
+  const learn::Calibration* calibration_read = nullptr;  // `calibration` already read, if it was
 };
 
 struct FaceWeights {

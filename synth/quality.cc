@@ -4,6 +4,7 @@
 #include <cmath>
 #include <map>
 
+#include "core/error.h"
 #include "core/numbers.h"
 
 namespace facemo::synth {
@@ -38,6 +39,20 @@ const char* kCalibrate =
     "calibrate the speaker with a ROM take (facemo-learn rom, then --calibration)";
 
 }  // namespace
+
+std::string WarningsMarkdown(const std::vector<QualityWarning>& warnings) {
+  if (warnings.empty()) return "";
+  std::string md = "**Quality warnings** (docs/synth.md; `--strict` makes them exit 1):\n\n";
+  for (const auto& w : warnings) md += "- **" + w.code + "**: " + w.message + "\n";
+  return md + "\n";
+}
+
+void ThrowIfStrict(bool strict, const std::string& out,
+                   const std::vector<QualityWarning>& warnings) {
+  if (strict && !warnings.empty())
+    throw Error(out + ": --strict and quality warnings (" + std::to_string(warnings.size()) +
+                ", the first " + warnings.front().code + "); the output is kept for inspection");
+}
 
 double Correlation(const Eigen::VectorXd& x, const Eigen::VectorXd& y) {
   const Eigen::VectorXd xc = x.array() - x.mean(), yc = y.array() - y.mean();

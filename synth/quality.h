@@ -58,6 +58,12 @@ std::vector<QualityWarning> CheckWeights(const std::vector<std::string>& names,
 std::vector<QualityWarning> CheckFaceFit(const FaceFitQuality& fit,
                                          const QualityLimits& limits = {});
 
+// The warnings as report.md lists them first ("" when there are none).
+std::string WarningsMarkdown(const std::vector<QualityWarning>& warnings);
+// With --strict, any warning fails the run after the output (`out`) was written.
+void ThrowIfStrict(bool strict, const std::string& out,
+                   const std::vector<QualityWarning>& warnings);
+
 // Pearson's correlation of two equally long series; 0 when either is constant.
 double Correlation(const Eigen::VectorXd& x, const Eigen::VectorXd& y);
 

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <sstream>
 
 #include "core/atomic_file.h"
@@ -160,9 +161,10 @@ RetargetSummary RunRetarget(const RetargetOptions& o, Progress& progress) {
   const double rate = m.rate_hz;
   // Every input before the work: the head, the mapping, the markers it names.
   FaceModel face = FaceModel::Load(o.face);
+  std::optional<learn::Calibration> cal;
   if (!o.calibration.empty()) {
-    const learn::Calibration cal = learn::Calibration::Read(o.calibration);
-    RequireMarkers(cal.markers, m.labels, o.calibration, take_name);
+    cal = learn::Calibration::Read(o.calibration);
+    RequireMarkers(cal->markers, m.labels, o.calibration, take_name);
   } else if (!o.marker_vertices.empty()) {
     std::vector<std::string> wanted;
     for (const auto& [label, v] : ReadMarkerVertices(o.marker_vertices).vertices)
@@ -182,11 +184,10 @@ RetargetSummary RunRetarget(const RetargetOptions& o, Progress& progress) {
   const Eigen::VectorXd rest =
       o.calibration.empty() ? RestOf(motion, rate, o.rest_frame, take_name) : Eigen::VectorXd();
   std::vector<QualityWarning> warnings;
-  if (!o.calibration.empty())
-    CheckHeadFrame(learn::Calibration::Read(o.calibration), m.labels,
-                   RestOf(motion, rate, -1, take_name), o.calibration, warnings);
-  FaceWeights fw = MapToFace({o.face, "", o.calibration, o.marker_vertices}, face, m.labels, rest,
-                             motion, rate, warnings);
+  if (cal)
+    CheckHeadFrame(*cal, m.labels, RestOf(motion, rate, -1, take_name), o.calibration, warnings);
+  FaceWeights fw = MapToFace({o.face, "", o.calibration, o.marker_vertices, cal ? &*cal : nullptr},
+                             face, m.labels, rest, motion, rate, warnings);
   FaceOutputOptions fo;
   fo.rate = rate, fo.gltf_rate = o.gltf_rate, fo.viewer = o.viewer, fo.preview = o.preview;
   fo.renderer = o.renderer;
@@ -205,11 +206,7 @@ RetargetSummary RunRetarget(const RetargetOptions& o, Progress& progress) {
 
   std::ostringstream report;
   report << "# Retarget report\n\n";
-  if (!warnings.empty()) {
-    report << "**Quality warnings** (docs/synth.md; `--strict` makes them exit 1):\n\n";
-    for (const auto& w : warnings) report << "- **" << w.code << "**: " << w.message << "\n";
-    report << "\n";
-  }
+  report << WarningsMarkdown(warnings);
   report << "Take " << take_name << " (" << take.manifest.take_id << ", subject "
          << take.manifest.subject << ", expression "
          << (take.manifest.expression.empty() ? "-" : take.manifest.expression)
@@ -236,10 +233,7 @@ RetargetSummary RunRetarget(const RetargetOptions& o, Progress& progress) {
   s.weight_names = fw.names;
   s.warnings = warnings;
   s.jaw_open_aperture_r = written.jaw_aperture_r;
-  if (o.strict && !warnings.empty())
-    throw Error(o.out.string() + ": --strict and quality warnings (" +
-                std::to_string(warnings.size()) + ", the first " + warnings.front().code +
-                "); the output is kept for inspection");
+  ThrowIfStrict(o.strict, o.out.string(), warnings);
   return s;
 }
 

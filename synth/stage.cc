@@ -405,11 +405,7 @@ void WriteSynthReport(const fs::path& path, const SynthOptions& o,
                       const std::vector<TimedLabel>& phones, int64_t frames, const ReportFacts& f) {
   std::ostringstream report;
   report << "# Synthesis report\n\n";
-  if (!f.warnings.empty()) {
-    report << "**Quality warnings** (docs/synth.md; `--strict` makes them exit 1):\n\n";
-    for (const auto& w : f.warnings) report << "- **" << w.code << "**: " << w.message << "\n";
-    report << "\n";
-  }
+  report << WarningsMarkdown(f.warnings);
   report << phones.size() << " phones, " << FormatFixed(phones.back().end_s, 3) << " s, " << frames
          << " frames at " << o.rate << " Hz. " << f.timing_note << "\n\n"
          << f.speech_note << "\n";
@@ -475,8 +471,8 @@ SynthSummary RunSynth(const SynthOptions& o, Progress& progress) {
   const auto sil = keys.visemes.find("sil");
   const Eigen::VectorXd rest =
       sil != keys.visemes.end() ? sil->second.mean_mm : keys.neutral_mean_mm;
-  FaceWeights fw = MapToFace({o.face, o.rbf, o.calibration, o.marker_vertices}, face, keys.markers,
-                             rest, motion, o.rate, warnings);
+  FaceWeights fw = MapToFace({o.face, o.rbf, o.calibration, o.marker_vertices, nullptr}, face,
+                             keys.markers, rest, motion, o.rate, warnings);
   const std::vector<std::string>& weight_names = fw.names;
   const Eigen::MatrixXd& weights = fw.weights;
   const std::string caption =
@@ -520,10 +516,7 @@ SynthSummary RunSynth(const SynthOptions& o, Progress& progress) {
   summary.animated_targets = animated;
   summary.warnings = warnings;
   summary.jaw_open_aperture_r = summary_jaw_aperture_r;
-  if (o.strict && !warnings.empty())
-    throw Error(o.out.string() + ": --strict and quality warnings (" +
-                std::to_string(warnings.size()) + ", the first " + warnings.front().code +
-                "); the output is kept for inspection");
+  ThrowIfStrict(o.strict, o.out.string(), warnings);
   return summary;
 }
 

@@ -1,5 +1,7 @@
 #include "tests/support/testing.h"
 
+#include <sstream>
+
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -54,6 +56,25 @@ std::string Quote(const std::string& s) {
   return q + "'";
 }
 }  // namespace
+
+std::vector<std::vector<double>> ReadCsvNumbers(const std::filesystem::path& path,
+                                                std::vector<std::string>* header) {
+  std::ifstream in(path);
+  std::string line;
+  std::getline(in, line);
+  if (header) {
+    std::stringstream hs(line);
+    for (std::string h; std::getline(hs, h, ',');) header->push_back(h);
+  }
+  std::vector<std::vector<double>> rows;
+  while (std::getline(in, line)) {
+    std::vector<double> r;
+    std::stringstream ls(line);
+    for (std::string v; std::getline(ls, v, ',');) r.push_back(std::stod(v));
+    rows.push_back(r);
+  }
+  return rows;
+}
 
 std::string ReadFileBytes(const std::filesystem::path& path) {
   std::ifstream in(path, std::ios::binary);

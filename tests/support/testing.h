@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -37,6 +38,9 @@ struct CommandResult {
 
 // The whole file as bytes ("" if it cannot be opened).
 std::string ReadFileBytes(const std::filesystem::path& path);
+// The rows of a CSV of numbers after its header line (the header's names in *header if given).
+std::vector<std::vector<double>> ReadCsvNumbers(const std::filesystem::path& path,
+                                                std::vector<std::string>* header = nullptr);
 
 // The message of the facemo::Error `f` throws (of the type E, Error by default), or "no error".
 template <class E = facemo::Error, class F>

@@ -42,22 +42,7 @@ struct TruthTake {
   std::map<std::string, Eigen::VectorXd> channel;  // truth column -> per frame
 };
 
-std::vector<std::vector<double>> ReadCsvNumbers(const fs::path& path,
-                                                std::vector<std::string>* header) {
-  std::ifstream in(path);
-  std::string line;
-  std::getline(in, line);
-  std::stringstream hs(line);
-  for (std::string h; std::getline(hs, h, ',');) header->push_back(h);
-  std::vector<std::vector<double>> rows;
-  while (std::getline(in, line)) {
-    std::vector<double> r;
-    std::stringstream ls(line);
-    for (std::string v; std::getline(ls, v, ',');) r.push_back(std::stod(v));
-    rows.push_back(r);
-  }
-  return rows;
-}
+using facemo::testing::ReadCsvNumbers;
 
 TruthTake ReadTruthTake(const fs::path& take, uint64_t seed) {
   TruthTake t;
