@@ -101,6 +101,10 @@ int main(int argc, char** argv) {
     synth::FitOptions gs;
     gs.solver = synth::SpacetimeSolver::kGaussSeidel;
     const synth::RecoveryResult gauss_seidel = run(gs);
+    // ADMM's portable steps (what a processor without AVX2 and FMA runs).
+    synth::FitOptions portable;
+    portable.vectorized = false;
+    const synth::RecoveryResult portable_r = run(portable);
     // Across identities (with --other-head): the performances of this face solved onto the
     // other, by the head's shapes at its marked vertices (the similarity, the warp) and by a ROM
     // calibration of this face (the sheet acted at 85-100 %, 0.25 mm noise).
@@ -159,6 +163,7 @@ int main(int argc, char** argv) {
                           {"defaults", row(synth::FitOptions{}, defaults)},
                           {"baseline_no_priors", row(plain, base)},
                           {"gauss_seidel", row(gs, gauss_seidel)},
+                          {"admm_portable", row(portable, portable_r)},
                           {"cross_identity", cross},
                           {"grid", grid},
                           {"peak_rss_mib", bench::PeakRssMiB()}};

@@ -257,60 +257,131 @@ Eigen::MatrixXd PerFrameFit(const Eigen::MatrixXd& h, const Eigen::MatrixXd& bd,
 
 }  // namespace
 
-// C = A B for the t x t matrices of an ADMM iteration (t <= 64) and a t x frames B, single
-// precision, column-major. On a processor with AVX2 and FMA (checked at run time): A kept padded
-// to 64 rows, each column of C built in eight 8-wide registers over the t columns of A (the
-// compiler cannot keep them in registers on its own); elsewhere, or for more targets, Eigen's
-// product for the build's baseline instruction set.
-class ModeProduct {
+// The two steps of an ADMM iteration (SpacetimeAdmm below) for one frame, on columns padded to a
+// multiple of 8 rows (the padding held at 0): portable (Eigen), or on a processor with AVX2 and
+// FMA (checked at run time) with the frame's column kept in 8-wide registers from the product
+// with the eigenvectors to the clip (the compiler cannot keep them there on its own). Forward:
+// y = inv .* (Q' in + add + beta prev). Backward: y += beta inv .* next, x = Q y, over-relaxed by
+// alpha, clipped to [0, hi] into z, the dual u moved; the largest |x - z| and change of z returned.
+class FrameSteps {
  public:
-  explicit ModeProduct(const Eigen::MatrixXf& a) : a_(a) {
+  static Eigen::Index Padded(Eigen::Index t) { return (t + 7) / 8 * 8; }
+
+  FrameSteps(const Eigen::MatrixXd& q, bool vectorized) : t_(q.rows()), tp_(Padded(q.rows())) {
+    q_ = Eigen::MatrixXf::Zero(tp_, tp_);
+    qt_ = Eigen::MatrixXf::Zero(tp_, tp_);
+    q_.topLeftCorner(t_, t_) = q.cast<float>();
+    qt_.topLeftCorner(t_, t_) = q.transpose().cast<float>();
 #if defined(__x86_64__)
-    if (a.rows() <= 64 && HasAvx2Fma()) {
-      padded_ = Eigen::MatrixXf::Zero(64, a.cols());
-      padded_.topRows(a.rows()) = a;
-    }
+    avx2_ =
+        vectorized && tp_ <= 64 && __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+#else
+    (void)vectorized;
 #endif
   }
-  void operator()(const Eigen::MatrixXf& b, Eigen::MatrixXf& c) const {
-    c.resize(a_.rows(), b.cols());
+  bool vectorized() const { return avx2_; }
+
+  void Forward(const float* in, const float* add, const float* prev, const float* inv, float beta,
+               float* y) const {
 #if defined(__x86_64__)
-    if (padded_.size()) {
-      Avx2(padded_.data(), a_.rows(), b.data(), b.cols(), c.data());
-      return;
-    }
+    if (avx2_) return ForwardAvx2(qt_.data(), t_, tp_, in, add, prev, inv, beta, y);
 #endif
-    c.noalias() = a_ * b;
+    Vec out(y, tp_);
+    out.noalias() = qt_.leftCols(t_) * ConstVec(in, t_);
+    out += ConstVec(add, tp_);
+    if (prev) out += beta * ConstVec(prev, tp_);
+    out.array() *= ConstVec(inv, tp_).array();
+  }
+
+  void Backward(float* y, const float* next, const float* inv, float beta, float alpha, float* z,
+                float* u, const float* hi, float* primal, float* change) const {
+#if defined(__x86_64__)
+    if (avx2_)
+      return BackwardAvx2(q_.data(), t_, tp_, y, next, inv, beta, alpha, z, u, hi, primal, change);
+#endif
+    Vec yv(y, tp_), zv(z, tp_), uv(u, tp_);
+    if (next) yv += beta * (ConstVec(inv, tp_).array() * ConstVec(next, tp_).array()).matrix();
+    const Eigen::VectorXf x = q_.leftCols(t_) * yv.head(t_);
+    const Eigen::VectorXf xh = alpha * x + (1 - alpha) * zv;
+    const Eigen::VectorXf zn = (xh + uv).cwiseMax(0.0f).cwiseMin(ConstVec(hi, tp_));
+    uv += xh - zn;
+    *primal = std::max(*primal, (x - zn).cwiseAbs().maxCoeff());
+    *change = std::max(*change, (zn - zv).cwiseAbs().maxCoeff());
+    zv = zn;
   }
 
  private:
+  using Vec = Eigen::Map<Eigen::VectorXf>;
+  using ConstVec = Eigen::Map<const Eigen::VectorXf>;
+
 #if defined(__x86_64__)
-  static bool HasAvx2Fma() {
-    static const bool has = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
-    return has;
-  }
-  __attribute__((target("avx2,fma"))) static void Avx2(const float* a, Eigen::Index t,
-                                                       const float* b, Eigen::Index frames,
-                                                       float* c) {
-    const int blocks = static_cast<int>((t + 7) / 8);
-    float column[64];
-    for (Eigen::Index f = 0; f < frames; ++f) {
-      __m256 acc[8];
-      for (int r = 0; r < 8; ++r) acc[r] = _mm256_setzero_ps();
-      const float* in = b + f * t;
-      for (Eigen::Index j = 0; j < t; ++j) {
-        const __m256 bj = _mm256_set1_ps(in[j]);
-        const float* aj = a + j * 64;
-        for (int r = 0; r < 8; ++r)
-          if (r < blocks) acc[r] = _mm256_fmadd_ps(_mm256_loadu_ps(aj + 8 * r), bj, acc[r]);
-      }
-      for (int r = 0; r < blocks; ++r) _mm256_storeu_ps(column + 8 * r, acc[r]);
-      for (Eigen::Index i = 0; i < t; ++i) c[f * t + i] = column[i];
+  // acc = A b over the first t columns of A (tp x tp, column-major).
+  __attribute__((target("avx2,fma"), always_inline)) static inline void Product(
+      const float* a, Eigen::Index t, Eigen::Index tp, const float* b, __m256* acc) {
+    const int blocks = static_cast<int>(tp / 8);
+    for (int r = 0; r < 8; ++r) acc[r] = _mm256_setzero_ps();
+    for (Eigen::Index j = 0; j < t; ++j) {
+      const __m256 bj = _mm256_set1_ps(b[j]);
+      const float* aj = a + j * tp;
+      for (int r = 0; r < 8; ++r)
+        if (r < blocks) acc[r] = _mm256_fmadd_ps(_mm256_loadu_ps(aj + 8 * r), bj, acc[r]);
     }
+  }
+  __attribute__((target("avx2,fma"))) static void ForwardAvx2(const float* qt, Eigen::Index t,
+                                                              Eigen::Index tp, const float* in,
+                                                              const float* add, const float* prev,
+                                                              const float* inv, float beta,
+                                                              float* y) {
+    __m256 acc[8];
+    Product(qt, t, tp, in, acc);
+    const __m256 b = _mm256_set1_ps(beta);
+    for (int r = 0; r < static_cast<int>(tp / 8); ++r) {
+      __m256 v = _mm256_add_ps(acc[r], _mm256_loadu_ps(add + 8 * r));
+      if (prev) v = _mm256_fmadd_ps(b, _mm256_loadu_ps(prev + 8 * r), v);
+      _mm256_storeu_ps(y + 8 * r, _mm256_mul_ps(v, _mm256_loadu_ps(inv + 8 * r)));
+    }
+  }
+  __attribute__((target("avx2,fma"))) static void BackwardAvx2(const float* q, Eigen::Index t,
+                                                               Eigen::Index tp, float* y,
+                                                               const float* next, const float* inv,
+                                                               float beta, float alpha, float* z,
+                                                               float* u, const float* hi,
+                                                               float* primal, float* change) {
+    const int blocks = static_cast<int>(tp / 8);
+    if (next) {
+      const __m256 b = _mm256_set1_ps(beta);
+      for (int r = 0; r < blocks; ++r) {
+        const __m256 scale = _mm256_mul_ps(b, _mm256_loadu_ps(inv + 8 * r));
+        _mm256_storeu_ps(y + 8 * r, _mm256_fmadd_ps(scale, _mm256_loadu_ps(next + 8 * r),
+                                                    _mm256_loadu_ps(y + 8 * r)));
+      }
+    }
+    __m256 acc[8];
+    Product(q, t, tp, y, acc);
+    const __m256 a = _mm256_set1_ps(alpha), keep = _mm256_set1_ps(1 - alpha);
+    const __m256 zero = _mm256_setzero_ps(), sign = _mm256_set1_ps(-0.0f);
+    __m256 pm = zero, cm = zero;
+    for (int r = 0; r < blocks; ++r) {
+      const __m256 zr = _mm256_loadu_ps(z + 8 * r), ur = _mm256_loadu_ps(u + 8 * r);
+      const __m256 xh = _mm256_fmadd_ps(a, acc[r], _mm256_mul_ps(keep, zr));
+      const __m256 zn =
+          _mm256_min_ps(_mm256_max_ps(_mm256_add_ps(xh, ur), zero), _mm256_loadu_ps(hi + 8 * r));
+      _mm256_storeu_ps(u + 8 * r, _mm256_add_ps(ur, _mm256_sub_ps(xh, zn)));
+      pm = _mm256_max_ps(pm, _mm256_andnot_ps(sign, _mm256_sub_ps(acc[r], zn)));
+      cm = _mm256_max_ps(cm, _mm256_andnot_ps(sign, _mm256_sub_ps(zn, zr)));
+      _mm256_storeu_ps(z + 8 * r, zn);
+    }
+    float p[8], c[8];
+    _mm256_storeu_ps(p, pm);
+    _mm256_storeu_ps(c, cm);
+    for (int i = 0; i < 8; ++i)
+      *primal = std::max(*primal, p[i]), *change = std::max(*change, c[i]);
   }
 #endif
 
-  Eigen::MatrixXf a_, padded_;
+  Eigen::Index t_, tp_;
+  Eigen::MatrixXf q_, qt_;
+  bool avx2_ = false;
 };
 
 // The spacetime problem by ADMM (Boyd et al. 2011, over-relaxed): x-steps solve
@@ -322,98 +393,99 @@ class ModeProduct {
 // of its own (what the ridge-only block of the exact problem says) and one factorisation serves
 // every frame. The iterations run in single precision (the eigenvectors and the factors are
 // computed in double): the weights are wanted to 1e-3, twice as many fit in a vector register.
+// An iteration is two passes over the frames (FrameSteps): forwards, the right-hand side into the
+// modes and Thomas' elimination; backwards, the substitution, back out of the modes, the clip and
+// the dual update.
 class SpacetimeAdmm {
  public:
   SpacetimeAdmm(const Eigen::MatrixXd& m, const Eigen::MatrixXd& ata, double ridge,
                 const Eigen::MatrixXd& bd, const std::vector<bool>& valid, double sparsity,
-                double beta)
-      : beta_(static_cast<float>(beta)) {
+                double beta, bool vectorized)
+      : beta_(static_cast<float>(beta)), valid_(valid), t_(m.rows()), tp_(FrameSteps::Padded(t_)) {
     const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(m);
     const Eigen::MatrixXd q = eig.eigenvectors();
     lambda_ = eig.eigenvalues().cwiseMax(1e-12);
     // The penalty between the data's mean curvature and the smoothness's (measured on the bench's
     // performances: the iterations and the weight error both near their least there).
     rho_ = std::sqrt(lambda_.mean() * std::max(beta, 1e-3 * lambda_.mean()));
-    q_ = q.cast<float>();
-    qt_ = q.transpose().cast<float>();
-    by_q_.emplace(q_);
-    by_qt_.emplace(qt_);
+    steps_.emplace(q, vectorized);
     gap_data_ = (ata - ridge * Eigen::MatrixXd::Identity(ata.rows(), ata.cols())).cast<float>();
-    // Q'(B'd - s) of the frames with markers, the constant part of every right-hand side.
-    const Eigen::MatrixXd linear = bd.array() - sparsity;
-    constant_ = (q.transpose() * linear).cast<float>();
-    sparsity_in_modes_ =
-        (q.transpose() * Eigen::VectorXd::Constant(m.rows(), sparsity)).cast<float>();
-    for (size_t f = 0; f < valid.size(); ++f)
-      if (!valid[f]) gaps_.push_back(static_cast<Eigen::Index>(f));
-    Factor(bd.cols());
+    // Q'(B'd - s) of the frames with markers, the constant part of every right-hand side; a
+    // gap's is -Q's.
+    const Eigen::Index frames = bd.cols();
+    const Eigen::MatrixXd qt = q.transpose();
+    const Eigen::VectorXd s_modes = qt * Eigen::VectorXd::Constant(t_, sparsity);
+    gap_constant_ = Eigen::VectorXf::Zero(tp_);
+    gap_constant_.head(t_) = -s_modes.cast<float>();
+    constant_ = Eigen::MatrixXf::Zero(tp_, frames);
+    for (Eigen::Index f = 0; f < frames; ++f)
+      constant_.col(f).head(t_) = (qt * bd.col(f) - s_modes).cast<float>();
+    Factor(frames);
+    // The iterates: weights, scaled duals and bounds, 0 in the padding.
+    z_ = Eigen::MatrixXf::Zero(tp_, frames);
+    u_ = z_;
+    hi_ = Eigen::MatrixXf::Zero(tp_, frames);
+    hi_.topRows(t_).setOnes();
   }
 
-  // Solves from (z, u), the bounds per entry in [0, hi]; returns the iterations used.
-  int Solve(Eigen::MatrixXd& z_out, Eigen::MatrixXd& u_out, const Eigen::MatrixXd& hi_in,
-            double tolerance, int max_iterations) {
-    const Eigen::Index t = z_out.rows(), frames = z_out.cols();
-    Eigen::MatrixXf z = z_out.cast<float>(), u = u_out.cast<float>(), x(t, frames);
-    const Eigen::MatrixXf hi = hi_in.cast<float>();
+  // Holds target i at 0 in frame f from the next Solve on.
+  void Hold(Eigen::Index i, Eigen::Index f) { hi_(i, f) = z_(i, f) = 0.0f; }
+  // The weights (targets x frames).
+  void Weights(Eigen::MatrixXd& w) const { w = z_.topRows(t_).cast<double>(); }
+
+  // Iterates from where the last Solve stopped (from 0 at first); returns the iterations used.
+  int Solve(double tolerance, int max_iterations) {
+    const Eigen::Index frames = z_.cols();
+    Eigen::MatrixXf &z = z_, &u = u_;
+    const Eigen::MatrixXf& hi = hi_;
     const float rho = static_cast<float>(rho_), tol = static_cast<float>(tolerance);
     constexpr float kAlpha = 1.6f;
+    Eigen::VectorXf in(tp_);
     int it = 0;
     for (; it < max_iterations; ++it) {
-      // Y = Q'(rho (z - u) - q); a gap's data term at z.
-      r_ = rho * (z - u);
-      (*by_qt_)(r_, y_);
-      y_ += constant_;
-      for (const Eigen::Index f : gaps_)
-        y_.col(f) = qt_ * (rho * (z.col(f) - u.col(f)) + gap_data_ * z.col(f)) - sparsity_in_modes_;
-      Thomas();
-      (*by_q_)(y_, x);
-      xh_ = kAlpha * x + (1 - kAlpha) * z;
-      zn_ = (xh_ + u).cwiseMax(0.0f).cwiseMin(hi);
-      u += xh_ - zn_;
-      const float primal = (x - zn_).cwiseAbs().maxCoeff();
-      const float change = (zn_ - z).cwiseAbs().maxCoeff();
-      z.swap(zn_);
+      // Forwards: Y = Q'(rho (z - u)) + Q'(B'd - s) (a gap's data term at z), eliminated.
+      for (Eigen::Index f = 0; f < frames; ++f) {
+        in = rho * (z.col(f) - u.col(f));
+        const bool valid = valid_[static_cast<size_t>(f)];
+        if (!valid) in.head(t_).noalias() += gap_data_ * z.col(f).head(t_);
+        steps_->Forward(in.data(), valid ? constant_.col(f).data() : gap_constant_.data(),
+                        f > 0 ? y_.col(f - 1).data() : nullptr, inv_m_.col(f).data(), beta_,
+                        y_.col(f).data());
+      }
+      // Backwards: substituted, x = Q Y, over-relaxed, clipped, the duals moved.
+      float primal = 0, change = 0;
+      for (Eigen::Index f = frames - 1; f >= 0; --f)
+        steps_->Backward(y_.col(f).data(), f + 1 < frames ? y_.col(f + 1).data() : nullptr,
+                         inv_m_.col(f).data(), beta_, kAlpha, z.col(f).data(), u.col(f).data(),
+                         hi.col(f).data(), &primal, &change);
       if (primal < tol && change < tol) break;
     }
-    z_out = z.cast<double>();
-    u_out = u.cast<double>();
     return it + 1;
   }
 
  private:
   // The Thomas factors of every mode: 1 / the pivots of (lambda_j + c_f beta + rho) on the
-  // diagonal and -beta beside it.
+  // diagonal and -beta beside it (0 in the padding).
   void Factor(Eigen::Index frames) {
-    const Eigen::Index t = lambda_.size();
-    Eigen::MatrixXd inv(t, frames);
+    inv_m_ = Eigen::MatrixXf::Zero(tp_, frames);
     const double beta = beta_;
+    Eigen::ArrayXd inv = Eigen::ArrayXd::Zero(t_);
     for (Eigen::Index f = 0; f < frames; ++f) {
       const double c = (f > 0 ? 1.0 : 0.0) + (f + 1 < frames ? 1.0 : 0.0);
-      Eigen::ArrayXd m = lambda_.array() + c * beta + rho_;
-      if (f > 0) m -= beta * beta * inv.col(f - 1).array();
-      inv.col(f) = m.inverse().matrix();
+      inv = (lambda_.array() + c * beta + rho_ - beta * beta * inv).inverse();
+      inv_m_.col(f).head(t_) = inv.cast<float>().matrix();
     }
-    inv_m_ = inv.cast<float>();
-    y_.resize(t, frames);
-  }
-
-  // y_ = (Lambda + beta L + rho I)^-1 y_, mode by mode (all modes of a frame at once).
-  void Thomas() {
-    const Eigen::Index frames = y_.cols();
-    y_.col(0).array() *= inv_m_.col(0).array();
-    for (Eigen::Index f = 1; f < frames; ++f)
-      y_.col(f) = ((y_.col(f) + beta_ * y_.col(f - 1)).array() * inv_m_.col(f).array()).matrix();
-    for (Eigen::Index f = frames - 2; f >= 0; --f)
-      y_.col(f) += beta_ * (inv_m_.col(f).array() * y_.col(f + 1).array()).matrix();
+    y_ = Eigen::MatrixXf::Zero(tp_, frames);
   }
 
   const float beta_;
-  Eigen::MatrixXf q_, qt_, gap_data_, constant_, inv_m_, y_, r_, xh_, zn_;
-  std::optional<ModeProduct> by_q_, by_qt_;
-  Eigen::VectorXf sparsity_in_modes_;
+  const std::vector<bool>& valid_;
+  const Eigen::Index t_, tp_;
+  std::optional<FrameSteps> steps_;
+  Eigen::MatrixXf gap_data_, constant_, inv_m_, y_, z_, u_, hi_;
+  Eigen::VectorXf gap_constant_;
   Eigen::VectorXd lambda_;
   double rho_ = 1;
-  std::vector<Eigen::Index> gaps_;
 };
 
 Eigen::MatrixXd FitFaceWeights(const FaceFit& fit, const Eigen::MatrixXd& markers_mm,
@@ -421,15 +493,20 @@ Eigen::MatrixXd FitFaceWeights(const FaceFit& fit, const Eigen::MatrixXd& marker
   const FitOptions& o = fit.options;
   const Eigen::Index t = fit.basis_mm.cols(), n = static_cast<Eigen::Index>(fit.markers.size());
   const Eigen::Index frames = markers_mm.cols();
-  // The markers' displacements from rest, and B'd per frame (0 in a gap).
-  Eigen::MatrixXd d(3 * n, frames), bd = Eigen::MatrixXd::Zero(t, frames);
-  std::vector<bool> valid(static_cast<size_t>(frames));
-  for (Eigen::Index f = 0; f < frames; ++f) {
+  // B'd per frame, d the markers' displacements from rest (0 in a gap).
+  auto displacement = [&](Eigen::Index f, Eigen::VectorXd& d) {
+    d.resize(3 * n);
     for (Eigen::Index k = 0; k < n; ++k)
-      d.block<3, 1>(3 * k, f) = markers_mm.block<3, 1>(3 * fit.markers[static_cast<size_t>(k)], f) -
-                                fit.rest_mm.segment<3>(3 * k);
-    valid[static_cast<size_t>(f)] = d.col(f).allFinite();
-    if (valid[static_cast<size_t>(f)]) bd.col(f).noalias() = fit.basis_mm.transpose() * d.col(f);
+      d.segment<3>(3 * k) = markers_mm.block<3, 1>(3 * fit.markers[static_cast<size_t>(k)], f) -
+                            fit.rest_mm.segment<3>(3 * k);
+    return d.allFinite();
+  };
+  Eigen::MatrixXd bd = Eigen::MatrixXd::Zero(t, frames);
+  std::vector<bool> valid(static_cast<size_t>(frames));
+  Eigen::VectorXd d;
+  for (Eigen::Index f = 0; f < frames; ++f) {
+    valid[static_cast<size_t>(f)] = displacement(f, d);
+    if (valid[static_cast<size_t>(f)]) bd.col(f).noalias() = fit.basis_mm.transpose() * d;
   }
   Eigen::MatrixXd ata = fit.basis_mm.transpose() * fit.basis_mm;
   ata.diagonal().array() += fit.ridge;
@@ -456,25 +533,25 @@ Eigen::MatrixXd FitFaceWeights(const FaceFit& fit, const Eigen::MatrixXd& marker
         hs[v][c].diagonal().array() += c * beta;
       }
     }
+    std::optional<SpacetimeAdmm> admm;
     const Eigen::VectorXd lo = Eigen::VectorXd::Zero(t);
-    Eigen::MatrixXd hi = Eigen::MatrixXd::Ones(t, frames);
-    // Start from each frame on its own (with the sparsity and symmetry, without the neighbours):
-    // the sweeps then only have to spread the smoothness.
+    Eigen::MatrixXd hi;  // Gauss-Seidel's bounds (ADMM keeps its own)
     if (o.solver == SpacetimeSolver::kAdmm) {
-      w = Eigen::MatrixXd::Zero(t, frames);  // ADMM's iterations cost less than that start
+      admm.emplace(ata + prior, ata, fit.ridge, bd, valid, o.sparsity, beta, o.vectorized);
     } else {
+      // Start from each frame on its own (with the sparsity and symmetry, without the
+      // neighbours): the sweeps then only have to spread the smoothness. (ADMM's iterations cost
+      // less than that start.)
+      hi = Eigen::MatrixXd::Ones(t, frames);
       Eigen::MatrixXd start = bd;
       start.colwise() -= Eigen::VectorXd::Constant(t, o.sparsity);
       w = PerFrameFit(ata + prior, start, valid, &iterations);
     }
-    std::optional<SpacetimeAdmm> admm;
-    Eigen::MatrixXd u = Eigen::MatrixXd::Zero(t, frames);  // ADMM's scaled duals
-    if (o.solver == SpacetimeSolver::kAdmm)
-      admm.emplace(ata + prior, ata, fit.ridge, bd, valid, o.sparsity, beta);
     auto solve = [&] {
       if (admm) {
-        iterations = admm->Solve(w, u, hi, o.tolerance, o.max_iterations);
+        iterations = admm->Solve(o.tolerance, o.max_iterations);
         sweeps += static_cast<int>(iterations);
+        admm->Weights(w);
         return;
       }
       for (int sweep = 0; sweep < o.max_sweeps; ++sweep) {
@@ -507,20 +584,24 @@ Eigen::MatrixXd FitFaceWeights(const FaceFit& fit, const Eigen::MatrixXd& marker
       for (Eigen::Index f = 0; f < frames; ++f) {
         for (const auto& [a, b] : fit.antagonists) {
           if (std::min(w(a, f), w(b, f)) <= kActive) continue;
-          hi(w(a, f) < w(b, f) ? a : b, f) = 0.0;
+          const Eigen::Index weaker = w(a, f) < w(b, f) ? a : b;
+          if (admm)
+            admm->Hold(weaker, f);
+          else
+            hi(weaker, f) = w(weaker, f) = 0.0;
           ++now;
         }
       }
       if (now == 0) break;
       deactivated += now;
-      w = w.cwiseMin(hi);
       solve();
     }
   }
   double sq = 0, count = 0;
   for (Eigen::Index f = 0; f < frames; ++f) {
     if (!valid[static_cast<size_t>(f)]) continue;
-    sq += (fit.basis_mm * w.col(f) - d.col(f)).squaredNorm();
+    displacement(f, d);
+    sq += (fit.basis_mm * w.col(f) - d).squaredNorm();
     count += static_cast<double>(3 * n);
   }
   if (stats) {

@@ -78,6 +78,9 @@ struct FitOptions {
   // SpacetimeAdmm), or block Gauss-Seidel over the frames (the solve before it, kept as the
   // bench's baseline).
   SpacetimeSolver solver = SpacetimeSolver::kAdmm;
+  // ADMM's steps in AVX2 and FMA where the processor has them (false: the portable steps, which
+  // the tests compare with them).
+  bool vectorized = true;
   int max_iterations = 2000;  // ADMM iterations
   int max_sweeps = 200;       // Gauss-Seidel sweeps over the frames
   double tolerance = 1e-3;    // stop when no weight moves more than this (and, for ADMM, the

@@ -230,6 +230,18 @@ TEST(Retarget, RecoversAKnownArkitPerformanceOnARealHead) {
     EXPECT_LE(with.both_active, 0.1) << "the plain fit: " << plain.both_active;
     EXPECT_GE(with.jaw_open_corr, 0.9) << "the plain fit: " << plain.jaw_open_corr;
     EXPECT_LT(with.weight_rmse, plain.weight_rmse);  // the priors are what makes the difference
+    // ADMM's portable steps (what a processor without AVX2 runs) solve the same problem: the
+    // same weights within twice the solve's tolerance (single precision, summed in other orders).
+    std::vector<std::string> labels;
+    Eigen::VectorXd rest;
+    const Eigen::MatrixXd markers = PerformedMarkers(
+        g, map, KnownPerformance{perf.names, perf.weights, 120.0}, 0.25, seed, &labels, &rest);
+    FitOptions portable;
+    portable.vectorized = false;
+    const Eigen::MatrixXd fast = FitFaceWeights(PrepareFaceFit(g, map, labels, rest), markers);
+    const Eigen::MatrixXd slow =
+        FitFaceWeights(PrepareFaceFit(g, map, labels, rest, portable), markers);
+    EXPECT_LE((fast - slow).cwiseAbs().maxCoeff(), 2e-3);
     // The markers are still met: within the noise's 0.25 mm plus what the priors trade for it.
     EXPECT_LT(with.marker_rmse_mm, 0.4);
     std::printf(
