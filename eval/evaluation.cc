@@ -4,6 +4,7 @@
 #include <atomic>
 #include <cmath>
 #include <exception>
+#include <optional>
 #include <random>
 #include <thread>
 
@@ -76,9 +77,12 @@ Eigen::MatrixXd SynthesizeTake(Method method, const learn::LipTake& take, const 
     // methods (learn/lip_take.h ContextPhones).
     const std::vector<double> times = learn::FrameTimes(take);
     const bool skip = unseen == UnseenPolicy::kSkip;
-    auto run = [&](const auto& model) {
-      return skip ? learn::SynthesizeContext(model, take.phones, keys, times)
-                  : model.Synthesize(take.phones, times);
+    auto run = [&](const auto& model) -> Eigen::MatrixXd {
+      if (skip) return learn::SynthesizeContext(model, take.phones, keys, times, models.contacts);
+      if (!models.contacts) return model.Synthesize(take.phones, times);
+      return learn::SynthesizePinned(model, take.phones, times,
+                                     models.contacts->Pins(take.phones, times),
+                                     models.contacts->options.reach_s);
     };
     if (method == Method::kWindow) {
       if (models.window == nullptr) throw Error("evaluation: no window model");
@@ -108,6 +112,9 @@ Eigen::MatrixXd SynthesizeTake(Method method, const learn::LipTake& take, const 
     for (Eigen::Index f = 0; f < n; ++f) times[static_cast<size_t>(f)] = f / take.rate_hz;
     out = coart->Synthesize(phones, offsets, times, stats);
     out.colwise() += coart->pca.mean;
+    if (models.contacts)
+      learn::ApplyContacts(models.contacts->Pins(take.phones, times), take.rate_hz,
+                           models.contacts->options.reach_s, &out);
     return out;
   }
   for (Eigen::Index f = 0; f < n; ++f) {
@@ -267,6 +274,11 @@ Score ScoreTake(const learn::LipTake& truth, const Eigen::MatrixXd& synth, const
     ClassError& e = s.classes[PhoneClassNames()[static_cast<size_t>(c)]];
     e.abs_sum += std::abs(y - r), e.signed_sum += y - r, e.recorded_sum += r;
     ++e.count;
+    if (c == 0 && std::isfinite(lips->closed_mm)) {
+      ++e.judged;
+      e.closed += y <= lips->closed_mm;
+      e.recorded_closed += r <= lips->closed_mm;
+    }
   }
   return s;
 }
@@ -485,7 +497,24 @@ FoldResult EvaluateFold(const Setting& setting, const Fold& fold,
                     ", window: ridge " + FormatFixed(window_options.ridge, 0) + ", fusion: kappa " +
                     FormatFixed(selection.fusion_kappa, 2) +
                     ", chosen by the same cross-validation on the train takes");
-  const TrainedModels models{&coart, &trajectory, &r.dominance, &window, &fusion};
+  std::optional<learn::ContactModel> contacts;
+  LipFrame lips = setting.lips;
+  if (setting.contacts && lips.upper >= 0 && lips.lower >= 0) {
+    std::string warning;
+    contacts = learn::LearnContactModel(
+        train, learn::LipLandmarks{lips.upper, lips.lower, lips.vertical_axis, lips.phone_set}, {},
+        &warning);
+    lips.closed_mm = contacts->closed_mm;
+    r.notes.push_back(warning.empty()
+                          ? "lip contacts: closure " + FormatFixed(contacts->gap_mm, 2) +
+                                " mm between UL and LL (median of " +
+                                std::to_string(contacts->bilabials) +
+                                " train P B M middles), closed up to " +
+                                FormatFixed(contacts->closed_mm, 2) + " mm (their 95th percentile)"
+                          : "lip contacts: " + warning);
+  }
+  const TrainedModels models{&coart,  &trajectory, &r.dominance,
+                             &window, &fusion,     contacts ? &*contacts : nullptr};
   const UnseenPolicy policy = setting.unseen;
   int unseen = 0;
   for (const auto& t : test)
@@ -508,15 +537,14 @@ FoldResult EvaluateFold(const Setting& setting, const Fold& fold,
         r.learned_stats.diphones += st.diphones;
         r.learned_stats.cosine += st.cosine;
       }
-      r.natural[MethodName(m)].push_back(ScoreTake(t, y, &setting.lips));
+      r.natural[MethodName(m)].push_back(ScoreTake(t, y, &lips));
       r.curves[MethodName(m)] = y;
       const Eigen::MatrixXd yp = SynthesizeTake(m, retimed, keys, models, nullptr, policy);
-      r.predicted[MethodName(m)].push_back(
-          ScoreTake(t, StretchOnto(t, retimed, yp), &setting.lips));
+      r.predicted[MethodName(m)].push_back(ScoreTake(t, StretchOnto(t, retimed, yp), &lips));
     }
     // The reference where the train takes say the same words (not a method: no model).
     if (const auto y = SameWordsReference(t, train)) {
-      r.natural[kSameWords].push_back(ScoreTake(t, *y, &setting.lips));
+      r.natural[kSameWords].push_back(ScoreTake(t, *y, &lips));
       r.curves[kSameWords] = *y;
     }
     r.test = t;

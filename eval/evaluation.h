@@ -15,6 +15,7 @@
 #include "core/phonesets.h"
 #include "learn/coart_select.h"
 #include "learn/coarticulation.h"
+#include "learn/contact.h"
 #include "learn/trajectory.h"
 #include "learn/window.h"
 
@@ -59,6 +60,9 @@ struct TrainedModels {
   const DominanceModel* dominance = nullptr;
   const learn::WindowModel* window = nullptr;
   const learn::FusionModel* fusion = nullptr;
+  // The speaker's lip contacts (learn/contact.h), met by the paper's and the learned models when
+  // given; the baselines never see them.
+  const learn::ContactModel* contacts = nullptr;
 };
 Eigen::MatrixXd SynthesizeTake(Method method, const learn::LipTake& take, const KeyShapes& keys,
                                const TrainedModels& models, learn::SynthesisStats* stats = nullptr,
@@ -70,6 +74,9 @@ struct LipFrame {
   int upper = -1, lower = -1, left_corner = -1, right_corner = -1;  // UL, LL, LCL, LCR
   int vertical_axis = 2, forward_axis = 1;
   PhoneSet phone_set = PhoneSet::kArpabet;
+  // The widest |UL - LL| a closure may have (the train takes' ContactModel::closed_mm; NaN: no
+  // closure counts).
+  double closed_mm = std::nan("");
   static LipFrame Of(const std::vector<std::string>& sensors, int vertical_axis, int forward_axis,
                      PhoneSet phone_set);
 };
@@ -83,12 +90,21 @@ struct LipFrame {
 struct ClassError {
   double abs_sum = 0, signed_sum = 0, recorded_sum = 0;  // |s - r|, s - r, r; mm
   int count = 0;
+  // P B M only: middles whose aperture is no wider than LipFrame::closed_mm, synthesised and
+  // recorded (of `judged`, the middles with a threshold).
+  int closed = 0, recorded_closed = 0, judged = 0;
+  double ClosedShare() const {
+    return judged ? static_cast<double>(closed) / judged : std::nan("");
+  }
+  double RecordedClosedShare() const {
+    return judged ? static_cast<double>(recorded_closed) / judged : std::nan("");
+  }
   double MeanAbs() const { return count ? abs_sum / count : std::nan(""); }
   double Bias() const { return count ? signed_sum / count : std::nan(""); }
   double MeanRecorded() const { return count ? recorded_sum / count : std::nan(""); }
   void Add(const ClassError& o) {
     abs_sum += o.abs_sum, signed_sum += o.signed_sum, recorded_sum += o.recorded_sum;
-    count += o.count;
+    count += o.count, closed += o.closed, recorded_closed += o.recorded_closed, judged += o.judged;
   }
 };
 const std::vector<std::string>& PhoneClassNames();
@@ -175,6 +191,7 @@ struct Setting {
   int min_diphone = 2, min_triphone = 3;  // deng2006's instances per diphone / triphone model
   LipFrame lips;
   UnseenPolicy unseen = UnseenPolicy::kSkip;
+  bool contacts = true;  // the paper's and the learned models meet the train takes' lip contacts
 };
 // The folds run in parallel (up to `threads`, 0 = the machine's cores); deterministic.
 SettingResult EvaluateSetting(const Setting& setting, const learn::CoartOptions& options,

@@ -19,11 +19,16 @@ namespace fs = std::filesystem;
 
 nlohmann::ordered_json ClassesJson(const Score& s) {
   nlohmann::ordered_json j = nlohmann::ordered_json::object();
-  for (const auto& [name, e] : s.classes)
+  for (const auto& [name, e] : s.classes) {
     j[name] = {{"mean_abs_error_mm", e.MeanAbs()},
                {"bias_mm", e.Bias()},
                {"recorded_mean_mm", e.MeanRecorded()},
                {"phones", e.count}};
+    if (e.judged) {
+      j[name]["closed_share"] = e.ClosedShare();
+      j[name]["recorded_closed_share"] = e.RecordedClosedShare();
+    }
+  }
   return j;
 }
 
@@ -185,6 +190,7 @@ Setting MakeSetting(const EvalOptions& o, const std::string& name, const std::st
   s.name = name, s.description = description, s.sensors = sensors;
   s.lips = LipFrame::Of(sensors, vertical, forward, phones);
   s.unseen = o.unseen;
+  s.contacts = o.contacts;
   return s;
 }
 
@@ -448,17 +454,29 @@ void SettingMarkdown(const SettingResult& r, const fs::path& dir,
     for (const auto& c : PhoneClassNames()) {
       const auto it = sc.classes.find(c);
       md << " "
-         << (it == sc.classes.end() ? std::string("-")
-                                    : FormatFixed(it->second.MeanAbs(), 2) + " (bias " +
-                                          FormatFixed(it->second.Bias(), 2) + ", n " +
-                                          std::to_string(it->second.count) + ")")
+         << (it == sc.classes.end()
+                 ? std::string("-")
+                 : FormatFixed(it->second.MeanAbs(), 2) + " (bias " +
+                       FormatFixed(it->second.Bias(), 2) + ", n " +
+                       std::to_string(it->second.count) +
+                       (it->second.judged
+                            ? ", closed " + FormatFixed(100 * it->second.ClosedShare(), 0) + " %"
+                            : std::string()) +
+                       ")")
          << " |";
     }
     md << "\n";
   }
   md << "\nPhone classes: the mean absolute error (natural durations) of lip aperture at the "
         "middles of P B M and of open vowels, of lip protrusion at UW W, of mouth width at IY; "
-        "bias = synthesised - recorded.\n";
+        "bias = synthesised - recorded; closed: the P B M middles whose aperture is no wider "
+        "than the train takes' 95th percentile there (the recorded test takes: ";
+  if (const auto it = r.scores.begin()->second.classes.find("bilabial_aperture");
+      it != r.scores.begin()->second.classes.end() && it->second.judged)
+    md << FormatFixed(100 * it->second.RecordedClosedShare(), 0) << " %";
+  else
+    md << "-";
+  md << ").\n";
   for (const auto& n : r.notes) md << "\n- " << n;
   const std::string png = "plots/" + r.name + ".png";
   if (!r.test.phones.empty()) {

@@ -29,6 +29,9 @@ struct EvalOptions {
   std::string mocha;                              // imported MOCHA fsew0_001
   std::vector<std::string> train, test, markers;  // a setting of the user's
   UnseenPolicy unseen = UnseenPolicy::kSkip;
+  // The paper's and the learned models meet the train takes' lip contacts (learn/contact.h);
+  // false: generated without them (what they do on their own).
+  bool contacts = true;
   std::filesystem::path out;
   // Throws facemo::UsageError naming the option and what it needs.
   void Check() const;

@@ -43,9 +43,10 @@ FusionModel LearnFusionModel(const std::vector<LipTake>& takes, const Trajectory
 }
 
 Eigen::MatrixXd FusionModel::Synthesize(const std::vector<TimedLabel>& phones,
-                                        const std::vector<double>& times) const {
+                                        const std::vector<double>& times,
+                                        const std::vector<ContactPin>* pins) const {
   const Eigen::MatrixXd prior = window.Synthesize(phones, times);
-  return trajectory.Synthesize(phones, times, &prior, &window_variance);
+  return trajectory.Synthesize(phones, times, &prior, &window_variance, pins);
 }
 
 nlohmann::json FusionModel::ToJson() const {

@@ -27,8 +27,10 @@ struct FusionModel {
   // the trajectory model's PCA basis (mm^2).
   Eigen::VectorXd window_variance;
 
+  // With `pins`, their frames meet their targets inside the generation (learn/trajectory.h).
   Eigen::MatrixXd Synthesize(const std::vector<TimedLabel>& phones,
-                             const std::vector<double>& times) const;
+                             const std::vector<double>& times,
+                             const std::vector<ContactPin>* pins = nullptr) const;
   nlohmann::json ToJson() const;
   static FusionModel FromJson(const nlohmann::json& j, const std::string& source);
 };

@@ -10,6 +10,7 @@
 #include "core/phonesets.h"
 #include "core/visemes.h"
 #include "learn/model_json.h"
+#include "learn/pentadiagonal.h"
 
 namespace facemo::learn {
 namespace {
@@ -66,37 +67,6 @@ size_t PhoneAt(const std::vector<TimedLabel>& phones, double t) {
   if (it == phones.end()) return phones.size() - 1;
   return static_cast<size_t>(it - phones.begin());
 }
-
-// A = L D L^T of a symmetric positive definite pentadiagonal A given by its diagonal a0 and its
-// sub-diagonals a1 (a1(i) = A(i, i-1)) and a2 (a2(i) = A(i, i-2)), L unit lower triangular of
-// bandwidth 2: O(n) to factor and to solve. (Eigen has banded storage but no banded factorisation.)
-struct Pentadiagonal {
-  Eigen::VectorXd dd, l1, l2;
-
-  bool Factor(const Eigen::VectorXd& a0, const Eigen::VectorXd& a1, const Eigen::VectorXd& a2) {
-    const Eigen::Index n = a0.size();
-    dd.resize(n), l1 = Eigen::VectorXd::Zero(n), l2 = Eigen::VectorXd::Zero(n);
-    for (Eigen::Index i = 0; i < n; ++i) {
-      if (i >= 2) l2(i) = a2(i) / dd(i - 2);
-      if (i >= 1) l1(i) = (a1(i) - (i >= 2 ? l2(i) * dd(i - 2) * l1(i - 1) : 0.0)) / dd(i - 1);
-      dd(i) = a0(i) - (i >= 1 ? l1(i) * l1(i) * dd(i - 1) : 0.0) -
-              (i >= 2 ? l2(i) * l2(i) * dd(i - 2) : 0.0);
-      if (!(dd(i) > 0)) return false;
-    }
-    return true;
-  }
-  // x = A^-1 b.
-  void Solve(const Eigen::VectorXd& b, Eigen::VectorXd* x) const {
-    const Eigen::Index n = dd.size();
-    Eigen::VectorXd& y = *x;
-    y.resize(n);
-    for (Eigen::Index i = 0; i < n; ++i)
-      y(i) = b(i) - (i >= 1 ? l1(i) * y(i - 1) : 0.0) - (i >= 2 ? l2(i) * y(i - 2) : 0.0);
-    y.array() /= dd.array();
-    for (Eigen::Index i = n - 1; i >= 0; --i)
-      y(i) -= (i + 1 < n ? l1(i + 1) * y(i + 1) : 0.0) + (i + 2 < n ? l2(i + 2) * y(i + 2) : 0.0);
-  }
-};
 
 // A frame's Gaussian: mean and variance of [static; first; second derivative], PCA coordinates.
 using Gaussian = std::pair<Eigen::VectorXd, Eigen::VectorXd>;
@@ -376,7 +346,8 @@ Eigen::MatrixXd TrajectoryModel::Synthesize(const std::vector<TimedLabel>& phone
 Eigen::MatrixXd TrajectoryModel::Synthesize(const std::vector<TimedLabel>& phones,
                                             const std::vector<double>& times,
                                             const Eigen::MatrixXd* prior,
-                                            const Eigen::VectorXd* prior_variance) const {
+                                            const Eigen::VectorXd* prior_variance,
+                                            const std::vector<ContactPin>* pins) const {
   const Eigen::Index d = dimensions, n = static_cast<Eigen::Index>(times.size());
   Eigen::MatrixXd out(d, n);
   if (n == 0) return out;
@@ -398,19 +369,54 @@ Eigen::MatrixXd TrajectoryModel::Synthesize(const std::vector<TimedLabel>& phone
                   std::to_string(n) + " frames");
     zp = basis.transpose() * (prior->colwise() - mean);
   }
+  std::vector<ContactPin> used;
+  if (pins)
+    for (const auto& p : *pins)
+      if (p.frame >= 0 && p.frame < n && p.functionals.cols() == d) used.push_back(p);
   Eigen::VectorXd a0, a1, a2, b, x;
   Pentadiagonal ldl;
-  for (Eigen::Index j = 0; j < d; ++j) {
+  // Coordinate j's system, with the prior and (when `held` has them) the pinned frames held at
+  // their targets in PCA coordinates.
+  const Eigen::MatrixXd* held = nullptr;
+  auto solve = [&](Eigen::Index j) {
     GenerationSystem(g, j, d, h, &a0, &a1, &a2, &b);
     if (prior != nullptr) {
       const double pp = 1 / (*prior_variance)(j);
       for (Eigen::Index f = 0; f < n; ++f)
         if (std::isfinite(zp(j, f))) a0(f) += pp, b(f) += pp * zp(j, f);
     }
+    if (held)
+      for (size_t r = 0; r < used.size(); ++r) {
+        const Eigen::Index f = used[r].frame;
+        const double big = 1e8 * a0(f);
+        a0(f) += big, b(f) += big * (*held)(j, static_cast<Eigen::Index>(r));
+      }
     if (!ldl.Factor(a0, a1, a2))
       throw Error("trajectory model: the generation system is not positive definite");
     ldl.Solve(b, &x);
     z.row(j) = x.transpose();
+  };
+  Eigen::MatrixXd variance(d, static_cast<Eigen::Index>(used.size()));  // posterior, at the pins
+  for (Eigen::Index j = 0; j < d; ++j) {
+    solve(j);
+    if (used.empty()) continue;
+    const Eigen::VectorXd inverse = ldl.InverseDiagonal();
+    for (size_t r = 0; r < used.size(); ++r)
+      variance(j, static_cast<Eigen::Index>(r)) = inverse(used[r].frame);
+  }
+  if (!used.empty()) {
+    // Each pinned frame moved by Sigma V' (V Sigma V')^-1 (target - A x), V = A basis.
+    Eigen::MatrixXd targets(d, static_cast<Eigen::Index>(used.size()));
+    for (size_t r = 0; r < used.size(); ++r) {
+      const auto k = static_cast<Eigen::Index>(r);
+      const ContactPin& p = used[r];
+      const Eigen::MatrixXd v = p.functionals * basis;
+      const Eigen::VectorXd residual = p.target - p.functionals * (basis * z.col(p.frame) + mean);
+      const Eigen::MatrixXd sv = variance.col(k).asDiagonal() * v.transpose();
+      targets.col(k) = z.col(p.frame) + sv * (v * sv).ldlt().solve(residual);
+    }
+    held = &targets;
+    for (Eigen::Index j = 0; j < d; ++j) solve(j);
   }
   out = (basis * z).colwise() + mean;
   return out;

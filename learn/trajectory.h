@@ -26,6 +26,7 @@
 #include <vector>
 
 #include "core/labels.h"
+#include "learn/contact.h"
 #include "learn/lip_take.h"
 
 namespace facemo::learn {
@@ -66,13 +67,25 @@ class TrajectoryModel {
   // times of a take). Phones are ARPAbet (stress digits and pause spellings normalized).
   Eigen::MatrixXd Synthesize(const std::vector<TimedLabel>& phones,
                              const std::vector<double>& times) const;
+  // The same with pinned frames (see below).
+  Eigen::MatrixXd Synthesize(const std::vector<TimedLabel>& phones,
+                             const std::vector<double>& times,
+                             const std::vector<ContactPin>* pins) const {
+    return Synthesize(phones, times, nullptr, nullptr, pins);
+  }
   // The same with a second opinion on the static coordinates: `prior` (dims x times.size(), mm,
   // e.g. the window model's prediction) with `prior_variance` (dims, in the PCA coordinates of
   // `basis`) enters every frame's static Gaussian as a product of experts, so that where the
   // model's own variance is small (a closure) it holds its target and elsewhere the prior leads.
+  // With `pins` (learn/contact.h), each pinned frame's functionals meet their targets exactly
+  // inside the solve: the frame is first moved by the least change in the metric of its
+  // posterior variances (the diagonal of each coordinate's inverse system) that meets them, then
+  // held there while every coordinate is solved again, so that the neighbours follow the
+  // pinned frame as the model's own dynamics say (for one pin, the exact constrained optimum).
   Eigen::MatrixXd Synthesize(const std::vector<TimedLabel>& phones,
                              const std::vector<double>& times, const Eigen::MatrixXd* prior,
-                             const Eigen::VectorXd* prior_variance) const;
+                             const Eigen::VectorXd* prior_variance,
+                             const std::vector<ContactPin>* pins = nullptr) const;
 
   // The Gaussian of state `s` of phone `index` in `phones`, in PCA coordinates: mean and
   // variance of [static; first; second derivative] after back-off and shrinkage.

@@ -57,12 +57,17 @@ int main(int argc, char** argv) {
                  "key shape) or pause (the pause's key shape)")
       ->check(CLI::IsMember({"skip", "mean", "pause"}))
       ->capture_default_str();
+  bool no_contacts = false;
+  app.add_flag("--no-contacts", no_contacts,
+               "generate the paper's and the learned models without the speaker's lip contacts "
+               "(closure at P B M; docs/learn.md)");
   app.add_option("-o,--out", out, "output folder (summary.json, report.md, plots/)")->required();
 
   return cli.Run(argc, argv, [&] {
     o.unseen = unseen == "skip"   ? UnseenPolicy::kSkip
                : unseen == "mean" ? UnseenPolicy::kMeanKey
                                   : UnseenPolicy::kPauseKey;
+    o.contacts = !no_contacts;
     std::erase(o.learning_curve, 0);
     o.train = Split(train), o.test = Split(test), o.markers = Split(markers);
     o.out = out;

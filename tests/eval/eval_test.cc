@@ -115,6 +115,15 @@ TEST(Scoring, PhoneClassErrorsMeasureApertureAtClosuresAndProtrusionAtRounding) 
   EXPECT_NEAR(s.classes.at("rounded_protrusion").Bias(), 1.0, 1e-12);
   EXPECT_NEAR(s.classes.at("open_aperture").MeanAbs(), 0.0, 1e-12);  // AA1: stress dropped
   EXPECT_EQ(s.classes.count("spread_width"), 0u);                    // no corners, no IY
+  EXPECT_EQ(s.classes.at("bilabial_aperture").judged, 0);  // no closure threshold, none judged
+  // With the train takes' widest closure at 11 mm: the recorded M is closed, the synthesised
+  // one (12 mm) is not.
+  LipFrame judged = lips;
+  judged.closed_mm = 11;
+  const ClassError c = ScoreTake(t, y, &judged).classes.at("bilabial_aperture");
+  EXPECT_EQ(c.judged, 1);
+  EXPECT_EQ(c.ClosedShare(), 0.0);
+  EXPECT_EQ(c.RecordedClosedShare(), 1.0);
   // Without the lip frame, no classes; pooled scores add the class counts.
   EXPECT_TRUE(ScoreTake(t, y).classes.empty());
   const Score pooled = PoolScores({s, s});

@@ -16,10 +16,12 @@
 #include "ingest/importers.h"
 #include "learn/coart_select.h"
 #include "learn/coarticulation.h"
+#include "learn/contact.h"
 #include "learn/em_pca.h"
 #include "learn/expression_space.h"
 #include "learn/fusion.h"
 #include "learn/key_visemes.h"
+#include "learn/pentadiagonal.h"
 #include "learn/rbf.h"
 #include "learn/trajectory.h"
 #include "learn/window.h"
@@ -639,6 +641,150 @@ TEST(Rbf, LearnsASmoothMappingAndReadsThePairsFolder) {
   EXPECT_NE(r.err.find("row 2 column mouthClose"), std::string::npos) << r.err;
   EXPECT_FALSE(std::filesystem::exists(dir.path() / "m2"));
   EXPECT_FALSE(std::filesystem::exists(dir.path() / "m2.partial"));
+}
+
+}  // namespace
+}  // namespace facemo::learn
+
+namespace facemo::learn {
+namespace {
+
+// Takes of two lip sensors (UL, LL; x, y forward, z up): the lower lip moves towards each
+// phone's aperture with a critically damped second-order system (time constant 30 ms), phones
+// of `min_s` to `max_s`; at P, B and M the target is the speaker's closure (9 mm between the
+// markers on the vermilion, not 0), which long phones reach and short ones undershoot.
+std::vector<LipTake> ClosureTakes(int takes, double min_s, double max_s, uint64_t seed,
+                                  bool bilabials = true) {
+  const std::map<std::string, double> aperture = {{"M", 9},   {"P", 9},   {"B", 9}, {"IY", 13},
+                                                  {"EH", 17}, {"AA", 21}, {"F", 11}};
+  const std::vector<std::string> labels =
+      bilabials ? std::vector<std::string>{"M", "IY", "P", "EH", "B", "AA"}
+                : std::vector<std::string>{"F", "IY", "EH", "AA"};
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> duration(min_s, max_s);
+  std::uniform_int_distribution<size_t> pick(0, labels.size() - 1);
+  std::normal_distribution<double> noise(0, 0.05);
+  std::vector<LipTake> out;
+  for (int k = 0; k < takes; ++k) {
+    LipTake t;
+    t.rate_hz = 100;
+    double time = 0;
+    for (int i = 0; i < 24; ++i) {
+      const double d = duration(rng);
+      t.phones.push_back({time, time + d, labels[pick(rng)]});
+      time += d;
+    }
+    const int frames = static_cast<int>(time * 100);
+    t.frames = Eigen::MatrixXd::Zero(6, frames);
+    t.valid.assign(static_cast<size_t>(frames), true);
+    const double tau = 0.03, dt = 0.001;
+    double x = aperture.at(t.phones[0].label), v = 0;
+    size_t phone = 0;
+    for (int step = 0; step < frames * 10; ++step) {
+      while (phone + 1 < t.phones.size() && t.phones[phone].end_s <= step * dt) ++phone;
+      v += dt * ((aperture.at(t.phones[phone].label) - x) / (tau * tau) - 2 * v / tau);
+      x += dt * v;
+      if (step % 10) continue;
+      const int f = step / 10;
+      t.frames.col(f) << 0, 10 + noise(rng), 4 + 0.3 * x + noise(rng),  // UL rises a little
+          0, 9 + 0.1 * x + noise(rng), 4 - 0.7 * x + noise(rng);        // LL does the opening
+    }
+    out.push_back(std::move(t));
+  }
+  return out;
+}
+
+TEST(Pentadiagonal, InverseDiagonalIsTheDenseInverses) {
+  const Eigen::Index n = 40;
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(-1, 1);
+  Eigen::MatrixXd a = Eigen::MatrixXd::Zero(n, n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    a(i, i) = 6 + u(rng);
+    if (i >= 1) a(i, i - 1) = a(i - 1, i) = u(rng);
+    if (i >= 2) a(i, i - 2) = a(i - 2, i) = u(rng);
+  }
+  Pentadiagonal ldl;  // the bands as Factor wants them: a1(i) = A(i, i-1), a2(i) = A(i, i-2)
+  Eigen::VectorXd a1 = Eigen::VectorXd::Zero(n), a2 = Eigen::VectorXd::Zero(n);
+  for (Eigen::Index i = 1; i < n; ++i) a1(i) = a(i, i - 1);
+  for (Eigen::Index i = 2; i < n; ++i) a2(i) = a(i, i - 2);
+  ASSERT_TRUE(ldl.Factor(a.diagonal(), a1, a2));
+  EXPECT_LT((ldl.InverseDiagonal() - a.inverse().diagonal()).cwiseAbs().maxCoeff(), 1e-12);
+}
+
+TEST(LipContacts, LearnedFromTheClosuresAndMetInsideEveryGeneration) {
+  const LipLandmarks lips = LipLandmarks::Of({"UL", "LL"}, 2, PhoneSet::kArpabet);
+  // Learned from slow speech, whose closures reach the speaker's 9 mm.
+  const auto slow = ClosureTakes(20, 0.18, 0.26, 41);
+  std::string warning;
+  const ContactModel c = LearnContactModel(slow, lips, {}, &warning);
+  EXPECT_TRUE(warning.empty());
+  EXPECT_EQ(c.source, "bilabials");
+  EXPECT_GT(c.bilabials, 100);
+  EXPECT_NEAR(c.gap_mm, 9.0, 0.1);  // the markers' gap when the lips meet, not 0
+  EXPECT_GT(c.direction.z(), 0.99);
+  EXPECT_GT(c.closed_mm, c.gap_mm);
+  EXPECT_LT(c.closed_mm, c.gap_mm + 2.0);  // closures after an open vowel stop short
+  // The models learned from fast speech undershoot the closures of held-out fast sentences; with
+  // the contacts every middle meets the speaker's closure, and what changes is smooth.
+  const auto fast = ClosureTakes(30, 0.05, 0.09, 42), test = ClosureTakes(4, 0.05, 0.09, 43);
+  const TrajectoryModel trajectory = LearnTrajectoryModel(fast, TrajectoryOptions{});
+  const WindowModel window = LearnWindowModel(fast, WindowOptions{});
+  const KeyShapes keys = PhoneMiddleKeyShapes(fast);
+  for (int model = 0; model < 2; ++model) {
+    SCOPED_TRACE(model ? "window (a correction after it)" : "trajectory (inside the solve)");
+    double before = 0, after = 0, middles = 0, smooth = 0;
+    for (const auto& t : test) {
+      const auto times = FrameTimes(t);
+      const Eigen::MatrixXd y0 = model ? SynthesizeContext(window, t.phones, keys, times)
+                                       : SynthesizeContext(trajectory, t.phones, keys, times);
+      const Eigen::MatrixXd y1 = model ? SynthesizeContext(window, t.phones, keys, times, &c)
+                                       : SynthesizeContext(trajectory, t.phones, keys, times, &c);
+      for (const auto& p : t.phones) {
+        if (!IsBilabial(p.label, PhoneSet::kArpabet)) continue;
+        const auto f = static_cast<Eigen::Index>(NearestFrame(t, PhoneMiddle(p)));
+        before = std::max(
+            before, std::abs(c.direction.dot(y0.col(f).segment<3>(0) - y0.col(f).segment<3>(3)) -
+                             c.gap_mm));
+        after = std::max(
+            after, std::abs(c.direction.dot(y1.col(f).segment<3>(0) - y1.col(f).segment<3>(3)) -
+                            c.gap_mm));
+        EXPECT_LE(c.Aperture(y1.col(f)), c.closed_mm);
+        ++middles;
+      }
+      // No step: the change's frame-to-frame acceleration stays well under its size.
+      const Eigen::MatrixXd change = y1 - y0;
+      const Eigen::MatrixXd accel = change.rightCols(change.cols() - 2) -
+                                    2 * change.middleCols(1, change.cols() - 2) +
+                                    change.leftCols(change.cols() - 2);
+      smooth = std::max(smooth, accel.cwiseAbs().maxCoeff() / change.cwiseAbs().maxCoeff());
+    }
+    ASSERT_GT(middles, 20);
+    EXPECT_GT(before, 0.3);  // the test means something: without them the lips stay apart
+    EXPECT_LT(after, 1e-3);
+    EXPECT_LT(smooth, 0.5);  // a clamp at the middle frame alone would give 2
+    std::printf(
+        "largest closure error %.3f mm without the contacts, %.5f with; change's "
+        "acceleration / size %.2f\n",
+        before, after, smooth);
+  }
+  // The file keeps it; bad fields are named.
+  const ContactModel back = ContactModel::FromJson(c.ToJson(), "c.json");
+  EXPECT_EQ(back.ToJson(), c.ToJson());
+  nlohmann::json bad = c.ToJson();
+  bad["lower_sensor"] = 7;
+  try {
+    ContactModel::FromJson(bad, "bad.json");
+    FAIL() << "a lower-lip sensor past the dimensions accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(FormatErrorChain(e).find("lower_sensor"), std::string::npos) << FormatErrorChain(e);
+  }
+  // A speaker with no bilabial: the rest shape's gap, and a warning that says so.
+  const ContactModel rest =
+      LearnContactModel(ClosureTakes(3, 0.1, 0.2, 44, false), lips, {}, &warning);
+  EXPECT_EQ(rest.source, "rest");
+  EXPECT_NE(warning.find("no P, B or M"), std::string::npos);
+  EXPECT_THROW(LearnContactModel(slow, LipLandmarks::Of({"A", "B"}, 2, PhoneSet::kArpabet)), Error);
 }
 
 }  // namespace

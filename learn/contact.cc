@@ -1,0 +1,233 @@
+#include "learn/contact.h"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "core/error.h"
+#include "core/json_io.h"
+#include "learn/model_json.h"
+#include "learn/pentadiagonal.h"
+
+namespace facemo::learn {
+
+LipLandmarks LipLandmarks::Of(const std::vector<std::string>& sensors, int vertical_axis,
+                              PhoneSet phone_set) {
+  LipLandmarks l;
+  auto index = [&](const char* name) {
+    const auto it = std::find(sensors.begin(), sensors.end(), name);
+    return it == sensors.end() ? -1 : static_cast<int>(it - sensors.begin());
+  };
+  l.upper = index("UL"), l.lower = index("LL");
+  l.vertical_axis = vertical_axis, l.phone_set = phone_set;
+  return l;
+}
+
+void ContactOptions::Check() const {
+  if (!(reach_s > 0 && reach_s <= 1))
+    throw Error("contact options: reach_s must be in (0, 1] s, not " + std::to_string(reach_s));
+}
+
+bool IsBilabial(const std::string& label, PhoneSet set) {
+  const std::string p = ToArpabet(set, label).value_or("");
+  return p == "P" || p == "B" || p == "M";
+}
+
+namespace {
+
+bool IsPause(const std::string& label, PhoneSet set) {
+  const std::string p = ToArpabet(set, label).value_or(label);
+  return p == "sil" || p == "sp" || p == "SIL" || p == "pau" || p == "#";
+}
+
+double Quantile(std::vector<double> v, double q) {
+  std::sort(v.begin(), v.end());
+  const double x = q * static_cast<double>(v.size() - 1);
+  const auto i = static_cast<size_t>(std::floor(x));
+  const size_t j = std::min(i + 1, v.size() - 1);
+  return v[i] + (x - static_cast<double>(i)) * (v[j] - v[i]);
+}
+
+}  // namespace
+
+double ContactModel::Aperture(const Eigen::Ref<const Eigen::VectorXd>& x) const {
+  return (x.segment<3>(3 * lips.upper) - x.segment<3>(3 * lips.lower)).norm();
+}
+
+ContactModel LearnContactModel(const std::vector<LipTake>& takes, const LipLandmarks& lips,
+                               const ContactOptions& options, std::string* warning) {
+  options.Check();
+  if (!lips.Complete())
+    throw Error("lip contacts: the markers have no UL and LL (the upper and lower lip)");
+  ContactModel m;
+  m.lips = lips, m.options = options;
+  // The UL - LL vectors at the bilabial middles; without any, at the pauses' middles, and
+  // without those, at every valid frame (the rest shape's gap).
+  auto gap_at = [&](const LipTake& t, int64_t f) -> Eigen::Vector3d {
+    return t.frames.block<3, 1>(3 * lips.upper, f) - t.frames.block<3, 1>(3 * lips.lower, f);
+  };
+  auto collect = [&](auto&& chosen) {
+    std::vector<Eigen::Vector3d> v;
+    for (const auto& t : takes) {
+      if (m.dimensions == 0) m.dimensions = static_cast<int>(t.frames.rows());
+      if (3 * std::max(lips.upper, lips.lower) + 3 > t.frames.rows())
+        throw Error("lip contacts: take " + t.name + " has no sensor " +
+                    std::to_string(std::max(lips.upper, lips.lower)));
+      for (const auto& p : t.phones) {
+        if (!chosen(p.label)) continue;
+        const int64_t f = NearestFrame(t, PhoneMiddle(p));
+        if (t.valid[static_cast<size_t>(f)]) v.push_back(gap_at(t, f));
+      }
+    }
+    return v;
+  };
+  std::vector<Eigen::Vector3d> gaps =
+      collect([&](const std::string& l) { return IsBilabial(l, lips.phone_set); });
+  m.bilabials = static_cast<int>(gaps.size());
+  m.source = "bilabials";
+  if (gaps.empty()) {
+    m.source = "rest";
+    gaps = collect([&](const std::string& l) { return IsPause(l, lips.phone_set); });
+    if (gaps.empty())
+      for (const auto& t : takes)
+        for (Eigen::Index f = 0; f < t.frames.cols(); ++f)
+          if (t.valid[static_cast<size_t>(f)]) gaps.push_back(gap_at(t, f));
+    if (gaps.empty()) throw Error("lip contacts: the training takes have no valid frame");
+    if (warning)
+      *warning =
+          "the training takes have no P, B or M: the lips' closure is the gap of their rest shape "
+          "(" +
+          std::to_string(gaps.size()) + " frames), not one the speaker was seen to make";
+  }
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const auto& g : gaps) mean += g;
+  if (!(mean.norm() > 0)) mean = Eigen::Vector3d::Unit(lips.vertical_axis);
+  m.direction = mean.normalized();
+  std::vector<double> along, norm;
+  for (const auto& g : gaps) along.push_back(m.direction.dot(g)), norm.push_back(g.norm());
+  m.gap_mm = Quantile(along, 0.5);
+  m.closed_mm = Quantile(norm, 0.95);
+  return m;
+}
+
+std::vector<ContactPin> ContactModel::Pins(const std::vector<TimedLabel>& phones,
+                                           const std::vector<double>& times) const {
+  std::vector<ContactPin> pins;
+  if (times.empty() || !lips.Complete() || dimensions <= 0) return pins;
+  Eigen::MatrixXd row = Eigen::MatrixXd::Zero(1, dimensions);
+  row.block<1, 3>(0, 3 * lips.upper) = direction.transpose();
+  row.block<1, 3>(0, 3 * lips.lower) -= direction.transpose();
+  for (const auto& p : phones) {
+    if (!IsBilabial(p.label, lips.phone_set)) continue;
+    const double mid = PhoneMiddle(p);
+    if (mid < times.front() || mid > times.back()) continue;
+    const auto it = std::lower_bound(times.begin(), times.end(), mid);
+    Eigen::Index f = it - times.begin();
+    if (f > 0 && (f == static_cast<Eigen::Index>(times.size()) ||
+                  mid - times[static_cast<size_t>(f - 1)] < times[static_cast<size_t>(f)] - mid))
+      --f;
+    if (!pins.empty() && pins.back().frame == f) continue;  // two middles in one frame
+    pins.push_back({f, row, Eigen::VectorXd::Constant(1, gap_mm)});
+  }
+  return pins;
+}
+
+double RateOf(const std::vector<double>& times) {
+  if (times.size() < 2 || !(times.back() > times.front())) return 1.0;
+  return static_cast<double>(times.size() - 1) / (times.back() - times.front());
+}
+
+void ApplyContacts(const std::vector<ContactPin>& pins, double rate_hz, double reach_s,
+                   Eigen::MatrixXd* y) {
+  if (pins.empty() || y->cols() == 0) return;
+  const Eigen::Index n = y->cols(), d = y->rows();
+  // Each pinned frame's least change that meets its functionals.
+  Eigen::MatrixXd shift = Eigen::MatrixXd::Zero(d, n);
+  std::vector<bool> pinned(static_cast<size_t>(n), false);
+  for (const auto& p : pins) {
+    if (p.frame < 0 || p.frame >= n || !y->col(p.frame).allFinite()) continue;
+    const Eigen::MatrixXd& a = p.functionals;
+    const Eigen::VectorXd r = p.target - a * y->col(p.frame);
+    const Eigen::MatrixXd aat = a * a.transpose();
+    const Eigen::VectorXd multipliers = aat.ldlt().solve(r);
+    shift.col(p.frame).noalias() = a.transpose() * multipliers;
+    pinned[static_cast<size_t>(p.frame)] = true;
+  }
+  // The correction c minimises sum c^2 + (reach / h)^4 sum (second difference of c)^2 with the
+  // pinned frames held (a weight 1e8 times the rest): the same system for every coordinate.
+  const double w = std::pow(reach_s * rate_hz, 4), big = 1e8 * (1 + 6 * w);
+  Eigen::VectorXd a0 = Eigen::VectorXd::Ones(n), a1 = Eigen::VectorXd::Zero(n),
+                  a2 = Eigen::VectorXd::Zero(n);
+  for (Eigen::Index f = 1; f + 1 < n; ++f) {
+    const double c[3] = {1, -2, 1};
+    for (int u = 0; u < 3; ++u) a0(f - 1 + u) += w * c[u] * c[u];
+    a1(f) += w * c[1] * c[0], a1(f + 1) += w * c[2] * c[1];
+    a2(f + 1) += w * c[2] * c[0];
+  }
+  for (Eigen::Index f = 0; f < n; ++f)
+    if (pinned[static_cast<size_t>(f)]) a0(f) += big;
+  Pentadiagonal ldl;
+  if (!ldl.Factor(a0, a1, a2)) throw Error("lip contacts: the correction is not positive definite");
+  Eigen::VectorXd b(n), x(n);
+  for (Eigen::Index j = 0; j < d; ++j) {
+    for (Eigen::Index f = 0; f < n; ++f)
+      b(f) = pinned[static_cast<size_t>(f)] ? big * shift(j, f) : 0.0;
+    ldl.Solve(b, &x);
+    for (Eigen::Index f = 0; f < n; ++f) (*y)(j, f) += x(f);
+  }
+}
+
+nlohmann::json ContactModel::ToJson() const {
+  return {{"upper_sensor", lips.upper},
+          {"lower_sensor", lips.lower},
+          {"vertical_axis", lips.vertical_axis},
+          {"phone_set", PhoneSetName(lips.phone_set)},
+          {"dimensions", dimensions},
+          {"direction", VectorToJson(Eigen::VectorXd(direction))},
+          {"gap_mm", gap_mm},
+          {"closed_mm", closed_mm},
+          {"bilabials", bilabials},
+          {"source", source},
+          {"reach_s", options.reach_s}};
+}
+
+ContactModel ContactModel::FromJson(const nlohmann::json& j, const std::string& source) {
+  return WithJsonErrors(source, [&] {
+    const JsonFields f(j, source);
+    ContactModel m;
+    m.dimensions = static_cast<int>(f.Integer("dimensions"));
+    if (m.dimensions <= 0 || m.dimensions % 3) f.Fail("dimensions", "a positive multiple of 3");
+    const int sensors = m.dimensions / 3;
+    auto sensor = [&](const char* key) {
+      const auto v = f.Integer(key);
+      if (v < 0 || v >= sensors) f.Fail(key, "a sensor index below " + std::to_string(sensors));
+      return static_cast<int>(v);
+    };
+    m.lips.upper = sensor("upper_sensor");
+    m.lips.lower = sensor("lower_sensor");
+    const auto axis = f.Integer("vertical_axis");
+    if (axis < 0 || axis > 2) f.Fail("vertical_axis", "0, 1 or 2");
+    m.lips.vertical_axis = static_cast<int>(axis);
+    const auto set = PhoneSetFromName(f.String("phone_set"));
+    if (!set) f.Fail("phone_set", "a phone set facemo knows");
+    m.lips.phone_set = *set;
+    const Eigen::VectorXd dir =
+        VectorFromJson(f.Array("direction"), source, f.FieldName("direction"), 3);
+    if (!(std::abs(dir.norm() - 1) < 1e-6)) f.Fail("direction", "a unit vector of 3 numbers");
+    m.direction = dir;
+    m.gap_mm = f.Number("gap_mm");
+    m.closed_mm = f.Number("closed_mm");
+    if (!std::isfinite(m.gap_mm) || !std::isfinite(m.closed_mm))
+      f.Fail("gap_mm", "finite numbers (mm)");
+    m.bilabials = static_cast<int>(f.Integer("bilabials"));
+    m.source = f.String("source");
+    if (m.source != "bilabials" && m.source != "rest")
+      f.Fail("source", "\"bilabials\" or \"rest\"");
+    m.options.reach_s = f.Number("reach_s");
+    if (!(m.options.reach_s > 0 && m.options.reach_s <= 1)) f.Fail("reach_s", "a time in (0, 1] s");
+    return m;
+  });
+}
+
+}  // namespace facemo::learn
