@@ -8,9 +8,15 @@ namespace facemo::learn {
 
 Eigen::MatrixXd CoartFile::SynthesizeLearned(const std::vector<TimedLabel>& phones,
                                              const std::vector<double>& times) const {
-  if (kind == CoartKind::kTrajectory && trajectory) return trajectory->Synthesize(phones, times);
-  if (kind == CoartKind::kWindow && window) return window->Synthesize(phones, times);
-  if (kind == CoartKind::kFusion && fusion) return fusion->Synthesize(phones, times);
+  const std::optional<ContactModel> c = contacts ? contacts->OnSensors(markers) : std::nullopt;
+  const std::vector<ContactPin> pins = c ? c->Pins(phones, times) : std::vector<ContactPin>{};
+  const double reach = c ? c->options.reach_s : ContactOptions{}.reach_s;
+  if (kind == CoartKind::kTrajectory && trajectory)
+    return SynthesizePinned(*trajectory, phones, times, pins, reach);
+  if (kind == CoartKind::kWindow && window)
+    return SynthesizePinned(*window, phones, times, pins, reach);
+  if (kind == CoartKind::kFusion && fusion)
+    return SynthesizePinned(*fusion, phones, times, pins, reach);
   throw Error(std::string("coart.json: no learned model of kind ") + CoartKindName(kind));
 }
 
@@ -26,6 +32,7 @@ void CoartFile::Write(const std::filesystem::path& path) const {
                     {"cv_rmse_mm", rmse},
                     {"cv_velocity_rmse_mm_s", velocity},
                     {"cv_score_mm", score}};
+  if (contacts) j["contacts"] = contacts->ToJson();
   if (kind != CoartKind::kDeng2006) {
     j["learned"] = {{"markers", markers},
                     {"model", kind == CoartKind::kTrajectory ? trajectory.value().ToJson()
@@ -62,6 +69,14 @@ CoartFile CoartFile::FromJson(const nlohmann::json& j, const std::string& source
         for (const auto& [name, e] : s.Object(table).json().items())
           if (e.is_number()) c.selection[name].*field = e.get<double>();
       }
+    }
+    if (j.contains("contacts")) {
+      c.contacts = ContactModel::FromJson(j.at("contacts"), source + ": contacts");
+      if (c.contacts->dimensions != static_cast<int>(3 * c.deng2006.lip_markers.size()))
+        ThrowFieldError(
+            source, "contacts.dimensions",
+            "3 x the lip markers (" + std::to_string(3 * c.deng2006.lip_markers.size()) + ")",
+            std::to_string(c.contacts->dimensions));
     }
     if (c.kind == CoartKind::kDeng2006) return c;
     const JsonFields learned = f.Object("learned");

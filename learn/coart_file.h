@@ -13,6 +13,7 @@
 
 #include "learn/coart_select.h"
 #include "learn/coarticulation.h"
+#include "learn/contact.h"
 #include "learn/fusion.h"
 #include "learn/trajectory.h"
 #include "learn/window.h"
@@ -27,6 +28,9 @@ struct CoartFile {
   std::optional<WindowModel> window;
   std::optional<FusionModel> fusion;
   std::vector<std::string> markers;
+  // The speaker's lip contacts (learn/contact.h) on the paper's lip markers (deng2006.lip_markers),
+  // met by every synthesis; absent in files written before them or when the lips lack UL or LL.
+  std::optional<ContactModel> contacts;
   // How the kind was chosen: the cross-validation's folds and each candidate's held-out RMSE
   // (on the lip markers), or "given" when the user chose the kind.
   std::string selection_folds;
@@ -34,6 +38,7 @@ struct CoartFile {
 
   // Marker trajectories (3 x markers) x times of the learned model; throws facemo::Error when
   // kind is deng2006.
+  // With the contacts met inside the generation when the file has them.
   Eigen::MatrixXd SynthesizeLearned(const std::vector<TimedLabel>& phones,
                                     const std::vector<double>& times) const;
 

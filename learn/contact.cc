@@ -55,6 +55,26 @@ double ContactModel::Aperture(const Eigen::Ref<const Eigen::VectorXd>& x) const 
   return (x.segment<3>(3 * lips.upper) - x.segment<3>(3 * lips.lower)).norm();
 }
 
+std::optional<ContactModel> ContactModel::OnSensors(const std::vector<std::string>& sensors) const {
+  ContactModel m = *this;
+  m.lips = LipLandmarks::Of(sensors, lips.vertical_axis, lips.phone_set);
+  if (!m.lips.Complete()) return std::nullopt;
+  m.dimensions = static_cast<int>(3 * sensors.size());
+  return m;
+}
+
+std::pair<int, int> ContactModel::Closed(const std::vector<TimedLabel>& phones,
+                                         const std::vector<double>& times,
+                                         const Eigen::MatrixXd& y) const {
+  int middles = 0, closed = 0;
+  for (const ContactPin& p : Pins(phones, times)) {
+    if (p.frame >= y.cols() || y.rows() != dimensions) continue;
+    ++middles;
+    closed += Aperture(y.col(p.frame)) <= closed_mm + 1e-9;
+  }
+  return {closed, middles};
+}
+
 ContactModel LearnContactModel(const std::vector<LipTake>& takes, const LipLandmarks& lips,
                                const ContactOptions& options, std::string* warning) {
   options.Check();

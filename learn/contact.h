@@ -14,7 +14,9 @@
 
 #include <Eigen/Core>
 #include <nlohmann/json_fwd.hpp>
+#include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/labels.h"
@@ -64,6 +66,13 @@ struct ContactModel {
                                const std::vector<double>& times) const;
   // The lips' aperture |UL - LL| of a frame (mm).
   double Aperture(const Eigen::Ref<const Eigen::VectorXd>& x) const;
+  // The same contacts on other coordinates: `sensors` (3 x sensors.size()), UL and LL found by
+  // name; nullopt when they are not among them.
+  std::optional<ContactModel> OnSensors(const std::vector<std::string>& sensors) const;
+  // The bilabial middles of `phones` inside `times` and how many of them `y` closes (aperture
+  // no wider than closed_mm).
+  std::pair<int, int> Closed(const std::vector<TimedLabel>& phones,
+                             const std::vector<double>& times, const Eigen::MatrixXd& y) const;
 
   nlohmann::json ToJson() const;
   static ContactModel FromJson(const nlohmann::json& j, const std::string& source);

@@ -9,6 +9,7 @@
 #include "core/output_folder.h"
 #include "core/take.h"
 #include "learn/cards.h"
+#include "learn/contact.h"
 
 namespace facemo::learn {
 namespace {
@@ -97,6 +98,10 @@ LearnCoartSummary RunLearnCoart(const LearnCoartOptions& o, Progress& progress) 
   file.deng2006.lip_markers = lips;
   file.deng2006.min_instances_diphone = o.min_diphone;
   file.deng2006.min_instances_triphone = o.min_triphone;
+  // The lip contacts, when the lip markers have UL and LL (head frame: z up).
+  if (const LipLandmarks l = LipLandmarks::Of(lips, 2, PhoneSet::kArpabet); l.Complete()) {
+    file.contacts = LearnContactModel(neutral, l, {}, &s.contacts_warning);
+  }
   // The kind: chosen by cross-validation on the training takes, or given.
   CoartSelection selection;
   if (o.model == "auto") {

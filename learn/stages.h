@@ -42,6 +42,7 @@ struct LearnCoartSummary {
   CoartFile file;
   std::vector<std::string> train, held_out;
   std::optional<ReconstructionError> reconstruction;
+  std::string contacts_warning;  // the lip contacts' fallback (no P, B or M), when it happened
 };
 // OUT/coart.json, OUT/coart-card.md, OUT/plots/.
 LearnCoartSummary RunLearnCoart(const LearnCoartOptions& options, Progress& progress);

@@ -188,6 +188,38 @@ learn::CoartKind ChosenKind(const learn::CoartFile& file, const std::string& ask
   return k;
 }
 
+// The lips' contacts after the expression is added (its displacements may part the lips where
+// speech closed them): met again by the smooth correction, the bilabials counted; a warning when
+// the speaker's closure is the rest shape's (no P, B or M in the training takes) or coart.json
+// has none.
+std::string MeetContacts(const learn::CoartFile& coart, const std::vector<std::string>& markers,
+                         const std::vector<TimedLabel>& phones, double rate,
+                         Eigen::MatrixXd& motion, std::vector<QualityWarning>& warnings) {
+  const std::optional<learn::ContactModel> c =
+      coart.contacts ? coart.contacts->OnSensors(markers) : std::nullopt;
+  if (!c) {
+    warnings.push_back({"no-lip-contacts",
+                        "coart.json has no lip contacts (written before them, or its lip "
+                        "markers lack UL and LL): nothing holds the lips closed at P, B and M"});
+    return "";
+  }
+  std::vector<double> times(static_cast<size_t>(motion.cols()));
+  for (size_t f = 0; f < times.size(); ++f) times[f] = static_cast<double>(f) / rate;
+  learn::ApplyContacts(c->Pins(phones, times), rate, c->options.reach_s, &motion);
+  if (c->source == "rest")
+    warnings.push_back({"closure-from-rest",
+                        "the training takes had no P, B or M: the lips close to their rest "
+                        "shape's gap (" +
+                            FormatFixed(c->gap_mm, 1) +
+                            " mm between UL and LL), not one the speaker was seen to make"});
+  const auto [closed, middles] = c->Closed(phones, times, motion);
+  std::ostringstream o;
+  o << "Lips: " << closed << " of " << middles << " P B M middles closed on the markers (UL to LL "
+    << FormatFixed(c->gap_mm, 2) << " mm, the speaker's closure; closed up to "
+    << FormatFixed(c->closed_mm, 2) << " mm).";
+  return o.str();
+}
+
 std::string SpeechNote(const learn::CoartFile& file, learn::CoartKind kind,
                        const SpeechResult& speech, size_t markers) {
   std::ostringstream o;
@@ -463,6 +495,8 @@ SynthSummary RunSynth(const SynthOptions& o, Progress& progress) {
         ExpressionDisplacements(*space, o.expression, keys.markers, frames, o.patch, &ps, &curve);
     for (int64_t f = 0; f < frames; ++f) motion.col(f) += level[f] * d.col(f);
   }
+  const std::string contact_note =
+      MeetContacts(coart, keys.markers, phones, o.rate, motion, warnings);
   WriteMarkerFiles(partial, keys.markers, motion, level, curve, o.rate);
 
   // The face: its weights through the RBF model, the calibration, or fitted to its targets.
@@ -499,7 +533,8 @@ SynthSummary RunSynth(const SynthOptions& o, Progress& progress) {
                    weights);
   ReportFacts facts{warnings,
                     timing_note,
-                    SpeechNote(coart, kind, speech, keys.markers.size()),
+                    SpeechNote(coart, kind, speech, keys.markers.size()) +
+                        (contact_note.empty() ? "" : " " + contact_note),
                     mapping_note,
                     ps,
                     wrote_viewer,

@@ -42,9 +42,14 @@ SpeechResult SynthesizeSpeech(const learn::CoartFile& coart, learn::CoartKind ki
                               const learn::KeyVisemes& keys, const std::vector<TimedLabel>& phones,
                               double rate_hz, int64_t frames) {
   SpeechResult r = SynthesizeSpeech(coart.deng2006, keys, phones, rate_hz, frames);
-  if (kind == learn::CoartKind::kDeng2006) return r;
   std::vector<double> times(static_cast<size_t>(frames));
   for (int64_t f = 0; f < frames; ++f) times[static_cast<size_t>(f)] = f / rate_hz;
+  // The paper's model meets the lip contacts by a smooth correction (learn/contact.h), the
+  // learned one inside its generation.
+  if (coart.contacts)
+    if (const auto c = coart.contacts->OnSensors(keys.markers))
+      learn::ApplyContacts(c->Pins(phones, times), rate_hz, c->options.reach_s, &r.markers_mm);
+  if (kind == learn::CoartKind::kDeng2006) return r;
   const Eigen::MatrixXd learned = coart.SynthesizeLearned(phones, times);
   for (size_t k = 0; k < keys.markers.size(); ++k) {
     const auto it = std::find(coart.markers.begin(), coart.markers.end(), keys.markers[k]);

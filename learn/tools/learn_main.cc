@@ -133,6 +133,11 @@ int main(int argc, char** argv) {
         chosen += " mm)";
       }
       LogInfo(chosen);
+      if (const auto& c = s.file.contacts; c && s.contacts_warning.empty())
+        LogInfo("lip contacts: closure " + FormatFixed(c->gap_mm, 2) + " mm between UL and LL (" +
+                std::to_string(c->bilabials) + " P B M middles), closed up to " +
+                FormatFixed(c->closed_mm, 2) + " mm");
+      if (!s.contacts_warning.empty()) LogWarning("lip contacts: " + s.contacts_warning);
       LogInfo("deng2006: PCA keeps " + FormatFixed(100 * m.pca.explained(), 2) +
               " % of the variance; " + std::to_string(m.diphones.size()) + " diphones, " +
               std::to_string(m.triphones.size()) + " triphones; degree " +
