@@ -158,6 +158,13 @@ TEST(LearnStage, ChoosesTheModelByCrossValidationAndDrivesEveryMarker) {
   std::vector<size_t> lips;
   for (const auto& m : DefaultLipMarkers())
     lips.push_back(std::find(back.markers.begin(), back.markers.end(), m) - back.markers.begin());
+  // The speaker's closure read back with it: the performer's lip markers 9 mm apart when the lips
+  // meet (docs/performer.md), met at every held-out P B M middle by the whole-face model.
+  ASSERT_TRUE(back.contacts.has_value());
+  EXPECT_EQ(back.contacts->source, "bilabials");
+  EXPECT_NEAR(back.contacts->gap_mm, 9.0, 0.6);
+  const ContactModel lip_contacts = *back.contacts->OnSensors(DefaultLipMarkers());
+  int closed = 0, middles = 0;
   double sq_learned = 0, sq_deng = 0, frames = 0;
   for (const auto& t : held) {
     const std::vector<double> times = FrameTimes(t);
@@ -166,6 +173,8 @@ TEST(LearnStage, ChoosesTheModelByCrossValidationAndDrivesEveryMarker) {
     Eigen::MatrixXd y(3 * lips.size(), all.cols());
     for (size_t k = 0; k < lips.size(); ++k)
       y.middleRows(3 * k, 3) = all.middleRows(3 * lips[k], 3);
+    const auto [c, m] = lip_contacts.Closed(t.phones, times, y);
+    closed += c, middles += m;
     const SpanError e = SpanSquaredError(t, y);
     const SpanError d =
         SpanSquaredError(t, SynthesizeOverKeyShapes(back.deng2006, t.phones, keys, times));
@@ -174,6 +183,8 @@ TEST(LearnStage, ChoosesTheModelByCrossValidationAndDrivesEveryMarker) {
   }
   // Measured: the fusion chosen, 0.749 mm against 1.297.
   EXPECT_LT(std::sqrt(sq_learned / frames), 0.85 * std::sqrt(sq_deng / frames));
+  EXPECT_GT(middles, 5);
+  EXPECT_EQ(closed, middles);
   // A kind given by the user is written as given; no learned block for deng2006.
   o.out = dir.path() / "given";
   o.model = "deng2006";

@@ -507,6 +507,13 @@ TEST(SynthTool, FromTextWithAndWithoutAudio) {
     const size_t at = report.find(key);
     ASSERT_NE(at, std::string::npos) << report;
     EXPECT_GT(std::stod(report.substr(at + key.size(), 6)), 0.7) << report;
+    // Every P B M of the sentence closed on the markers (the speaker's closure, learned).
+    const size_t lips = report.find("Lips: ");
+    ASSERT_NE(lips, std::string::npos) << report;
+    int closed = -1, middles = -1;
+    ASSERT_EQ(std::sscanf(report.c_str() + lips, "Lips: %d of %d", &closed, &middles), 2);
+    EXPECT_GT(middles, 0);
+    EXPECT_EQ(closed, middles) << report.substr(lips, 200);
   }
   // Neither phones nor text.
   r = with({"-o", (dir.path() / "none").string()});
