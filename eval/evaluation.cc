@@ -499,7 +499,8 @@ FoldResult EvaluateFold(const Setting& setting, const Fold& fold,
                     ", chosen by the same cross-validation on the train takes");
   std::optional<learn::ContactModel> contacts;
   LipFrame lips = setting.lips;
-  if (setting.contacts && lips.upper >= 0 && lips.lower >= 0) {
+  // Learned whether or not the models are given them: the closure threshold scores every method.
+  if (lips.upper >= 0 && lips.lower >= 0) {
     std::string warning;
     contacts = learn::LearnContactModel(
         train, learn::LipLandmarks{lips.upper, lips.lower, lips.vertical_axis, lips.phone_set}, {},
@@ -513,8 +514,9 @@ FoldResult EvaluateFold(const Setting& setting, const Fold& fold,
                                 FormatFixed(contacts->closed_mm, 2) + " mm (their 95th percentile)"
                           : "lip contacts: " + warning);
   }
-  const TrainedModels models{&coart,  &trajectory, &r.dominance,
-                             &window, &fusion,     contacts ? &*contacts : nullptr};
+  const TrainedModels models{&coart,       &trajectory,
+                             &r.dominance, &window,
+                             &fusion,      setting.contacts && contacts ? &*contacts : nullptr};
   const UnseenPolicy policy = setting.unseen;
   int unseen = 0;
   for (const auto& t : test)
