@@ -153,12 +153,9 @@ Eigen::MatrixXd SynthesizeTake(Method method, const learn::LipTake& take, const 
 LipFrame LipFrame::Of(const std::vector<std::string>& sensors, int vertical_axis, int forward_axis,
                       PhoneSet phone_set) {
   LipFrame f;
-  auto index = [&](const char* name) {
-    const auto it = std::find(sensors.begin(), sensors.end(), name);
-    return it == sensors.end() ? -1 : static_cast<int>(it - sensors.begin());
-  };
-  f.upper = index("UL"), f.lower = index("LL");
-  f.left_corner = index("LCL"), f.right_corner = index("LCR");
+  f.upper = learn::SensorIndex(sensors, "UL"), f.lower = learn::SensorIndex(sensors, "LL");
+  f.left_corner = learn::SensorIndex(sensors, "LCL");
+  f.right_corner = learn::SensorIndex(sensors, "LCR");
   f.vertical_axis = vertical_axis, f.forward_axis = forward_axis;
   f.phone_set = phone_set;
   return f;
@@ -506,13 +503,7 @@ FoldResult EvaluateFold(const Setting& setting, const Fold& fold,
         train, learn::LipLandmarks{lips.upper, lips.lower, lips.vertical_axis, lips.phone_set}, {},
         &warning);
     lips.closed_mm = contacts->closed_mm;
-    r.notes.push_back(warning.empty()
-                          ? "lip contacts: closure " + FormatFixed(contacts->gap_mm, 2) +
-                                " mm between UL and LL (median of " +
-                                std::to_string(contacts->bilabials) +
-                                " train P B M middles), closed up to " +
-                                FormatFixed(contacts->closed_mm, 2) + " mm (their 95th percentile)"
-                          : "lip contacts: " + warning);
+    r.notes.push_back("lip contacts: " + (warning.empty() ? contacts->Describe() : warning));
   }
   const TrainedModels models{&coart,       &trajectory,
                              &r.dominance, &window,

@@ -7,6 +7,7 @@
 
 #include "core/error.h"
 #include "core/json_io.h"
+#include "core/numbers.h"
 #include "learn/model_json.h"
 #include "learn/pentadiagonal.h"
 
@@ -15,13 +16,14 @@ namespace facemo::learn {
 LipLandmarks LipLandmarks::Of(const std::vector<std::string>& sensors, int vertical_axis,
                               PhoneSet phone_set) {
   LipLandmarks l;
-  auto index = [&](const char* name) {
-    const auto it = std::find(sensors.begin(), sensors.end(), name);
-    return it == sensors.end() ? -1 : static_cast<int>(it - sensors.begin());
-  };
-  l.upper = index("UL"), l.lower = index("LL");
+  l.upper = SensorIndex(sensors, "UL"), l.lower = SensorIndex(sensors, "LL");
   l.vertical_axis = vertical_axis, l.phone_set = phone_set;
   return l;
+}
+
+int SensorIndex(const std::vector<std::string>& sensors, const std::string& name) {
+  const auto it = std::find(sensors.begin(), sensors.end(), name);
+  return it == sensors.end() ? -1 : static_cast<int>(it - sensors.begin());
 }
 
 void ContactOptions::Check() const {
@@ -50,6 +52,15 @@ double Quantile(std::vector<double> v, double q) {
 }
 
 }  // namespace
+
+std::string ContactModel::Describe() const {
+  if (source == "rest")
+    return "closure " + FormatFixed(gap_mm, 2) +
+           " mm between UL and LL, the rest shape's (no P, B or M to learn from)";
+  return "closure " + FormatFixed(gap_mm, 2) + " mm between UL and LL (median of " +
+         std::to_string(bilabials) + " P B M middles), closed up to " + FormatFixed(closed_mm, 2) +
+         " mm (their 95th percentile)";
+}
 
 double ContactModel::Aperture(const Eigen::Ref<const Eigen::VectorXd>& x) const {
   return (x.segment<3>(3 * lips.upper) - x.segment<3>(3 * lips.lower)).norm();

@@ -64,6 +64,8 @@ struct ContactModel {
   // The pins of `phones` at frame `times` (one per bilabial middle inside the times).
   std::vector<ContactPin> Pins(const std::vector<TimedLabel>& phones,
                                const std::vector<double>& times) const;
+  // One line for logs and reports: the closure and what it was learned from.
+  std::string Describe() const;
   // The lips' aperture |UL - LL| of a frame (mm).
   double Aperture(const Eigen::Ref<const Eigen::VectorXd>& x) const;
   // The same contacts on other coordinates: `sensors` (3 x sensors.size()), UL and LL found by
@@ -82,6 +84,9 @@ struct ContactModel {
 // have no valid frame. `warning` receives the fallback's sentence when there is no bilabial.
 ContactModel LearnContactModel(const std::vector<LipTake>& takes, const LipLandmarks& lips,
                                const ContactOptions& options = {}, std::string* warning = nullptr);
+
+// The index of `name` among `sensors`, -1 when absent.
+int SensorIndex(const std::vector<std::string>& sensors, const std::string& name);
 
 // Whether a phone (in the landmarks' phone set) is P, B or M.
 bool IsBilabial(const std::string& label, PhoneSet set);

@@ -362,6 +362,13 @@ nlohmann::ordered_json Calibration::ToJson() const {
   return j;
 }
 
+std::string Calibration::Summary() const {
+  double worst = 0;
+  for (const auto& p : poses) worst = std::max(worst, p.residual_mm);
+  return std::to_string(shapes.size()) + " shapes calibrated from " + std::to_string(poses.size()) +
+         " poses; the worst pose leaves " + FormatFixed(worst, 2) + " mm RMS unexplained";
+}
+
 void Calibration::Write(const std::filesystem::path& path) const {
   WriteTextFileAtomically(path, ToJson().dump(1) + "\n");
 }

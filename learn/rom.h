@@ -66,6 +66,8 @@ struct Calibration {
   std::vector<std::string> unrecorded;  // poses of the table the take has no label for
 
   void Write(const std::filesystem::path& path) const;  // JSON, atomic
+  // One line for the log: shapes, poses and the worst pose's unexplained RMS.
+  std::string Summary() const;
   static Calibration Read(const std::filesystem::path& path);
   // The same from JSON already parsed; `source` names the file in messages.
   static Calibration FromJson(const nlohmann::json& j, const std::string& source);

@@ -94,11 +94,7 @@ int main(int argc, char** argv) {
       mo.take = rom_take, mo.out = rom_out, mo.poses = rom_poses, mo.table = rom_table;
       const Calibration c = RunLearnRom(mo, cli.progress());
       std::printf("%s\n", rom_out.c_str());
-      double worst = 0;
-      for (const auto& p : c.poses) worst = std::max(worst, p.residual_mm);
-      LogInfo(std::to_string(c.shapes.size()) + " shapes calibrated from " +
-              std::to_string(c.poses.size()) + " poses; the worst pose leaves " +
-              FormatFixed(worst, 2) + " mm RMS unexplained");
+      LogInfo(c.Summary());
     } else if (vis->parsed()) {
       vo.session = vis_session, vo.out = vis_out, vo.table = vis_table;
       const KeyVisemes kv = RunLearnVisemes(vo, cli.progress());
@@ -133,11 +129,10 @@ int main(int argc, char** argv) {
         chosen += " mm)";
       }
       LogInfo(chosen);
-      if (const auto& c = s.file.contacts; c && s.contacts_warning.empty())
-        LogInfo("lip contacts: closure " + FormatFixed(c->gap_mm, 2) + " mm between UL and LL (" +
-                std::to_string(c->bilabials) + " P B M middles), closed up to " +
-                FormatFixed(c->closed_mm, 2) + " mm");
-      if (!s.contacts_warning.empty()) LogWarning("lip contacts: " + s.contacts_warning);
+      if (!s.contacts_warning.empty())
+        LogWarning("lip contacts: " + s.contacts_warning);
+      else if (s.file.contacts)
+        LogInfo("lip contacts: " + s.file.contacts->Describe());
       LogInfo("deng2006: PCA keeps " + FormatFixed(100 * m.pca.explained(), 2) +
               " % of the variance; " + std::to_string(m.diphones.size()) + " diphones, " +
               std::to_string(m.triphones.size()) + " triphones; degree " +
