@@ -30,7 +30,8 @@ else()
 endif()
 
 facemo_add_library(synth
-  SOURCES face_fit.cc face_outputs.cc frames.cc marker_placement.cc preview.cc quality.cc retarget.cc
+  SOURCES face_fit.cc face_outputs.cc frames.cc lip_seal.cc marker_placement.cc preview.cc quality.cc
+    retarget.cc
     retarget_recovery.cc stage.cc synthesis.cc
     render_gl.cc viewer.cc ${viewer_page}
   DEPS facemo::learn opencv_core opencv_imgproc opencv_imgcodecs PkgConfig::GLES)

@@ -228,13 +228,37 @@ FaceFit PrepareCalibratedFit(const learn::Calibration& c,
 
 namespace {
 
+// The lips' contact term of a fit (FitContacts) in normal-equation form, and its frames.
+struct ContactTerm {
+  Eigen::MatrixXd h;  // strength C'C
+  Eigen::VectorXd g;  // strength C'c
+  std::vector<char> at;
+  bool any = false;
+  bool At(Eigen::Index f) const { return any && at[static_cast<size_t>(f)]; }
+};
+
+ContactTerm MakeContactTerm(const FitContacts* c, Eigen::Index targets, Eigen::Index frames) {
+  ContactTerm term;
+  term.at.assign(static_cast<size_t>(frames), 0);
+  if (c == nullptr || c->frames.empty()) return term;
+  if (c->rows_mm.cols() != targets || c->target_mm.size() != c->rows_mm.rows())
+    throw Error("FitFaceWeights: the lip contacts do not match the fit's targets");
+  term.h = c->strength * c->rows_mm.transpose() * c->rows_mm;
+  term.g = c->strength * c->rows_mm.transpose() * c->target_mm;
+  for (const Eigen::Index f : c->frames)
+    if (f >= 0 && f < frames) term.at[static_cast<size_t>(f)] = 1, term.any = true;
+  return term;
+}
+
 // The per-frame answer without priors (the baseline): bounded least squares, warm-started by
 // the previous frame, held across gaps.
 Eigen::MatrixXd PerFrameFit(const Eigen::MatrixXd& h, const Eigen::MatrixXd& bd,
-                            const std::vector<bool>& valid, long* iterations) {
+                            const std::vector<bool>& valid, const ContactTerm& contact,
+                            long* iterations) {
   const Eigen::Index t = h.rows();
   const Eigen::VectorXd lo = Eigen::VectorXd::Zero(t), hi = Eigen::VectorXd::Ones(t);
   const Eigen::LDLT<Eigen::MatrixXd> free_solve(h);  // the answer when no bound is active
+  const Eigen::MatrixXd hc = contact.any ? Eigen::MatrixXd(h + contact.h) : h;
   Eigen::MatrixXd w(t, bd.cols());
   Eigen::VectorXd x = Eigen::VectorXd::Zero(t);
   for (Eigen::Index f = 0; f < bd.cols(); ++f) {
@@ -243,6 +267,12 @@ Eigen::MatrixXd PerFrameFit(const Eigen::MatrixXd& h, const Eigen::MatrixXd& bd,
       continue;
     }
     int it = 0;
+    if (contact.At(f)) {
+      x = BoundedLeastSquares(hc, bd.col(f) + contact.g, lo, hi, x, &it);
+      *iterations += it;
+      w.col(f) = x;
+      continue;
+    }
     const Eigen::VectorXd unbounded = free_solve.solve(bd.col(f));
     if ((unbounded.array() >= 0).all() && (unbounded.array() <= 1).all()) {
       x = unbounded;
@@ -428,6 +458,13 @@ class SpacetimeAdmm {
     hi_.topRows(t_).setOnes();
   }
 
+  // The lips' contact term (ContactTerm) in the z-step of its frames: there z is the bounded
+  // least-squares prox of the term instead of the clip.
+  void SetContacts(const ContactTerm* contact) {
+    contact_ = contact && contact->any ? contact : nullptr;
+    if (!contact_) return;
+    contact_h_ = contact_->h + rho_ * Eigen::MatrixXd::Identity(t_, t_);
+  }
   // Holds target i at 0 in frame f from the next Solve on.
   void Hold(Eigen::Index i, Eigen::Index f) { hi_(i, f) = z_(i, f) = 0.0f; }
   // The weights (targets x frames).
@@ -440,7 +477,7 @@ class SpacetimeAdmm {
     const Eigen::MatrixXf& hi = hi_;
     const float rho = static_cast<float>(rho_), tol = static_cast<float>(tolerance);
     constexpr float kAlpha = 1.6f;
-    Eigen::VectorXf in(tp_);
+    Eigen::VectorXf in(tp_), z_old(tp_), u_old(tp_);
     int it = 0;
     for (; it < max_iterations; ++it) {
       // Forwards: Y = Q'(rho (z - u)) + Q'(B'd - s) (a gap's data term at z), eliminated.
@@ -454,10 +491,15 @@ class SpacetimeAdmm {
       }
       // Backwards: substituted, x = Q Y, over-relaxed, clipped, the duals moved.
       float primal = 0, change = 0;
-      for (Eigen::Index f = frames - 1; f >= 0; --f)
+      for (Eigen::Index f = frames - 1; f >= 0; --f) {
+        const bool contact = contact_ && contact_->At(f);
+        if (contact) z_old = z.col(f), u_old = u.col(f);
+        float p = 0, c = 0;
         steps_->Backward(y_.col(f).data(), f + 1 < frames ? y_.col(f + 1).data() : nullptr,
                          inv_m_.col(f).data(), beta_, kAlpha, z.col(f).data(), u.col(f).data(),
-                         hi.col(f).data(), &primal, &change);
+                         hi.col(f).data(), contact ? &p : &primal, contact ? &c : &change);
+        if (contact) ContactStep(f, kAlpha, z_old, u_old, &primal, &change);
+      }
       if (primal < tol && change < tol) break;
     }
     return it + 1;
@@ -478,6 +520,25 @@ class SpacetimeAdmm {
     y_ = Eigen::MatrixXf::Zero(tp_, frames);
   }
 
+  // The z-step of a contact frame, after Backward has clipped it: the over-relaxed x-hat is
+  // recovered from the dual's change, v = x-hat + u, z = argmin 1/2 z'(H_c + rho I) z -
+  // (g_c + rho v)'z over the box (the term's prox), u = v - z.
+  void ContactStep(Eigen::Index f, float alpha, const Eigen::VectorXf& z_old,
+                   const Eigen::VectorXf& u_old, float* primal, float* change) {
+    const Eigen::VectorXd zo = z_old.head(t_).cast<double>();
+    const Eigen::VectorXd xh =
+        (u_.col(f).head(t_) - u_old.head(t_) + z_.col(f).head(t_)).cast<double>();
+    const Eigen::VectorXd v = xh + u_old.head(t_).cast<double>();
+    const Eigen::VectorXd z =
+        BoundedLeastSquares(contact_h_, contact_->g + rho_ * v, Eigen::VectorXd::Zero(t_),
+                            hi_.col(f).head(t_).cast<double>(), zo);
+    const Eigen::VectorXd x = (xh - (1 - alpha) * zo) / alpha;
+    *primal = std::max(*primal, static_cast<float>((x - z).cwiseAbs().maxCoeff()));
+    *change = std::max(*change, static_cast<float>((z - zo).cwiseAbs().maxCoeff()));
+    z_.col(f).head(t_) = z.cast<float>();
+    u_.col(f).head(t_) = (v - z).cast<float>();
+  }
+
   const float beta_;
   const std::vector<bool>& valid_;
   const Eigen::Index t_, tp_;
@@ -486,10 +547,12 @@ class SpacetimeAdmm {
   Eigen::VectorXf gap_constant_;
   Eigen::VectorXd lambda_;
   double rho_ = 1;
+  const ContactTerm* contact_ = nullptr;
+  Eigen::MatrixXd contact_h_;
 };
 
 Eigen::MatrixXd FitFaceWeights(const FaceFit& fit, const Eigen::MatrixXd& markers_mm,
-                               double rate_hz, FitStats* stats) {
+                               double rate_hz, FitStats* stats, const FitContacts* contacts) {
   const FitOptions& o = fit.options;
   const Eigen::Index t = fit.basis_mm.cols(), n = static_cast<Eigen::Index>(fit.markers.size());
   const Eigen::Index frames = markers_mm.cols();
@@ -510,11 +573,12 @@ Eigen::MatrixXd FitFaceWeights(const FaceFit& fit, const Eigen::MatrixXd& marker
   }
   Eigen::MatrixXd ata = fit.basis_mm.transpose() * fit.basis_mm;
   ata.diagonal().array() += fit.ridge;
+  const ContactTerm contact = MakeContactTerm(contacts, t, frames);
   long iterations = 0;
   int sweeps = 0, deactivated = 0;
   Eigen::MatrixXd w;
   if (!o.priors) {
-    w = PerFrameFit(ata, bd, valid, &iterations);
+    w = PerFrameFit(ata, bd, valid, contact, &iterations);
   } else {
     Eigen::MatrixXd prior = Eigen::MatrixXd::Zero(t, t);
     for (const auto& [l, r] : fit.mirrored) {
@@ -538,6 +602,7 @@ Eigen::MatrixXd FitFaceWeights(const FaceFit& fit, const Eigen::MatrixXd& marker
     Eigen::MatrixXd hi;  // Gauss-Seidel's bounds (ADMM keeps its own)
     if (o.solver == SpacetimeSolver::kAdmm) {
       admm.emplace(ata + prior, ata, fit.ridge, bd, valid, o.sparsity, beta, o.vectorized);
+      admm->SetContacts(&contact);
     } else {
       // Start from each frame on its own (with the sparsity and symmetry, without the
       // neighbours): the sweeps then only have to spread the smoothness. (ADMM's iterations cost
@@ -545,7 +610,7 @@ Eigen::MatrixXd FitFaceWeights(const FaceFit& fit, const Eigen::MatrixXd& marker
       hi = Eigen::MatrixXd::Ones(t, frames);
       Eigen::MatrixXd start = bd;
       start.colwise() -= Eigen::VectorXd::Constant(t, o.sparsity);
-      w = PerFrameFit(ata + prior, start, valid, &iterations);
+      w = PerFrameFit(ata + prior, start, valid, contact, &iterations);
     }
     auto solve = [&] {
       if (admm) {
@@ -566,7 +631,10 @@ Eigen::MatrixXd FitFaceWeights(const FaceFit& fit, const Eigen::MatrixXd& marker
           if (f > 0) g += beta * w.col(f - 1), ++c;
           if (f + 1 < frames) g += beta * w.col(f + 1), ++c;
           int it = 0;
-          const Eigen::VectorXd x = BoundedLeastSquares(hs[v][c], g, lo, hi.col(f), w.col(f), &it);
+          const Eigen::VectorXd x =
+              contact.At(f) ? BoundedLeastSquares(hs[v][c] + contact.h, g + contact.g, lo,
+                                                  hi.col(f), w.col(f), &it)
+                            : BoundedLeastSquares(hs[v][c], g, lo, hi.col(f), w.col(f), &it);
           iterations += it;
           change = std::max(change, (x - w.col(f)).cwiseAbs().maxCoeff());
           w.col(f) = x;

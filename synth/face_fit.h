@@ -119,6 +119,19 @@ FaceFit PrepareCalibratedFit(const learn::Calibration& calibration,
                              const std::vector<std::string>& markers,
                              const FitOptions& options = {});
 
+// Lip contact inside the solve (synth/lip_seal.h): at `frames` the rows' values C w (mm, the
+// head's upper minus lower lip at its lip pairs, per unit weight of the fit's targets) are pulled
+// to `target_mm` with `strength`, in mm^2 of marker residual per mm^2 of lip gap: a strongly
+// weighted target where the lips must meet, solved with the rest (ADMM's z-step is then that
+// frame's bounded least squares with it; the per-frame and Gauss-Seidel solves add it to their
+// frame's system), not an edit after the solve.
+struct FitContacts {
+  Eigen::MatrixXd rows_mm;           // k x the fit's targets
+  Eigen::VectorXd target_mm;         // k
+  std::vector<Eigen::Index> frames;  // increasing
+  double strength = 50.0;
+};
+
 struct FitStats {
   double rms_residual_mm = 0.0;  // over every used marker coordinate and frame
   double mean_iterations = 0.0;  // active-set iterations per frame (the last pass)
@@ -129,7 +142,9 @@ struct FitStats {
 // Weights (targets x frames) in [0, 1] for marker trajectories (3 x markers) x frames at
 // rate_hz (the smoothness is per 1/120 s). A frame with a non-finite marker is a gap: the
 // priors carry the weights across it.
+// `contacts` (optional) holds the lips together where they must meet.
 Eigen::MatrixXd FitFaceWeights(const FaceFit& fit, const Eigen::MatrixXd& markers_mm,
-                               double rate_hz = 120.0, FitStats* stats = nullptr);
+                               double rate_hz = 120.0, FitStats* stats = nullptr,
+                               const FitContacts* contacts = nullptr);
 
 }  // namespace facemo::synth

@@ -8,6 +8,7 @@
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/log.h"
+#include "core/nnls.h"
 #include "core/numbers.h"
 #include "learn/rbf.h"
 #include "learn/rom.h"
@@ -71,17 +72,90 @@ std::vector<std::string> StillTargets(const FaceModel& face,
 
 }  // namespace
 
+// The head's lips for a solve: where they are, the bilabials of the phones and the frames that
+// hold them (none without either).
+struct LipPlan {
+  std::optional<LipSeal> seal;
+  std::string missing;  // why the lips were not found
+  std::vector<std::pair<double, double>> spans;
+  std::vector<Eigen::Index> frames;
+
+  const FitContacts* Contacts(const FaceFit& fit, bool wanted, FitContacts* storage) const {
+    if (!wanted || !seal || frames.empty()) return nullptr;
+    *storage = seal->Contacts(fit.targets, frames);
+    return storage;
+  }
+};
+
+LipPlan PlanLips(const FaceModel& face, const std::string& mesh,
+                 const std::vector<TimedLabel>& phones, double rate, Eigen::Index frames) {
+  LipPlan p;
+  p.spans = BilabialSpans(phones);
+  if (p.spans.empty()) return p;
+  p.seal = FindLipSeal(face, mesh, &p.missing);
+  p.frames = SealFrames(p.spans, rate, frames);
+  return p;
+}
+
+// The count, the report's sentence and the warnings of the lips at the bilabials.
+void CountLips(const LipPlan& plan, const std::string& head, bool held, FaceWeights& out,
+               double rate, std::vector<QualityWarning>& warnings) {
+  if (plan.spans.empty()) return;
+  if (!plan.seal) {
+    warnings.push_back({"no-lips", "cannot find the lips of " + head + " (" + plan.missing +
+                                       "): its P, B and M are not held closed"});
+    return;
+  }
+  const LipSeal& seal = *plan.seal;
+  out.sealed = CountSealed(seal, plan.spans, out.names, out.weights, rate);
+  std::ostringstream o;
+  o << "Lips on the head: " << out.sealed.sealed << " of " << out.sealed.bilabials
+    << " bilabials sealed (" << seal.Describe() << "; sealed: every pair within "
+    << (seal.rest_closed ? "its rest gap or 1 mm" : "1 mm") << " at the phone's middle"
+    << (held ? ", held there by the solve" : ", not held by the solve") << ").";
+  out.lips = o.str();
+  if (out.sealed.sealed == out.sealed.bilabials) return;
+  std::string closer;
+  if (!seal.rest_closed) {
+    // Lips that rest apart need a shape that brings them together.
+    FitContacts c = seal.Contacts(out.names, {});
+    const Eigen::Index t = c.rows_mm.cols();
+    Eigen::MatrixXd h = c.rows_mm.transpose() * c.rows_mm;
+    h.diagonal().array() += 1e-9 + 1e-9 * h.diagonal().maxCoeff();
+    const Eigen::VectorXd best =
+        BoundedLeastSquares(h, c.rows_mm.transpose() * c.target_mm, Eigen::VectorXd::Zero(t),
+                            Eigen::VectorXd::Ones(t), Eigen::VectorXd::Zero(t));
+    if (!seal.Sealed(seal.Gaps(out.names, best).col(0)))
+      warnings.push_back(
+          {"no-lip-closer", head +
+                                ": no combination of the shapes animated brings its lips together "
+                                "(they rest " +
+                                FormatFixed(seal.rest_gap_mm.minCoeff(), 1) +
+                                " mm apart or more): give it a mouthClose or mouthPress shape"});
+  }
+  warnings.push_back({"unsealed-lips",
+                      std::to_string(out.sealed.bilabials - out.sealed.sealed) + " of " +
+                          std::to_string(out.sealed.bilabials) + " P, B and M leave the lips of " +
+                          head + " apart (widest " + FormatFixed(out.sealed.widest_mm, 1) +
+                          " mm at " + FormatFixed(out.sealed.widest_at_s, 2) + " s)"});
+}
+
 FaceWeights MapToFace(const FaceMapping& o, const FaceModel& face,
                       const std::vector<std::string>& markers, const Eigen::VectorXd& rest,
                       const Eigen::MatrixXd& motion, double rate,
+                      const std::vector<TimedLabel>& phones,
                       std::vector<QualityWarning>& warnings) {
   FaceWeights out;
+  LipPlan lips;
+  bool held = false;
+  FitContacts contacts;
   std::vector<std::string>& weight_names = out.names;
   Eigen::MatrixXd& weights = out.weights;
   std::string& mapping_note = out.note;
   if (!o.rbf.empty()) {
     const auto rbf = learn::RbfModel::Read(o.rbf);
     weights = BlendshapeWeights(rbf, markers, motion);
+    lips = PlanLips(face, "", phones, rate, motion.cols());
     weight_names = rbf.blendshapes;
     mapping_note = "Weights through the RBF model " + o.rbf + " (" +
                    std::to_string(weight_names.size()) + " blendshapes).";
@@ -96,8 +170,11 @@ FaceWeights MapToFace(const FaceMapping& o, const FaceModel& face,
     } catch (const Error& e) {
       throw Error(o.calibration + " on " + o.face + ": " + e.what());
     }
+    lips = PlanLips(face, "", phones, rate, motion.cols());
+    const FitContacts* c = lips.Contacts(fit, o.seal_lips, &contacts);
+    held = c != nullptr;
     FitStats fs_stats;
-    weights = FitFaceWeights(fit, motion, rate, &fs_stats);
+    weights = FitFaceWeights(fit, motion, rate, &fs_stats, c);
     const FaceFitQuality q{true, static_cast<int>(fit.markers.size()), 0.0,
                            fs_stats.rms_residual_mm, StillTargets(face, fit.targets)};
     for (auto& w : CheckFaceFit(q)) warnings.push_back(std::move(w));
@@ -142,8 +219,11 @@ FaceWeights MapToFace(const FaceMapping& o, const FaceModel& face,
                     "--marker-vertices FILE or --rbf rbf.json");
     }
     const FaceFit fit = PrepareFaceFit(face.Geometry(map.mesh), map, markers, rest);
+    lips = PlanLips(face, map.mesh, phones, rate, motion.cols());
+    const FitContacts* c = lips.Contacts(fit, o.seal_lips, &contacts);
+    held = c != nullptr;
     FitStats fs_stats;
-    weights = FitFaceWeights(fit, motion, rate, &fs_stats);
+    weights = FitFaceWeights(fit, motion, rate, &fs_stats, c);
     const FaceFitQuality q{true, static_cast<int>(fit.markers.size()), fit.alignment_rms_mm,
                            fs_stats.rms_residual_mm, StillTargets(face, fit.targets)};
     for (auto& w : CheckFaceFit(q)) warnings.push_back(std::move(w));
@@ -162,6 +242,8 @@ FaceWeights MapToFace(const FaceMapping& o, const FaceModel& face,
                       std::to_string(fit.unmatched.size()) + " (" + names + ").";
     }
   }
+  CountLips(lips, o.face, held, out, rate, warnings);
+  if (!out.lips.empty()) out.note += " " + out.lips;
   return out;
 }
 

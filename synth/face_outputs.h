@@ -16,6 +16,7 @@
 #include "core/progress.h"
 #include "core/wav.h"
 #include "learn/rom.h"
+#include "synth/lip_seal.h"
 #include "synth/preview.h"
 #include "synth/quality.h"
 
@@ -27,21 +28,29 @@ struct FaceMapping {
   std::string face;  // the head's path, for messages
   std::string rbf, calibration, marker_vertices;
   const learn::Calibration* calibration_read = nullptr;  // `calibration` already read, if it was
+  // The head's lips held together at every P, B and M inside the solve (synth/lip_seal.h);
+  // false: the solve without it (what it is measured against).
+  bool seal_lips = true;
 };
 
 struct FaceWeights {
   std::vector<std::string> names;
   Eigen::MatrixXd weights;  // names x frames
   std::string note;         // for the report
+  std::string lips;         // "Lips on the head: k of n bilabials sealed ..." ("" without P B M)
+  SealCount sealed;         // at the bilabials' middles
 };
 
 // The face's weights for `motion` ((3 x markers) x frames at `rate`, mm, in the speaker's head
 // frame); `rest` is the markers' rest shape (3 x markers) the head's rest pose corresponds to
-// (unused with a calibration or an RBF model). The fit's quality warnings join `warnings`.
+// (unused with a calibration or an RBF model); at the P, B and M of `phones` the head's lips are
+// held together (FaceMapping::seal_lips) and counted. The fit's quality warnings join `warnings`:
+// unsealed-lips (a bilabial the head's lips do not seal), no-lips (the head's lips cannot be
+// found), no-lip-closer (no shape of the head brings lips that rest apart together).
 FaceWeights MapToFace(const FaceMapping& mapping, const FaceModel& face,
                       const std::vector<std::string>& markers, const Eigen::VectorXd& rest,
                       const Eigen::MatrixXd& motion, double rate,
-                      std::vector<QualityWarning>& warnings);
+                      const std::vector<TimedLabel>& phones, std::vector<QualityWarning>& warnings);
 
 // Curves (rows x frames at rate) resampled to `out_rate` by linear interpolation.
 Eigen::MatrixXf Resampled(const Eigen::MatrixXd& w, double rate, double out_rate,

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
+#include <optional>
 #include <sstream>
 
 #include "core/atomic_file.h"
@@ -14,6 +15,7 @@
 #include "core/numbers.h"
 #include "core/options.h"
 #include "core/textgrid.h"
+#include "synth/lip_seal.h"
 #include "synth/preview.h"
 
 namespace facemo::synth {
@@ -52,30 +54,32 @@ Eigen::VectorXd Row(const WeightCurves& w, const std::string& name, const std::s
   return w.values.row(it - w.names.begin()).transpose();
 }
 
-// closure: the middle of the bilabial phone (p, b, m) with the least jawOpen, else the least
-// jawOpen while speaking; open: the most jawOpen; smile: the most mouthSmile* (or VRM happy).
+// closure: the middle of the bilabial phone (p, b, m) where the head's lips meet best (the least
+// of its lip pairs' widest gap, synth/lip_seal.h), else while speaking; on a head whose lips
+// cannot be found, the bilabial with the least jawOpen, else the least jawOpen while speaking.
+// open: the most jawOpen; smile: the most mouthSmile* (or VRM happy).
 double MomentTime(const WeightCurves& w, const std::vector<TimedLabel>& phones,
-                  const std::string& moment) {
+                  const std::optional<LipSeal>& lips, const std::string& moment) {
   if (moment == "open")
     return w.times_s[static_cast<size_t>(ArgBest(w, Row(w, "jawOpen", "open"), true))];
   if (moment == "closure") {
-    const Eigen::VectorXd jaw = Row(w, "jawOpen", "closure");
+    // How far apart the lips are at a time: the widest lip pair, else jawOpen.
+    const auto jaw = std::find(w.names.begin(), w.names.end(), "jawOpen") - w.names.begin();
+    if (!lips && jaw == static_cast<Eigen::Index>(w.names.size()))
+      throw Error(w.source +
+                  ": --at closure needs the head's lips or a jawOpen column, and it has neither");
+    auto apart = [&](const Eigen::MatrixXd& weights) -> Eigen::VectorXd {
+      if (lips) return lips->Gaps(w.names, weights).colwise().maxCoeff().transpose();
+      return weights.row(jaw).transpose();
+    };
     double best_t = -1, best = 0;
-    for (const auto& p : phones) {
-      std::string l = p.label;
-      std::transform(l.begin(), l.end(), l.begin(),
-                     [](unsigned char c) { return std::tolower(c); });
-      while (!l.empty() && std::isdigit(static_cast<unsigned char>(l.back()))) l.pop_back();
-      if (l != "p" && l != "b" && l != "m") continue;
-      const double t = 0.5 * (p.start_s + p.end_s);
-      const double v =
-          w.At(t)(std::find(w.names.begin(), w.names.end(), "jawOpen") - w.names.begin());
-      if (best_t < 0 || v < best) {
-        best_t = t;
-        best = v;
-      }
+    for (const auto& [a, b] : BilabialSpans(phones)) {
+      const double t = 0.5 * (a + b);
+      const double v = apart(w.At(t))(0);
+      if (best_t < 0 || v < best) best_t = t, best = v;
     }
-    return best_t >= 0 ? best_t : w.times_s[static_cast<size_t>(ArgBest(w, jaw, false))];
+    return best_t >= 0 ? best_t
+                       : w.times_s[static_cast<size_t>(ArgBest(w, apart(w.values), false))];
   }
   // smile
   Eigen::VectorXd smile = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(w.times_s.size()));
@@ -179,21 +183,21 @@ void RenderFramesOptions::Check() const {
   }
 }
 
+std::vector<TimedLabel> ReadPhones(const std::filesystem::path& path) {
+  if (path.extension() != ".TextGrid") return ReadLabelFile(path);
+  const TextGrid g = ReadTextGrid(path);
+  const TextGridTier* t = g.Find("phones");
+  if (t == nullptr) ThrowFieldError(path.string(), "tier", "a tier named phones", "none");
+  return t->items;
+}
+
 RenderFramesSummary RunRenderFrames(const RenderFramesOptions& o) {
   o.Check();
   const WeightCurves w = ReadWeightsCsv(o.weights);
-  std::vector<TimedLabel> phones;
-  if (!o.phones.empty()) {
-    const std::filesystem::path p = o.phones;
-    if (p.extension() == ".TextGrid") {
-      const TextGrid g = ReadTextGrid(p);
-      const TextGridTier* t = g.Find("phones");
-      if (t == nullptr) ThrowFieldError(o.phones, "tier", "a tier named phones", "none");
-      phones = t->items;
-    } else {
-      phones = ReadLabelFile(p);
-    }
-  }
+  const std::vector<TimedLabel> phones =
+      o.phones.empty() ? std::vector<TimedLabel>{} : ReadPhones(o.phones);
+  // The moments the weights alone place first (a missing column is the weights' fault, named
+  // before the head is read), then the closure, which looks at the head's lips.
   RenderFramesSummary summary;
   for (const auto& a : o.at) {
     RenderedFrame f;
@@ -203,7 +207,7 @@ RenderFramesSummary RunRenderFrames(const RenderFramesOptions& o) {
       f.time_s = t;
     } else {
       f.name = a;
-      f.time_s = MomentTime(w, phones, a);
+      if (a != "closure") f.time_s = MomentTime(w, phones, std::nullopt, a);
     }
     f.png = o.out / (f.name + ".png");
     if (std::filesystem::exists(f.png))
@@ -211,6 +215,9 @@ RenderFramesSummary RunRenderFrames(const RenderFramesOptions& o) {
     summary.frames.push_back(f);
   }
   const FaceModel face = FaceModel::Load(o.face);
+  const std::optional<LipSeal> lips = FindLipSeal(face);
+  for (auto& f : summary.frames)
+    if (f.name == "closure") f.time_s = MomentTime(w, phones, lips, f.name);
   PreviewRenderer renderer(face, w.names, o.size_px, o.renderer);
   summary.renderer = renderer.description();
   std::filesystem::create_directories(o.out);

@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include "core/labels.h"
+
 namespace facemo::synth {
 
 // weights.csv as facemo-synth writes it (docs/formats/weights-csv.md): a header "time_s,NAME,...",
@@ -23,6 +25,9 @@ struct WeightCurves {
 // Throws facemo::Error naming the file, the line and the field; allocates no more than the file
 // holds.
 WeightCurves ReadWeightsCsv(const std::filesystem::path& path);
+
+// Phones from a TextGrid (its tier "phones") or a label file (core/labels.h).
+std::vector<TimedLabel> ReadPhones(const std::filesystem::path& path);
 
 struct RenderFramesOptions {
   std::string face;     // the head to draw (the synthesis's face.glb, or the head it animated)

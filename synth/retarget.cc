@@ -186,8 +186,9 @@ RetargetSummary RunRetarget(const RetargetOptions& o, Progress& progress) {
   std::vector<QualityWarning> warnings;
   if (cal)
     CheckHeadFrame(*cal, m.labels, RestOf(motion, rate, -1, take_name), o.calibration, warnings);
-  FaceWeights fw = MapToFace({o.face, "", o.calibration, o.marker_vertices, cal ? &*cal : nullptr},
-                             face, m.labels, rest, motion, rate, warnings);
+  FaceWeights fw =
+      MapToFace({o.face, "", o.calibration, o.marker_vertices, cal ? &*cal : nullptr, o.seal_lips},
+                face, m.labels, rest, motion, rate, phones, warnings);
   FaceOutputOptions fo;
   fo.rate = rate, fo.gltf_rate = o.gltf_rate, fo.viewer = o.viewer, fo.preview = o.preview;
   fo.renderer = o.renderer;

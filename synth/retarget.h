@@ -25,7 +25,8 @@ struct RetargetOptions {
   double gltf_rate = 30;
   bool preview = true, viewer = true;
   std::string renderer = "gl";
-  bool strict = false;  // quality warnings make RunRetarget throw, output kept
+  bool strict = false;    // quality warnings make RunRetarget throw, output kept
+  bool seal_lips = true;  // the head's lips held together at P, B and M (synth/lip_seal.h)
   std::filesystem::path out;
   void Check() const;  // throws facemo::UsageError naming the option
 };

@@ -505,8 +505,9 @@ SynthSummary RunSynth(const SynthOptions& o, Progress& progress) {
   const auto sil = keys.visemes.find("sil");
   const Eigen::VectorXd rest =
       sil != keys.visemes.end() ? sil->second.mean_mm : keys.neutral_mean_mm;
-  FaceWeights fw = MapToFace({o.face, o.rbf, o.calibration, o.marker_vertices, nullptr}, face,
-                             keys.markers, rest, motion, o.rate, warnings);
+  FaceWeights fw =
+      MapToFace({o.face, o.rbf, o.calibration, o.marker_vertices, nullptr, o.seal_lips}, face,
+                keys.markers, rest, motion, o.rate, phones, warnings);
   const std::vector<std::string>& weight_names = fw.names;
   const Eigen::MatrixXd& weights = fw.weights;
   const std::string caption =

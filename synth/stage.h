@@ -33,7 +33,8 @@ struct SynthOptions {
   bool preview = true;
   std::string renderer = "gl";  // the preview's: gl or sketch (synth/preview.h)
   bool viewer = true;           // viewer.html (synth/viewer.h), and speech.wav when there is speech
-  bool strict = false;  // quality warnings (synth/quality.h) make RunSynth throw, output kept
+  bool strict = false;    // quality warnings (synth/quality.h) make RunSynth throw, output kept
+  bool seal_lips = true;  // the head's lips held together at P, B and M (synth/lip_seal.h)
   std::filesystem::path out;
   void Check() const;  // throws facemo::UsageError naming the option
 };

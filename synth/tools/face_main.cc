@@ -1,12 +1,14 @@
 // facemo-face: work on a head before synthesis animates it (docs/synth.md, "A new head").
 // Subcommand place: a marker-vertex file from a few landmarks (synth/marker_placement.h).
 // Subcommand render: frames of a synthesis as PNGs (synth/frames.h).
+// Subcommand lips: where a head's lips meet, and whether a synthesis seals them (synth/lip_seal.h).
 #include <cstdio>
 
 #include "core/cli.h"
 #include "core/error.h"
 #include "core/numbers.h"
 #include "synth/frames.h"
+#include "synth/lip_seal.h"
 #include "synth/marker_placement.h"
 
 using namespace facemo;
@@ -65,7 +67,34 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   render->add_option("--size", r.size_px, "pixels a side")->capture_default_str();
   render->add_option("-o,--out", render_out, "the folder for the PNGs")->required();
+  auto* lips = cli.AddSubcommand(
+      "lips",
+      "find where a head's upper and lower lip meet and, given a synthesis's weights and phones, "
+      "whether each P, B and M seals them");
+  InspectLipsOptions l;
+  lips->add_option("--face", l.face, "the head (.glb or .gltf)")->required();
+  lips->add_option("--mesh", l.mesh, "the mesh (default: the morph mesh with the most vertices)");
+  lips->add_option("--weights", l.weights, "a synthesis's weights.csv");
+  lips->add_option("--phones", l.phones, "its phones.TextGrid or label file");
   return cli.Run(argc, argv, [&] {
+    if (lips->parsed()) {
+      const InspectLipsSummary s = RunInspectLips(l);
+      std::printf("upper\tlower\trest_gap_mm\n");
+      for (size_t p = 0; p < s.seal.pairs.size(); ++p)
+        std::printf("%d\t%d\t%s\n", s.seal.pairs[p].first, s.seal.pairs[p].second,
+                    FormatFixed(s.seal.rest_gap_mm(static_cast<Eigen::Index>(p)), 2).c_str());
+      int sealed = 0;
+      for (const auto& b : s.bilabials) {
+        std::printf("%s\t%s s\t%s mm\t%s\n", b.phone.c_str(), FormatFixed(b.time_s, 3).c_str(),
+                    FormatFixed(b.widest_mm, 2).c_str(), b.sealed ? "sealed" : "APART");
+        sealed += b.sealed;
+      }
+      LogInfo(s.seal.Describe() +
+              (s.bilabials.empty() ? ""
+                                   : "; " + std::to_string(sealed) + " of " +
+                                         std::to_string(s.bilabials.size()) + " bilabials sealed"));
+      return;
+    }
     if (render->parsed()) {
       r.out = render_out;
       const RenderFramesSummary s = RunRenderFrames(r);

@@ -37,6 +37,8 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_flag("--no-viewer", no_viewer, "skip viewer.html");
   app.add_flag("--strict", o.strict, "exit 1 on any quality warning (the output is kept)");
+  app.add_flag("--no-lip-seal{false}", o.seal_lips,
+               "do not hold the head's lips together at P, B and M (they are still counted)");
   app.add_option("-o,--out", out, "output folder to create")->required();
   return cli.Run(argc, argv, [&] {
     o.take = take, o.out = out, o.preview = !no_preview, o.viewer = !no_viewer;

@@ -81,6 +81,8 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"gl", "sketch"}))
       ->capture_default_str();
   app.add_flag("--no-viewer", no_viewer, "skip viewer.html (the page that plays the animation)");
+  app.add_flag("--no-lip-seal{false}", o.seal_lips,
+               "do not hold the head's lips together at P, B and M (they are still counted)");
   app.add_flag("--strict", o.strict,
                "exit 1 when the result looks broken (quality warnings, docs/synth.md); the output "
                "is still written");

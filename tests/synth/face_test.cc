@@ -24,6 +24,7 @@
 #include "fixtures/performer/layout.h"
 #include "learn/key_visemes.h"
 #include "synth/face_fit.h"
+#include "synth/lip_seal.h"
 #include "synth/marker_placement.h"
 #include "synth/preview.h"
 #include "synth/quality.h"
@@ -68,12 +69,83 @@ TEST(DefaultFace, CommittedFileIsTheGeneratorsAndValidatesWithoutWarnings) {
   const FaceModel face = FaceModel::Load(committed);
   EXPECT_EQ(face.target_names().size(), fixtures::DefaultFaceTargets().size());
   const auto g = face.Geometry("DefaultFace");
-  EXPECT_EQ(g.rest.rows(), 36);
+  EXPECT_EQ(g.rest.rows(), 36 + fixtures::kLipLinePoints);  // the markers, the lips' inner edges
   EXPECT_GT(g.triangles.size(), 40u);
   EXPECT_EQ(face.MarkerVertices("DefaultFace").size(), 36u);
   FACEMO_VALIDATE(report, committed);
   EXPECT_EQ((*report)["errors"], 0) << report->dump();
   EXPECT_EQ((*report)["warnings"], 0) << report->dump();
+}
+
+// The default face's lips are the performer's inner lip edges (fixtures/performer/face.h),
+// found from the head alone: the middle three of the generator's five pairs, resting closed,
+// and their gaps under each of the face's mouth targets are the generator's own.
+TEST(LipSeal, FindsTheDefaultFacesLipsWithTheGeneratorsGaps) {
+  const FaceModel face = FaceModel::Load(kSource / "fixtures/face/default-face.glb");
+  std::string why;
+  const std::optional<LipSeal> seal = FindLipSeal(face, "", &why);
+  ASSERT_TRUE(seal) << why;
+  EXPECT_EQ(seal->opener, "mouthOpen");  // the performer's jaw does not part the lips
+  const int edge = static_cast<int>(fixtures::MarkerLayout().size());
+  const std::vector<std::pair<int, int>> middle = {
+      {edge + 1, edge + 6}, {edge + 2, edge + 7}, {edge + 3, edge + 8}};
+  EXPECT_EQ(seal->pairs, middle);
+  EXPECT_TRUE(seal->rest_closed);
+  const std::vector<std::string> names = face.target_names();
+  for (const auto& t : fixtures::DefaultFaceTargets()) {
+    for (const double weight : {0.4, 1.0}) {
+      Eigen::RowVectorXd a = Eigen::RowVectorXd::Zero(fixtures::kArticulatorCount);
+      Eigen::RowVectorXd e = Eigen::RowVectorXd::Zero(fixtures::kExpressionChannelCount);
+      const char* articulators[] = {"jaw", "aperture", "protrusion", "width"};
+      for (int k = 0; k < fixtures::kArticulatorCount; ++k)
+        if (t.channel == articulators[k]) a(k) = weight * t.full_value;
+      for (int k = 0; k < fixtures::kExpressionChannelCount; ++k)
+        if (t.channel == fixtures::ExpressionChannelName(k)) e(k) = weight * t.full_value;
+      const Eigen::MatrixX3d line = fixtures::LipLineInHead(a, e);
+      Eigen::MatrixXd w = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(names.size()), 1);
+      w(std::find(names.begin(), names.end(), t.name) - names.begin(), 0) = weight;
+      const Eigen::VectorXd gaps = seal->Gaps(names, w).col(0);
+      for (int p = 0; p < 3; ++p)
+        EXPECT_NEAR(gaps(p), (line.row(1 + p) - line.row(6 + p)).norm(), 1e-3) << t.name;
+      // Only opening the mouth parts the lips; pressing or rounding them keeps them sealed.
+      EXPECT_EQ(seal->Sealed(gaps), t.channel != "aperture" || t.full_value < 0) << t.name;
+    }
+  }
+}
+
+// Two real heads of one maker (Ready Player Me: brunette-t and another person, one topology): the
+// lips found by jawOpen alone lie between the lip markers of brunette-t's marker-vertex file (made
+// by another procedure, by hand), rest closed, and jawOpen parts every pair by several mm.
+TEST(LipSeal, FindsTheLipsOfTwoRealHeadsBetweenTheirLipMarkers) {
+  FACEMO_REQUIRE_SHARED(a, "face/brunette-t.glb");
+  FACEMO_REQUIRE_SHARED(b, "face/rpm-avatar-2.glb");
+  const MarkerVertices file =
+      ReadMarkerVertices(kSource / "fixtures/face/brunette-t.marker-vertices.json");
+  for (const fs::path& path : {a, b}) {
+    SCOPED_TRACE(path.filename().string());
+    const FaceMeshGeometry g = FaceModel::Load(path).Geometry(file.mesh);
+    std::string why;
+    const std::optional<LipSeal> seal = FindLipSeal(g, &why);
+    ASSERT_TRUE(seal) << why;
+    EXPECT_EQ(seal->opener, "jawOpen");
+    EXPECT_GE(seal->pairs.size(), 6u);
+    EXPECT_TRUE(seal->rest_closed);
+    auto at = [&](int v) { return Eigen::Vector3d(g.rest.row(v).cast<double>().transpose()); };
+    auto marker = [&](const char* label) { return at(file.vertices.at(label)); };
+    const double right = marker("LCR").x(), left = marker("LCL").x();
+    for (const auto& [upper, lower] : seal->pairs) {
+      for (const int v : {upper, lower}) {
+        EXPECT_LT(at(v).y(), marker("UL").y()) << v;
+        EXPECT_GT(at(v).y(), marker("LL").y()) << v;
+        EXPECT_GT(at(v).x(), right + 0.25 * (left - right)) << v;  // the middle half
+        EXPECT_LT(at(v).x(), left - 0.25 * (left - right)) << v;
+      }
+    }
+    const std::vector<std::string> names = {"jawOpen"};
+    const Eigen::MatrixXd rest = Eigen::MatrixXd::Zero(1, 1), open = Eigen::MatrixXd::Ones(1, 1);
+    EXPECT_TRUE(seal->Sealed(seal->Gaps(names, rest).col(0)));
+    EXPECT_GT(seal->Gaps(names, open).minCoeff(), 5.0);
+  }
 }
 
 // Markers made by the performer's own face model from known channel values: fitting the default

@@ -21,6 +21,7 @@
 #include "fixtures/performer/rom.h"
 #include "learn/rom.h"
 #include "synth/face_fit.h"
+#include "synth/lip_seal.h"
 #include "synth/quality.h"
 #include "synth/retarget_recovery.h"
 #include "synth/viewer.h"
@@ -37,6 +38,7 @@ const fs::path kSource = FACEMO_SOURCE_DIR;
 // A take of the bundled session in the performer's head frame: the clean markers brought back
 // through the true head poses, 0.25 mm of noise added (the rig's level), and the truth channels.
 struct TruthTake {
+  std::vector<TimedLabel> phones;  // truth/phones.lab
   std::vector<std::string> labels;
   Eigen::MatrixXd markers;                         // (3 x markers) x frames, mm
   std::map<std::string, Eigen::VectorXd> channel;  // truth column -> per frame
@@ -46,6 +48,7 @@ using facemo::testing::ReadCsvNumbers;
 
 TruthTake ReadTruthTake(const fs::path& take, uint64_t seed) {
   TruthTake t;
+  t.phones = ReadLabelFile(take / "truth/phones.lab");
   const C3dFile c3d = ReadC3d(take / "truth/clean.c3d");
   const MarkerTrajectories& m = c3d.points;
   t.labels = m.labels;
@@ -349,6 +352,37 @@ TEST(CrossIdentity, ThePerformersTakesReadAsTheirExpressionsOnBothRealHeads) {
       EXPECT_TRUE(today.warnings.count("foreign-shape"));
       EXPECT_TRUE(today.warnings.count("happy expression-signature"));
     }
+    // The lips at every P, B and M of the session's eight takes, found on the head alone
+    // (synth/lip_seal.h) and held by the solve: each sealed, where the markers alone leave most
+    // apart (the performer's press is not the head's closure), at a cost to the markers' fit of
+    // a few hundredths of a mm. (The contact's strength was chosen on the demo's synthesis of
+    // another sentence and its s026 retargets, where every strength from 20 to 200 sealed all.)
+    const std::optional<LipSeal> seal = FindLipSeal(g);
+    ASSERT_TRUE(seal);
+    SealCount held, free;
+    double free_rms = 0, held_rms = 0;
+    for (const auto& take : ListTakeFolders(kSource / "fixtures/session")) {
+      const TruthTake t = ReadTruthTake(take, 3);
+      const FaceFit fit = PrepareCalibratedFit(cal, g.target_names, t.labels);
+      const auto spans = BilabialSpans(t.phones);
+      const FitContacts c = seal->Contacts(fit.targets, SealFrames(spans, 120.0, t.markers.cols()));
+      FitStats fs, hs;
+      const Eigen::MatrixXd w_free = FitFaceWeights(fit, t.markers, 120.0, &fs);
+      const Eigen::MatrixXd w_held = FitFaceWeights(fit, t.markers, 120.0, &hs, &c);
+      for (auto [count, w] : {std::pair{&free, &w_free}, std::pair{&held, &w_held}}) {
+        const SealCount s = CountSealed(*seal, spans, fit.targets, *w, 120.0);
+        count->sealed += s.sealed, count->bilabials += s.bilabials;
+      }
+      free_rms = std::max(free_rms, fs.rms_residual_mm);
+      held_rms = std::max(held_rms, hs.rms_residual_mm);
+    }
+    std::printf(
+        "%s lips: %d of %d bilabials sealed held (residual %.3f mm), %d without (%.3f mm)\n",
+        path.filename().string().c_str(), held.sealed, held.bilabials, held_rms, free.sealed,
+        free_rms);
+    EXPECT_GE(held.bilabials, 12);
+    EXPECT_EQ(held.sealed, held.bilabials);
+    EXPECT_LE(held_rms, free_rms + 0.05);
   }
 }
 

@@ -514,6 +514,14 @@ TEST(SynthTool, FromTextWithAndWithoutAudio) {
     ASSERT_EQ(std::sscanf(report.c_str() + lips, "Lips: %d of %d", &closed, &middles), 2);
     EXPECT_GT(middles, 0);
     EXPECT_EQ(closed, middles) << report.substr(lips, 200);
+    // ... and on the default face's lips (its inner edges), held there by the solve.
+    const size_t head = report.find("Lips on the head: ");
+    ASSERT_NE(head, std::string::npos) << report;
+    int sealed = -1, bilabials = -1;
+    ASSERT_EQ(std::sscanf(report.c_str() + head, "Lips on the head: %d of %d", &sealed, &bilabials),
+              2);
+    EXPECT_EQ(bilabials, middles);
+    EXPECT_EQ(sealed, bilabials) << report.substr(head, 300);
   }
   // Neither phones nor text.
   r = with({"-o", (dir.path() / "none").string()});
