@@ -163,7 +163,8 @@ LipFrame LipFrame::Of(const std::vector<std::string>& sensors, int vertical_axis
 
 const std::vector<std::string>& PhoneClassNames() {
   static const std::vector<std::string> names = {"bilabial_aperture", "rounded_protrusion",
-                                                 "open_aperture", "spread_width"};
+                                                 "open_aperture", "spread_width",
+                                                 "labiodental_lift"};
   return names;
 }
 
@@ -176,6 +177,7 @@ int PhoneClassOf(const std::string& label, PhoneSet set) {
   if (p == "UW" || p == "W") return 1;
   if (p == "AA" || p == "AE" || p == "AH" || p == "AO" || p == "AW" || p == "AY") return 2;
   if (p == "IY") return 3;
+  if (p == "F" || p == "V") return 4;
   return -1;
 }
 
@@ -189,6 +191,10 @@ double ClassMeasure(int c, const LipFrame& lips, const Eigen::Ref<const Eigen::V
   if (c == 1) {
     if (lips.upper < 0 || lips.lower < 0) return std::nan("");
     return 0.5 * (at(lips.upper)(lips.forward_axis) + at(lips.lower)(lips.forward_axis));
+  }
+  if (c == 4) {
+    if (lips.lower < 0) return std::nan("");
+    return at(lips.lower)(lips.vertical_axis);
   }
   if (lips.left_corner < 0 || lips.right_corner < 0) return std::nan("");
   return (at(lips.left_corner) - at(lips.right_corner)).norm();
@@ -500,8 +506,8 @@ FoldResult EvaluateFold(const Setting& setting, const Fold& fold,
   if (lips.upper >= 0 && lips.lower >= 0) {
     std::string warning;
     contacts = learn::LearnContactModel(
-        train, learn::LipLandmarks{lips.upper, lips.lower, lips.vertical_axis, lips.phone_set}, {},
-        &warning);
+        train, learn::LipLandmarks{lips.upper, lips.lower, lips.vertical_axis, lips.phone_set},
+        setting.contact_options, &warning);
     lips.closed_mm = contacts->closed_mm;
     r.notes.push_back("lip contacts: " + (warning.empty() ? contacts->Describe() : warning));
   }

@@ -87,6 +87,7 @@ struct LipFrame {
 //   "rounded_protrusion"  UW W: the lips' mean forward coordinate (they should protrude)
 //   "open_aperture"       AA AE AH AO AW AY: lip aperture (the mouth should open)
 //   "spread_width"        IY: mouth width |LCL - LCR| (the lips should spread)
+//   "labiodental_lift"    F V: the lower lip's height (it should rise onto the upper teeth)
 struct ClassError {
   double abs_sum = 0, signed_sum = 0, recorded_sum = 0;  // |s - r|, s - r, r; mm
   int count = 0;
@@ -192,6 +193,7 @@ struct Setting {
   LipFrame lips;
   UnseenPolicy unseen = UnseenPolicy::kSkip;
   bool contacts = true;  // the paper's and the learned models meet the train takes' lip contacts
+  learn::ContactOptions contact_options;  // which of them (the closure always)
 };
 // The folds run in parallel (up to `threads`, 0 = the machine's cores); deterministic.
 SettingResult EvaluateSetting(const Setting& setting, const learn::CoartOptions& options,

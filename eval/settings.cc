@@ -191,6 +191,7 @@ Setting MakeSetting(const EvalOptions& o, const std::string& name, const std::st
   s.lips = LipFrame::Of(sensors, vertical, forward, phones);
   s.unseen = o.unseen;
   s.contacts = o.contacts;
+  s.contact_options.labiodental = s.contact_options.rounding = o.lip_shapes;
   return s;
 }
 
@@ -468,7 +469,8 @@ void SettingMarkdown(const SettingResult& r, const fs::path& dir,
     md << "\n";
   }
   md << "\nPhone classes: the mean absolute error (natural durations) of lip aperture at the "
-        "middles of P B M and of open vowels, of lip protrusion at UW W, of mouth width at IY; "
+        "middles of P B M and of open vowels, of lip protrusion at UW W, of mouth width at IY, "
+        "of the lower lip's height at F V; "
         "bias = synthesised - recorded; closed: the P B M middles whose aperture is no wider "
         "than the train takes' 95th percentile there (the recorded test takes: ";
   if (const auto it = r.scores.begin()->second.classes.find("bilabial_aperture");

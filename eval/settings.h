@@ -32,6 +32,8 @@ struct EvalOptions {
   // The paper's and the learned models meet the train takes' lip contacts (learn/contact.h);
   // false: generated without them (what they do on their own).
   bool contacts = true;
+  // true: the contacts add the lips' shapes at F V UW W OW to the closure (learn/contact.h).
+  bool lip_shapes = false;
   std::filesystem::path out;
   // Throws facemo::UsageError naming the option and what it needs.
   void Check() const;

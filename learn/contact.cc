@@ -54,12 +54,20 @@ double Quantile(std::vector<double> v, double q) {
 }  // namespace
 
 std::string ContactModel::Describe() const {
-  if (source == "rest")
-    return "closure " + FormatFixed(gap_mm, 2) +
-           " mm between UL and LL, the rest shape's (no P, B or M to learn from)";
-  return "closure " + FormatFixed(gap_mm, 2) + " mm between UL and LL (median of " +
-         std::to_string(bilabials) + " P B M middles), closed up to " + FormatFixed(closed_mm, 2) +
-         " mm (their 95th percentile)";
+  std::string s = source == "rest"
+                      ? "closure " + FormatFixed(gap_mm, 2) +
+                            " mm between UL and LL, the rest shape's (no P, B or M to learn from)"
+                      : "closure " + FormatFixed(gap_mm, 2) + " mm between UL and LL (median of " +
+                            std::to_string(bilabials) + " P B M middles), closed up to " +
+                            FormatFixed(closed_mm, 2) + " mm (their 95th percentile)";
+  std::string labiodental, rounding;
+  for (const auto& t : shapes) {
+    std::string& list = t.kind == "labiodental" ? labiodental : rounding;
+    list += (list.empty() ? "" : " ") + t.phone;
+  }
+  if (!labiodental.empty()) s += "; the lower lip on the teeth at " + labiodental;
+  if (!rounding.empty()) s += "; the lips rounded at " + rounding;
+  return s;
 }
 
 double ContactModel::Aperture(const Eigen::Ref<const Eigen::VectorXd>& x) const {
@@ -79,11 +87,72 @@ std::pair<int, int> ContactModel::Closed(const std::vector<TimedLabel>& phones,
                                          const Eigen::MatrixXd& y) const {
   int middles = 0, closed = 0;
   for (const ContactPin& p : Pins(phones, times)) {
+    if (p.functionals.rows() != 1) continue;  // a shape target's, not a closure's
     if (p.frame >= y.cols() || y.rows() != dimensions) continue;
     ++middles;
     closed += Aperture(y.col(p.frame)) <= closed_mm + 1e-9;
   }
   return {closed, middles};
+}
+
+namespace {
+
+// The functionals of a shape target's kind (rows of coefficients on UL and LL).
+void ShapeFunctionals(const std::string& kind, int vertical_axis, Eigen::MatrixX3d* upper,
+                      Eigen::MatrixX3d* lower) {
+  if (kind == "labiodental") {  // LL's position
+    *upper = Eigen::MatrixX3d::Zero(3, 3);
+    *lower = Eigen::MatrixX3d::Identity(3, 3);
+    return;
+  }
+  // rounding: the lips' centre along the two axes off the vertical
+  upper->resize(2, 3), lower->resize(2, 3);
+  upper->setZero(), lower->setZero();
+  int row = 0;
+  for (int a = 0; a < 3; ++a) {
+    if (a == vertical_axis) continue;
+    (*upper)(row, a) = (*lower)(row, a) = 0.5;
+    ++row;
+  }
+}
+
+// The phones with a shape target of each kind the options ask for (ARPAbet).
+std::vector<std::pair<std::string, std::string>> ShapePhones(const ContactOptions& o) {
+  std::vector<std::pair<std::string, std::string>> out;
+  if (o.labiodental)
+    for (const char* p : {"F", "V"}) out.emplace_back(p, "labiodental");
+  if (o.rounding)
+    for (const char* p : {"UW", "W", "OW"}) out.emplace_back(p, "rounding");
+  return out;
+}
+
+}  // namespace
+
+void LearnShapeTargets(const std::vector<LipTake>& takes, ContactModel* m) {
+  m->shapes.clear();
+  for (const auto& [phone, kind] : ShapePhones(m->options)) {
+    ShapeTarget t;
+    t.phone = phone, t.kind = kind;
+    ShapeFunctionals(kind, m->lips.vertical_axis, &t.upper, &t.lower);
+    std::vector<std::vector<double>> values(static_cast<size_t>(t.upper.rows()));
+    for (const auto& take : takes) {
+      for (const auto& p : take.phones) {
+        if (ToArpabet(m->lips.phone_set, p.label).value_or("") != phone) continue;
+        const int64_t f = NearestFrame(take, PhoneMiddle(p));
+        if (!take.valid[static_cast<size_t>(f)]) continue;
+        const Eigen::Vector3d u = take.frames.block<3, 1>(3 * m->lips.upper, f);
+        const Eigen::Vector3d l = take.frames.block<3, 1>(3 * m->lips.lower, f);
+        for (Eigen::Index r = 0; r < t.upper.rows(); ++r)
+          values[static_cast<size_t>(r)].push_back(t.upper.row(r).dot(u) + t.lower.row(r).dot(l));
+        ++t.middles;
+      }
+    }
+    if (t.middles < 3) continue;  // too few to know the speaker's shape
+    t.target.resize(t.upper.rows());
+    for (Eigen::Index r = 0; r < t.upper.rows(); ++r)
+      t.target(r) = Quantile(values[static_cast<size_t>(r)], 0.5);
+    m->shapes.push_back(std::move(t));
+  }
 }
 
 ContactModel LearnContactModel(const std::vector<LipTake>& takes, const LipLandmarks& lips,
@@ -139,6 +208,7 @@ ContactModel LearnContactModel(const std::vector<LipTake>& takes, const LipLandm
   for (const auto& g : gaps) along.push_back(m.direction.dot(g)), norm.push_back(g.norm());
   m.gap_mm = Quantile(along, 0.5);
   m.closed_mm = Quantile(norm, 0.95);
+  LearnShapeTargets(takes, &m);
   return m;
 }
 
@@ -150,7 +220,13 @@ std::vector<ContactPin> ContactModel::Pins(const std::vector<TimedLabel>& phones
   row.block<1, 3>(0, 3 * lips.upper) = direction.transpose();
   row.block<1, 3>(0, 3 * lips.lower) -= direction.transpose();
   for (const auto& p : phones) {
-    if (!IsBilabial(p.label, lips.phone_set)) continue;
+    const ShapeTarget* shape = nullptr;
+    if (!IsBilabial(p.label, lips.phone_set)) {
+      const std::string a = ToArpabet(lips.phone_set, p.label).value_or("");
+      for (const auto& t : shapes)
+        if (t.phone == a) shape = &t;
+      if (shape == nullptr) continue;
+    }
     const double mid = PhoneMiddle(p);
     if (mid < times.front() || mid > times.back()) continue;
     const auto it = std::lower_bound(times.begin(), times.end(), mid);
@@ -159,7 +235,14 @@ std::vector<ContactPin> ContactModel::Pins(const std::vector<TimedLabel>& phones
                   mid - times[static_cast<size_t>(f - 1)] < times[static_cast<size_t>(f)] - mid))
       --f;
     if (!pins.empty() && pins.back().frame == f) continue;  // two middles in one frame
-    pins.push_back({f, row, Eigen::VectorXd::Constant(1, gap_mm)});
+    if (shape == nullptr) {
+      pins.push_back({f, row, Eigen::VectorXd::Constant(1, gap_mm)});
+      continue;
+    }
+    Eigen::MatrixXd rows = Eigen::MatrixXd::Zero(shape->upper.rows(), dimensions);
+    rows.middleCols<3>(3 * lips.upper) = shape->upper;
+    rows.middleCols<3>(3 * lips.lower) += shape->lower;
+    pins.push_back({f, rows, shape->target});
   }
   return pins;
 }
@@ -209,6 +292,29 @@ void ApplyContacts(const std::vector<ContactPin>& pins, double rate_hz, double r
   }
 }
 
+namespace {
+
+nlohmann::json ShapesToJson(const std::vector<ShapeTarget>& shapes) {
+  nlohmann::json a = nlohmann::json::array();
+  for (const auto& t : shapes) {
+    auto rows = [](const Eigen::MatrixX3d& m) {
+      nlohmann::json r = nlohmann::json::array();
+      for (Eigen::Index i = 0; i < m.rows(); ++i)
+        r.push_back(nlohmann::json::array({m(i, 0), m(i, 1), m(i, 2)}));
+      return r;
+    };
+    a.push_back({{"phone", t.phone},
+                 {"kind", t.kind},
+                 {"upper", rows(t.upper)},
+                 {"lower", rows(t.lower)},
+                 {"target_mm", VectorToJson(t.target)},
+                 {"middles", t.middles}});
+  }
+  return a;
+}
+
+}  // namespace
+
 nlohmann::json ContactModel::ToJson() const {
   return {{"upper_sensor", lips.upper},
           {"lower_sensor", lips.lower},
@@ -220,7 +326,8 @@ nlohmann::json ContactModel::ToJson() const {
           {"closed_mm", closed_mm},
           {"bilabials", bilabials},
           {"source", source},
-          {"reach_s", options.reach_s}};
+          {"reach_s", options.reach_s},
+          {"shapes", ShapesToJson(shapes)}};
 }
 
 ContactModel ContactModel::FromJson(const nlohmann::json& j, const std::string& source) {
@@ -257,6 +364,34 @@ ContactModel ContactModel::FromJson(const nlohmann::json& j, const std::string& 
       f.Fail("source", "\"bilabials\" or \"rest\"");
     m.options.reach_s = f.Number("reach_s");
     if (!(m.options.reach_s > 0 && m.options.reach_s <= 1)) f.Fail("reach_s", "a time in (0, 1] s");
+    if (f.Has("shapes")) {  // written since the shape targets
+      m.options.labiodental = m.options.rounding = false;
+      for (const auto& s : f.Array("shapes")) {
+        const JsonFields g(s, source + ": shapes");
+        ShapeTarget t;
+        t.phone = g.String("phone");
+        t.kind = g.String("kind");
+        if (t.kind != "labiodental" && t.kind != "rounding")
+          g.Fail("kind", "\"labiodental\" or \"rounding\"");
+        ShapeFunctionals(t.kind, m.lips.vertical_axis, &t.upper, &t.lower);
+        auto rows = [&](const char* key, Eigen::MatrixX3d* out) {
+          const auto& a = g.Array(key);
+          if (static_cast<Eigen::Index>(a.size()) != out->rows())
+            g.Fail(key, std::to_string(out->rows()) + " rows for a " + t.kind + " target");
+          for (size_t i = 0; i < a.size(); ++i)
+            out->row(static_cast<Eigen::Index>(i)) =
+                VectorFromJson(a[i], source, g.FieldName(key), 3).transpose();
+        };
+        rows("upper", &t.upper);
+        rows("lower", &t.lower);
+        t.target = VectorFromJson(g.Array("target_mm"), source, g.FieldName("target_mm"),
+                                  static_cast<size_t>(t.upper.rows()));
+        if (!t.target.allFinite()) g.Fail("target_mm", "finite numbers (mm)");
+        t.middles = static_cast<int>(g.Integer("middles"));
+        (t.kind == "labiodental" ? m.options.labiodental : m.options.rounding) = true;
+        m.shapes.push_back(std::move(t));
+      }
+    }
     return m;
   });
 }

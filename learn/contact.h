@@ -48,7 +48,25 @@ struct ContactOptions {
   // How far a correction made by ApplyContacts reaches on either side of a pinned frame (s): the
   // time constant of its decay (about half a phone; larger values move more of the neighbours).
   double reach_s = 0.04;
+  // The lips' shapes learned and met beside the closure (ShapeTarget): the lower lip on the
+  // upper teeth at F and V, the lips' protrusion at UW, W and OW. Off by default: measured on the
+  // performer they pull the learned models' lips at those phones further from the recording
+  // (docs/learn.md, "Lip contacts"): unlike the closure, these shapes depend on their context.
+  bool labiodental = false, rounding = false;
   void Check() const;  // throws facemo::Error naming the option
+};
+
+// A lip shape a phone must show, beyond the closure, learned as the closure is (the median of
+// the functionals' values at the phone's middles in the training takes, at least 3): at F and V
+// the lower lip's position in the head frame (the upper teeth are fixed there: the lip on the
+// teeth), at UW, W and OW the lips' centre off the vertical (their protrusion). Each functional
+// is upper . UL + lower . LL (one row each, mm).
+struct ShapeTarget {
+  std::string phone;  // ARPAbet
+  std::string kind;   // "labiodental" or "rounding"
+  Eigen::MatrixX3d upper, lower;
+  Eigen::VectorXd target;
+  int middles = 0;
 };
 
 struct ContactModel {
@@ -59,9 +77,11 @@ struct ContactModel {
   double closed_mm = 0;                // 95th percentile of |UL - LL| there: a closure's widest
   int bilabials = 0;                   // training middles it was learned from (0: the rest shape)
   std::string source;                  // "bilabials" or "rest" (no bilabial in the training takes)
+  std::vector<ShapeTarget> shapes;     // F V UW W OW, those the takes had enough of
   ContactOptions options;
 
-  // The pins of `phones` at frame `times` (one per bilabial middle inside the times).
+  // The pins of `phones` at frame `times` (one per middle of a bilabial or of a phone with a
+  // ShapeTarget inside the times).
   std::vector<ContactPin> Pins(const std::vector<TimedLabel>& phones,
                                const std::vector<double>& times) const;
   // One line for logs and reports: the closure and what it was learned from.
@@ -84,6 +104,10 @@ struct ContactModel {
 // have no valid frame. `warning` receives the fallback's sentence when there is no bilabial.
 ContactModel LearnContactModel(const std::vector<LipTake>& takes, const LipLandmarks& lips,
                                const ContactOptions& options = {}, std::string* warning = nullptr);
+
+// The shape targets (ContactModel::shapes) of the takes, as options ask: called by
+// LearnContactModel, with `m` learned up to them.
+void LearnShapeTargets(const std::vector<LipTake>& takes, ContactModel* m);
 
 // The index of `name` among `sensors`, -1 when absent.
 int SensorIndex(const std::vector<std::string>& sensors, const std::string& name);

@@ -61,6 +61,9 @@ int main(int argc, char** argv) {
   app.add_flag("--no-contacts", no_contacts,
                "generate the paper's and the learned models without the speaker's lip contacts "
                "(closure at P B M; docs/learn.md)");
+  app.add_flag("--lip-shapes", o.lip_shapes,
+               "the lip contacts with the lips' shapes at F V (on the teeth) and UW W OW "
+               "(rounded) beside the closure at P B M (measured and not taken: docs/eval.md)");
   app.add_option("-o,--out", out, "output folder (summary.json, report.md, plots/)")->required();
 
   return cli.Run(argc, argv, [&] {

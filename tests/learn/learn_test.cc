@@ -787,5 +787,64 @@ TEST(LipContacts, LearnedFromTheClosuresAndMetInsideEveryGeneration) {
   EXPECT_THROW(LearnContactModel(slow, LipLandmarks::Of({"A", "B"}, 2, PhoneSet::kArpabet)), Error);
 }
 
+// Beyond the closure: at F the lower lip rises onto the upper teeth, which are fixed in the head
+// frame, so the speaker's labiodental shape is the lower lip's position there, learned from slow
+// speech (which nearly reaches it: LL = (0, 9 + 0.1 x 11, 4 - 0.7 x 11) mm) and met at every F
+// middle of held-out fast speech, which a model learned on fast speech undershoots.
+TEST(LipContacts, TheLowerLipOnTheTeethAtEveryF) {
+  const LipLandmarks lips = LipLandmarks::Of({"UL", "LL"}, 2, PhoneSet::kArpabet);
+  const auto slow = ClosureTakes(20, 0.18, 0.26, 51, false);
+  std::string warning;
+  ContactOptions with_shapes;
+  with_shapes.labiodental = with_shapes.rounding = true;
+  const ContactModel c = LearnContactModel(slow, lips, with_shapes, &warning);
+  ASSERT_EQ(c.shapes.size(), 1u);  // F only: the takes have no V, UW, W or OW
+  const ShapeTarget& f = c.shapes.front();
+  EXPECT_EQ(f.phone, "F");
+  EXPECT_EQ(f.kind, "labiodental");
+  EXPECT_GT(f.middles, 50);
+  // Within 0.3 mm: at a slow phone's middle the damped lip is still a few percent short of the
+  // target it left the last vowel for (0.2 mm lower here).
+  EXPECT_LT((f.target - Eigen::Vector3d(0, 10.1, -3.7)).cwiseAbs().maxCoeff(), 0.3) << f.target;
+  EXPECT_TRUE(LearnContactModel(slow, lips).shapes.empty());  // the closure alone by default
+  const auto fast = ClosureTakes(30, 0.05, 0.09, 52, false),
+             test = ClosureTakes(4, 0.05, 0.09, 53, false);
+  const TrajectoryModel trajectory = LearnTrajectoryModel(fast, TrajectoryOptions{});
+  const KeyShapes keys = PhoneMiddleKeyShapes(fast);
+  double before = 0, after = 0;
+  int middles = 0;
+  for (const auto& t : test) {
+    const auto times = FrameTimes(t);
+    const Eigen::MatrixXd y0 = SynthesizeContext(trajectory, t.phones, keys, times);
+    const Eigen::MatrixXd y1 = SynthesizeContext(trajectory, t.phones, keys, times, &c);
+    for (const auto& p : t.phones) {
+      if (p.label != "F") continue;
+      const auto k = static_cast<Eigen::Index>(NearestFrame(t, PhoneMiddle(p)));
+      before = std::max(before, (y0.col(k).segment<3>(3) - f.target).cwiseAbs().maxCoeff());
+      after = std::max(after, (y1.col(k).segment<3>(3) - f.target).cwiseAbs().maxCoeff());
+      ++middles;
+    }
+  }
+  ASSERT_GT(middles, 10);
+  EXPECT_GT(before, 0.3);
+  EXPECT_LT(after, 1e-3);
+  std::printf("lower lip at F: largest error %.3f mm without the shape, %.5f with\n", before,
+              after);
+  // The file keeps it; one written before the shapes has none; a bad kind is named.
+  const ContactModel back = ContactModel::FromJson(c.ToJson(), "c.json");
+  EXPECT_EQ(back.ToJson(), c.ToJson());
+  nlohmann::json old = c.ToJson();
+  old.erase("shapes");
+  EXPECT_TRUE(ContactModel::FromJson(old, "old.json").shapes.empty());
+  nlohmann::json bad = c.ToJson();
+  bad["shapes"][0]["kind"] = "teeth";
+  try {
+    ContactModel::FromJson(bad, "bad.json");
+    FAIL() << "an unknown shape kind accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(FormatErrorChain(e).find("kind"), std::string::npos) << FormatErrorChain(e);
+  }
+}
+
 }  // namespace
 }  // namespace facemo::learn
