@@ -8,7 +8,6 @@
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/log.h"
-#include "core/nnls.h"
 #include "core/numbers.h"
 #include "learn/rbf.h"
 #include "learn/rom.h"
@@ -115,24 +114,13 @@ void CountLips(const LipPlan& plan, const std::string& head, bool held, FaceWeig
     << (held ? ", held there by the solve" : ", not held by the solve") << ").";
   out.lips = o.str();
   if (out.sealed.sealed == out.sealed.bilabials) return;
-  std::string closer;
-  if (!seal.rest_closed) {
-    // Lips that rest apart need a shape that brings them together.
-    FitContacts c = seal.Contacts(out.names, {});
-    const Eigen::Index t = c.rows_mm.cols();
-    Eigen::MatrixXd h = c.rows_mm.transpose() * c.rows_mm;
-    h.diagonal().array() += 1e-9 + 1e-9 * h.diagonal().maxCoeff();
-    const Eigen::VectorXd best =
-        BoundedLeastSquares(h, c.rows_mm.transpose() * c.target_mm, Eigen::VectorXd::Zero(t),
-                            Eigen::VectorXd::Ones(t), Eigen::VectorXd::Zero(t));
-    if (!seal.Sealed(seal.Gaps(out.names, best).col(0)))
-      warnings.push_back(
-          {"no-lip-closer", head +
-                                ": no combination of the shapes animated brings its lips together "
-                                "(they rest " +
-                                FormatFixed(seal.rest_gap_mm.minCoeff(), 1) +
-                                " mm apart or more): give it a mouthClose or mouthPress shape"});
-  }
+  if (!seal.Closable(out.names))
+    warnings.push_back(
+        {"no-lip-closer", head +
+                              ": no combination of the shapes animated brings its lips together "
+                              "(they rest " +
+                              FormatFixed(seal.rest_gap_mm.minCoeff(), 1) +
+                              " mm apart or more): give it a mouthClose or mouthPress shape"});
   warnings.push_back({"unsealed-lips",
                       std::to_string(out.sealed.bilabials - out.sealed.sealed) + " of " +
                           std::to_string(out.sealed.bilabials) + " P, B and M leave the lips of " +

@@ -9,6 +9,7 @@
 #include <unordered_map>
 
 #include "core/error.h"
+#include "core/nnls.h"
 #include "core/numbers.h"
 #include "core/phonesets.h"
 #include "synth/frames.h"
@@ -245,6 +246,21 @@ FitContacts LipSeal::Contacts(const std::vector<std::string>& targets,
       rest_closed ? Eigen::VectorXd(Eigen::VectorXd::Zero(3 * k)) : Eigen::VectorXd(-rest_mm);
   c.frames = std::move(frames);
   return c;
+}
+
+bool LipSeal::Closable(const std::vector<std::string>& names) const {
+  if (rest_closed) return true;
+  const FitContacts c = Contacts(names, {});
+  const Eigen::Index t = c.rows_mm.cols();
+  if (t == 0) return false;
+  Eigen::MatrixXd h = c.rows_mm.transpose() * c.rows_mm;
+  h.diagonal().array() += 1e-9 * (1 + h.diagonal().maxCoeff());
+  const Eigen::VectorXd best =
+      BoundedLeastSquares(h, c.rows_mm.transpose() * c.target_mm, Eigen::VectorXd::Zero(t),
+                          Eigen::VectorXd::Ones(t), Eigen::VectorXd::Zero(t));
+  Eigen::MatrixXd w(t, 1);
+  w.col(0) = best;
+  return Sealed(Gaps(names, w).col(0));
 }
 
 std::string LipSeal::Describe() const {

@@ -49,6 +49,8 @@ struct LipSeal {
   Eigen::MatrixXd Gaps(const std::vector<std::string>& names, const Eigen::MatrixXd& weights) const;
   // Whether a frame's gaps (one column of Gaps) are all within their tolerance.
   bool Sealed(const Eigen::Ref<const Eigen::VectorXd>& gaps) const;
+  // Whether some weights in [0, 1] of `names` seal the lips (always, when they rest closed).
+  bool Closable(const std::vector<std::string>& names) const;
   // The contact term for a fit with `targets` at `frames` (synth/face_fit.h).
   FitContacts Contacts(const std::vector<std::string>& targets,
                        std::vector<Eigen::Index> frames) const;

@@ -113,6 +113,37 @@ TEST(LipSeal, FindsTheDefaultFacesLipsWithTheGeneratorsGaps) {
   }
 }
 
+// Heads whose lips cannot be held: without a shape that opens the mouth the lips cannot be found
+// (the reason names the mesh); with lips that rest 3 mm apart (the default face's lower inner edge
+// lowered) they are found at the wider radius, and as none of its shapes brings them together,
+// the synthesis would warn no-lip-closer.
+TEST(LipSeal, SaysWhenAHeadsLipsCannotBeFoundOrClosed) {
+  const FaceModel face = FaceModel::Load(kSource / "fixtures/face/default-face.glb");
+  FaceMeshGeometry g = face.Geometry("DefaultFace");
+  FaceMeshGeometry closed_mouth = g;
+  for (auto& name : closed_mouth.target_names)
+    if (name == "jawOpen" || name == "mouthOpen") name += "_renamed";
+  std::string why;
+  EXPECT_FALSE(FindLipSeal(closed_mouth, &why));
+  EXPECT_NE(why.find("DefaultFace"), std::string::npos) << why;
+  EXPECT_NE(why.find("no shape opens the mouth"), std::string::npos) << why;
+  FaceMeshGeometry still = g;
+  for (size_t t = 0; t < still.target_names.size(); ++t)
+    if (still.target_names[t] == "jawOpen" || still.target_names[t] == "mouthOpen")
+      still.deltas[t].setZero();
+  EXPECT_FALSE(FindLipSeal(still, &why));
+  EXPECT_NE(why.find("moves no vertex"), std::string::npos) << why;
+  FaceMeshGeometry apart = g;
+  const int edge = static_cast<int>(fixtures::MarkerLayout().size());
+  for (int k = 5; k < 10; ++k) apart.rest(edge + k, 1) -= 0.003f;  // 3 mm, in metres
+  const std::optional<LipSeal> seal = FindLipSeal(apart, &why);
+  ASSERT_TRUE(seal) << why;
+  EXPECT_FALSE(seal->rest_closed);
+  EXPECT_NEAR(seal->rest_gap_mm.maxCoeff(), 3.0, 1e-3);
+  EXPECT_FALSE(seal->Closable(apart.target_names));
+  EXPECT_TRUE(FindLipSeal(g)->Closable(g.target_names));
+}
+
 // Two real heads of one maker (Ready Player Me: brunette-t and another person, one topology): the
 // lips found by jawOpen alone lie between the lip markers of brunette-t's marker-vertex file (made
 // by another procedure, by hand), rest closed, and jawOpen parts every pair by several mm.
