@@ -232,6 +232,7 @@ std::string ImageMimeType(const std::string& uri, const std::vector<unsigned cha
   if (ext == ".jpg" || ext == ".jpeg") return "image/jpeg";
   if (ext == ".ktx2") return "image/ktx2";
   if (ext == ".webp") return "image/webp";
+  if (ext == ".avif") return "image/avif";
   auto starts = [&](std::initializer_list<int> magic) {
     size_t i = 0;
     for (int b : magic)
@@ -243,7 +244,25 @@ std::string ImageMimeType(const std::string& uri, const std::vector<unsigned cha
   if (starts({0xAB, 'K', 'T', 'X', ' ', '2', '0'})) return "image/ktx2";
   if (bytes.size() > 12 && starts({'R', 'I', 'F', 'F'}) && bytes[8] == 'W' && bytes[9] == 'E')
     return "image/webp";
+  if (bytes.size() > 12 && bytes[4] == 'f' && bytes[5] == 't' && bytes[6] == 'y' &&
+      bytes[7] == 'p' && bytes[8] == 'a' && bytes[9] == 'v' && bytes[10] == 'i')
+    return "image/avif";
   return "";
+}
+
+// A texture's image: its own source (PNG or JPEG, the fallback when a texture extension is only
+// used), else the one a texture extension names (EXT_texture_webp, EXT_texture_avif,
+// KHR_texture_basisu); -1 when there is none.
+int TextureSource(const tinygltf::Texture& t) {
+  if (t.source >= 0) return t.source;
+  for (const char* ext : {"EXT_texture_webp", "EXT_texture_avif", "KHR_texture_basisu"}) {
+    const auto it = t.extensions.find(ext);
+    if (it == t.extensions.end() || !it->second.IsObject()) continue;
+    const tinygltf::Value& source = it->second.Get("source");
+    if (source.IsInt()) return source.Get<int>();
+    if (source.IsNumber()) return static_cast<int>(source.GetNumberAsDouble());
+  }
+  return -1;
 }
 
 // A triangle primitive's triangles (its indices, or its vertices in order), each index checked as
@@ -353,7 +372,10 @@ namespace {
 // glTF's extensionsRequired are read before tinygltf parses the buffers: an extension neither
 // facemo nor tinygltf can honour would otherwise surface as a buffer-size error that names
 // nothing the user can act on. Compressed geometry is decoded first (core/gltf_compression.h);
-// extensions that only add material or texture data are kept as the file has them.
+// extensions that only add material or texture data are kept as the file has them: the texture
+// formats among them (WebP, AVIF, KTX2 with Basis Universal) are carried into every face.glb and
+// the viewer (three.js plays them), and the preview draws those it cannot decode in their base
+// colour.
 void CheckRequiredExtensions(const nlohmann::json& j, const std::string& name) {
   if (!j.is_object() || !j.contains("extensionsRequired") || !j["extensionsRequired"].is_array())
     return;
@@ -361,9 +383,9 @@ void CheckRequiredExtensions(const nlohmann::json& j, const std::string& name) {
     if (!e.is_string()) continue;
     const std::string ext = e.get<std::string>();
     if (ext == "KHR_mesh_quantization" || ext == "KHR_texture_transform" ||
-        ext == "KHR_texture_basisu" || ext == "KHR_lights_punctual" ||
-        ext == "EXT_meshopt_compression" || ext == "KHR_draco_mesh_compression" ||
-        ext.rfind("KHR_materials_", 0) == 0)
+        ext == "KHR_texture_basisu" || ext == "EXT_texture_webp" || ext == "EXT_texture_avif" ||
+        ext == "KHR_lights_punctual" || ext == "EXT_meshopt_compression" ||
+        ext == "KHR_draco_mesh_compression" || ext.rfind("KHR_materials_", 0) == 0)
       continue;
     throw Error(name + ": extensionsRequired: " + ext +
                 ", an extension facemo does not know: export the head again without it");
@@ -705,7 +727,7 @@ FaceScene FaceModel::Scene() const {
     f.alpha_cutoff = static_cast<float>(mat.alphaCutoff);
     const int tex = mat.pbrMetallicRoughness.baseColorTexture.index;
     if (tex >= 0 && static_cast<size_t>(tex) < m.textures.size()) {
-      const int source = m.textures[static_cast<size_t>(tex)].source;
+      const int source = TextureSource(m.textures[static_cast<size_t>(tex)]);
       if (source >= 0 && static_cast<size_t>(source) < m.images.size()) {
         const tinygltf::Image& image = m.images[static_cast<size_t>(source)];
         if (image.bufferView >= 0) {

@@ -131,6 +131,7 @@ struct FaceRenderer::Impl {
   Eigen::Matrix4f clip_from_world = Eigen::Matrix4f::Identity();
   Eigen::Vector3f eye = Eigen::Vector3f::Zero();
   std::string description;
+  std::vector<std::string> undecoded;  // the mime types of textures drawn in their base colour
   std::vector<unsigned char> rgba;
 
   FaceScene scene;  // the primitives point into it
@@ -303,7 +304,11 @@ void UploadTextures(FaceRenderer::Impl& s) {
     cv::Mat image = cv::imdecode(
         cv::Mat(1, static_cast<int>(bytes.size()), CV_8U, const_cast<uint8_t*>(bytes.data())),
         cv::IMREAD_UNCHANGED);
-    if (image.empty() || image.depth() != CV_8U) continue;  // KTX2 or 16-bit: base colour only
+    if (image.empty() || image.depth() != CV_8U) {  // KTX2, AVIF or 16-bit: base colour only
+      s.undecoded.push_back(scene.materials[m].image_mime.empty() ? "an unknown image format"
+                                                                  : scene.materials[m].image_mime);
+      continue;
+    }
     cv::Mat rgba;
     if (image.channels() == 1) cv::cvtColor(image, rgba, cv::COLOR_GRAY2RGBA);
     if (image.channels() == 3) cv::cvtColor(image, rgba, cv::COLOR_BGR2RGBA);
@@ -422,6 +427,14 @@ FaceRenderer::FaceRenderer(FaceScene scene_in, const std::vector<std::string>& w
   CreateProgram(s);
   CreateTargets(s, width, height);
   UploadTextures(s);
+  if (!s.undecoded.empty()) {
+    std::map<std::string, int> count;
+    for (const auto& mime : s.undecoded) ++count[mime];
+    std::string list;
+    for (const auto& [mime, n] : count)
+      list += (list.empty() ? "" : ", ") + std::to_string(n) + " " + mime;
+    s.description += "; textures it cannot decode (" + list + ") drawn in their base colour";
+  }
   UploadGeometry(s, weight_names, width, height);
   s.rgba.resize(static_cast<size_t>(width) * static_cast<size_t>(height) * 4);
   // Every primitive's first positions and normals (the still ones keep them).

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <numeric>
@@ -32,6 +33,22 @@ std::string Base64Of(const std::filesystem::path& page, const std::filesystem::p
   if (!in.read(reinterpret_cast<char*>(bytes.data()), static_cast<std::streamsize>(size)))
     throw Error(page.string() + ": cannot read " + file.string());
   return Base64Encode(bytes);
+}
+
+// Whether a GLB's JSON lists KHR_texture_basisu among its extensions.
+bool UsesKtx2(const std::filesystem::path& page, const std::filesystem::path& glb) {
+  std::ifstream in(glb, std::ios::binary);
+  char header[20];
+  if (!in.read(header, 20) || std::string_view(header, 4) != "glTF")
+    throw Error(page.string() + ": " + glb.string() + " is not a binary glTF");
+  uint32_t length = 0;
+  std::memcpy(&length, header + 12, 4);
+  std::error_code ec;
+  const auto size = std::filesystem::file_size(glb, ec);
+  if (ec || length > size) throw Error(page.string() + ": " + glb.string() + ": a truncated GLB");
+  std::string json(length, '\0');
+  in.read(json.data(), length);
+  return json.find("\"KHR_texture_basisu\"") != std::string::npos;
 }
 
 // Replaces the first "@NAME@" of page by value (the template holds each once).
@@ -94,6 +111,20 @@ void WriteViewer(const std::filesystem::path& path, const ViewerContent& c) {
   for (const auto& chunk : ViewerPageChunks()) page += chunk;
   // From the last placeholder to the first, so that each one found is the template's, never text
   // inside what was filled in.
+  // A head with KTX2 textures gets three.js's Basis transcoder (KTX2Loader runs it in a worker).
+  const bool basis = UsesKtx2(path, c.glb);
+  std::string js, wasm;
+  if (basis) {
+    for (const auto& chunk : ViewerBasisTranscoderJs()) js += chunk;
+    for (const auto& chunk : ViewerBasisTranscoderWasm()) wasm += chunk;
+    if (js.empty() || wasm.empty())
+      throw Error(
+          path.string() + ": " + c.glb.string() +
+          " has KTX2 textures and this build has no Basis transcoder to show them (three.js "
+          "was not in .tools/ when it was built)");
+  }
+  Fill(page, "FACEMO_BASIS_WASM", wasm);
+  Fill(page, "FACEMO_BASIS_JS", js);
   Fill(page, "FACEMO_GLB", Base64Of(path, c.glb));
   Fill(page, "FACEMO_DATA", json);
   // No src at all without speech (an empty one would load the page itself as audio).

@@ -10,4 +10,9 @@ namespace facemo::synth {
 
 const std::vector<std::string_view>& ViewerPageChunks();
 
+// three.js's Basis Universal transcoder (basis_transcoder.js and .wasm) as base64 chunks, embedded
+// in the pages of heads with KTX2 textures (synth/viewer/embed_basis.cjs); empty without three.js.
+const std::vector<std::string_view>& ViewerBasisTranscoderJs();
+const std::vector<std::string_view>& ViewerBasisTranscoderWasm();
+
 }  // namespace facemo::synth

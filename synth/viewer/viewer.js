@@ -5,6 +5,7 @@
 // users' scripts: ready, error, duration, seek(t), influences(), pixels().
 import * as THREE from 'three';
 import {GLTFLoader} from 'three/addons/loaders/GLTFLoader.js';
+import {KTX2Loader} from 'three/addons/loaders/KTX2Loader.js';
 import {OrbitControls} from 'three/addons/controls/OrbitControls.js';
 import {RoomEnvironment} from 'three/addons/environments/RoomEnvironment.js';
 
@@ -219,6 +220,19 @@ api.influences = () => {
   return out;
 };
 api.seek = (t) => { seekTo(t); return api.time; };
+// The base colour textures three.js decoded (for tests): per mesh with one, whether it is a
+// compressed (transcoded KTX2) texture and its size.
+api.textures = () => {
+  const out = [];
+  scene.traverse((o) => {
+    const m = o.isMesh && o.material && o.material.map;
+    if (!m) return;
+    const image = m.image || (m.mipmaps && m.mipmaps[0]) || {};
+    out.push({mesh: o.name, compressed: !!m.isCompressedTexture, width: image.width || 0,
+      height: image.height || 0});
+  });
+  return out;
+};
 // The rendered face as RGBA rows from the top (for tests; preserveDrawingBuffer keeps them).
 api.pixels = () => {
   const c = document.createElement('canvas');
@@ -232,7 +246,24 @@ api.pixels = () => {
 try {
   resize();
   const glb = base64Bytes(document.getElementById('facemo-glb').textContent);
-  new GLTFLoader().parse(glb.buffer, '', (gltf) => {
+  const loader = new GLTFLoader();
+  // KTX2 textures: the Basis transcoder embedded in the page, handed to KTX2Loader as blob URLs
+  // (it fetches basis_transcoder.js and .wasm from its path; the manager maps them).
+  const basisJs = document.getElementById('facemo-basis-js').textContent.trim();
+  if (basisJs) {
+    const wasm = base64Bytes(document.getElementById('facemo-basis-wasm').textContent);
+    const urls = {
+      'facemo-basis/basis_transcoder.js':
+          URL.createObjectURL(new Blob([base64Bytes(basisJs)], {type: 'text/javascript'})),
+      'facemo-basis/basis_transcoder.wasm':
+          URL.createObjectURL(new Blob([wasm], {type: 'application/wasm'})),
+    };
+    const manager = new THREE.LoadingManager();
+    manager.setURLModifier((url) => urls[url] || url);
+    loader.setKTX2Loader(
+        new KTX2Loader(manager).setTranscoderPath('facemo-basis/').detectSupport(renderer));
+  }
+  loader.parse(glb.buffer, '', (gltf) => {
     try {
       scene.add(gltf.scene);
       gltf.scene.traverse((o) => {

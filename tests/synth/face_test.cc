@@ -8,7 +8,9 @@
 #include <cstring>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
 #include <random>
 #include <set>
 
@@ -409,6 +411,23 @@ bool CompressHead(const std::string& verb, const fs::path& in, const fs::path& o
   return r.exit_code == 0;
 }
 
+// A head's textures re-encoded as web pipelines deliver them: webp and avif by gltf-transform's
+// own commands, etc1s and uastc (KTX2, Basis Universal) by tests/synth/ktx2_head.mjs.
+bool RetextureHead(const std::string& format, const fs::path& in, const fs::path& out) {
+  const fs::path modules = kSource / ".tools/node_modules";
+  if (!ProgramAvailable("node") || !fs::exists(modules / ".bin/gltf-transform") ||
+      !fs::exists(modules / "ktx2-encoder/package.json"))
+    return false;
+  const auto r = format == "etc1s" || format == "uastc"
+                     ? RunProcess({"env", "NODE_PATH=" + modules.string(), "node",
+                                   (kSource / "tests/synth/ktx2_head.mjs").string(), in.string(),
+                                   out.string(), format})
+                     : RunProcess({(modules / ".bin/gltf-transform").string(), format, in.string(),
+                                   out.string()});
+  EXPECT_EQ(r.exit_code, 0) << format << ": " << r.err;
+  return r.exit_code == 0;
+}
+
 #define FACEMO_COMPRESS(verb, in, out) \
   if (!CompressHead(verb, in, out))    \
   GTEST_SKIP() << "node or npm @gltf-transform/cli (in .tools/) is not installed"
@@ -531,6 +550,86 @@ TEST(GltfCompression, ARealHeadCompressedByGltfTransformReadsAsTheOriginal) {
   ScratchDir probe;
   FACEMO_COMPRESS("quantize", kSource / "fixtures/face/default-face.glb", probe / "probe.glb");
   ExpectCompressedHeadsRead(source, 1e-3, 2e-2);
+}
+
+// A real head (brunette-t, its textures first shrunk to 128 pixels so that encoding them costs
+// seconds) with its textures in WebP, AVIF and KTX2 (ETC1S and UASTC), as gltf-transform writes
+// them: each is read (no texture extension refuses a head), animated and written back valid with
+// the extension still required and no validator message the input lacked; the preview decodes
+// WebP (drawn as the PNG original is) and draws AVIF and KTX2 in their base colour, saying so.
+TEST(TextureFormats, WebpAvifAndKtx2HeadsAreReadAnimatedAndWrittenValid) {
+  FACEMO_REQUIRE_SHARED(source, "face/brunette-t.glb");
+  ScratchDir dir;
+  const fs::path small = dir / "small.glb";
+  const fs::path modules = kSource / ".tools/node_modules";
+  if (!ProgramAvailable("node") || !fs::exists(modules / ".bin/gltf-transform") ||
+      !fs::exists(modules / "ktx2-encoder/package.json"))
+    GTEST_SKIP() << "node, npm @gltf-transform/cli or ktx2-encoder (in .tools/) is not installed "
+                    "(./facemo installs them)";
+  ASSERT_EQ(RunProcess({(kSource / ".tools/node_modules/.bin/gltf-transform").string(), "resize",
+                        source.string(), small.string(), "--width", "128", "--height", "128"})
+                .exit_code,
+            0);
+  const FaceModel png = FaceModel::Load(small);
+  const std::vector<std::string> names = png.target_names();
+  Eigen::VectorXd weights = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(names.size()));
+  weights(std::find(names.begin(), names.end(), "jawOpen") - names.begin()) = 0.6;
+  auto draw = [&](const FaceModel& face, std::string* description) {
+    PreviewRenderer r(face, names, 160, "gl");
+    *description = r.description();
+    cv::Mat image(160, 160, CV_8UC3);
+    r.Render(weights, image.data);
+    return image;
+  };
+  std::string png_description;
+  const cv::Mat png_image = draw(png, &png_description);
+  if (png_description.rfind("OpenGL ES", 0) != 0)
+    GTEST_SKIP() << "no OpenGL ES: " << png_description;
+  const std::map<std::string, std::pair<std::string, std::string>> formats = {
+      {"webp", {"EXT_texture_webp", "image/webp"}},
+      {"avif", {"EXT_texture_avif", "image/avif"}},
+      {"etc1s", {"KHR_texture_basisu", "image/ktx2"}},
+      {"uastc", {"KHR_texture_basisu", "image/ktx2"}}};
+  for (const auto& [format, expected] : formats) {
+    SCOPED_TRACE(format);
+    const auto& [extension, mime] = expected;
+    const fs::path head = dir / (format + ".glb");
+    ASSERT_TRUE(RetextureHead(format, small, head));
+    FaceModel face = FaceModel::Load(head);
+    const auto required = face.extensions_required();
+    EXPECT_NE(std::find(required.begin(), required.end(), extension), required.end());
+    bool found = false;
+    for (const auto& m : face.Scene().materials) found |= m.image_mime == mime;
+    EXPECT_TRUE(found) << "no material's base colour texture reads as " << mime;
+    // Animated and written back: the extension still required, nothing new for the validator.
+    Eigen::MatrixXf w = Eigen::MatrixXf::Constant(static_cast<Eigen::Index>(names.size()), 2, 0.3f);
+    EXPECT_GT(face.AddWeightsAnimation("test", names, {0.f, 1.f}, w), 0);
+    face.WriteGlb(dir / (format + "-out.glb"));
+    const FaceModel back = FaceModel::Load(dir / (format + "-out.glb"));
+    EXPECT_EQ(back.extensions_required(), required);
+    EXPECT_EQ(back.animation_count(), 1);
+    if (const auto before = Validate(head)) {
+      const auto after = Validate(dir / (format + "-out.glb"));
+      EXPECT_EQ((*after)["errors"], 0) << after->dump();
+      for (const auto& [code, count] : (*after)["codes"].items())
+        EXPECT_TRUE(before->at("codes").contains(code)) << code << ": " << after->dump();
+    }
+    // The preview: WebP decoded (within its lossy coding of the PNG), the others in their base
+    // colour, which the description says.
+    std::string description;
+    const cv::Mat image = draw(face, &description);
+    const double difference = cv::norm(image, png_image, cv::NORM_L1) / (160.0 * 160.0 * 3.0);
+    std::printf("%s: mean difference from the PNG head's frame %.2f of 255; %s\n", format.c_str(),
+                difference, description.c_str());
+    if (format == "webp") {
+      EXPECT_EQ(description.find("cannot decode"), std::string::npos) << description;
+      EXPECT_LT(difference, 2.0);  // lossy WebP of 128-pixel textures: 0.85 here
+    } else {
+      EXPECT_NE(description.find("cannot decode (9 " + mime + ")"), std::string::npos)
+          << description;
+      EXPECT_GT(difference, 1.0);  // the base colour is not the texture
+    }
+  }
 }
 
 // Broken compressed data is named by its field and what the decoder said; nothing is guessed.

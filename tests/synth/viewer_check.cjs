@@ -8,6 +8,7 @@
 //   open_t, closed_t, changed_fraction, mouth_changed_fraction: two screenshots (an open vowel and a
 //                   closure, chosen from weights.csv's jawOpen) and how much of the face differs;
 //   same_changed_fraction: the open one taken again (what differs by rendering alone)
+//   textures        the base colour textures three.js decoded: {mesh, compressed, width, height}
 // Screenshots land in OUT_DIR as open.png and closed.png.
 const fs = require('fs');
 const path = require('path');
@@ -69,6 +70,7 @@ function weightsAt(w, t) {
         error: a.error ? a.error.code : null};
     });
     result.duration = await page.evaluate(() => window.facemo.duration);
+    result.textures = await page.evaluate(() => window.facemo.textures());
     // The widest opening and the tightest closure while speaking (jawOpen, away from the ends).
     const jaw = w.names.indexOf('jawOpen');
     const inner = w.rows.filter((r) => r[0] > 0.3 && r[0] < w.rows[w.rows.length - 1][0] - 0.3);

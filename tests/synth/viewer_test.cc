@@ -5,6 +5,7 @@
 // the widest opening differs, around the mouth, from the face at a closure.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <nlohmann/json.hpp>
 
 #include "core/subprocess.h"
@@ -94,6 +95,49 @@ TEST(Viewer, PlaysTheSynthesisInARealBrowser) {
   EXPECT_TRUE(quiet["errors"].empty()) << quiet["errors"].dump(1);
   EXPECT_TRUE(quiet["ready"].get<bool>()) << quiet["error"];
   EXPECT_TRUE(quiet["audio"].is_null()) << silent.out;
+  // A real head with KTX2 textures (brunette-t's shrunk to 128 pixels, Basis ETC1S by
+  // tests/synth/ktx2_head.mjs): the page carries the Basis transcoder and three.js transcodes
+  // every base colour texture, with no console error and nothing fetched.
+  const fs::path head = facemo::testing::SharedData("face/brunette-t.glb");
+  if (head.empty() || !fs::exists(modules / "ktx2-encoder/package.json")) {
+    std::printf("KTX2 head skipped: ../shared/data/face/brunette-t.glb or ktx2-encoder missing\n");
+  } else {
+    const fs::path small = dir.path() / "small.glb", ktx2 = dir.path() / "ktx2.glb";
+    ASSERT_EQ(RunProcess({(modules / ".bin/gltf-transform").string(), "resize", head.string(),
+                          small.string(), "--width", "128", "--height", "128"})
+                  .exit_code,
+              0);
+    const auto encoded = RunProcess({"env", "NODE_PATH=" + modules.string(), "node",
+                                     (kSource / "tests/synth/ktx2_head.mjs").string(),
+                                     small.string(), ktx2.string(), "etc1s"});
+    ASSERT_EQ(encoded.exit_code, 0) << encoded.err;
+    r = facemo::testing::RunFacemo(
+        "synth",
+        {"--text", folder.manifest.sentence, "--coart", (dir.path() / "coart/coart.json").string(),
+         "--visemes", (dir.path() / "visemes/key-visemes.json").string(), "--face", ktx2.string(),
+         "--marker-vertices", (kSource / "fixtures/face/brunette-t.marker-vertices.json").string(),
+         "--no-preview", "-q", "-o", (dir.path() / "ktx2").string()});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const fs::path lone = dir.path() / "ktx2-alone";
+    fs::create_directories(lone / "shots");
+    fs::copy_file(dir.path() / "ktx2/viewer.html", lone / "viewer.html");
+    const auto k = RunProcess(
+        {"env", "NODE_PATH=" + modules.string(), "node",
+         (kSource / "tests/synth/viewer_check.cjs").string(), (lone / "viewer.html").string(),
+         (dir.path() / "ktx2/weights.csv").string(), (lone / "shots").string()});
+    ASSERT_EQ(k.exit_code, 0) << k.err;
+    const nlohmann::json shown = nlohmann::json::parse(k.out);
+    EXPECT_TRUE(shown["errors"].empty()) << shown["errors"].dump(1);
+    ASSERT_TRUE(shown["ready"].get<bool>()) << shown["error"];
+    int compressed = 0;
+    for (const auto& t : shown["textures"]) {
+      EXPECT_TRUE(t["compressed"].get<bool>()) << t.dump();
+      EXPECT_GT(t["width"].get<int>(), 0) << t.dump();
+      compressed += t["compressed"].get<bool>();
+    }
+    EXPECT_GE(compressed, 4) << shown["textures"].dump();  // head, eyes, teeth at least
+    EXPECT_GT(shown["mouth_changed_fraction"].get<double>(), 0.02) << k.out;
+  }
   // With --no-viewer the page is not written.
   r = facemo::testing::RunFacemo(
       "synth",
