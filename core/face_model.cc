@@ -503,6 +503,38 @@ void FaceModel::Index() {
   if (names_.empty())
     throw Error(file + ": expected meshes with morph targets named in mesh.extras.targetNames");
   ReadExpressions();
+  CheckTexturePayloads();
+}
+
+// An image a texture extension declares (WebP, AVIF, KTX2) must hold what it says: facemo carries
+// it into every face.glb and the viewer, so a broken one is refused here, named, rather than
+// passed on to fail in a player. (PNG and JPEG whose media type is wrong are common in the wild
+// and every player reads them by their bytes: they are kept.)
+void FaceModel::CheckTexturePayloads() const {
+  const tinygltf::Model& m = *model_;
+  for (size_t i = 0; i < m.images.size(); ++i) {
+    const tinygltf::Image& image = m.images[i];
+    const std::string& mime = image.mimeType;
+    if (mime != "image/webp" && mime != "image/avif" && mime != "image/ktx2") continue;
+    std::vector<unsigned char> head;
+    if (image.bufferView >= 0 && static_cast<size_t>(image.bufferView) < m.bufferViews.size()) {
+      const size_t length = m.bufferViews[static_cast<size_t>(image.bufferView)].byteLength;
+      size_t stride = 0;
+      const unsigned char* bytes = ViewBytes(m, path_.string(), image.bufferView, 0, length, 1,
+                                             &stride, "images[" + std::to_string(i) + "]");
+      head.assign(bytes, bytes + std::min<size_t>(length, 16));
+    } else {
+      head.assign(image.image.begin(),
+                  image.image.begin() +
+                      static_cast<std::ptrdiff_t>(std::min<size_t>(image.image.size(), 16)));
+    }
+    if (head.empty()) continue;  // an external file tinygltf did not load: nothing to judge
+    if (ImageMimeType("", head) != mime)
+      ThrowFieldError(
+          path_.string(), "images[" + std::to_string(i) + "]",
+          "the " + mime + " payload its mimeType declares (a texture extension's image)",
+          ImageMimeType("", head).empty() ? "bytes of no image format" : ImageMimeType("", head));
+  }
 }
 
 namespace {

@@ -136,7 +136,8 @@ class FaceModel {
   std::vector<std::string> decompressed_;
   std::vector<FaceExpression> expressions_;
   std::string expressions_source_;
-  void ReadExpressions();  // from the VRM extensions, checked against the meshes
+  void ReadExpressions();             // from the VRM extensions, checked against the meshes
+  void CheckTexturePayloads() const;  // WebP, AVIF, KTX2 images hold what they declare
 };
 
 // Bytes of one component of a glTF componentType (5120..5126), 0 for another value.

@@ -37,11 +37,13 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_flag("--no-viewer", no_viewer, "skip viewer.html");
   app.add_flag("--strict", o.strict, "exit 1 on any quality warning (the output is kept)");
-  app.add_flag("--no-lip-seal{false}", o.seal_lips,
+  bool no_lip_seal = false;
+  app.add_flag("--no-lip-seal", no_lip_seal,
                "do not hold the head's lips together at P, B and M (they are still counted)");
   app.add_option("-o,--out", out, "output folder to create")->required();
   return cli.Run(argc, argv, [&] {
     o.take = take, o.out = out, o.preview = !no_preview, o.viewer = !no_viewer;
+    o.seal_lips = !no_lip_seal;
     const synth::RetargetSummary s = synth::RunRetarget(o, cli.progress());
     std::printf("%s\n", out.c_str());
     LogInfo(std::to_string(s.frames) + " frames at " + FormatFixed(s.rate_hz, 1) + " Hz onto " +

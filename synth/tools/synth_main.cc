@@ -81,7 +81,8 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"gl", "sketch"}))
       ->capture_default_str();
   app.add_flag("--no-viewer", no_viewer, "skip viewer.html (the page that plays the animation)");
-  app.add_flag("--no-lip-seal{false}", o.seal_lips,
+  bool no_lip_seal = false;
+  app.add_flag("--no-lip-seal", no_lip_seal,
                "do not hold the head's lips together at P, B and M (they are still counted)");
   app.add_flag("--strict", o.strict,
                "exit 1 when the result looks broken (quality warnings, docs/synth.md); the output "
@@ -92,6 +93,7 @@ int main(int argc, char** argv) {
     o.out = out;
     o.preview = !no_preview;
     o.viewer = !no_viewer;
+    o.seal_lips = !no_lip_seal;
     const synth::SynthSummary s = synth::RunSynth(o, cli.progress());
     std::printf("%s\n", out.c_str());
     std::string speech =

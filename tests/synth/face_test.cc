@@ -630,6 +630,18 @@ TEST(TextureFormats, WebpAvifAndKtx2HeadsAreReadAnimatedAndWrittenValid) {
       EXPECT_GT(difference, 1.0);  // the base colour is not the texture
     }
   }
+  // A texture extension's image whose bytes are not what it declares: refused, named.
+  std::string bin;
+  nlohmann::json j = GlbJson(dir / "webp.glb", &bin);
+  ASSERT_TRUE(j.contains("images") && !j["images"].empty());
+  const size_t view = j["images"][0]["bufferView"];
+  const size_t at = j["bufferViews"][view].value("byteOffset", size_t{0});
+  for (size_t k = 0; k < 16; ++k) bin[at + k] = 'x';
+  std::ofstream(dir / "broken.glb", std::ios::binary) << MakeGlb(j.dump(), bin);
+  const std::string m = facemo::testing::ErrorMessage([&] { FaceModel::Load(dir / "broken.glb"); });
+  EXPECT_NE(m.find("broken.glb"), std::string::npos) << m;
+  EXPECT_NE(m.find("images[0]"), std::string::npos) << m;
+  EXPECT_NE(m.find("image/webp"), std::string::npos) << m;
 }
 
 // Broken compressed data is named by its field and what the decoder said; nothing is guessed.
