@@ -42,7 +42,7 @@ else()
 endif()
 
 facemo_add_library(synth
-  SOURCES face_fit.cc face_outputs.cc frames.cc lip_seal.cc marker_placement.cc preview.cc quality.cc
+  SOURCES face_fit.cc face_outputs.cc frames.cc lip_seal.cc marker_placement.cc obj_head.cc preview.cc quality.cc
     retarget.cc
     retarget_recovery.cc stage.cc synthesis.cc
     render_gl.cc viewer.cc ${viewer_page} ${viewer_basis}

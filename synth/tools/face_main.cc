@@ -2,6 +2,7 @@
 // Subcommand place: a marker-vertex file from a few landmarks (synth/marker_placement.h).
 // Subcommand render: frames of a synthesis as PNGs (synth/frames.h).
 // Subcommand lips: where a head's lips meet, and whether a synthesis seals them (synth/lip_seal.h).
+// Subcommand import: a head of OBJ meshes (a neutral, one per shape) as a glTF face (obj_head.h).
 #include <cstdio>
 
 #include "core/cli.h"
@@ -10,6 +11,7 @@
 #include "synth/frames.h"
 #include "synth/lip_seal.h"
 #include "synth/marker_placement.h"
+#include "synth/obj_head.h"
 
 using namespace facemo;
 using namespace facemo::synth;
@@ -76,7 +78,30 @@ int main(int argc, char** argv) {
   lips->add_option("--mesh", l.mesh, "the mesh (default: the morph mesh with the most vertices)");
   lips->add_option("--weights", l.weights, "a synthesis's weights.csv");
   lips->add_option("--phones", l.phones, "its phones.TextGrid or label file");
+  auto* import = cli.AddSubcommand(
+      "import", "make a glTF face from OBJ meshes: a neutral and one per shape at full activation");
+  ImportObjOptions im;
+  std::string im_out;
+  import->add_option("--neutral", im.neutral, "the rest shape's OBJ")->required();
+  import
+      ->add_option("--shapes", im.shapes,
+                   "shape OBJs, or folders of them (each file a morph target named by its stem)")
+      ->required();
+  import->add_option("--scale", im.scale, "OBJ units per metre (1: metres, 100: cm, 1000: mm)")
+      ->capture_default_str();
+  import->add_option("-o,--out", im_out, "the .glb to write")->required();
   return cli.Run(argc, argv, [&] {
+    if (import->parsed()) {
+      im.out = im_out;
+      const ImportObjSummary s = RunImportObj(im);
+      std::printf("%s\n", im_out.c_str());
+      LogInfo(std::to_string(s.vertices) + " vertices, " + std::to_string(s.triangles) +
+              " triangles, " + std::to_string(s.targets.size()) + " morph targets" +
+              (s.still.empty() ? std::string()
+                               : "; " + std::to_string(s.still.size()) +
+                                     " identical to the neutral (they move no vertex)"));
+      return;
+    }
     if (lips->parsed()) {
       const InspectLipsSummary s = RunInspectLips(l);
       std::printf("upper\tlower\trest_gap_mm\n");

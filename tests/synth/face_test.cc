@@ -28,6 +28,7 @@
 #include "synth/face_fit.h"
 #include "synth/lip_seal.h"
 #include "synth/marker_placement.h"
+#include "synth/obj_head.h"
 #include "synth/preview.h"
 #include "synth/quality.h"
 #include "synth/retarget_recovery.h"
@@ -144,6 +145,67 @@ TEST(LipSeal, SaysWhenAHeadsLipsCannotBeFoundOrClosed) {
   EXPECT_NEAR(seal->rest_gap_mm.maxCoeff(), 3.0, 1e-3);
   EXPECT_FALSE(seal->Closable(apart.target_names));
   EXPECT_TRUE(FindLipSeal(g)->Closable(g.target_names));
+}
+
+// Apple's ARKit reference face, delivered as OBJ meshes (a neutral and 51 shapes): imported as a
+// glTF head whose targets are the files' differences from the neutral, exactly; valid for the
+// Khronos validator; its lips found by its jawOpen, resting closed. Shapes that do not match the
+// neutral, and broken OBJ lines, are refused naming the file and the line.
+TEST(ObjImport, ApplesArkitFaceBecomesAValidHeadWithItsShapes) {
+  FACEMO_REQUIRE_SHARED(folder, "face/arkit-reference");
+  ScratchDir dir;
+  ImportObjOptions o;
+  o.neutral = folder / "Neutral.obj";
+  o.shapes = {folder};
+  o.out = dir / "arkit.glb";
+  const ImportObjSummary s = RunImportObj(o);
+  EXPECT_EQ(s.vertices, 1220);
+  EXPECT_EQ(s.targets.size(), 51u);
+  EXPECT_TRUE(s.still.empty());
+  const FaceModel face = FaceModel::Load(o.out);
+  EXPECT_EQ(face.target_names(), s.targets);
+  const FaceMeshGeometry g = face.Geometry(face.morph_meshes().front());
+  const ObjMesh neutral = ReadObj(folder / "Neutral.obj"), jaw = ReadObj(folder / "jawOpen.obj");
+  EXPECT_EQ(g.triangles.size(), neutral.triangles.size());
+  const auto t =
+      std::find(g.target_names.begin(), g.target_names.end(), "jawOpen") - g.target_names.begin();
+  EXPECT_LT((g.rest - neutral.vertices).cwiseAbs().maxCoeff(), 1e-7);
+  EXPECT_LT(
+      (g.deltas[static_cast<size_t>(t)] - (jaw.vertices - neutral.vertices)).cwiseAbs().maxCoeff(),
+      1e-6);
+  if (const auto report = Validate(o.out)) {
+    EXPECT_EQ((*report)["errors"], 0) << report->dump();
+    EXPECT_EQ((*report)["warnings"], 0) << report->dump();
+  }
+  std::string why;
+  const std::optional<LipSeal> lips = FindLipSeal(face, "", &why);
+  ASSERT_TRUE(lips) << why;
+  EXPECT_EQ(lips->opener, "jawOpen");
+  EXPECT_GE(lips->pairs.size(), 4u);
+  EXPECT_TRUE(lips->rest_closed);
+  // Refused: a shape of another vertex count, a face corner past the vertices, an output that
+  // exists.
+  const fs::path bad = dir / "bad";
+  fs::create_directories(bad);
+  {
+    std::ofstream f(bad / "jawOpen.obj");
+    f << "o jawOpen\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
+  }
+  o.shapes = {bad / "jawOpen.obj"};
+  o.out = dir / "bad.glb";
+  std::string m = facemo::testing::ErrorMessage([&] { RunImportObj(o); });
+  EXPECT_NE(m.find("jawOpen.obj"), std::string::npos) << m;
+  EXPECT_NE(m.find("1220 vertices"), std::string::npos) << m;
+  EXPECT_FALSE(fs::exists(o.out));
+  {
+    std::ofstream f(bad / "corner.obj");
+    f << "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n";
+  }
+  m = facemo::testing::ErrorMessage([&] { ReadObj(bad / "corner.obj"); });
+  EXPECT_NE(m.find("corner.obj: line 4"), std::string::npos) << m;
+  o.shapes = {folder};
+  o.out = dir / "arkit.glb";
+  EXPECT_THROW(RunImportObj(o), UsageError);
 }
 
 // Two real heads of one maker (Ready Player Me: brunette-t and another person, one topology): the

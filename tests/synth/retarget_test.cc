@@ -22,6 +22,7 @@
 #include "learn/rom.h"
 #include "synth/face_fit.h"
 #include "synth/lip_seal.h"
+#include "synth/obj_head.h"
 #include "synth/quality.h"
 #include "synth/retarget_recovery.h"
 #include "synth/viewer.h"
@@ -315,20 +316,33 @@ TEST(CrossIdentity, AKnownPerformanceOfOneHeadOntoAnotherPerson) {
 // pulls them up and back by other amounts at other places. Each truth channel must correlate with
 // the ARKit shapes that name it, the shapes the performer never makes stay at rest, and a
 // full-intensity smile reads as one. Today's solve (the head's shapes at the marked vertices,
-// no calibration) is measured beside it on brunette-t.
+// no calibration) is measured beside it on brunette-t. A third identity of another maker, Apple's
+// ARKit reference face (imported from its OBJ shapes by facemo-face import, synth/obj_head.h),
+// when ../shared/data has it.
 TEST(CrossIdentity, ThePerformersTakesReadAsTheirExpressionsOnBothRealHeads) {
   FACEMO_REQUIRE_SHARED(a_path, "face/brunette-t.glb");
   FACEMO_REQUIRE_SHARED(b_path, "face/rpm-avatar-2.glb");
+  facemo::testing::ScratchDir scratch;
+  std::vector<fs::path> heads = {a_path, b_path};
+  if (const fs::path apple = facemo::testing::SharedData("face/arkit-reference"); !apple.empty()) {
+    ImportObjOptions o;
+    o.neutral = apple / "Neutral.obj";
+    o.shapes = {apple};
+    o.out = scratch / "arkit-reference.glb";
+    RunImportObj(o);
+    heads.push_back(o.out);
+  }
   const learn::Calibration cal = PerformerCalibration(7);
   const MarkerVertices map =
       ReadMarkerVertices(kSource / "fixtures/face/brunette-t.marker-vertices.json");
   Eigen::VectorXd rest(3 * static_cast<Eigen::Index>(fixtures::MarkerLayout().size()));
   for (size_t k = 0; k < fixtures::MarkerLayout().size(); ++k)
     rest.segment<3>(3 * static_cast<Eigen::Index>(k)) = fixtures::MarkerLayout()[k].neutral_mm;
-  for (const fs::path& path : {a_path, b_path}) {
+  for (const fs::path& path : heads) {
     SCOPED_TRACE(path.filename().string());
     const FaceModel face = FaceModel::Load(path);
-    const FaceMeshGeometry g = face.Geometry(map.mesh);
+    const FaceMeshGeometry g =
+        face.Geometry(path.filename() == "arkit-reference.glb" ? "Neutral" : map.mesh);
     const Fidelity f = MeasureFidelity([&](const TruthTake& t, std::vector<std::string>* targets) {
       const FaceFit fit = PrepareCalibratedFit(cal, g.target_names, t.labels);
       *targets = fit.targets;
