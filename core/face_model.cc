@@ -675,6 +675,19 @@ std::vector<std::string> FaceModel::extensions_required() const {
   return model_->extensionsRequired;
 }
 
+std::vector<std::string> FaceModel::StillTargets() const {
+  std::map<std::string, bool> moves;  // name -> moves a vertex of some mesh
+  for (const auto& mesh : morph_meshes()) {
+    const FaceMeshGeometry g = Geometry(mesh);
+    for (size_t t = 0; t < g.target_names.size(); ++t)
+      moves[g.target_names[t]] |= g.deltas[t].size() > 0 && g.deltas[t].cwiseAbs().maxCoeff() > 0;
+  }
+  std::vector<std::string> still;
+  for (const auto& name : names_)
+    if (moves.count(name) && !moves[name]) still.push_back(name);
+  return still;
+}
+
 std::map<std::string, int> FaceModel::MarkerVertices(const std::string& mesh_name) const {
   std::map<std::string, int> out;
   for (const auto& mesh : model_->meshes) {

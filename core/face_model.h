@@ -100,6 +100,9 @@ class FaceModel {
   // The head's VRM expressions (empty for plain glTF); "VRM 1.0", "VRM 0.x" or "".
   const std::vector<FaceExpression>& expressions() const { return expressions_; }
   const std::string& expressions_source() const { return expressions_source_; }
+  // The target names (target_names() order) that move no vertex of any morph mesh: exported
+  // empty, they animate nothing.
+  std::vector<std::string> StillTargets() const;
   // mesh.extras.facemo_marker_vertices of a mesh (label -> vertex), empty when it has none.
   std::map<std::string, int> MarkerVertices(const std::string& mesh) const;
   int animation_count() const;

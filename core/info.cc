@@ -225,7 +225,8 @@ nlohmann::json DescribeFace(const std::filesystem::path& path) {
           {"extensions_required", face.extensions_required()},
           {"extensions_decoded", face.decompressed_extensions()},
           {"expressions", expressions},
-          {"expressions_source", face.expressions_source()}};
+          {"expressions_source", face.expressions_source()},
+          {"still_targets", face.StillTargets()}};
 }
 
 bool IsMediaExtension(const std::string& ext) {
@@ -459,6 +460,12 @@ void FormatFaceInfo(const nlohmann::json& j, bool verbose, std::ostringstream& o
   for (const auto& e : j["extensions_used"])
     used += (used.empty() ? "" : ", ") + e.get<std::string>();
   o << "  extensions   " << (used.empty() ? "-" : used) << "\n";
+  if (const auto still = j.value("still_targets", nlohmann::json::array()); !still.empty()) {
+    std::string list;
+    for (const auto& t : still) list += (list.empty() ? "" : ", ") + t.get<std::string>();
+    o << "  still        " << still.size() << " targets move no vertex (exported empty): " << list
+      << "\n";
+  }
   for (const auto& m : j["meshes"]) {
     o << "  mesh         " << m["name"].get<std::string>() << ": " << m["vertices"].get<int64_t>()
       << " vertices, " << m["triangles"].get<size_t>() << " triangles, " << m["targets"].size()

@@ -55,18 +55,44 @@ Eigen::VectorXd LipAperture(const std::vector<std::string>& markers,
 namespace {
 
 // The targets among `names` that move no vertex of any of the head's morph meshes.
-std::vector<std::string> StillTargets(const FaceModel& face,
-                                      const std::vector<std::string>& names) {
-  std::map<std::string, bool> moves;  // name -> moves a vertex of some mesh
-  for (const auto& mesh : face.morph_meshes()) {
-    const FaceMeshGeometry g = face.Geometry(mesh);
-    for (size_t t = 0; t < g.target_names.size(); ++t)
-      moves[g.target_names[t]] |= g.deltas[t].size() > 0 && g.deltas[t].cwiseAbs().maxCoeff() > 0;
+// The targets among `names` the solve takes: those that move a vertex and, when `drop_presets`,
+// not a VRM whole-face preset or hide shape; what is left out goes to `still` and `presets`.
+std::vector<std::string> SolvableTargets(const FaceModel& face,
+                                         const std::vector<std::string>& names, bool drop_presets,
+                                         std::vector<std::string>* still,
+                                         std::vector<std::string>* presets) {
+  const std::vector<std::string> empty = face.StillTargets();
+  std::vector<std::string> out;
+  for (const auto& n : names) {
+    if (std::find(empty.begin(), empty.end(), n) != empty.end()) {
+      // A rest shape exported empty (viseme_sil, a neutral) is what it should be: left out
+      // silently; any other empty shape is named.
+      if (n != "viseme_sil" && n != "sil" && !IsWholeFacePreset(n)) still->push_back(n);
+    } else if (drop_presets && IsWholeFacePreset(n)) {
+      presets->push_back(n);
+    } else {
+      out.push_back(n);
+    }
   }
-  std::vector<std::string> still;
-  for (const auto& name : names)
-    if (moves.count(name) && !moves[name]) still.push_back(name);
-  return still;
+  return out;
+}
+
+// The mapping note's account of the targets left out.
+std::string LeftOutNote(const std::vector<std::string>& still,
+                        const std::vector<std::string>& presets) {
+  auto list = [](const std::vector<std::string>& v) {
+    std::string s;
+    for (const auto& n : v) s += (s.empty() ? "" : ", ") + n;
+    return s;
+  };
+  std::string note;
+  if (!still.empty())
+    note += " Left out of the solve: " + std::to_string(still.size()) +
+            " targets that move no vertex (" + list(still) + ").";
+  if (!presets.empty())
+    note += " Left out as whole-face presets or hide shapes (VRM runtimes drive them whole): " +
+            std::to_string(presets.size()) + " (" + list(presets) + ").";
+  return note;
 }
 
 }  // namespace
@@ -150,8 +176,15 @@ FaceWeights MapToFace(const FaceMapping& o, const FaceModel& face,
   } else if (!o.calibration.empty()) {
     const learn::Calibration cal =
         o.calibration_read ? *o.calibration_read : learn::Calibration::Read(o.calibration);
-    // The head's targets: those of its morph meshes (one name drives every mesh that has it).
-    const std::vector<std::string>& targets = face.target_names();
+    // The head's targets: those of its morph meshes (one name drives every mesh that has it), but
+    // those that move nothing and the whole-face presets.
+    std::vector<std::string> still, presets;
+    std::vector<std::string> targets =
+        SolvableTargets(face, face.target_names(), true, &still, &presets);
+    // Of what is left out, only what the calibration would have solved matters here.
+    std::erase_if(still, [&](const std::string& n) {
+      return std::find(cal.shapes.begin(), cal.shapes.end(), n) == cal.shapes.end();
+    });
     FaceFit fit;
     try {
       fit = PrepareCalibratedFit(cal, targets, markers);
@@ -164,7 +197,7 @@ FaceWeights MapToFace(const FaceMapping& o, const FaceModel& face,
     FitStats fs_stats;
     weights = FitFaceWeights(fit, motion, rate, &fs_stats, c);
     const FaceFitQuality q{true, static_cast<int>(fit.markers.size()), 0.0,
-                           fs_stats.rms_residual_mm, StillTargets(face, fit.targets)};
+                           fs_stats.rms_residual_mm, still};
     for (auto& w : CheckFaceFit(q)) warnings.push_back(std::move(w));
     weight_names = fit.targets;
     int n_uncovered = 0;
@@ -188,7 +221,7 @@ FaceWeights MapToFace(const FaceMapping& o, const FaceModel& face,
                    " left at 0; weights in [0, 1] with sparsity, smoothness, symmetry and "
                    "antagonistic pairs apart; docs/synth.md): fit residual " +
                    FormatFixed(fs_stats.rms_residual_mm, 2) + " mm RMS over " +
-                   std::to_string(fit.markers.size()) + " markers.";
+                   std::to_string(fit.markers.size()) + " markers." + LeftOutNote(still, presets);
   } else {
     MarkerVertices map;
     if (!o.marker_vertices.empty()) {
@@ -206,14 +239,26 @@ FaceWeights MapToFace(const FaceMapping& o, const FaceModel& face,
                     ": the face does not say which vertex lies under each marker: give "
                     "--marker-vertices FILE or --rbf rbf.json");
     }
-    const FaceFit fit = PrepareFaceFit(face.Geometry(map.mesh), map, markers, rest);
+    // The targets to fit: the file's, else the mesh's own but its whole-face presets; never those
+    // that move nothing.
+    const FaceMeshGeometry mesh = face.Geometry(map.mesh);
+    std::vector<std::string> still, presets;
+    const bool given = !map.targets.empty();
+    if (!given)
+      map.targets.assign(mesh.target_names.begin(),
+                         mesh.target_names.begin() + static_cast<std::ptrdiff_t>(mesh.own_targets));
+    map.targets = SolvableTargets(face, map.targets, !given, &still, &presets);
+    if (map.targets.empty())
+      throw Error(o.face + ": none of the targets of mesh " + map.mesh +
+                  " moves a vertex (or all are whole-face presets): nothing to animate");
+    const FaceFit fit = PrepareFaceFit(mesh, map, markers, rest);
     lips = PlanLips(face, map.mesh, phones, rate, motion.cols());
     const FitContacts* c = lips.Contacts(fit, o.seal_lips, &contacts);
     held = c != nullptr;
     FitStats fs_stats;
     weights = FitFaceWeights(fit, motion, rate, &fs_stats, c);
     const FaceFitQuality q{true, static_cast<int>(fit.markers.size()), fit.alignment_rms_mm,
-                           fs_stats.rms_residual_mm, StillTargets(face, fit.targets)};
+                           fs_stats.rms_residual_mm, still};
     for (auto& w : CheckFaceFit(q)) warnings.push_back(std::move(w));
     weight_names = fit.targets;
     mapping_note = "Weights fitted to the morph targets of mesh " + map.mesh + " at " +
@@ -222,7 +267,8 @@ FaceWeights MapToFace(const FaceMapping& o, const FaceModel& face,
                    "smoothness, symmetry and antagonistic pairs apart; docs/synth.md): rest "
                    "alignment " +
                    FormatFixed(fit.alignment_rms_mm, 2) + " mm RMS, fit residual " +
-                   FormatFixed(fs_stats.rms_residual_mm, 2) + " mm RMS.";
+                   FormatFixed(fs_stats.rms_residual_mm, 2) + " mm RMS." +
+                   LeftOutNote(still, presets);
     if (!fit.unmatched.empty()) {
       std::string names;
       for (const auto& u : fit.unmatched) names += (names.empty() ? "" : ", ") + u;

@@ -18,11 +18,6 @@ namespace facemo::synth {
 
 namespace {
 
-// The shapes that open the mouth, in order of preference (ARKit, Ready Player Me's visemes,
-// VRM 1.0 and 0.x presets, VRoid's own).
-constexpr const char* kOpeners[] = {"jawOpen",  "mouthOpen", "viseme_aa", "aa",
-                                    "vrc.v_aa", "Fcl_MTH_A", "MTH_A",     "A"};
-
 struct Candidate {
   int upper, lower;
   double separation, rest;
@@ -177,9 +172,25 @@ std::optional<LipSeal> FindWith(const FaceMeshGeometry& g, int opener, std::stri
 
 }  // namespace
 
+const std::vector<std::string>& MouthOpeners() {
+  static const std::vector<std::string> names = {"jawOpen",  "mouthOpen", "viseme_aa", "aa",
+                                                 "vrc.v_aa", "Fcl_MTH_A", "MTH_A",     "A"};
+  return names;
+}
+
+int MovingOpener(const FaceMeshGeometry& g) {
+  for (const auto& name : MouthOpeners()) {
+    const auto it = std::find(g.target_names.begin(), g.target_names.end(), name);
+    if (it == g.target_names.end()) continue;
+    const auto t = static_cast<size_t>(it - g.target_names.begin());
+    if (g.deltas[t].size() > 0 && g.deltas[t].cwiseAbs().maxCoeff() > 0) return static_cast<int>(t);
+  }
+  return -1;
+}
+
 std::optional<LipSeal> FindLipSeal(const FaceMeshGeometry& g, std::string* why) {
   bool any = false;
-  for (const char* name : kOpeners) {
+  for (const auto& name : MouthOpeners()) {
     const auto it = std::find(g.target_names.begin(), g.target_names.end(), name);
     if (it == g.target_names.end()) continue;
     any = true;

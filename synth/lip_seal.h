@@ -58,6 +58,12 @@ struct LipSeal {
   std::string Describe() const;
 };
 
+// The shapes that open the mouth, in order of preference (ARKit, Ready Player Me's visemes, VRM
+// 1.0 and 0.x presets, VRoid's own).
+const std::vector<std::string>& MouthOpeners();
+// The first of them that moves a vertex of the mesh (its index in target_names), -1 if none.
+int MovingOpener(const FaceMeshGeometry& mesh);
+
 // The lips of a mesh; nullopt with the reason in `why` when the mesh has no opener or it tears
 // nothing apart.
 std::optional<LipSeal> FindLipSeal(const FaceMeshGeometry& mesh, std::string* why = nullptr);

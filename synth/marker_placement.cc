@@ -14,6 +14,8 @@
 #include "core/numbers.h"
 #include "core/options.h"
 #include "learn/key_visemes.h"
+#include "synth/lip_seal.h"
+#include "synth/quality.h"
 
 namespace facemo::synth {
 namespace {
@@ -267,17 +269,38 @@ LandmarkSimilarity FitSimilarity(const FaceMeshGeometry& mesh,
   return out;
 }
 
-// Which vertices ride the jaw: those jawOpen moves by a quarter of its largest displacement
-// (empty without a jawOpen target).
+// Which vertices ride the jaw (the lower lip and below): those the mouth's opener moves by a
+// quarter of its largest displacement (jawOpen, else the first opener that moves a vertex:
+// mouthOpen, viseme_aa, VRM's aa, ...; synth/lip_seal.h: a head exported with an empty jawOpen
+// is not a head whose every vertex rides it), and within 8 mm of the lips, the slit itself:
+// below the line through the lip pairs' midpoints, whatever the opener does to the upper lip.
+// Empty without an opener that moves.
 std::vector<bool> JawRiders(const FaceMeshGeometry& mesh) {
   std::vector<bool> vertex_rides;
-  const auto jaw = std::find(mesh.target_names.begin(), mesh.target_names.end(), "jawOpen");
-  if (jaw != mesh.target_names.end()) {
-    const Eigen::MatrixX3f& d = mesh.deltas[static_cast<size_t>(jaw - mesh.target_names.begin())];
-    const Eigen::VectorXf norms = d.rowwise().norm();
-    const float top = norms.maxCoeff();
-    for (Eigen::Index v = 0; v < mesh.rest.rows(); ++v)
-      vertex_rides.push_back(norms(v) >= 0.25f * top);
+  const int opener = MovingOpener(mesh);
+  if (opener < 0) return vertex_rides;
+  const Eigen::VectorXf norms = mesh.deltas[static_cast<size_t>(opener)].rowwise().norm();
+  const float top = norms.maxCoeff();
+  for (Eigen::Index v = 0; v < mesh.rest.rows(); ++v)
+    vertex_rides.push_back(norms(v) >= 0.25f * top);
+  const std::optional<LipSeal> seal = FindLipSeal(mesh);
+  if (!seal || seal->pairs.size() < 2) return vertex_rides;
+  // The slit in the mesh's frontal plane (x lateral, y up), from right to left.
+  std::vector<Eigen::Vector2d> slit;
+  for (const auto& [upper, lower] : seal->pairs)
+    slit.push_back(0.5 * (mesh.rest.row(upper) + mesh.rest.row(lower)).head<2>().cast<double>());
+  std::sort(slit.begin(), slit.end(),
+            [](const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() < b.x(); });
+  const double near = 8.0 / seal->mm_per_unit;
+  for (Eigen::Index v = 0; v < mesh.rest.rows(); ++v) {
+    const double x = mesh.rest(v, 0), y = mesh.rest(v, 1);
+    if (x < slit.front().x() || x > slit.back().x()) continue;
+    size_t k = 1;
+    while (k + 1 < slit.size() && slit[k].x() < x) ++k;
+    const double span = slit[k].x() - slit[k - 1].x();
+    const double u = span > 0 ? (x - slit[k - 1].x()) / span : 0.0;
+    const double line = slit[k - 1].y() + u * (slit[k].y() - slit[k - 1].y());
+    if (std::abs(y - line) < near) vertex_rides[static_cast<size_t>(v)] = y < line;
   }
   return vertex_rides;
 }
@@ -531,6 +554,15 @@ PlaceMarkersSummary RunPlaceMarkers(const PlaceMarkersOptions& o) {
   for (const auto& t : s.map.targets)
     if (std::find(g.target_names.begin(), g.target_names.end(), t) == g.target_names.end())
       throw Error(o.face.string() + ": --targets " + t + " is not a morph target of mesh " + mesh);
+  // Never a target that moves nothing; by default no whole-face preset or hide shape either.
+  s.still_targets = face.StillTargets();
+  const bool every = s.map.targets.empty();  // the file then names none: all of the mesh's own
+  if (every) s.map.targets.assign(g.target_names.begin(), own_end);
+  std::erase_if(s.map.targets, [&](const std::string& t) {
+    return std::find(s.still_targets.begin(), s.still_targets.end(), t) != s.still_targets.end() ||
+           (o.targets.empty() && IsWholeFacePreset(t));
+  });
+  if (every && s.map.targets.size() == g.own_targets) s.map.targets.clear();
   nlohmann::json placed = nlohmann::json::object();
   for (const auto& pm : s.markers) {
     nlohmann::json e = {{"vertex", pm.vertex},

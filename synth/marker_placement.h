@@ -66,6 +66,7 @@ struct PlaceMarkersSummary {
   double similarity_rms_mm = 0;  // landmarks after the similarity, before the spline
   double scale = 0;              // head units per marker mm
   std::vector<std::string> unused_landmarks;
+  std::vector<std::string> still_targets;  // the head's targets that move no vertex (left out)
 };
 
 // Places the markers and writes options.out (atomically). Throws facemo::Error naming the file

@@ -211,9 +211,18 @@ std::vector<QualityWarning> CheckFaceFit(const FaceFitQuality& fit, const Qualit
     out.push_back(
         {"still-targets", std::to_string(fit.still_targets.size()) +
                               " of the head's targets move no vertex (" + list +
-                              "): they animate nothing; the head was exported without them"});
+                              "): left out of the solve, they animate nothing; the head was "
+                              "exported without them"});
   }
   return out;
+}
+
+bool IsWholeFacePreset(const std::string& name) {
+  auto ends = [&](const std::string& tail) {
+    return name.size() >= tail.size() &&
+           name.compare(name.size() - tail.size(), tail.size(), tail) == 0;
+  };
+  return name.rfind("Fcl_ALL_", 0) == 0 || ends("_Hide") || ends("_Neutral") || name == "neutral";
 }
 
 }  // namespace facemo::synth

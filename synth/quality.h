@@ -39,7 +39,7 @@ struct FaceFitQuality {
   bool fitted = false;
   int marked_vertices = 0;
   double rest_alignment_mm = 0, fit_residual_mm = 0;
-  std::vector<std::string> still_targets;  // fitted targets that move no vertex of the head
+  std::vector<std::string> still_targets;  // targets that move no vertex (left out of the solve)
 };
 
 // jawOpen against the lips' opening (UL - LL) over the synthesis (NaN or no jawOpen: no check).
@@ -57,6 +57,10 @@ std::vector<QualityWarning> CheckWeights(const std::vector<std::string>& names,
                                          const QualityLimits& limits = {});
 std::vector<QualityWarning> CheckFaceFit(const FaceFitQuality& fit,
                                          const QualityLimits& limits = {});
+
+// A VRM whole-face preset or hide shape (Fcl_ALL_*, *_Hide, *_Neutral, neutral): VRM runtimes
+// drive it as the whole face, not as one shape of a mix, so the solve leaves it out unless asked.
+bool IsWholeFacePreset(const std::string& name);
 
 // The warnings as report.md lists them first ("" when there are none).
 std::string WarningsMarkdown(const std::vector<QualityWarning>& warnings);

@@ -154,5 +154,11 @@ int main(int argc, char** argv) {
     LogInfo(table + std::to_string(s.markers.size()) + " markers on mesh " + s.mesh +
             ": landmarks fit by the similarity to " + FormatFixed(s.similarity_rms_mm, 1) +
             " mm RMS, the farthest marker " + FormatFixed(worst, 1) + " mm from the surface");
+    if (!s.still_targets.empty()) {
+      std::string list;
+      for (const auto& t : s.still_targets) list += (list.empty() ? "" : ", ") + t;
+      LogWarning(std::to_string(s.still_targets.size()) +
+                 " of the head's targets move no vertex and are left out: " + list);
+    }
   });
 }

@@ -26,6 +26,7 @@
 #include "fixtures/performer/layout.h"
 #include "learn/key_visemes.h"
 #include "synth/face_fit.h"
+#include "synth/face_outputs.h"
 #include "synth/lip_seal.h"
 #include "synth/marker_placement.h"
 #include "synth/obj_head.h"
@@ -817,6 +818,77 @@ TEST(MarkerPlacement, RecoversTheDefaultFacesMarkersFromEightLandmarks) {
   EXPECT_EQ(s.map.vertices, truth);
   EXPECT_LT(s.similarity_rms_mm, 0.5);
   for (const auto& m : s.markers) EXPECT_LT(m.surface_mm, 1.0) << m.label;
+}
+
+// A head exported with an empty jawOpen and a whole-face preset (the VRoid pattern: the default
+// face with jawOpen's displacements zeroed and a target "Fcl_ALL_Joy" added): facemo-info names
+// the empty target; placement still puts the upper-lip markers above the mouth slit and the lower
+// below, and no marker far from the mouth "rides the jaw"; the solve leaves both out, the empty one
+// with a still-targets warning naming it, the preset in the report's note.
+TEST(EmptyAndPresetTargets, AreNamedAndLeftOutOfPlacementAndTheSolve) {
+  ScratchDir dir;
+  std::string bin;
+  nlohmann::json j = GlbJson(kSource / "fixtures/face/default-face.glb", &bin);
+  auto& names = j["meshes"][0]["extras"]["targetNames"];
+  auto& targets = j["meshes"][0]["primitives"][0]["targets"];
+  auto index_of = [&](const std::string& n) {
+    for (size_t k = 0; k < names.size(); ++k)
+      if (names[k] == n) return k;
+    return names.size();
+  };
+  {
+    const auto& a = j["accessors"][targets[index_of("jawOpen")]["POSITION"].get<size_t>()];
+    const auto& v = j["bufferViews"][a["bufferView"].get<size_t>()];
+    const size_t at = v.value("byteOffset", size_t{0}) + a.value("byteOffset", size_t{0});
+    std::fill(bin.begin() + static_cast<std::ptrdiff_t>(at),
+              bin.begin() + static_cast<std::ptrdiff_t>(at + 12 * a["count"].get<size_t>()), '\0');
+    j["accessors"][targets[index_of("jawOpen")]["POSITION"].get<size_t>()]["min"] = {0, 0, 0};
+    j["accessors"][targets[index_of("jawOpen")]["POSITION"].get<size_t>()]["max"] = {0, 0, 0};
+  }
+  targets.push_back(targets[index_of("mouthSmile")]);
+  names.push_back("Fcl_ALL_Joy");
+  j["meshes"][0]["weights"].push_back(0.0);
+  const fs::path head = dir / "vroid-like.glb";
+  std::ofstream(head, std::ios::binary) << MakeGlb(j.dump(), bin);
+  const FaceModel face = FaceModel::Load(head);
+  EXPECT_EQ(face.StillTargets(), std::vector<std::string>{"jawOpen"});
+  const auto info = facemo::testing::RunFacemo("info", {head.string()});
+  EXPECT_NE(info.out.find("1 targets move no vertex (exported empty): jawOpen"), std::string::npos)
+      << info.out;
+  // Placement from the landmarks: the markers found again, the lips on their sides of the slit.
+  const auto g = face.Geometry("DefaultFace");
+  const auto truth = face.MarkerVertices("DefaultFace");
+  const auto [labels, rest] = LayoutRest();
+  const auto placed = PlaceMarkers(g, labels, rest, LandmarksOf(truth), 5.0, "vroid-like.glb");
+  EXPECT_EQ(placed.map.vertices, truth);
+  for (const auto& m : placed.markers) {
+    const bool lower = m.label == "LL" || m.label == "LLL" || m.label == "LLR";
+    const bool far =
+        m.label == "NOSE_TIP" || m.label == "FOREHEAD" || m.label.rfind("BROW", 0) == 0;
+    if (lower) EXPECT_TRUE(m.rides_jaw) << m.label;
+    if (far || m.label == "UL" || m.label == "ULL" || m.label == "ULR")
+      EXPECT_FALSE(m.rides_jaw) << m.label;
+  }
+  // The solve: a few frames of the performer's face opening and smiling.
+  Eigen::MatrixXd motion(rest.size(), 3);
+  for (int f = 0; f < 3; ++f) {
+    Eigen::RowVectorXd a = Eigen::RowVectorXd::Zero(fixtures::kArticulatorCount);
+    Eigen::RowVectorXd e = Eigen::RowVectorXd::Zero(fixtures::kExpressionChannelCount);
+    a(fixtures::kAperture) = 4.0 * f, e(fixtures::kCornerUp) = 0.4 * f;
+    const Eigen::MatrixX3d p = fixtures::FaceInHead(a, e, 0.0);
+    for (Eigen::Index k = 0; k < p.rows(); ++k) motion.block<3, 1>(3 * k, f) = p.row(k).transpose();
+  }
+  std::vector<QualityWarning> warnings;
+  const FaceWeights fw =
+      MapToFace({head.string(), "", "", ""}, face, labels, rest, motion, 120.0, {}, warnings);
+  for (const char* left_out : {"jawOpen", "Fcl_ALL_Joy"})
+    EXPECT_EQ(std::find(fw.names.begin(), fw.names.end(), left_out), fw.names.end()) << left_out;
+  bool named = false;
+  for (const auto& w : warnings)
+    named |= w.code == "still-targets" && w.message.find("jawOpen") != std::string::npos;
+  EXPECT_TRUE(named);
+  EXPECT_NE(fw.note.find("whole-face presets or hide shapes"), std::string::npos) << fw.note;
+  EXPECT_NE(fw.note.find("Fcl_ALL_Joy"), std::string::npos) << fw.note;
 }
 
 // brunette-t's file was made once by a scratch procedure (eye-mesh centroids, a mouth line); the
