@@ -730,6 +730,13 @@ FaceMeshGeometry FaceModel::Geometry(const std::string& mesh_name) const {
     }
     rest_parts.push_back(rest);
     offset += rest.rows();
+    const int primitive = static_cast<int>(g.primitive_materials.size());
+    g.vertex_primitive.insert(g.vertex_primitive.end(), static_cast<size_t>(rest.rows()),
+                              primitive);
+    g.primitive_materials.push_back(p.material >= 0 && static_cast<size_t>(p.material) <
+                                                           model_->materials.size()
+                                        ? model_->materials[static_cast<size_t>(p.material)].name
+                                        : "");
   }
   g.rest.resize(offset, 3);
   Eigen::Index row = 0;

@@ -32,6 +32,10 @@ struct FaceMeshGeometry {
   std::vector<Eigen::MatrixX3f> deltas;   // one per target, vertices x 3
   std::vector<Eigen::Vector3i> triangles;
   Eigen::Matrix4d world_from_mesh = Eigen::Matrix4d::Identity();  // node transform (unskinned)
+  // Which primitive of the mesh each vertex came from, and each primitive's material name
+  // ("" without one): a head's skin, eyes, lashes and mouth are often primitives of one mesh.
+  std::vector<int> vertex_primitive;
+  std::vector<std::string> primitive_materials;
 };
 
 // Everything a renderer needs to draw the head as its file shows it (FaceModel::Scene): every

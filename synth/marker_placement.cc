@@ -357,8 +357,9 @@ RestToHead FitRestToHead(const FaceMeshGeometry& mesh, const std::vector<std::st
 class VertexAssigner {
  public:
   VertexAssigner(const FaceMeshGeometry& mesh, const std::vector<std::string>& markers,
-                 const std::string& source, PlaceMarkersSummary& s)
-      : mesh_(mesh),
+                 const std::string& source, PlaceMarkersSummary& s, std::vector<char> skin)
+      : skin_(std::move(skin)),
+        mesh_(mesh),
         markers_(markers),
         source_(source),
         s_(s),
@@ -426,6 +427,10 @@ class VertexAssigner {
   void Take(Eigen::Index k, int v) {
     PlacedMarker& pm = s_.markers[static_cast<size_t>(k)];
     pm.vertex = v;
+    if (static_cast<size_t>(v) < mesh_.vertex_primitive.size()) {
+      pm.primitive = mesh_.vertex_primitive[static_cast<size_t>(v)];
+      pm.material = mesh_.primitive_materials[static_cast<size_t>(pm.primitive)];
+    }
     pm.vertex_mm = (VertexPosition(v) - surface_[static_cast<size_t>(k)]).norm() / s_.scale;
     taken_.insert(v);
     s_.map.vertices[pm.label] = v;
@@ -433,8 +438,11 @@ class VertexAssigner {
 
  private:
   bool Allowed(int kind, Eigen::Index v) const {
+    if (!skin_.empty() && !skin_[static_cast<size_t>(v)]) return false;
     return kind == 0 || (kind == 1) == vertex_rides_[static_cast<size_t>(v)];
   }
+
+  const std::vector<char> skin_;  // per vertex: on the skin (empty: every vertex)
 
   const FaceMeshGeometry& mesh_;
   const std::vector<std::string>& markers_;
@@ -476,7 +484,45 @@ PlaceMarkersSummary PlaceMarkers(const FaceMeshGeometry& mesh,
   // 3. Surface points, then vertices: landmarks first, the left side and the midline, then the
   // right side as mirrors of their partners.
   s.markers.resize(static_cast<size_t>(n));
-  VertexAssigner assign(mesh, markers, source, s);
+  // The skin: the primitive most landmarks lie on, and any other that holds two of them; the
+  // markers' surface points and vertices are on it alone (never an eye, the lashes, the teeth or
+  // the mouth's inside, whatever their meshes are called).
+  std::vector<char> skin;
+  FaceMeshGeometry on_skin = mesh;
+  if (mesh.vertex_primitive.size() == static_cast<size_t>(mesh.rest.rows()) &&
+      mesh.primitive_materials.size() > 1) {
+    std::vector<int> held(mesh.primitive_materials.size(), 0), of_landmark;
+    for (size_t i = 0; i < lm.point.size(); ++i) {
+      // A vertex landmark is on its vertex's primitive; a position on its nearest triangle's.
+      const auto given = lm.vertex.find(markers[static_cast<size_t>(lm.marker[i])]);
+      const int v = given != lm.vertex.end()
+                        ? given->second
+                        : mesh.triangles[NearestSurfacePoint(mesh, lm.point[i]).second][0];
+      const int p = mesh.vertex_primitive[static_cast<size_t>(v)];
+      of_landmark.push_back(p);
+      ++held[static_cast<size_t>(p)];
+    }
+    const int most = static_cast<int>(std::max_element(held.begin(), held.end()) - held.begin());
+    for (size_t p = 0; p < held.size(); ++p)
+      if (static_cast<int>(p) == most || held[p] >= 2)
+        s.skin_primitives.push_back(static_cast<int>(p));
+    auto is_skin = [&](int p) {
+      return std::find(s.skin_primitives.begin(), s.skin_primitives.end(), p) !=
+             s.skin_primitives.end();
+    };
+    for (size_t i = 0; i < lm.point.size(); ++i)
+      if (!is_skin(of_landmark[i]))
+        s.off_skin.push_back(markers[static_cast<size_t>(lm.marker[i])] + " on primitive " +
+                             std::to_string(of_landmark[i]) + " (material " +
+                             mesh.primitive_materials[static_cast<size_t>(of_landmark[i])] + ")");
+    skin.resize(static_cast<size_t>(mesh.rest.rows()));
+    for (size_t v = 0; v < skin.size(); ++v) skin[v] = is_skin(mesh.vertex_primitive[v]);
+    std::erase_if(on_skin.triangles, [&](const Eigen::Vector3i& t) {
+      return !skin[static_cast<size_t>(t[0])] || !skin[static_cast<size_t>(t[1])] ||
+             !skin[static_cast<size_t>(t[2])];
+    });
+  }
+  VertexAssigner assign(on_skin, markers, source, s, skin);
   for (Eigen::Index k = 0; k < n; ++k) {
     PlacedMarker& pm = s.markers[static_cast<size_t>(k)];
     pm.label = markers[static_cast<size_t>(k)];
@@ -539,6 +585,10 @@ PlaceMarkersSummary RunPlaceMarkers(const PlaceMarkersOptions& o) {
       sil != keys.visemes.end() ? sil->second.mean_mm : keys.neutral_mean_mm;
   PlaceMarkersSummary s =
       PlaceMarkers(g, keys.markers, rest, o.landmarks, o.max_landmark_offset_mm, o.face.string());
+  if (o.strict && !s.off_skin.empty())
+    throw Error(o.face.string() + ": --strict: landmark " + s.off_skin.front() +
+                " lies off the skin the others are on (an eye, the teeth, the mouth's inside?): "
+                "give a point of the face's skin; nothing was written");
   // The targets synthesis fits: on a VRM head its expressions (what VRM runtimes drive); with
   // jawOpen (an ARKit set) its own targets but the Oculus viseme_* ones; else every target (the
   // file names none).
@@ -571,6 +621,7 @@ PlaceMarkersSummary RunPlaceMarkers(const PlaceMarkersOptions& o) {
     if (pm.landmark) e["landmark"] = true;
     if (pm.rides_jaw) e["rides_jaw"] = true;
     if (!pm.mirror_of.empty()) e["mirror_of"] = pm.mirror_of;
+    if (pm.primitive >= 0) e["primitive"] = pm.primitive, e["material"] = pm.material;
     placed[pm.label] = e;
   }
   nlohmann::json vertices = nlohmann::json::object();

@@ -46,6 +46,7 @@ struct PlaceMarkersOptions {
                                       // the mesh has them all, else none (fit every target)
   double max_landmark_offset_mm = 5;  // a position landmark farther from the surface is refused
   std::filesystem::path out;          // the marker-vertex file to write (must not exist)
+  bool strict = false;                // a landmark off the skin is refused, nothing written
   void Check() const;                 // throws facemo::UsageError
 };
 
@@ -57,6 +58,8 @@ struct PlacedMarker {
   bool landmark = false;
   bool rides_jaw = false;
   std::string mirror_of;  // the left partner whose vertex this one mirrors, if any
+  int primitive = -1;     // the mesh's primitive its vertex is on, and that primitive's material
+  std::string material;
 };
 
 struct PlaceMarkersSummary {
@@ -66,6 +69,11 @@ struct PlaceMarkersSummary {
   double similarity_rms_mm = 0;  // landmarks after the similarity, before the spline
   double scale = 0;              // head units per marker mm
   std::vector<std::string> unused_landmarks;
+  // The skin the markers were placed on: the primitives most landmarks lie on; and the landmarks
+  // that lie elsewhere (an eye, the teeth, the mouth's inside: a warning, refused with --strict),
+  // each as "LABEL on primitive P (material M)".
+  std::vector<int> skin_primitives;
+  std::vector<std::string> off_skin;
   std::vector<std::string> still_targets;  // the head's targets that move no vertex (left out)
 };
 

@@ -51,6 +51,8 @@ int main(int argc, char** argv) {
                    "how far a position landmark may be off the surface, mm of the speaker")
       ->capture_default_str();
   place->add_option("-o,--out", out, "the marker-vertex file to write")->required();
+  place->add_flag("--strict", o.strict,
+                  "refuse (write nothing) when a landmark lies off the skin the others are on");
   auto* render = cli.AddSubcommand(
       "render", "draw a synthesis's face at chosen moments as PNGs (the preview's renderer)");
   RenderFramesOptions r;
@@ -147,6 +149,9 @@ int main(int argc, char** argv) {
       std::string note = m.landmark ? "  landmark" : "";
       if (!m.mirror_of.empty()) note += "  mirrors " + m.mirror_of;
       if (m.rides_jaw) note += "  rides the jaw";
+      if (m.primitive >= 0 && s.skin_primitives.size() + s.off_skin.size() > 0)
+        note += "  primitive " + std::to_string(m.primitive) +
+                (m.material.empty() ? "" : " (" + m.material + ")");
       table += label + "  " + std::to_string(m.vertex) + "  " + FormatFixed(m.surface_mm, 1) +
                " mm  " + FormatFixed(m.vertex_mm, 1) + " mm" + note + "\n";
       worst = std::max(worst, m.surface_mm);
@@ -154,6 +159,10 @@ int main(int argc, char** argv) {
     LogInfo(table + std::to_string(s.markers.size()) + " markers on mesh " + s.mesh +
             ": landmarks fit by the similarity to " + FormatFixed(s.similarity_rms_mm, 1) +
             " mm RMS, the farthest marker " + FormatFixed(worst, 1) + " mm from the surface");
+    for (const auto& off : s.off_skin)
+      LogWarning("landmark " + off +
+                 " lies off the skin the other landmarks are on (an eye, the teeth, the mouth's "
+                 "inside?); the markers were placed on the skin (--strict refuses this)");
     if (!s.still_targets.empty()) {
       std::string list;
       for (const auto& t : s.still_targets) list += (list.empty() ? "" : ", ") + t;

@@ -891,6 +891,46 @@ TEST(EmptyAndPresetTargets, AreNamedAndLeftOutOfPlacementAndTheSolve) {
   EXPECT_NE(fw.note.find("Fcl_ALL_Joy"), std::string::npos) << fw.note;
 }
 
+// Markers only on skin: the default face with an "EyeWhite" primitive of the same mesh laid over
+// its skin (the same vertices, listed first: the nearest vertex to every marker is then the
+// layer's, as an eye's or a mouth interior's vertices can be): placed from landmarks on the skin,
+// every marker lands on the skin's primitive, at the skin's vertices; a landmark given on the
+// layer is reported off the skin, and the markers stay on it.
+TEST(MarkerPlacement, PutsMarkersOnlyOnTheSkinTheLandmarksAreOn) {
+  ScratchDir dir;
+  std::string bin;
+  nlohmann::json j = GlbJson(kSource / "fixtures/face/default-face.glb", &bin);
+  nlohmann::json layer = j["meshes"][0]["primitives"][0];
+  j["materials"].push_back({{"name", "EyeWhite"}});
+  layer["material"] = j["materials"].size() - 1;
+  j["meshes"][0]["primitives"].insert(j["meshes"][0]["primitives"].begin(), layer);
+  const fs::path head = dir / "layered.glb";
+  std::ofstream(head, std::ios::binary) << MakeGlb(j.dump(), bin);
+  const FaceModel face = FaceModel::Load(head);
+  const auto g = face.Geometry("DefaultFace");
+  const int n = static_cast<int>(g.rest.rows() / 2);  // the skin's vertices are n .. 2n - 1
+  std::map<std::string, int> truth;
+  for (const auto& [label, v] : face.MarkerVertices("DefaultFace")) truth[label] = v + n;
+  const auto [labels, rest] = LayoutRest();
+  const auto s = PlaceMarkers(g, labels, rest, LandmarksOf(truth), 5.0, "layered.glb");
+  EXPECT_EQ(s.skin_primitives, std::vector<int>{1});
+  EXPECT_TRUE(s.off_skin.empty());
+  EXPECT_EQ(s.map.vertices, truth);
+  for (const auto& m : s.markers) {
+    EXPECT_EQ(m.primitive, 1) << m.label;
+    EXPECT_EQ(m.material, "skin") << m.label;
+  }
+  // A landmark on the layer: named; the other markers stay on the skin.
+  auto landmarks = LandmarksOf(truth);
+  landmarks["CHIN"] = truth.at("CHIN") - n;
+  const auto off = PlaceMarkers(g, labels, rest, landmarks, 5.0, "layered.glb");
+  ASSERT_EQ(off.off_skin.size(), 1u);
+  EXPECT_NE(off.off_skin[0].find("CHIN on primitive 0 (material EyeWhite)"), std::string::npos)
+      << off.off_skin[0];
+  for (const auto& m : off.markers)
+    if (m.label != "CHIN") EXPECT_EQ(m.primitive, 1) << m.label;
+}
+
 // brunette-t's file was made once by a scratch procedure (eye-mesh centroids, a mouth line); the
 // command recovers it from eight of its vertices as landmarks. A few mm: markers between the
 // landmarks follow the spline, not the scratch procedure's choices, and the head's vertices are
