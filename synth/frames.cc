@@ -14,6 +14,7 @@
 #include "core/labels.h"
 #include "core/numbers.h"
 #include "core/options.h"
+#include "core/phonesets.h"
 #include "core/textgrid.h"
 #include "synth/lip_seal.h"
 #include "synth/preview.h"
@@ -35,13 +36,21 @@ std::vector<std::string_view> SplitCommas(std::string_view line) {
   return out;
 }
 
-// The frame index with the largest score, away from the first and last 0.2 s.
-Eigen::Index ArgBest(const WeightCurves& w, const Eigen::VectorXd& score, bool largest) {
+// The frame index with the largest score while speaking: from the first phone that is not a
+// pause to the end of the last (given phones), else away from the first and last 0.2 s.
+Eigen::Index ArgBest(const WeightCurves& w, const std::vector<TimedLabel>& phones,
+                     const Eigen::VectorXd& score, bool largest) {
   Eigen::Index best = -1;
-  const double end = w.times_s.back();
+  double from = 0.2, to = w.times_s.back() - 0.2;
+  bool spoken = false;
+  for (const auto& p : phones) {
+    if (IsPauseLabel(p.label) || p.label.empty()) continue;
+    if (!spoken) from = p.start_s;
+    to = p.end_s, spoken = true;
+  }
   for (Eigen::Index f = 0; f < score.size(); ++f) {
     const double t = w.times_s[static_cast<size_t>(f)];
-    if (w.times_s.size() > 2 && (t < 0.2 || t > end - 0.2)) continue;
+    if (w.times_s.size() > 2 && (t < from || t > to)) continue;
     if (best < 0 || (largest ? score(f) > score(best) : score(f) < score(best))) best = f;
   }
   return best < 0 ? 0 : best;
@@ -60,8 +69,14 @@ Eigen::VectorXd Row(const WeightCurves& w, const std::string& name, const std::s
 // open: the most jawOpen; smile: the most mouthSmile* (or VRM happy).
 double MomentTime(const WeightCurves& w, const std::vector<TimedLabel>& phones,
                   const std::optional<LipSeal>& lips, const std::string& moment) {
-  if (moment == "open")
-    return w.times_s[static_cast<size_t>(ArgBest(w, Row(w, "jawOpen", "open"), true))];
+  if (moment == "open") {
+    // The widest the head's lips are apart (a head whose jawOpen moves nothing still opens its
+    // mouth), else the most jawOpen.
+    const Eigen::VectorXd score =
+        lips ? Eigen::VectorXd(lips->Gaps(w.names, w.values).colwise().maxCoeff().transpose())
+             : Row(w, "jawOpen", "open");
+    return w.times_s[static_cast<size_t>(ArgBest(w, phones, score, true))];
+  }
   if (moment == "closure") {
     // How far apart the lips are at a time: the widest lip pair, else jawOpen.
     const auto jaw = std::find(w.names.begin(), w.names.end(), "jawOpen") - w.names.begin();
@@ -79,7 +94,7 @@ double MomentTime(const WeightCurves& w, const std::vector<TimedLabel>& phones,
       if (best_t < 0 || v < best) best_t = t, best = v;
     }
     return best_t >= 0 ? best_t
-                       : w.times_s[static_cast<size_t>(ArgBest(w, apart(w.values), false))];
+                       : w.times_s[static_cast<size_t>(ArgBest(w, phones, apart(w.values), false))];
   }
   // smile
   Eigen::VectorXd smile = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(w.times_s.size()));
@@ -92,7 +107,7 @@ double MomentTime(const WeightCurves& w, const std::vector<TimedLabel>& phones,
   }
   if (!any)
     throw Error("weights.csv: smile needs a mouthSmile* or happy column, which the face lacks");
-  return w.times_s[static_cast<size_t>(ArgBest(w, smile, true))];
+  return w.times_s[static_cast<size_t>(ArgBest(w, phones, smile, true))];
 }
 
 }  // namespace
@@ -207,7 +222,15 @@ RenderFramesSummary RunRenderFrames(const RenderFramesOptions& o) {
       f.time_s = t;
     } else {
       f.name = a;
-      if (a != "closure") f.time_s = MomentTime(w, phones, std::nullopt, a);
+      // (closure and open look at the head's lips, below; checked here against the columns)
+      if (a == "smile") f.time_s = MomentTime(w, phones, std::nullopt, a);
+      const auto& openers = MouthOpeners();
+      if (a == "open" && std::none_of(openers.begin(), openers.end(), [&](const std::string& n) {
+            return std::find(w.names.begin(), w.names.end(), n) != w.names.end();
+          }))
+        throw Error(w.source +
+                    ": --at open needs a column jawOpen (or another shape that opens "
+                    "the mouth: mouthOpen, viseme_aa, aa), which it lacks");
     }
     f.png = o.out / (f.name + ".png");
     if (std::filesystem::exists(f.png))
@@ -217,7 +240,7 @@ RenderFramesSummary RunRenderFrames(const RenderFramesOptions& o) {
   const FaceModel face = FaceModel::Load(o.face);
   const std::optional<LipSeal> lips = FindLipSeal(face);
   for (auto& f : summary.frames)
-    if (f.name == "closure") f.time_s = MomentTime(w, phones, lips, f.name);
+    if (f.name == "closure" || f.name == "open") f.time_s = MomentTime(w, phones, lips, f.name);
   PreviewRenderer renderer(face, w.names, o.size_px, o.renderer);
   summary.renderer = renderer.description();
   std::filesystem::create_directories(o.out);
