@@ -182,6 +182,59 @@ void FinishFit(FaceFit& fit, const FitOptions& options) {
 
 }  // namespace
 
+const std::vector<ShapeRecipe>& PresetRecipes() {
+  using R = ShapeRecipe;
+  static const std::vector<R> recipes = {
+      // VRM 1.0 presets: the five vowels, the expressions, the blinks.
+      R{"aa", {{"jawOpen", 0.7}, {"mouthLowerDownLeft", 0.3}, {"mouthLowerDownRight", 0.3}}},
+      R{"ih", {{"jawOpen", 0.25}, {"mouthStretchLeft", 0.4}, {"mouthStretchRight", 0.4}}},
+      R{"ou", {{"mouthPucker", 0.8}, {"jawOpen", 0.15}}},
+      R{"ee",
+        {{"jawOpen", 0.2},
+         {"mouthSmileLeft", 0.3},
+         {"mouthSmileRight", 0.3},
+         {"mouthStretchLeft", 0.3},
+         {"mouthStretchRight", 0.3}}},
+      R{"oh", {{"mouthFunnel", 0.6}, {"jawOpen", 0.4}}},
+      R{"happy",
+        {{"mouthSmileLeft", 0.8},
+         {"mouthSmileRight", 0.8},
+         {"cheekSquintLeft", 0.4},
+         {"cheekSquintRight", 0.4}}},
+      R{"angry",
+        {{"browDownLeft", 0.8},
+         {"browDownRight", 0.8},
+         {"mouthPressLeft", 0.3},
+         {"mouthPressRight", 0.3}}},
+      R{"sad", {{"browInnerUp", 0.8}, {"mouthFrownLeft", 0.6}, {"mouthFrownRight", 0.6}}},
+      R{"relaxed",
+        {{"mouthSmileLeft", 0.4},
+         {"mouthSmileRight", 0.4},
+         {"eyeSquintLeft", 0.3},
+         {"eyeSquintRight", 0.3}}},
+      R{"surprised",
+        {{"browInnerUp", 0.7},
+         {"browOuterUpLeft", 0.7},
+         {"browOuterUpRight", 0.7},
+         {"eyeWideLeft", 0.5},
+         {"eyeWideRight", 0.5},
+         {"jawOpen", 0.3}}},
+      R{"blink", {{"eyeBlinkLeft", 1.0}, {"eyeBlinkRight", 1.0}}},
+      R{"blinkLeft", {{"eyeBlinkLeft", 1.0}}},
+      R{"blinkRight", {{"eyeBlinkRight", 1.0}}},
+      // Oculus visemes (Ready Player Me, Character Creator).
+      R{"viseme_PP", {{"mouthClose", 0.5}, {"mouthPressLeft", 0.5}, {"mouthPressRight", 0.5}}},
+      R{"viseme_FF",
+        {{"mouthRollLower", 0.6}, {"mouthUpperUpLeft", 0.2}, {"mouthUpperUpRight", 0.2}}},
+      R{"viseme_aa", {{"jawOpen", 0.7}, {"mouthLowerDownLeft", 0.3}, {"mouthLowerDownRight", 0.3}}},
+      R{"viseme_E", {{"jawOpen", 0.3}, {"mouthStretchLeft", 0.3}, {"mouthStretchRight", 0.3}}},
+      R{"viseme_I", {{"jawOpen", 0.2}, {"mouthStretchLeft", 0.4}, {"mouthStretchRight", 0.4}}},
+      R{"viseme_O", {{"mouthFunnel", 0.6}, {"jawOpen", 0.4}}},
+      R{"viseme_U", {{"mouthPucker", 0.8}, {"jawOpen", 0.15}}},
+  };
+  return recipes;
+}
+
 FaceFit PrepareCalibratedFit(const learn::Calibration& c,
                              const std::vector<std::string>& head_targets,
                              const std::vector<std::string>& markers, const FitOptions& options) {
@@ -201,14 +254,32 @@ FaceFit PrepareCalibratedFit(const learn::Calibration& c,
     throw Error("the calibration's markers: only " + std::to_string(n) + " of its " +
                 std::to_string(c.markers.size()) +
                 " markers are in the motion (4 are needed; the calibration is of another rig?)");
+  // Each column: one calibrated shape, or a preset's mix of them (-1 - its recipe's index).
   std::vector<Eigen::Index> cols;
+  auto has = [&](const std::string& t) {
+    return std::find(head_targets.begin(), head_targets.end(), t) != head_targets.end();
+  };
   for (const auto& t : head_targets) {
+    if (std::find(fit.targets.begin(), fit.targets.end(), t) != fit.targets.end()) continue;
     const auto it = std::find(c.shapes.begin(), c.shapes.end(), t);
-    if (it == c.shapes.end() ||
-        std::find(fit.targets.begin(), fit.targets.end(), t) != fit.targets.end())
+    if (it != c.shapes.end()) {
+      fit.targets.push_back(t);
+      cols.push_back(it - c.shapes.begin());
       continue;
+    }
+    const auto& recipes = PresetRecipes();
+    const auto r = std::find_if(recipes.begin(), recipes.end(),
+                                [&](const ShapeRecipe& x) { return x.name == t; });
+    if (r == recipes.end()) continue;
+    bool calibrated = true, head_has_one = false;
+    for (const auto& [shape, w] : r->arkit) {
+      calibrated &= std::find(c.shapes.begin(), c.shapes.end(), shape) != c.shapes.end();
+      head_has_one |= has(shape);
+    }
+    if (!calibrated || head_has_one) continue;
     fit.targets.push_back(t);
-    cols.push_back(it - c.shapes.begin());
+    fit.composite.push_back(t);
+    cols.push_back(-1 - (r - recipes.begin()));
   }
   if (cols.empty())
     throw Error("the head has none of the calibration's " + std::to_string(c.shapes.size()) +
@@ -218,9 +289,18 @@ FaceFit PrepareCalibratedFit(const learn::Calibration& c,
   fit.basis_mm.resize(3 * n, static_cast<Eigen::Index>(cols.size()));
   for (Eigen::Index k = 0; k < n; ++k) {
     fit.rest_mm.segment<3>(3 * k) = c.rest_mm.segment<3>(3 * rows[static_cast<size_t>(k)]);
-    for (size_t j = 0; j < cols.size(); ++j)
-      fit.basis_mm.block<3, 1>(3 * k, static_cast<Eigen::Index>(j)) =
-          c.columns_mm.block<3, 1>(3 * rows[static_cast<size_t>(k)], cols[j]);
+    for (size_t j = 0; j < cols.size(); ++j) {
+      Eigen::Vector3d column = Eigen::Vector3d::Zero();
+      if (cols[j] >= 0) {
+        column = c.columns_mm.block<3, 1>(3 * rows[static_cast<size_t>(k)], cols[j]);
+      } else {
+        for (const auto& [shape, w] : PresetRecipes()[static_cast<size_t>(-1 - cols[j])].arkit)
+          column += w * c.columns_mm.block<3, 1>(
+                            3 * rows[static_cast<size_t>(k)],
+                            std::find(c.shapes.begin(), c.shapes.end(), shape) - c.shapes.begin());
+      }
+      fit.basis_mm.block<3, 1>(3 * k, static_cast<Eigen::Index>(j)) = column;
+    }
   }
   FinishFit(fit, options);
   return fit;

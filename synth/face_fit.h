@@ -87,8 +87,21 @@ struct FitOptions {
                               // weights meet their bounds to it)
 };
 
+// A head target that names a mix of ARKit shapes rather than one: the VRM presets (aa ih ou ee oh,
+// happy angry sad relaxed surprised, blink blinkLeft blinkRight; VRM 0.x's names are read as
+// VRM 1.0's) and Oculus visemes (viseme_PP ... viseme_U). With a ROM calibration its column is the
+// same mix of the speaker's columns (PrepareCalibratedFit), on a head that has none of the mix's
+// ARKit shapes itself (where it has them, those are solved instead). The mixes are the shapes'
+// usual reading (VRM's and Oculus's own descriptions of them), not measured on a head.
+struct ShapeRecipe {
+  std::string name;
+  std::vector<std::pair<std::string, double>> arkit;  // ARKit shape -> weight at the preset's 1
+};
+const std::vector<ShapeRecipe>& PresetRecipes();
+
 struct FaceFit {
   std::vector<std::string> targets;    // the mesh's target names, one weight each
+  std::vector<std::string> composite;  // of them, those solved through a PresetRecipes() mix
   std::vector<int> markers;            // indices of the used markers in the synthesis' list
   std::vector<std::string> unmatched;  // marked labels the motion lacks or has no rest for
   Eigen::MatrixXd basis_mm;            // (3 x used markers) x targets, displacement per unit weight

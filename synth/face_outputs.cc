@@ -222,6 +222,13 @@ FaceWeights MapToFace(const FaceMapping& o, const FaceModel& face,
                    "antagonistic pairs apart; docs/synth.md): fit residual " +
                    FormatFixed(fs_stats.rms_residual_mm, 2) + " mm RMS over " +
                    std::to_string(fit.markers.size()) + " markers." + LeftOutNote(still, presets);
+    if (!fit.composite.empty()) {
+      std::string list;
+      for (const auto& t : fit.composite) list += (list.empty() ? "" : ", ") + t;
+      mapping_note += " " + std::to_string(fit.composite.size()) +
+                      " of them VRM presets or visemes solved as their usual ARKit mixes (" + list +
+                      "; synth/face_fit.h PresetRecipes).";
+    }
   } else {
     MarkerVertices map;
     if (!o.marker_vertices.empty()) {

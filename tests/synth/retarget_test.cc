@@ -400,6 +400,50 @@ TEST(CrossIdentity, ThePerformersTakesReadAsTheirExpressionsOnBothRealHeads) {
   }
 }
 
+// A head that names only VRM presets (a VRoid export's expressions: no ARKit shape at all),
+// solved with the performer's ROM calibration through each preset's usual ARKit mix
+// (PresetRecipes): the performer's session takes read as their channels in the presets that show
+// them, where without the mixes the calibration could not be used on this head at all.
+TEST(CrossIdentity, APresetOnlyHeadReadsThePerformerThroughTheMixes) {
+  const learn::Calibration cal = PerformerCalibration(7);
+  const std::vector<std::string> presets = {"aa",    "ih",  "ou",      "ee",        "oh",   "happy",
+                                            "angry", "sad", "relaxed", "surprised", "blink"};
+  std::map<std::string, std::vector<double>> truth, shape;
+  const std::vector<std::pair<std::string, std::string>> reads = {
+      {"jaw_mm", "aa"},        {"corner_up", "happy"},
+      {"brow_lower", "angry"}, {"brow_inner_raise", "sad"},
+      {"blink", "blink"},      {"protrusion_mm", "ou"}};
+  uint64_t seed = 300;
+  for (const auto& take : ListTakeFolders(kSource / "fixtures/session")) {
+    const TruthTake t = ReadTruthTake(take, ++seed);
+    const FaceFit fit = PrepareCalibratedFit(cal, presets, t.labels);
+    // Every preset whose mix the performer's ROM calibrated (not surprised: its ROM take does not
+    // record the eyes_wide pose, so eyeWide* are not in the calibration).
+    EXPECT_EQ(fit.composite.size(), presets.size() - 1);
+    EXPECT_EQ(std::find(fit.composite.begin(), fit.composite.end(), "surprised"),
+              fit.composite.end());
+    const Eigen::MatrixXd w = FitFaceWeights(fit, t.markers, 120.0);
+    for (const auto& [channel, preset] : reads) {
+      const auto row =
+          std::find(fit.targets.begin(), fit.targets.end(), preset) - fit.targets.begin();
+      for (Eigen::Index f = 0; f < w.cols(); ++f) {
+        truth[channel].push_back(t.channel.at(channel)(f));
+        shape[channel].push_back(w(row, f));
+      }
+    }
+  }
+  auto vec = [](const std::vector<double>& v) {
+    return Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
+  };
+  for (const auto& [channel, preset] : reads) {
+    const double r = Correlation(vec(truth[channel]), vec(shape[channel]));
+    std::printf("preset %s follows %s: r = %.2f\n", preset.c_str(), channel.c_str(), r);
+    EXPECT_GE(r, 0.7) << preset << " / " << channel;
+  }
+  // Without the mixes (a head of other names), nothing of the calibration reaches it.
+  EXPECT_THROW(PrepareCalibratedFit(cal, {"Fcl_MTH_A", "Fcl_EYE_Close"}, cal.markers), Error);
+}
+
 // The calibration file round-trips; bad ROM takes and files are refused naming what is wrong.
 TEST(RomCalibration, RoundTripsAndRefusesWhatItCannotLearn) {
   const learn::Calibration cal = PerformerCalibration(7);
