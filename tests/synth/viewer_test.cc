@@ -5,12 +5,17 @@
 // the widest opening differs, around the mouth, from the face at a closure.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 #include <nlohmann/json.hpp>
 
+#include "core/atomic_file.h"
+#include "core/face_model.h"
 #include "core/subprocess.h"
 #include "core/take.h"
 #include "core/wav.h"
+#include "synth/obj_head.h"
+#include "synth/viewer.h"
 #include "tests/support/testing.h"
 #include "tests/synth/learned_models.h"
 
@@ -146,6 +151,71 @@ TEST(Viewer, PlaysTheSynthesisInARealBrowser) {
        "--no-viewer", "-q", "-o", (dir.path() / "none").string()});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_FALSE(fs::exists(dir.path() / "none/viewer.html"));
+}
+
+// Every real head of another maker plays in the browser: brunette-t and rpm-avatar-2 (Ready Player
+// Me, skinned, 17 textures), the first re-textured in WebP, and Apple's ARKit face imported from
+// its OBJ shapes, each given a jawOpen that opens and closes over two seconds and its viewer page:
+// no console error, nothing fetched, three.js's jawOpen at 1.0 s what the animation says, the mouth
+// seen to open.
+TEST(Viewer, EveryRealHeadPlaysInARealBrowser) {
+  const fs::path modules = kSource / ".tools/node_modules";
+  if (!ViewerAvailable() || !ProgramAvailable("node") || !fs::exists(modules / "playwright-core") ||
+      !fs::exists("/usr/bin/chromium"))
+    GTEST_SKIP() << "no viewer in this build, or node, playwright-core or chromium missing";
+  const fs::path a = facemo::testing::SharedData("face/brunette-t.glb");
+  const fs::path b = facemo::testing::SharedData("face/rpm-avatar-2.glb");
+  const fs::path apple = facemo::testing::SharedData("face/arkit-reference");
+  if (a.empty() || b.empty() || apple.empty())
+    GTEST_SKIP() << "../shared/data/face (brunette-t, rpm-avatar-2, arkit-reference) is absent";
+  ScratchDir dir;
+  std::vector<fs::path> heads = {a, b, dir.path() / "webp.glb", dir.path() / "arkit.glb"};
+  ASSERT_EQ(RunProcess(
+                {(modules / ".bin/gltf-transform").string(), "webp", a.string(), heads[2].string()})
+                .exit_code,
+            0);
+  ImportObjOptions im;
+  im.neutral = apple / "Neutral.obj";
+  im.shapes = {apple};
+  im.out = heads[3];
+  RunImportObj(im);
+  std::vector<float> times;
+  Eigen::MatrixXf jaw(1, 61);
+  for (int k = 0; k <= 60; ++k) {
+    times.push_back(static_cast<float>(k) / 30.0f);
+    jaw(0, k) = static_cast<float>(0.5 - 0.5 * std::cos(M_PI * k / 30.0));  // 0 -> 1 at 1 s -> 0
+  }
+  for (const auto& head : heads) {
+    SCOPED_TRACE(head.filename().string());
+    const fs::path out = dir.path() / head.stem();
+    fs::create_directories(out / "shots");
+    FaceModel face = FaceModel::Load(head);
+    ASSERT_GT(face.AddWeightsAnimation("speech", {"jawOpen"}, times, jaw), 0);
+    face.WriteGlb(out / "face.glb");
+    std::string csv = "time_s,jawOpen\n";
+    for (int k = 0; k <= 60; ++k)
+      csv += std::to_string(times[static_cast<size_t>(k)]) + "," + std::to_string(jaw(0, k)) + "\n";
+    WriteTextFileAtomically(out / "weights.csv", csv);
+    ViewerContent c;
+    c.title = head.filename().string();
+    c.glb = out / "face.glb";
+    c.animation = "speech";
+    c.duration_s = 2.0;
+    c.curve_names = {"jawOpen"};
+    c.curves = jaw;
+    WriteViewer(out / "viewer.html", c);
+    const auto check = RunProcess({"env", "NODE_PATH=" + modules.string(), "node",
+                                   (kSource / "tests/synth/viewer_check.cjs").string(),
+                                   (out / "viewer.html").string(), (out / "weights.csv").string(),
+                                   (out / "shots").string()});
+    ASSERT_EQ(check.exit_code, 0) << check.err;
+    const nlohmann::json seen = nlohmann::json::parse(check.out);
+    EXPECT_TRUE(seen["errors"].empty()) << seen["errors"].dump(1);
+    ASSERT_TRUE(seen["ready"].get<bool>()) << seen["error"];
+    ASSERT_TRUE(seen["weights_at_1s"].contains("jawOpen")) << check.out;
+    EXPECT_NEAR(seen["weights_at_1s"]["jawOpen"][0].get<double>(), 1.0, 1e-4);
+    EXPECT_GT(seen["mouth_changed_fraction"].get<double>(), 0.01) << check.out;
+  }
 }
 
 }  // namespace
