@@ -54,7 +54,6 @@ Eigen::VectorXd LipAperture(const std::vector<std::string>& markers,
 
 namespace {
 
-// The targets among `names` that move no vertex of any of the head's morph meshes.
 // The targets among `names` the solve takes: those that move a vertex and, when `drop_presets`,
 // not a VRM whole-face preset or hide shape; what is left out goes to `still` and `presets`.
 std::vector<std::string> SolvableTargets(const FaceModel& face,
@@ -136,7 +135,7 @@ void CountLips(const LipPlan& plan, const std::string& head, bool held, FaceWeig
   std::ostringstream o;
   o << "Lips on the head: " << out.sealed.sealed << " of " << out.sealed.bilabials
     << " bilabials sealed (" << seal.Describe() << "; sealed: every pair within "
-    << (seal.rest_closed ? "its rest gap or 1 mm" : "1 mm") << " at the phone's middle"
+    << (seal.rest_closed ? "its rest gap (to 0.2 mm) or 1 mm" : "1 mm") << " at the phone's middle"
     << (held ? ", held there by the solve" : ", not held by the solve") << ").";
   out.lips = o.str();
   if (out.sealed.sealed == out.sealed.bilabials) return;
