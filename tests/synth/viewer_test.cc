@@ -153,31 +153,31 @@ TEST(Viewer, PlaysTheSynthesisInARealBrowser) {
   EXPECT_FALSE(fs::exists(dir.path() / "none/viewer.html"));
 }
 
-// Every real head of another maker plays in the browser: brunette-t and rpm-avatar-2 (Ready Player
-// Me, skinned, 17 textures), the first re-textured in WebP, and Apple's ARKit face imported from
-// its OBJ shapes, each given a jawOpen that opens and closes over two seconds and its viewer page:
-// no console error, nothing fetched, three.js's jawOpen at 1.0 s what the animation says, the mouth
-// seen to open.
-TEST(Viewer, EveryRealHeadPlaysInARealBrowser) {
+// A real head of each other maker plays in the browser: brunette-t (Ready Player Me, skinned, 17
+// textures) re-textured in WebP, and Apple's ARKit face imported from its OBJ shapes (the KTX2
+// head above is the third format), each given a jawOpen that opens and closes over two seconds
+// and its viewer page: no console error, nothing fetched, three.js's jawOpen at 1.0 s what the
+// animation says, the mouth seen to open. (A Chromium launch a head: two, not every head, for
+// CI's time; rpm-avatar-2 shares brunette-t's maker and topology.)
+TEST(Viewer, HeadsOfOtherMakersPlayInARealBrowser) {
   const fs::path modules = kSource / ".tools/node_modules";
   if (!ViewerAvailable() || !ProgramAvailable("node") || !fs::exists(modules / "playwright-core") ||
       !fs::exists("/usr/bin/chromium"))
     GTEST_SKIP() << "no viewer in this build, or node, playwright-core or chromium missing";
   const fs::path a = facemo::testing::SharedData("face/brunette-t.glb");
-  const fs::path b = facemo::testing::SharedData("face/rpm-avatar-2.glb");
   const fs::path apple = facemo::testing::SharedData("face/arkit-reference");
-  if (a.empty() || b.empty() || apple.empty())
-    GTEST_SKIP() << "../shared/data/face (brunette-t, rpm-avatar-2, arkit-reference) is absent";
+  if (a.empty() || apple.empty())
+    GTEST_SKIP() << "../shared/data/face (brunette-t, arkit-reference) is absent";
   ScratchDir dir;
-  std::vector<fs::path> heads = {a, b, dir.path() / "webp.glb", dir.path() / "arkit.glb"};
+  const std::vector<fs::path> heads = {dir.path() / "webp.glb", dir.path() / "arkit.glb"};
   ASSERT_EQ(RunProcess(
-                {(modules / ".bin/gltf-transform").string(), "webp", a.string(), heads[2].string()})
+                {(modules / ".bin/gltf-transform").string(), "webp", a.string(), heads[0].string()})
                 .exit_code,
             0);
   ImportObjOptions im;
   im.neutral = apple / "Neutral.obj";
   im.shapes = {apple};
-  im.out = heads[3];
+  im.out = heads[1];
   RunImportObj(im);
   std::vector<float> times;
   Eigen::MatrixXf jaw(1, 61);
