@@ -3,14 +3,14 @@
 // synthesis say whether it did (JALI, Edwards et al. 2016: a "b" with the lips apart is the error
 // a viewer sees first).
 //
-// Found from the shape that opens the mouth (jawOpen; else mouthOpen, viseme_aa, VRM's aa): the
-// lips are where that shape tears the surface apart. Pairs of vertices close at rest (within 2 mm,
-// else 4, else 8: a head whose lips rest apart) that the opener separates by at least a third of
-// its largest displacement and by at least three times their rest distance; each vertex in its
-// best pair only; the lower vertex of a pair is the one the opener moves more. Of those, the
-// front-most (the lips before the teeth and the mouth's inside) in the middle half of the
-// mouth's width: the lips' middle, where a closure shows. Head units are glTF's metres (with the
-// node's scale).
+// Found from the shape that opens the mouth (jawOpen; else mouthOpen, viseme_aa, VRM's aa, the
+// first that finds any): the lips are where that shape tears the surface apart. Pairs of vertices
+// close at rest (within 2 mm, else 4, else 8: a head whose lips rest apart) that the opener
+// separates by at least a third of its largest displacement and by at least three times their
+// rest distance; each vertex in one pair (the nearest at rest first); the lower vertex of a pair
+// is the one the opener moves more. Of those, the ones within 6 mm of the front-most (the lips
+// before the teeth and the mouth's inside) in the middle half of the mouth's width: the lips'
+// middle, where a closure shows. Head units are glTF's metres (with the node's scale).
 //
 // A pair is sealed when its gap is within 1 mm, or no wider than its rest gap (to 0.2 mm) where
 // the head's rest pose has the lips closed (rest gaps up to 1.5 mm: the lips touch, as modelled).
