@@ -478,6 +478,56 @@ FaceModel FaceModel::FromModel(tinygltf::Model model, const std::filesystem::pat
   return face;
 }
 
+FaceModel FaceModel::FromMesh(const MeshSource& src, const std::filesystem::path& name) {
+  tinygltf::Model m;
+  m.asset.version = "2.0";
+  m.asset.generator = src.generator;
+  m.buffers.emplace_back();
+  tinygltf::Primitive prim;
+  prim.mode = TINYGLTF_MODE_TRIANGLES;
+  prim.attributes["POSITION"] = AppendFloatAccessor(m, src.rest, TINYGLTF_TARGET_ARRAY_BUFFER);
+  prim.attributes["NORMAL"] = AppendFloatAccessor(m, src.normals, TINYGLTF_TARGET_ARRAY_BUFFER);
+  prim.indices = AppendIndexAccessor(m, src.triangles);
+  tinygltf::Mesh mesh;
+  mesh.name = src.name;
+  tinygltf::Value::Array names;
+  for (size_t t = 0; t < src.target_names.size(); ++t) {
+    std::map<std::string, int> target;
+    target["POSITION"] = AppendFloatAccessor(m, src.deltas[t], TINYGLTF_TARGET_ARRAY_BUFFER);
+    prim.targets.push_back(target);
+    names.emplace_back(src.target_names[t]);
+    mesh.weights.push_back(0.0);
+  }
+  tinygltf::Material mat;
+  mat.name = "skin";
+  mat.pbrMetallicRoughness.baseColorFactor = {0.85, 0.66, 0.56, 1.0};
+  mat.pbrMetallicRoughness.metallicFactor = 0.0;
+  mat.pbrMetallicRoughness.roughnessFactor = 0.7;
+  mat.doubleSided = src.double_sided;
+  m.materials.push_back(mat);
+  prim.material = 0;
+  mesh.primitives.push_back(prim);
+  tinygltf::Value::Object extras;
+  extras["targetNames"] = tinygltf::Value(names);
+  if (!src.marker_vertices.empty()) {
+    tinygltf::Value::Object marked;
+    for (const auto& [label, v] : src.marker_vertices) marked[label] = tinygltf::Value(v);
+    extras["facemo_marker_vertices"] = tinygltf::Value(marked);
+  }
+  mesh.extras = tinygltf::Value(extras);
+  m.meshes.push_back(mesh);
+  tinygltf::Node node;
+  node.name = src.name;
+  node.mesh = 0;
+  m.nodes.push_back(node);
+  tinygltf::Scene scene;
+  scene.name = "facemo";
+  scene.nodes = {0};
+  m.scenes.push_back(scene);
+  m.defaultScene = 0;
+  return FromModel(std::move(m), name);
+}
+
 void FaceModel::Index() {
   const std::string file = path_.string();
   names_.clear();

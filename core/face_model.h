@@ -130,6 +130,20 @@ class FaceModel {
 
   // For building a face from scratch (the default face): takes the model over.
   static FaceModel FromModel(tinygltf::Model model, const std::filesystem::path& name);
+  // A face of one morphable mesh made from scratch (the default face, a head imported from OBJ):
+  // positions and unit normals in metres, its triangles, one target per name with its
+  // displacements, a skin-coloured material, the mesh's extras.targetNames and, when given,
+  // extras.facemo_marker_vertices; one node, one scene.
+  struct MeshSource {
+    std::string name, generator;
+    Eigen::MatrixX3f rest, normals;
+    std::vector<Eigen::Vector3i> triangles;
+    std::vector<std::string> target_names;
+    std::vector<Eigen::MatrixX3f> deltas;
+    bool double_sided = false;  // a mask open at the mouth and the eyes
+    std::map<std::string, int> marker_vertices;
+  };
+  static FaceModel FromMesh(const MeshSource& mesh, const std::filesystem::path& name);
 
  private:
   FaceModel();

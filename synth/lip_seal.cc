@@ -341,6 +341,25 @@ void InspectLipsOptions::Check() const {
     throw UsageError("--phones needs --weights (the synthesis whose bilabials to measure)");
 }
 
+std::string InspectLipsSummary::Table() const {
+  std::string t = "upper\tlower\trest_gap_mm\n";
+  for (size_t p = 0; p < seal.pairs.size(); ++p)
+    t += std::to_string(seal.pairs[p].first) + "\t" + std::to_string(seal.pairs[p].second) + "\t" +
+         FormatFixed(seal.rest_gap_mm(static_cast<Eigen::Index>(p)), 2) + "\n";
+  for (const auto& b : bilabials)
+    t += b.phone + "\t" + FormatFixed(b.time_s, 3) + " s\t" + FormatFixed(b.widest_mm, 2) +
+         " mm\t" + (b.sealed ? "sealed" : "APART") + "\n";
+  return t;
+}
+
+std::string InspectLipsSummary::Describe() const {
+  if (bilabials.empty()) return seal.Describe();
+  const auto sealed = std::count_if(bilabials.begin(), bilabials.end(),
+                                    [](const BilabialSeal& b) { return b.sealed; });
+  return seal.Describe() + "; " + std::to_string(sealed) + " of " +
+         std::to_string(bilabials.size()) + " bilabials sealed";
+}
+
 InspectLipsSummary RunInspectLips(const InspectLipsOptions& o) {
   o.Check();
   const FaceModel face = FaceModel::Load(o.face);

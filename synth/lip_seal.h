@@ -108,6 +108,10 @@ struct BilabialSeal {
 struct InspectLipsSummary {
   LipSeal seal;
   std::vector<BilabialSeal> bilabials;  // with weights
+  // What facemo-face lips prints: the pairs (upper, lower, rest gap), then each bilabial (phone,
+  // time, widest gap, sealed or APART), tab-separated; and its log line.
+  std::string Table() const;
+  std::string Describe() const;
 };
 
 // Throws facemo::Error naming the file when the head's lips cannot be found.

@@ -554,6 +554,42 @@ PlaceMarkersSummary PlaceMarkers(const FaceMeshGeometry& mesh,
   return s;
 }
 
+std::string PlaceMarkersSummary::Table() const {
+  std::string table = "marker        vertex  to surface  to vertex\n";
+  double worst = 0;
+  for (const auto& m : markers) {
+    std::string label = m.label;
+    label.resize(std::max<size_t>(label.size(), 12), ' ');
+    std::string note = m.landmark ? "  landmark" : "";
+    if (!m.mirror_of.empty()) note += "  mirrors " + m.mirror_of;
+    if (m.rides_jaw) note += "  rides the jaw";
+    if (m.primitive >= 0 && !skin_primitives.empty())
+      note += "  primitive " + std::to_string(m.primitive) +
+              (m.material.empty() ? "" : " (" + m.material + ")");
+    table += label + "  " + std::to_string(m.vertex) + "  " + FormatFixed(m.surface_mm, 1) +
+             " mm  " + FormatFixed(m.vertex_mm, 1) + " mm" + note + "\n";
+    worst = std::max(worst, m.surface_mm);
+  }
+  return table + std::to_string(markers.size()) + " markers on mesh " + mesh +
+         ": landmarks fit by the similarity to " + FormatFixed(similarity_rms_mm, 1) +
+         " mm RMS, the farthest marker " + FormatFixed(worst, 1) + " mm from the surface";
+}
+
+std::vector<std::string> PlaceMarkersSummary::Warnings() const {
+  std::vector<std::string> out;
+  for (const auto& off : off_skin)
+    out.push_back("landmark " + off +
+                  " lies off the skin the other landmarks are on (an eye, the teeth, the mouth's "
+                  "inside?); the markers were placed on the skin (--strict refuses this)");
+  if (!still_targets.empty()) {
+    std::string list;
+    for (const auto& t : still_targets) list += (list.empty() ? "" : ", ") + t;
+    out.push_back(std::to_string(still_targets.size()) +
+                  " of the head's targets move no vertex and are left out: " + list);
+  }
+  return out;
+}
+
 PlaceMarkersSummary RunPlaceMarkers(const PlaceMarkersOptions& o) {
   o.Check();
   if (std::filesystem::exists(o.out))

@@ -75,6 +75,11 @@ struct PlaceMarkersSummary {
   std::vector<int> skin_primitives;
   std::vector<std::string> off_skin;
   std::vector<std::string> still_targets;  // the head's targets that move no vertex (left out)
+  // What facemo-face place logs: the table of every marker (vertex, distances, landmark, mirror,
+  // jaw side, primitive and material) with the fit's line; and its warnings (landmarks off the
+  // skin, targets left out).
+  std::string Table() const;
+  std::vector<std::string> Warnings() const;
 };
 
 // Places the markers and writes options.out (atomically). Throws facemo::Error naming the file

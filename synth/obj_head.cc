@@ -1,12 +1,8 @@
 #include "synth/obj_head.h"
 
-#include <tiny_gltf.h>
-
 #include <Eigen/Geometry>
-
 #include <algorithm>
 #include <fstream>
-#include <map>
 #include <set>
 #include <sstream>
 
@@ -101,6 +97,14 @@ void ImportObjOptions::Check() const {
     throw UsageError("-o " + out.string() + ": exists (facemo-face import does not overwrite)");
 }
 
+std::string ImportObjSummary::Describe() const {
+  return std::to_string(vertices) + " vertices, " + std::to_string(triangles) + " triangles, " +
+         std::to_string(targets.size()) + " morph targets" +
+         (still.empty() ? std::string()
+                        : "; " + std::to_string(still.size()) +
+                              " identical to the neutral (they move no vertex)");
+}
+
 ImportObjSummary RunImportObj(const ImportObjOptions& o) {
   o.Check();
   const ObjMesh rest = ReadObj(o.neutral);
@@ -125,28 +129,21 @@ ImportObjSummary RunImportObj(const ImportObjOptions& o) {
   const float to_metres = static_cast<float>(1.0 / o.scale);
   const Eigen::MatrixX3f rest_m = rest.vertices * to_metres;
 
-  tinygltf::Model m;
-  m.asset.version = "2.0";
-  m.asset.generator = "facemo-face import (synth/obj_head.cc)";
-  m.buffers.emplace_back();
-  tinygltf::Primitive prim;
-  prim.mode = TINYGLTF_MODE_TRIANGLES;
-  prim.attributes["POSITION"] = AppendFloatAccessor(m, rest_m, TINYGLTF_TARGET_ARRAY_BUFFER);
-  Eigen::MatrixX3f normals = Eigen::MatrixX3f::Zero(rest_m.rows(), 3);
+  FaceModel::MeshSource head;
+  head.name = rest.name;
+  head.generator = "facemo-face import (synth/obj_head.cc)";
+  head.rest = rest_m;
+  head.triangles = rest.triangles;
+  head.normals = Eigen::MatrixX3f::Zero(rest_m.rows(), 3);
   for (const auto& t : rest.triangles) {
     const Eigen::Vector3f a = rest_m.row(t[0]), b = rest_m.row(t[1]), c = rest_m.row(t[2]);
     const Eigen::RowVector3f n = (b - a).cross(c - a).transpose();  // area-weighted
-    for (int k = 0; k < 3; ++k) normals.row(t[k]) += n;
+    for (int k = 0; k < 3; ++k) head.normals.row(t[k]) += n;
   }
-  for (Eigen::Index i = 0; i < normals.rows(); ++i) {
-    if (normals.row(i).norm() < 1e-20f) normals.row(i) = Eigen::RowVector3f(0, 0, 1);
-    normals.row(i).normalize();
+  for (Eigen::Index i = 0; i < head.normals.rows(); ++i) {
+    if (head.normals.row(i).norm() < 1e-20f) head.normals.row(i) = Eigen::RowVector3f(0, 0, 1);
+    head.normals.row(i).normalize();
   }
-  prim.attributes["NORMAL"] = AppendFloatAccessor(m, normals, TINYGLTF_TARGET_ARRAY_BUFFER);
-  prim.indices = AppendIndexAccessor(m, rest.triangles);
-  tinygltf::Mesh mesh;
-  mesh.name = rest.name;
-  tinygltf::Value::Array names;
   ImportObjSummary summary;
   std::set<std::string> seen;
   for (const auto& f : files) {
@@ -160,36 +157,12 @@ ImportObjSummary RunImportObj(const ImportObjOptions& o) {
                           o.neutral.string() + " has (a shape's vertices match the neutral's " +
                           "by index: export it from the same mesh)",
                       std::to_string(shape.vertices.rows()));
-    const Eigen::MatrixX3f delta = shape.vertices * to_metres - rest_m;
-    std::map<std::string, int> target;
-    target["POSITION"] = AppendFloatAccessor(m, delta, TINYGLTF_TARGET_ARRAY_BUFFER);
-    prim.targets.push_back(target);
-    names.emplace_back(name);
-    mesh.weights.push_back(0.0);
+    head.target_names.push_back(name);
+    head.deltas.push_back(shape.vertices * to_metres - rest_m);
     summary.targets.push_back(name);
-    if (delta.cwiseAbs().maxCoeff() == 0.0f) summary.still.push_back(name);
+    if (head.deltas.back().cwiseAbs().maxCoeff() == 0.0f) summary.still.push_back(name);
   }
-  tinygltf::Material mat;
-  mat.name = "skin";
-  mat.pbrMetallicRoughness.baseColorFactor = {0.85, 0.66, 0.56, 1.0};
-  mat.pbrMetallicRoughness.metallicFactor = 0.0;
-  mat.pbrMetallicRoughness.roughnessFactor = 0.7;
-  m.materials.push_back(mat);
-  prim.material = 0;
-  mesh.primitives.push_back(prim);
-  tinygltf::Value::Object extras;
-  extras["targetNames"] = tinygltf::Value(names);
-  mesh.extras = tinygltf::Value(extras);
-  m.meshes.push_back(mesh);
-  tinygltf::Node node;
-  node.name = rest.name;
-  node.mesh = 0;
-  m.nodes.push_back(node);
-  tinygltf::Scene scene;
-  scene.nodes = {0};
-  m.scenes.push_back(scene);
-  m.defaultScene = 0;
-  FaceModel::FromModel(std::move(m), o.out).WriteGlb(o.out);
+  FaceModel::FromMesh(head, o.out).WriteGlb(o.out);
   summary.vertices = static_cast<int>(rest.vertices.rows());
   summary.triangles = static_cast<int>(rest.triangles.size());
   return summary;

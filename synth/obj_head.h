@@ -37,6 +37,7 @@ struct ImportObjSummary {
   int vertices = 0, triangles = 0;
   std::vector<std::string> targets;
   std::vector<std::string> still;  // shapes identical to the neutral (they move no vertex)
+  std::string Describe() const;    // one line for the log
 };
 
 // Writes options.out atomically. Throws facemo::Error naming the file: an OBJ that cannot be

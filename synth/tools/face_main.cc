@@ -97,29 +97,13 @@ int main(int argc, char** argv) {
       im.out = im_out;
       const ImportObjSummary s = RunImportObj(im);
       std::printf("%s\n", im_out.c_str());
-      LogInfo(std::to_string(s.vertices) + " vertices, " + std::to_string(s.triangles) +
-              " triangles, " + std::to_string(s.targets.size()) + " morph targets" +
-              (s.still.empty() ? std::string()
-                               : "; " + std::to_string(s.still.size()) +
-                                     " identical to the neutral (they move no vertex)"));
+      LogInfo(s.Describe());
       return;
     }
     if (lips->parsed()) {
       const InspectLipsSummary s = RunInspectLips(l);
-      std::printf("upper\tlower\trest_gap_mm\n");
-      for (size_t p = 0; p < s.seal.pairs.size(); ++p)
-        std::printf("%d\t%d\t%s\n", s.seal.pairs[p].first, s.seal.pairs[p].second,
-                    FormatFixed(s.seal.rest_gap_mm(static_cast<Eigen::Index>(p)), 2).c_str());
-      int sealed = 0;
-      for (const auto& b : s.bilabials) {
-        std::printf("%s\t%s s\t%s mm\t%s\n", b.phone.c_str(), FormatFixed(b.time_s, 3).c_str(),
-                    FormatFixed(b.widest_mm, 2).c_str(), b.sealed ? "sealed" : "APART");
-        sealed += b.sealed;
-      }
-      LogInfo(s.seal.Describe() +
-              (s.bilabials.empty() ? ""
-                                   : "; " + std::to_string(sealed) + " of " +
-                                         std::to_string(s.bilabials.size()) + " bilabials sealed"));
+      std::printf("%s", s.Table().c_str());
+      LogInfo(s.Describe());
       return;
     }
     if (render->parsed()) {
@@ -141,33 +125,7 @@ int main(int argc, char** argv) {
     }
     const PlaceMarkersSummary s = RunPlaceMarkers(o);
     std::printf("%s\n", out.c_str());
-    std::string table = "marker        vertex  to surface  to vertex\n";
-    double worst = 0;
-    for (const auto& m : s.markers) {
-      std::string label = m.label;
-      label.resize(std::max<size_t>(label.size(), 12), ' ');
-      std::string note = m.landmark ? "  landmark" : "";
-      if (!m.mirror_of.empty()) note += "  mirrors " + m.mirror_of;
-      if (m.rides_jaw) note += "  rides the jaw";
-      if (m.primitive >= 0 && s.skin_primitives.size() + s.off_skin.size() > 0)
-        note += "  primitive " + std::to_string(m.primitive) +
-                (m.material.empty() ? "" : " (" + m.material + ")");
-      table += label + "  " + std::to_string(m.vertex) + "  " + FormatFixed(m.surface_mm, 1) +
-               " mm  " + FormatFixed(m.vertex_mm, 1) + " mm" + note + "\n";
-      worst = std::max(worst, m.surface_mm);
-    }
-    LogInfo(table + std::to_string(s.markers.size()) + " markers on mesh " + s.mesh +
-            ": landmarks fit by the similarity to " + FormatFixed(s.similarity_rms_mm, 1) +
-            " mm RMS, the farthest marker " + FormatFixed(worst, 1) + " mm from the surface");
-    for (const auto& off : s.off_skin)
-      LogWarning("landmark " + off +
-                 " lies off the skin the other landmarks are on (an eye, the teeth, the mouth's "
-                 "inside?); the markers were placed on the skin (--strict refuses this)");
-    if (!s.still_targets.empty()) {
-      std::string list;
-      for (const auto& t : s.still_targets) list += (list.empty() ? "" : ", ") + t;
-      LogWarning(std::to_string(s.still_targets.size()) +
-                 " of the head's targets move no vertex and are left out: " + list);
-    }
+    LogInfo(s.Table());
+    for (const auto& w : s.Warnings()) LogWarning(w);
   });
 }

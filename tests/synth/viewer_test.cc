@@ -26,6 +26,20 @@ namespace fs = std::filesystem;
 using facemo::testing::ScratchDir;
 const fs::path kSource = FACEMO_SOURCE_DIR;
 
+// tests/synth/viewer_check.cjs on one page: what it saw (its console errors checked here), or null
+// when the check itself failed (a test failure recorded).
+nlohmann::json CheckViewer(const fs::path& page, const fs::path& weights, const fs::path& shots) {
+  const fs::path modules = kSource / ".tools/node_modules";
+  const auto r = RunProcess({"env", "NODE_PATH=" + modules.string(), "node",
+                             (kSource / "tests/synth/viewer_check.cjs").string(), page.string(),
+                             weights.string(), shots.string()});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  if (r.exit_code != 0) return nullptr;
+  nlohmann::json seen = nlohmann::json::parse(r.out);
+  EXPECT_TRUE(seen["errors"].empty()) << seen["errors"].dump(1);
+  return seen;
+}
+
 TEST(Viewer, PlaysTheSynthesisInARealBrowser) {
   const fs::path modules = kSource / ".tools/node_modules";
   const fs::path chromium = "/usr/bin/chromium";
@@ -51,13 +65,9 @@ TEST(Viewer, PlaysTheSynthesisInARealBrowser) {
   const fs::path alone = dir.path() / "alone";
   fs::create_directories(alone / "shots");
   fs::copy_file(out / "viewer.html", alone / "viewer.html");
-  const auto check = RunProcess({"env", "NODE_PATH=" + modules.string(), "node",
-                                 (kSource / "tests/synth/viewer_check.cjs").string(),
-                                 (alone / "viewer.html").string(), (out / "weights.csv").string(),
-                                 (alone / "shots").string()});
-  ASSERT_EQ(check.exit_code, 0) << check.err;
-  const nlohmann::json seen = nlohmann::json::parse(check.out);
-  EXPECT_TRUE(seen["errors"].empty()) << seen["errors"].dump(1);
+  const nlohmann::json seen =
+      CheckViewer(alone / "viewer.html", out / "weights.csv", alone / "shots");
+  ASSERT_FALSE(seen.is_null());
   ASSERT_TRUE(seen["ready"].get<bool>()) << seen["error"];
   // three.js's influences at 1.0 s against weights.csv: the animation keys are 30 a second, so
   // 1.0 s is a key; weights.csv has 5 decimals and the glTF keys are float32.
@@ -71,15 +81,15 @@ TEST(Viewer, PlaysTheSynthesisInARealBrowser) {
   EXPECT_GT(moving, 0.05) << "the face should be moving at 1.0 s: " << weights.dump();
   // The speech: embedded, decoded by the browser, as long as speech.wav.
   const Audio speech = ReadAudio(out / "speech.wav");
-  ASSERT_TRUE(seen["audio"].is_object()) << check.out;
+  ASSERT_TRUE(seen["audio"].is_object()) << seen.dump();
   EXPECT_EQ(seen["audio"]["scheme"], "data:audio/wav;base64,");
   EXPECT_GE(seen["audio"]["readyState"].get<int>(), 1);
   EXPECT_NEAR(seen["audio"]["duration"].get<double>(), speech.duration_s(), 0.01);
   // An open vowel and a closure look different, around the mouth; the same moment twice does not.
   EXPECT_GT(seen["jaw_open"][0].get<double>(), seen["jaw_open"][1].get<double>() + 0.2);
-  EXPECT_GT(seen["mouth_changed_fraction"].get<double>(), 0.02) << check.out;
-  EXPECT_LT(seen["changed_fraction"].get<double>(), 0.2) << check.out;
-  EXPECT_LT(seen["same_changed_fraction"].get<double>(), 0.001) << check.out;
+  EXPECT_GT(seen["mouth_changed_fraction"].get<double>(), 0.02) << seen.dump();
+  EXPECT_LT(seen["changed_fraction"].get<double>(), 0.2) << seen.dump();
+  EXPECT_LT(seen["same_changed_fraction"].get<double>(), 0.001) << seen.dump();
   EXPECT_TRUE(fs::exists(alone / "shots/open.png") && fs::exists(alone / "shots/closed.png"));
   // Text alone: a silent viewer (no audio element left, nothing requested), playing by the
   // page's clock.
@@ -90,16 +100,11 @@ TEST(Viewer, PlaysTheSynthesisInARealBrowser) {
        (dir.path() / "silent").string()});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_FALSE(fs::exists(dir.path() / "silent/speech.wav"));
-  const auto silent =
-      RunProcess({"env", "NODE_PATH=" + modules.string(), "node",
-                  (kSource / "tests/synth/viewer_check.cjs").string(),
-                  (dir.path() / "silent/viewer.html").string(),
-                  (dir.path() / "silent/weights.csv").string(), (alone / "shots").string()});
-  ASSERT_EQ(silent.exit_code, 0) << silent.err;
-  const nlohmann::json quiet = nlohmann::json::parse(silent.out);
-  EXPECT_TRUE(quiet["errors"].empty()) << quiet["errors"].dump(1);
+  const nlohmann::json quiet = CheckViewer(dir.path() / "silent/viewer.html",
+                                           dir.path() / "silent/weights.csv", alone / "shots");
+  ASSERT_FALSE(quiet.is_null());
   EXPECT_TRUE(quiet["ready"].get<bool>()) << quiet["error"];
-  EXPECT_TRUE(quiet["audio"].is_null()) << silent.out;
+  EXPECT_TRUE(quiet["audio"].is_null()) << quiet.dump();
   // A real head with KTX2 textures (brunette-t's shrunk to 128 pixels, Basis ETC1S by
   // tests/synth/ktx2_head.mjs): the page carries the Basis transcoder and three.js transcodes
   // every base colour texture, with no console error and nothing fetched.
@@ -126,13 +131,9 @@ TEST(Viewer, PlaysTheSynthesisInARealBrowser) {
     const fs::path lone = dir.path() / "ktx2-alone";
     fs::create_directories(lone / "shots");
     fs::copy_file(dir.path() / "ktx2/viewer.html", lone / "viewer.html");
-    const auto k = RunProcess(
-        {"env", "NODE_PATH=" + modules.string(), "node",
-         (kSource / "tests/synth/viewer_check.cjs").string(), (lone / "viewer.html").string(),
-         (dir.path() / "ktx2/weights.csv").string(), (lone / "shots").string()});
-    ASSERT_EQ(k.exit_code, 0) << k.err;
-    const nlohmann::json shown = nlohmann::json::parse(k.out);
-    EXPECT_TRUE(shown["errors"].empty()) << shown["errors"].dump(1);
+    const nlohmann::json shown =
+        CheckViewer(lone / "viewer.html", dir.path() / "ktx2/weights.csv", lone / "shots");
+    ASSERT_FALSE(shown.is_null());
     ASSERT_TRUE(shown["ready"].get<bool>()) << shown["error"];
     int compressed = 0;
     for (const auto& t : shown["textures"]) {
@@ -141,7 +142,7 @@ TEST(Viewer, PlaysTheSynthesisInARealBrowser) {
       compressed += t["compressed"].get<bool>();
     }
     EXPECT_GE(compressed, 4) << shown["textures"].dump();  // head, eyes, teeth at least
-    EXPECT_GT(shown["mouth_changed_fraction"].get<double>(), 0.02) << k.out;
+    EXPECT_GT(shown["mouth_changed_fraction"].get<double>(), 0.02) << shown.dump();
   }
   // With --no-viewer the page is not written.
   r = facemo::testing::RunFacemo(
@@ -204,17 +205,13 @@ TEST(Viewer, HeadsOfOtherMakersPlayInARealBrowser) {
     c.curve_names = {"jawOpen"};
     c.curves = jaw;
     WriteViewer(out / "viewer.html", c);
-    const auto check = RunProcess({"env", "NODE_PATH=" + modules.string(), "node",
-                                   (kSource / "tests/synth/viewer_check.cjs").string(),
-                                   (out / "viewer.html").string(), (out / "weights.csv").string(),
-                                   (out / "shots").string()});
-    ASSERT_EQ(check.exit_code, 0) << check.err;
-    const nlohmann::json seen = nlohmann::json::parse(check.out);
-    EXPECT_TRUE(seen["errors"].empty()) << seen["errors"].dump(1);
+    const nlohmann::json seen =
+        CheckViewer(out / "viewer.html", out / "weights.csv", out / "shots");
+    ASSERT_FALSE(seen.is_null());
     ASSERT_TRUE(seen["ready"].get<bool>()) << seen["error"];
-    ASSERT_TRUE(seen["weights_at_1s"].contains("jawOpen")) << check.out;
+    ASSERT_TRUE(seen["weights_at_1s"].contains("jawOpen")) << seen.dump();
     EXPECT_NEAR(seen["weights_at_1s"]["jawOpen"][0].get<double>(), 1.0, 1e-4);
-    EXPECT_GT(seen["mouth_changed_fraction"].get<double>(), 0.01) << check.out;
+    EXPECT_GT(seen["mouth_changed_fraction"].get<double>(), 0.01) << seen.dump();
   }
 }
 
